@@ -1,0 +1,288 @@
+"""Seeded synthetic data for tests, doctests and examples (STYLE.md rule 9).
+
+Every generator takes a ``seed`` and returns the same data for the same arguments. Bricks follow the
+engine's convention: body x = length (31 mm), body y = height (8 mm), body z = width (15 mm).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from flowpost._validation import as_array, as_int, as_nonnegative, as_positive
+from flowpost.io.schema import DISSIPATION_COLUMNS, ENERGY_NAMES, box_shape
+from flowpost.quaternion import from_axis_angle, multiply, normalise, rotate
+
+__all__ = ["BrickCloud", "MovingFront", "BRICK_SIZE", "DENSITY", "make_brick_cloud",
+           "make_packing", "make_moving_front", "make_run_file", "brick_corners"]
+
+BRICK_SIZE = (0.031, 0.008, 0.015)
+"""Outer size of the paper's brick along body x, y, z (length, height, width), m."""
+DENSITY = 1700.0
+"""Density of the paper's bricks, kg/m^3."""
+GRAVITY = 9.81
+
+_DEFAULT_REGION = ((0.0, 0.4), (0.0, 0.2), (0.0, 0.6))
+_CORNER_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)],
+                         dtype=np.float64)
+
+
+class BrickCloud(NamedTuple):
+    """Bricks as plain arrays."""
+
+    centres: np.ndarray      # (N, 3) m
+    orientation: np.ndarray  # (N, 4) unit quaternions (w, x, y, z), body -> lab
+    corners: np.ndarray      # (N, 8, 3) m
+    volume: np.ndarray       # (N,) m^3
+    size: tuple               # (3,) outer size along body x, y, z, m
+
+
+class MovingFront(NamedTuple):
+    """Particle x positions over time between a tail and a front moving at constant speeds."""
+
+    time: np.ndarray     # (F,) s
+    x: np.ndarray        # (F, N) m
+    tail: np.ndarray     # (F,) m, exact tail position
+    front: np.ndarray    # (F,) m, exact front position
+    v_tail: float        # m/s
+    v_front: float       # m/s
+
+
+def brick_corners(centres, orientation, size=BRICK_SIZE) -> np.ndarray:
+    """(N, 8, 3) corners of boxes of outer ``size`` (m, along body x, y, z) at ``centres`` (m)
+    turned by ``orientation`` (unit quaternions w, x, y, z).
+
+    Examples
+    --------
+    >>> brick_corners([[0, 0, 0]], [[1, 0, 0, 0]], size=(2, 2, 2))[0, 0]
+    array([-1., -1., -1.])
+    """
+    centres = as_array(centres, "centres", shape=(None, 3))
+    orientation = as_array(orientation, "orientation", shape=(len(centres), 4))
+    half = np.asarray(size, dtype=np.float64) / 2.0
+    return centres[:, None, :] + rotate(orientation[:, None, :], _CORNER_SIGNS * half)
+
+
+def _random_quaternions(rng: np.random.Generator, n: int) -> np.ndarray:
+    # Normalised 4-D Gaussians are uniform on SO(3) (Shoemake).
+    return normalise(rng.standard_normal((n, 4)))
+
+
+def make_brick_cloud(n: int, region=_DEFAULT_REGION, seed: int = 0, size=BRICK_SIZE) -> BrickCloud:
+    """``n`` randomly oriented bricks with centres uniform in a box ``region``.
+
+    Bricks may overlap: this is a cloud of corners for geometric algorithms, not a packing.
+
+    Parameters
+    ----------
+    n : int
+        Number of bricks.
+    region : (3, 2) array_like of float, m
+        ``[[x_lo, x_hi], [y_lo, y_hi], [z_lo, z_hi]]`` of the centres (default 0.4 x 0.2 x 0.6 m,
+        the paper's release box).
+    seed : int
+    size : (3,) outer brick size along body x, y, z, m.
+
+    Examples
+    --------
+    >>> cloud = make_brick_cloud(100, seed=1)
+    >>> cloud.corners.shape, bool(cloud.centres[:, 0].max() <= 0.4)
+    ((100, 8, 3), True)
+    """
+    n = as_int(n, "n", minimum=0)
+    region = as_array(region, "region", shape=(3, 2))
+    if np.any(region[:, 1] < region[:, 0]):
+        raise ValueError("region has a lower bound above its upper bound; expected [[lo, hi]] * 3")
+    rng = np.random.default_rng(seed)
+    centres = region[:, 0] + rng.random((n, 3)) * (region[:, 1] - region[:, 0])
+    q = _random_quaternions(rng, n)
+    volume = np.full(n, float(np.prod(size)))
+    return BrickCloud(centres, q, brick_corners(centres, q, size), volume, tuple(size))
+
+
+def make_packing(counts=(4, 10, 8), size=BRICK_SIZE, gap=(0.0, 0.0, 0.0),
+                 origin=(0.0, 0.0, 0.0)) -> BrickCloud:
+    """A perfect lattice of identical axis-aligned bricks (a regular packing).
+
+    Brick ``(i, j, k)`` has its centre at ``origin + (i, j, k) * (size + gap) + size / 2``, so the
+    packing fills ``[origin, origin + counts * (size + gap) - gap]``. With zero gap its solid fraction
+    is exactly 1 inside that box; with gaps it is ``prod(size) / prod(size + gap)`` per lattice
+    cell.
+
+    Parameters
+    ----------
+    counts : (3,) ints, bricks along x, y, z.
+    size : (3,) outer brick size along body x, y, z, m.
+    gap : (3,) gap between neighbouring bricks along x, y, z, m.
+    origin : (3,) lower corner of the packing, m.
+
+    Examples
+    --------
+    >>> p = make_packing((2, 1, 1), size=(1, 1, 1), gap=(0.5, 0, 0))
+    >>> p.centres[:, 0]
+    array([0.5, 2. ])
+    """
+    counts = [as_int(c, "counts", minimum=1) for c in counts]
+    size = np.asarray(size, dtype=np.float64)
+    pitch = size + as_array(gap, "gap", shape=(3,))
+    idx = np.stack(np.meshgrid(*[np.arange(c) for c in counts], indexing="ij"), -1).reshape(-1, 3)
+    centres = as_array(origin, "origin", shape=(3,)) + idx * pitch + size / 2
+    q = np.tile([1.0, 0.0, 0.0, 0.0], (len(centres), 1))
+    volume = np.full(len(centres), float(np.prod(size)))
+    return BrickCloud(centres, q, brick_corners(centres, q, size), volume, tuple(size))
+
+
+def make_moving_front(n_particles: int = 3000, n_frames: int = 60, dt: float = 0.02,
+                      x_tail0: float = -0.6, x_front0: float = -0.2, v_tail: float = 0.5,
+                      v_front: float = 1.5, seed: int = 0) -> MovingFront:
+    """A 1-D mass whose tail and front move at constant, known speeds.
+
+    Each particle keeps a random fraction ``u`` in [0, 1] of the mass's length:
+    ``x = tail(t) + u (front(t) - tail(t))`` with ``tail(t) = x_tail0 + v_tail t`` and
+    ``front(t) = x_front0 + v_front t``. The x-density is uniform between tail and front and zero
+    outside, so a threshold well below its level is crossed at the tail and the front.
+
+    Examples
+    --------
+    >>> m = make_moving_front(n_particles=100, n_frames=3, dt=0.1)
+    >>> bool(np.all(m.x >= m.tail[:, None] - 1e-12)), m.front[-1].round(6)
+    (True, np.float64(0.1))
+    """
+    n_particles = as_int(n_particles, "n_particles", minimum=1)
+    n_frames = as_int(n_frames, "n_frames", minimum=1)
+    dt = as_positive(dt, "dt")
+    if x_front0 <= x_tail0 or v_front < v_tail:
+        raise ValueError("expected x_front0 > x_tail0 and v_front >= v_tail (the mass spreads)")
+    rng = np.random.default_rng(seed)
+    u = rng.random(n_particles)
+    time = np.arange(n_frames) * dt
+    tail = x_tail0 + v_tail * time
+    front = x_front0 + v_front * time
+    x = tail[:, None] + u[None, :] * (front - tail)[:, None]
+    return MovingFront(time, x, tail, front, float(v_tail), float(v_front))
+
+
+def _scene(slope_angle_deg: float = 45.0) -> dict:
+    """The paper's substrate for plots: a 45 degree slope (X < 0) joined to a plane (X >= 0)."""
+    t = math.tan(math.radians(slope_angle_deg))
+    x0, x1, z0, z1 = -1.5, 1.5, -0.5, 0.5
+    v = np.array([[x0, -x0 * t, z0], [0, 0, z0], [0, 0, z1], [x0, -x0 * t, z1],
+                  [x1, 0, z0], [x1, 0, z1]])
+    tri = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])
+    return {"slope_angle_deg": slope_angle_deg, "transition_x": 0.0,
+            "substrate_vertices": v, "substrate_triangles": tri}
+
+
+def make_run_file(path, n_frames: int = 20, n_particles: int = 200, seed: int = 0,
+                  dt: float = 0.01, overwrite: bool = False, energy: bool = True):
+    """Write a schema-valid synthetic run file through :class:`flowpost.io.RunWriter`.
+
+    Bricks start in a 0.2 x 0.1 x 0.2 m block centred on (-0.3, 0.4, 0) and move along +X with
+    speeds that decay linearly to zero at the last frame (``v = v0 (1 - t / T)``,
+    ``x = x0 + v0 (t - t^2 / (2 T))``), each turning at a constant angular velocity. The energies are
+    exact for this motion (potential constant, kinetic from the velocities) and the lost kinetic
+    energy is booked as dissipation (60/20/15/5 % BS friction/BB friction/BS normal/BB normal), so
+    the energy balance closes exactly.
+
+    Parameters
+    ----------
+    path : path-like
+    n_frames, n_particles : int
+    seed : int
+    dt : float, s, between frames.
+    overwrite : bool
+    energy : bool
+        Write ``/observables/energy`` and the segment dissipation (False: a file without energies).
+
+    Returns
+    -------
+    pathlib.Path
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> p = make_run_file(os.path.join(tempfile.mkdtemp(), "r.h5"), n_frames=2, n_particles=5)
+    >>> p.suffix
+    '.h5'
+    """
+    import pathlib
+
+    from flowpost.io.writer import RunWriter
+
+    n_frames = as_int(n_frames, "n_frames", minimum=1)
+    n_particles = as_int(n_particles, "n_particles", minimum=1)
+    dt = as_positive(dt, "dt")
+    as_nonnegative(seed, "seed")
+    rng = np.random.default_rng(seed)
+    shape = box_shape(*BRICK_SIZE, density=DENSITY)
+    mass = np.full(n_particles, DENSITY * shape.volume)
+    inertia = shape.principal_inertia
+    p0 = np.array([-0.3, 0.4, 0.0]) + (rng.random((n_particles, 3)) - 0.5) * [0.2, 0.1, 0.2]
+    v0 = 1.0 + rng.random(n_particles)                   # m/s along X
+    q0 = _random_quaternions(rng, n_particles)
+    axis = rng.standard_normal((n_particles, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    spin = 2.0 + 3.0 * rng.random(n_particles)           # rad/s
+    t_end = max(dt * (n_frames - 1), dt)
+
+    edges = np.round(np.arange(-1.0, 1.0 + 1e-9, 0.1), 10)
+    shares = {"bs_tangential": 0.60, "bb_tangential": 0.20, "bs_normal": 0.15, "bb_normal": 0.05}
+    scenario = (f'# synthetic run written by flowpost.data.make_run_file\nname = "synthetic"\n'
+                f"seed = {seed}\nn_particles = {n_particles}\nn_frames = {n_frames}\n")
+    parameters = {
+        "contact": {"brick_brick": {"kn": 1e5, "en2": 0.13, "kt": 0.27e5, "mu": 0.86},
+                    "brick_substrate": {"kn": 1e5, "en2": 0.53, "kt": 0.42e5, "mu": 0.46}},
+        "scene": _scene(),
+    }
+    path = pathlib.Path(path)
+    writer = RunWriter(path, [shape], np.zeros(n_particles, np.int64), mass, parameters,
+                       scenario, segment_edges=edges if energy else None,
+                       energy_names=ENERGY_NAMES if energy else (), overwrite=overwrite)
+    with writer:
+        ek0 = None
+        seg_cum = np.zeros((len(edges) - 1, 4))
+        e_prev = x_prev = None
+        share = np.array([shares[c] for c in DISSIPATION_COLUMNS])
+        for i in range(n_frames):
+            t = i * dt
+            frac = 1.0 - t / t_end          # speeds and spins decay linearly to zero
+            travelled = t - t * t / (2 * t_end)
+            pos = p0.copy()
+            pos[:, 0] += v0 * travelled
+            vel = np.zeros((n_particles, 3))
+            vel[:, 0] = v0 * frac
+            omega = axis * (spin * frac)[:, None]
+            q = multiply(from_axis_angle(axis, spin * travelled), q0)
+            ek, e_part = _kinetic(mass, vel, omega, q, inertia)
+            if ek0 is None:
+                ek0 = sum(ek.values())
+                e_prev, x_prev = e_part, pos[:, 0]
+            lost = ek0 - sum(ek.values())
+            energies = {"potential": float(np.sum(mass * GRAVITY * pos[:, 1])), "elastic": 0.0,
+                        **ek}
+            for col in DISSIPATION_COLUMNS:
+                energies["dissipated_" + col] = lost * shares[col]
+            # each particle's loss since the previous frame goes to the segment under its midpoint
+            mid = 0.5 * (x_prev + pos[:, 0])
+            where = np.clip(np.searchsorted(edges, mid, side="right") - 1, 0, len(edges) - 2)
+            seg_cum = seg_cum + np.bincount(where, e_prev - e_part,
+                                            minlength=len(edges) - 1)[:, None] * share
+            e_prev, x_prev = e_part, pos[:, 0]
+            writer.append_frame(i, t, pos, q, vel, omega,
+                                energy=energies if energy else None,
+                                dissipation_by_segment=seg_cum if energy else None)
+    return path
+
+
+def _kinetic(mass, vel, omega, q, inertia):
+    """Kinetic energy per lab axis and in rotation (J), and each particle's total (N,) J."""
+    from flowpost.quaternion import conjugate
+
+    body_omega = rotate(conjugate(q), omega)
+    trans = 0.5 * mass[:, None] * vel**2
+    rot = 0.5 * np.sum(body_omega**2 * inertia, axis=1)
+    totals = {"kinetic_x": float(trans[:, 0].sum()), "kinetic_y": float(trans[:, 1].sum()),
+              "kinetic_z": float(trans[:, 2].sum()), "kinetic_rotation": float(rot.sum())}
+    return totals, trans.sum(axis=1) + rot

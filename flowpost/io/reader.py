@@ -1,0 +1,401 @@
+"""Reading run files lazily: :func:`open_run` and :class:`Run` (DESIGN.md §4-5).
+
+Everything small (shapes, masses, parameters, times) is read when the file is opened and checked
+against the schema; per-frame arrays are read on demand. A file that does not follow the schema
+raises :class:`RunFileError` naming the file, the path inside it and what was expected.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import pathlib
+import tomllib
+from typing import NamedTuple
+
+import h5py
+import numpy as np
+
+from flowpost.io.schema import (
+    ENERGY_NAMES,
+    PARTICLE_GROUP,
+    SCHEMA_VERSION,
+    TRAJECTORY_ELEMENTS,
+    RunFileError,
+    ShapeRecord,
+)
+from flowpost.quaternion import rotate
+
+__all__ = ["open_run", "Run", "Frame", "count_frames"]
+
+
+class Frame(NamedTuple):
+    """One output frame. Arrays are (N, 3) except ``orientation`` (N, 4); ``None`` where the file
+    has no such element."""
+
+    time: float
+    position: np.ndarray
+    orientation: np.ndarray | None
+    velocity: np.ndarray | None
+    angular_velocity: np.ndarray | None
+
+
+def _open_h5(path) -> h5py.File:
+    """Open read-only; SWMR read mode so that a file still being written (or whose writer was
+    killed, leaving HDF5's consistency flags set) opens too."""
+    path = pathlib.Path(path)
+    if not path.exists():
+        raise RunFileError(path, "", "no such file")
+    if path.is_dir():
+        raise RunFileError(path, "", "is a directory; expected an HDF5 run file")
+    if not h5py.is_hdf5(path):
+        raise RunFileError(path, "", "is not an HDF5 file; expected an HDF5 run file "
+                                     "(H5MD profile, see docs/schema.md)")
+    try:
+        return h5py.File(path, "r", swmr=True)
+    except OSError:
+        try:
+            return h5py.File(path, "r")
+        except OSError as exc:
+            raise RunFileError(path, "", f"cannot be opened by HDF5: {exc}") from None
+
+
+def count_frames(f: h5py.File, path) -> int:
+    """Complete frames in an open run file: the shortest ``time`` (and ``value``) dataset of the
+    time-dependent elements (the writer writes ``time`` last in each frame)."""
+    lengths = []
+
+    def visit(name, obj):
+        if isinstance(obj, h5py.Group) and "time" in obj and "value" in obj:
+            lengths.append(min(obj["time"].shape[0], obj["value"].shape[0]))
+
+    f.visititems(visit)
+    if not lengths:
+        raise RunFileError(path, PARTICLE_GROUP, "no time-dependent element (step/time/value)")
+    return min(lengths)
+
+
+def _require(f, path, where, kind=h5py.Dataset):
+    if where not in f:
+        raise RunFileError(path, where, "missing; expected by the flowpost run-file schema")
+    node = f[where]
+    if not isinstance(node, kind):
+        expected = "a dataset" if kind is h5py.Dataset else "a group"
+        raise RunFileError(path, where, f"is not {expected}")
+    return node
+
+
+def _attrs(node) -> dict:
+    out = {}
+    for k, v in node.attrs.items():
+        if isinstance(v, bytes):
+            v = v.decode()
+        elif isinstance(v, np.ndarray) and v.dtype.kind in "SO":
+            v = [x.decode() if isinstance(x, bytes) else x for x in v.tolist()]
+        elif isinstance(v, np.generic):
+            v = v.item()
+        out[k] = v
+    return out
+
+
+class Run:
+    """A run file opened for reading; frames are read on demand.
+
+    Use :func:`open_run` to make one. A ``Run`` is a context manager and closes its file when
+    garbage-collected.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+    n_frames, n_particles : int
+    time : (F,) ndarray of float, s
+    step : (F,) ndarray of int
+    species : (N,) ndarray of int
+    mass : (N,) ndarray of float, kg
+    shapes : list of ShapeRecord
+    parameters : dict
+        ``{"contact": {class: {"kn", "en2", "kt", "mu"}}}``.
+    scene : dict
+        Scene attributes and the substrate arrays (``substrate_vertices`` m, ``substrate_triangles``).
+    scenario : str
+        The scenario TOML text the run was made from ("" if none).
+    """
+
+    def __init__(self, path, _file: h5py.File):
+        self.path = pathlib.Path(path)
+        self._file = _file
+        try:
+            self._load()
+        except BaseException:
+            self.close()
+            raise
+
+    def _load(self):
+        f, path = self._file, self.path
+        schema = f.attrs.get("flowpost_schema")
+        if isinstance(schema, bytes):
+            schema = schema.decode()
+        if PARTICLE_GROUP.split("/")[1] not in f:
+            raise RunFileError(path, "/particles", "missing; expected the particles group of an "
+                                                   "H5MD run file")
+        if schema is None:
+            raise RunFileError(path, "/", f"has no 'flowpost_schema' attribute; expected "
+                                          f"flowpost_schema = {SCHEMA_VERSION!r}")
+        if str(schema).split(".")[0] != SCHEMA_VERSION.split(".")[0]:
+            raise RunFileError(path, "/", f"flowpost_schema is {schema!r}; expected "
+                                          f"{SCHEMA_VERSION!r} (this version of flowpost)")
+        _require(f, path, PARTICLE_GROUP, h5py.Group)
+        self.n_frames = count_frames(f, path)
+        species = _require(f, path, f"{PARTICLE_GROUP}/species")
+        if species.ndim != 1:
+            raise RunFileError(path, species.name, f"has shape {species.shape}; expected (N,)")
+        self.species = species[()].astype(np.int64)
+        self.n_particles = n = len(self.species)
+        mass = _require(f, path, f"{PARTICLE_GROUP}/mass")
+        if mass.shape != (n,):
+            raise RunFileError(path, mass.name, f"has shape {mass.shape}; expected ({n},)")
+        self.mass = mass[()].astype(np.float64)
+
+        self._elements = {}
+        for name, (tail, _unit) in TRAJECTORY_ELEMENTS.items():
+            where = f"{PARTICLE_GROUP}/{name}"
+            if where not in f:
+                if name == "position":
+                    raise RunFileError(path, where, "missing; expected (F, N, 3) positions")
+                continue
+            value = _require(f, path, f"{where}/value")
+            if value.ndim != 3 or value.shape[1:] != (n, *tail):
+                expected = ", ".join(["F", str(n), *map(str, tail)])
+                raise RunFileError(path, value.name, f"has shape {value.shape}; expected "
+                                                     f"({expected})")
+            self._elements[name] = value
+        time = _require(f, path, f"{PARTICLE_GROUP}/position/time")
+        self.time = time[: self.n_frames].astype(np.float64)
+        step = f.get(f"{PARTICLE_GROUP}/position/step")
+        self.step = (step[: self.n_frames].astype(np.int64) if step is not None
+                     else np.arange(self.n_frames))
+        if self.n_frames > 1 and np.any(np.diff(self.time) <= 0):
+            raise RunFileError(path, time.name, "is not strictly increasing")
+        self._check_finite()
+
+        self.shapes = self._read_shapes()
+        if self.species.size and (self.species.min() < 0 or
+                                  self.species.max() >= len(self.shapes)):
+            raise RunFileError(path, species.name, f"has values outside 0..{len(self.shapes) - 1} "
+                                                   "(the shapes in /parameters/shapes)")
+        params = f.get("/parameters")
+        contact = params.get("contact") if params is not None else None
+        self.parameters = {"contact": {k: _attrs(g) for k, g in contact.items()}
+                           if contact is not None else {}}
+        scene = params.get("scene") if params is not None else None
+        self.scene = {}
+        if scene is not None:
+            self.scene.update(_attrs(scene))
+            self.scene.update({k: d[()] for k, d in scene.items()
+                               if isinstance(d, h5py.Dataset)})
+        scenario = params.get("scenario") if params is not None else None
+        text = scenario.attrs.get("toml", "") if scenario is not None else ""
+        self.scenario = text.decode() if isinstance(text, bytes) else str(text)
+
+    def _check_finite(self, block: int = 64):
+        """Positions must be finite in every complete frame (NaN means a broken run)."""
+        value = self._elements["position"]
+        for start in range(0, self.n_frames, block):
+            chunk = value[start:min(start + block, self.n_frames)]
+            bad = ~np.isfinite(chunk)
+            if bad.any():
+                fr, p, _ = np.argwhere(bad)[0]
+                raise RunFileError(self.path, value.name,
+                                   f"frame {start + fr}, particle {p} is not finite; expected "
+                                   "finite positions in m")
+
+    def _read_shapes(self) -> list[ShapeRecord]:
+        f, path = self._file, self.path
+        group = _require(f, path, "/parameters/shapes", h5py.Group)
+        shapes = []
+        for k in range(len(group)):
+            where = f"/parameters/shapes/{k}"
+            g = _require(f, path, where, h5py.Group)
+            try:
+                a = _attrs(g)
+                faces = g["faces"][()] if "faces" in g else np.zeros((0, 3), np.int64)
+                edges = g["edges"][()] if "edges" in g else np.zeros((0, 2), np.int64)
+                shapes.append(ShapeRecord(
+                    name=str(a.get("name", f"shape{k}")), vertices=g["vertices"][()],
+                    edges=edges, faces=faces, sweep_radius=float(a.get("sweep_radius", 0.0)),
+                    volume=float(a["volume"]),
+                    principal_inertia=np.asarray(a.get("principal_inertia", np.zeros(3)))))
+            except (KeyError, ValueError) as exc:
+                raise RunFileError(path, where, f"is not a valid shape: {exc}") from None
+        if not shapes:
+            raise RunFileError(path, "/parameters/shapes", "is empty; expected at least one shape")
+        return shapes
+
+    # -- frames -------------------------------------------------------------------------------
+
+    def _index(self, i: int) -> int:
+        if isinstance(i, bool) or not isinstance(i, int | np.integer):
+            raise ValueError(f"frame index is {i!r}; expected an integer")
+        j = int(i) + (self.n_frames if i < 0 else 0)
+        if not 0 <= j < self.n_frames:
+            raise IndexError(f"frame {i} is out of range; {self.path} has {self.n_frames} frames")
+        return j
+
+    def _read(self, name: str, j):
+        value = self._elements.get(name)
+        if value is None:
+            return None
+        return np.asarray(value[j], dtype=np.float64)
+
+    def frame(self, i: int) -> Frame:
+        """Frame ``i`` (negative counts from the end)."""
+        j = self._index(i)
+        return Frame(float(self.time[j]), *(self._read(k, j) for k in TRAJECTORY_ELEMENTS))
+
+    def trajectory(self, name: str = "position", frames: slice | None = None) -> np.ndarray:
+        """(F', N, k) values of one element over a slice of frames (default all)."""
+        if name not in TRAJECTORY_ELEMENTS:
+            raise ValueError(f"name is {name!r}; expected one of {list(TRAJECTORY_ELEMENTS)}")
+        if name not in self._elements:
+            raise RunFileError(self.path, f"{PARTICLE_GROUP}/{name}", "missing in this run")
+        frames = slice(None) if frames is None else frames
+        start, stop, stride = frames.indices(self.n_frames)
+        return np.asarray(self._elements[name][start:stop:stride], dtype=np.float64)
+
+    def corners(self, i: int) -> np.ndarray:
+        """(N, V, 3) vertices of each particle's shape in the lab frame at frame ``i``, m.
+
+        Each species' body-frame vertices are rotated by the particle's orientation and moved to
+        its centre. Species with fewer vertices than the largest repeat their first vertex (which
+        changes no hull).
+        """
+        fr = self.frame(i)
+        if fr.orientation is None:
+            raise RunFileError(self.path, f"{PARTICLE_GROUP}/orientation",
+                               "missing: corners need orientations (use the centres instead)")
+        verts = self._padded_vertices()
+        body = verts[self.species]                       # (N, V, 3)
+        return fr.position[:, None, :] + rotate(fr.orientation[:, None, :], body)
+
+    def _padded_vertices(self) -> np.ndarray:
+        vmax = max(len(s.vertices) for s in self.shapes)
+        out = np.empty((len(self.shapes), vmax, 3))
+        for k, s in enumerate(self.shapes):
+            out[k, : len(s.vertices)] = s.vertices
+            out[k, len(s.vertices):] = s.vertices[0]
+        return out
+
+    @property
+    def particle_volume(self) -> np.ndarray:
+        """(N,) volume of each particle, m^3."""
+        return np.array([s.volume for s in self.shapes])[self.species]
+
+    @property
+    def inertia(self) -> np.ndarray:
+        """(N, 3) principal moments of inertia of each particle, kg m^2."""
+        return np.array([s.principal_inertia for s in self.shapes])[self.species]
+
+    @property
+    def energy_names(self) -> list[str]:
+        g = self._file.get("/observables/energy")
+        if g is None:
+            return []
+        known = [n for n in ENERGY_NAMES if n in g]
+        return known + sorted(set(g) - set(known))
+
+    @property
+    def energy(self):
+        """xarray.Dataset over ``time`` of the cumulative energies in ``/observables/energy``, J.
+
+        Empty (no data variables) when the file has none."""
+        import xarray as xr
+
+        g = self._file.get("/observables/energy")
+        data = {}
+        for name in self.energy_names:
+            v = g[name]["value"]
+            data[name] = ("time", v[: self.n_frames].astype(np.float64),
+                          {"units": _attrs(v).get("unit", "J")})
+        return xr.Dataset(data, coords={"time": ("time", self.time, {"units": "s"})})
+
+    @property
+    def dissipation_by_segment(self):
+        """xarray.DataArray (time, x, mechanism) of cumulative dissipation per X segment, J;
+        ``None`` when the file has none. ``x`` is the segment centre; edges are in ``attrs``."""
+        import xarray as xr
+
+        g = self._file.get("/observables/dissipation_by_segment")
+        if g is None:
+            return None
+        a = _attrs(g)
+        edges = np.asarray(a["segment_edges"], dtype=np.float64)
+        value = g["value"][: self.n_frames].astype(np.float64)
+        return xr.DataArray(
+            value, dims=("time", "x", "mechanism"),
+            coords={"time": ("time", self.time, {"units": "s"}),
+                    "x": ("x", (edges[1:] + edges[:-1]) / 2, {"units": "m"}),
+                    "mechanism": list(a["columns"])},
+            attrs={"units": "J", "segment_edges": edges}, name="dissipation_by_segment")
+
+    @property
+    def scenario_dict(self) -> dict:
+        """The scenario parsed as TOML (``{}`` when the run has none)."""
+        return tomllib.loads(self.scenario) if self.scenario.strip() else {}
+
+    @property
+    def file_size(self) -> int:
+        """Size of the file on disk, bytes."""
+        return self.path.stat().st_size
+
+    # -- life cycle ---------------------------------------------------------------------------
+
+    def close(self):
+        if getattr(self, "_file", None) is not None:
+            with contextlib.suppress(Exception):
+                self._file.close()
+            self._file = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __del__(self):
+        self.close()
+
+    def __repr__(self):
+        return (f"<flowpost.Run {self.path.name}: {self.n_frames} frames, {self.n_particles} "
+                f"particles, t = {self.time[0] if self.n_frames else 0:.3g}.."
+                f"{self.time[-1] if self.n_frames else 0:.3g} s>")
+
+
+def open_run(path) -> Run:
+    """Open a run file for reading (lazily: frames are read on demand).
+
+    Parameters
+    ----------
+    path : str or path-like
+        An HDF5 run file following the flowpost H5MD profile (docs/schema.md).
+
+    Returns
+    -------
+    Run
+
+    Raises
+    ------
+    RunFileError
+        The file is missing, not HDF5, or does not follow the schema; the message names the file,
+        the path inside it and what was expected.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> from flowpost.data import make_run_file
+    >>> path = make_run_file(os.path.join(tempfile.mkdtemp(), "run.h5"), n_frames=3,
+    ...                      n_particles=10, seed=1)
+    >>> with open_run(path) as run:
+    ...     print(run.n_frames, run.n_particles, run.corners(0).shape)
+    3 10 (10, 8, 3)
+    """
+    f = _open_h5(path)
+    return Run(path, f)

@@ -1,0 +1,153 @@
+"""The run-file schema: names, version, shape records and the error raised on a bad file.
+
+The schema is an H5MD 1.1 profile (DESIGN.md §4, docs/schema.md). This module holds only the facts
+shared by the writer and the reader, so that the two cannot drift apart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from flowpost._validation import as_array, as_nonnegative, as_positive
+
+SCHEMA_VERSION = "1.0"
+H5MD_VERSION = (1, 1)
+PARTICLE_GROUP = "/particles/bricks"
+TRAJECTORY_ELEMENTS = {
+    # element name -> (trailing shape, unit)
+    "position": ((3,), "m"),
+    "orientation": ((4,), "1"),
+    "velocity": ((3,), "m/s"),
+    "angular_velocity": ((3,), "rad/s"),
+}
+ENERGY_NAMES = (
+    "potential",
+    "kinetic_x",
+    "kinetic_y",
+    "kinetic_z",
+    "kinetic_rotation",
+    "elastic",
+    "dissipated_bs_normal",
+    "dissipated_bs_tangential",
+    "dissipated_bb_normal",
+    "dissipated_bb_tangential",
+)
+DISSIPATION_COLUMNS = ("bs_normal", "bs_tangential", "bb_normal", "bb_tangential")
+CONTACT_CLASSES = ("brick_brick", "brick_substrate")
+CONTACT_KEYS = ("kn", "en2", "kt", "mu")
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "H5MD_VERSION",
+    "PARTICLE_GROUP",
+    "TRAJECTORY_ELEMENTS",
+    "ENERGY_NAMES",
+    "DISSIPATION_COLUMNS",
+    "CONTACT_CLASSES",
+    "CONTACT_KEYS",
+    "RunFileError",
+    "ShapeRecord",
+]
+
+
+class RunFileError(ValueError):
+    """A run file that cannot be read as the schema says: the message names the file, the path
+    inside it and what was expected."""
+
+    def __init__(self, file, where: str, problem: str):
+        self.file = str(file)
+        self.where = where
+        self.problem = problem
+        inside = f" at {where}" if where else ""
+        super().__init__(f"{self.file}{inside}: {problem}")
+
+
+@dataclass(frozen=True, eq=False)
+class ShapeRecord:
+    """One particle species as the run file stores it (``/parameters/shapes/<k>``).
+
+    Parameters
+    ----------
+    name : str
+        A label, e.g. ``"brick"``.
+    vertices : (V, 3) ndarray of float, m
+        Vertices of the core polyhedron in the body frame, about the centre of mass (before the
+        sphere sweep).
+    edges : (E, 2) ndarray of int
+        Vertex index pairs.
+    faces : (Fc, Vmax) ndarray of int
+        Vertex indices of each face, padded with -1.
+    sweep_radius : float, m
+        Radius of the sphere swept over the core (0 for a sharp polyhedron or a sphere's centre).
+    volume : float, m^3
+        Volume of the swept solid.
+    principal_inertia : (3,) ndarray of float, kg m^2
+        Principal moments of inertia of one body about its centre of mass, along the body axes.
+    """
+
+    name: str
+    vertices: np.ndarray
+    edges: np.ndarray
+    faces: np.ndarray
+    sweep_radius: float
+    volume: float
+    principal_inertia: np.ndarray
+
+    def __post_init__(self):
+        vertices = as_array(self.vertices, f"shape {self.name!r} vertices", shape=(None, 3))
+        n_v = len(vertices)
+        edges = np.asarray(self.edges, dtype=np.int64).reshape(-1, 2)
+        faces = np.asarray(self.faces, dtype=np.int64)
+        if faces.size == 0:
+            faces = faces.reshape(0, 3)
+        if faces.ndim != 2:
+            raise ValueError(
+                f"shape {self.name!r} faces has shape {faces.shape}; expected (Fc, Vmax) padded with -1"
+            )
+        for label, idx in (("edges", edges), ("faces", faces[faces >= 0])):
+            if idx.size and (idx.min() < 0 or idx.max() >= n_v):
+                raise ValueError(
+                    f"shape {self.name!r} {label} index vertices outside 0..{n_v - 1}"
+                )
+        inertia = as_array(self.principal_inertia, f"shape {self.name!r} principal_inertia",
+                           shape=(3,))
+        object.__setattr__(self, "vertices", vertices)
+        object.__setattr__(self, "edges", edges)
+        object.__setattr__(self, "faces", faces)
+        object.__setattr__(self, "sweep_radius",
+                           as_nonnegative(self.sweep_radius, f"shape {self.name!r} sweep_radius"))
+        object.__setattr__(self, "volume", as_positive(self.volume, f"shape {self.name!r} volume"))
+        object.__setattr__(self, "principal_inertia", inertia)
+
+
+def box_shape(length: float, height: float, width: float, density: float = 1700.0,
+              name: str = "brick") -> ShapeRecord:
+    """A sharp rectangular box (no sweep) as a :class:`ShapeRecord`: body x = length, y = height,
+    z = width, the convention of the engine's bricks. For synthetic data and other codes' bricks.
+
+    Examples
+    --------
+    >>> s = box_shape(0.031, 0.008, 0.015)
+    >>> len(s.vertices), round(s.volume * 1e6, 4)
+    (8, 3.72)
+    """
+    half = np.array([length, height, width], dtype=np.float64) / 2.0
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+    vertices = signs * half
+    edges = [(i, j) for i in range(8) for j in range(i + 1, 8)
+             if np.count_nonzero(signs[i] != signs[j]) == 1]
+    faces = []
+    for axis in range(3):
+        for s in (-1, 1):
+            idx = [i for i in range(8) if signs[i, axis] == s]
+            # order the four vertices around the face
+            others = [a for a in range(3) if a != axis]
+            ang = [np.arctan2(signs[i, others[1]], signs[i, others[0]]) for i in idx]
+            faces.append([idx[k] for k in np.argsort(ang)])
+    volume = float(np.prod(2 * half))
+    mass = density * volume
+    a, b, c = 2 * half
+    inertia = mass / 12.0 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])
+    return ShapeRecord(name, vertices, np.array(edges), np.array(faces), 0.0, volume, inertia)
