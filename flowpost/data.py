@@ -286,3 +286,27 @@ def _kinetic(mass, vel, omega, q, inertia):
     totals = {"kinetic_x": float(trans[:, 0].sum()), "kinetic_y": float(trans[:, 1].sum()),
               "kinetic_z": float(trans[:, 2].sum()), "kinetic_rotation": float(rot.sum())}
     return totals, trans.sum(axis=1) + rot
+
+
+def _main(argv=None) -> int:
+    """``python -m flowpost.data OUT.h5``: write a synthetic run file (200 bricks, 20 frames)."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m flowpost.data",
+                                     description="Write a synthetic flowpost run file.")
+    parser.add_argument("output", help="run file to write (.h5)")
+    parser.add_argument("--frames", type=int, default=20)
+    parser.add_argument("--particles", type=int, default=200)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--overwrite", action="store_true")
+    args = parser.parse_args(argv)
+    path = make_run_file(args.output, n_frames=args.frames, n_particles=args.particles,
+                         seed=args.seed, overwrite=args.overwrite)
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(_main())

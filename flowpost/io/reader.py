@@ -118,6 +118,10 @@ class Run:
         Scene attributes and the substrate arrays (``substrate_vertices`` m, ``substrate_triangles``).
     scenario : str
         The scenario TOML text the run was made from ("" if none).
+    schema_version : str
+    h5md_version : tuple of int
+    creator : (str, str)
+        Name and version of the program that wrote the file.
     """
 
     def __init__(self, path, _file: h5py.File):
@@ -176,6 +180,12 @@ class Run:
         if self.n_frames > 1 and np.any(np.diff(self.time) <= 0):
             raise RunFileError(path, time.name, "is not strictly increasing")
         self._check_finite()
+        self.schema_version = str(schema)
+        h5md = f.get("/h5md")
+        self.h5md_version = tuple(int(v) for v in h5md.attrs.get("version", ())) if h5md else ()
+        creator = f.get("/h5md/creator")
+        self.creator = (_attrs(creator).get("name", ""), _attrs(creator).get("version", "")) \
+            if creator is not None else ("", "")
 
         self.shapes = self._read_shapes()
         if self.species.size and (self.species.min() < 0 or
@@ -316,6 +326,12 @@ class Run:
             data[name] = ("time", v[: self.n_frames].astype(np.float64),
                           {"units": _attrs(v).get("unit", "J")})
         return xr.Dataset(data, coords={"time": ("time", self.time, {"units": "s"})})
+
+    @property
+    def segment_edges(self):
+        """(S + 1,) edges of the dissipation segments along X, m; ``None`` when the file has none."""
+        g = self._file.get("/observables/dissipation_by_segment")
+        return None if g is None else np.asarray(g.attrs["segment_edges"], dtype=np.float64)
 
     @property
     def dissipation_by_segment(self):

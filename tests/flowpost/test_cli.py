@@ -1,0 +1,66 @@
+"""The command line, run as a user runs it: a real `flowpost` process."""
+
+import re
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from flowpost.data import make_run_file
+
+FLOWPOST = shutil.which("flowpost")
+
+
+def _run(*args, check=False):
+    cmd = [FLOWPOST] if FLOWPOST else [sys.executable, "-m", "flowpost.cli"]
+    return subprocess.run([*cmd, *map(str, args)], capture_output=True, text=True, timeout=120,
+                          check=check)
+
+
+def test_info_prints_the_counts(tmp_path):
+    path = make_run_file(tmp_path / "run.h5", n_frames=7, n_particles=33, dt=0.02)
+    out = _run("info", path, check=True).stdout
+    assert re.search(r"^frames\s+7 \(t = 0 \.\. 0\.12 s, every 0\.02 s", out, re.M)
+    assert re.search(r"^particles\s+33 ", out, re.M)
+    assert re.search(r"^schema\s+flowpost 1\.0, H5MD 1\.1", out, re.M)
+    assert "brick_substrate: kn 1e+05 N/m, en2 0.53, kt 4.2e+04 N/m, mu 0.46" in out
+    assert "kinetic_rotation" in out and "dissipated_bb_tangential" in out
+    assert re.search(r"^file\s+.*run\.h5 \([0-9.]+ KiB\)", out, re.M)
+
+
+@pytest.mark.parametrize("content, message", [
+    (None, "no such file"),
+    ("not a run\n", "is not an HDF5 file"),
+])
+def test_bad_input_is_one_line_and_status_2(tmp_path, content, message):
+    path = tmp_path / "x.h5"
+    if content is not None:
+        path.write_text(content)
+    r = _run("info", path)
+    assert r.returncode == 2
+    assert r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and str(path) in lines[0]
+    assert "Traceback" not in r.stderr
+
+
+def test_debug_shows_the_traceback(tmp_path):
+    r = _run("--debug", "info", tmp_path / "missing.h5")
+    assert r.returncode != 0 and "Traceback" in r.stderr and "RunFileError" in r.stderr
+
+
+def test_info_imports_nothing_heavy(tmp_path):
+    path = make_run_file(tmp_path / "run.h5", n_frames=2, n_particles=3)
+    code = ("import sys, flowpost.cli as c; c.main(['info', sys.argv[1]]); "
+            "heavy = [m for m in ('numba', 'pyvista', 'vtk', 'engine', 'xarray', 'matplotlib', "
+            "'dask') if m in sys.modules]; print('HEAVY', heavy)")
+    r = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True,
+                       check=True)
+    assert "HEAVY []" in r.stdout
+
+
+def test_help_lists_commands():
+    r = _run("--help", check=True)
+    assert "info" in r.stdout
+    assert _run().returncode == 2
