@@ -45,8 +45,11 @@ def test_bad_input_is_one_line_and_status_2(tmp_path, content, message):
     assert "Traceback" not in r.stderr
 
 
-def test_debug_shows_the_traceback(tmp_path):
-    r = _run("--debug", "info", tmp_path / "missing.h5")
+@pytest.mark.parametrize("where", ["before", "after"])
+def test_debug_shows_the_traceback(tmp_path, where):
+    missing = tmp_path / "missing.h5"
+    args = ("--debug", "info", missing) if where == "before" else ("info", missing, "--debug")
+    r = _run(*args)
     assert r.returncode != 0 and "Traceback" in r.stderr and "RunFileError" in r.stderr
 
 

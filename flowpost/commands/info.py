@@ -1,0 +1,81 @@
+"""``flowpost info RUN.h5``: a summary of a run file."""
+
+from __future__ import annotations
+
+
+def _format_size(n: int) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if n < 1024 or unit == "GiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024
+    return f"{n} B"  # pragma: no cover
+
+
+def _g(x: float) -> str:
+    return f"{x:.4g}"
+
+
+def info_text(run) -> str:
+    """The summary ``flowpost info`` prints for an open :class:`flowpost.io.Run`."""
+    import numpy as np
+
+    lines = []
+
+    def row(key, text):
+        lines.append(f"{key:<12}{text}")
+
+    row("file", f"{run.path} ({_format_size(run.file_size)})")
+    h5md = ".".join(map(str, run.h5md_version)) or "?"
+    creator = " ".join(x for x in run.creator if x) or "unknown"
+    row("schema", f"flowpost {run.schema_version}, H5MD {h5md}, written by {creator}")
+    if run.n_frames:
+        dt = np.diff(run.time)
+        every = f", every {_g(float(np.median(dt)))} s" if len(dt) else ""
+        row("frames", f"{run.n_frames} (t = {_g(run.time[0])} .. {_g(run.time[-1])} s{every}; "
+                      f"steps {run.step[0]} .. {run.step[-1]})")
+    else:
+        row("frames", "0")
+    counts = np.bincount(run.species, minlength=len(run.shapes))
+    row("particles", f"{run.n_particles} (total mass {_g(float(run.mass.sum()))} kg)")
+    for k, s in enumerate(run.shapes):
+        n_faces = int(np.count_nonzero((s.faces >= 0).any(axis=1))) if s.faces.size else 0
+        row("shape" if k == 0 else "", f"{k} {s.name!r} x{counts[k]}: {len(s.vertices)} vertices, "
+            f"{len(s.edges)} edges, {n_faces} faces, sweep radius {_g(s.sweep_radius)} m, "
+            f"volume {_g(s.volume)} m^3")
+    contact = run.parameters.get("contact", {})
+    if not contact:
+        row("contact", "none recorded")
+    for k, (cls, p) in enumerate(sorted(contact.items())):
+        text = ", ".join(f"{key} {_g(p[key])}{unit}" for key, unit in
+                         (("kn", " N/m"), ("en2", ""), ("kt", " N/m"), ("mu", "")) if key in p)
+        row("contact" if k == 0 else "", f"{cls}: {text}")
+    names = run.energy_names
+    row("energy", (", ".join(names) + " (J, cumulative)") if names else "none recorded")
+    edges = run.segment_edges
+    if edges is not None:
+        row("segments", f"{len(edges) - 1} segments of dissipation from X = {_g(edges[0])} to "
+                        f"{_g(edges[-1])} m")
+    scene = {k: v for k, v in run.scene.items() if np.ndim(v) == 0}
+    if scene:
+        row("scene", ", ".join(f"{k} = {v if isinstance(v, str) else _g(v)}"
+                               for k, v in sorted(scene.items())))
+    if run.scenario.strip():
+        row("scenario", f"{len(run.scenario.splitlines())} lines of TOML (see the file's "
+                        "/parameters/scenario)")
+    return "\n".join(lines)
+
+
+def _cmd_info(args) -> int:
+    from flowpost.io import open_run
+
+    with open_run(args.run) as run:
+        print(info_text(run))
+    return 0
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("info", help="summarise a run file",
+                       description="Print a run file's schema version, frames, particles, time "
+                                   "span, shapes, contact parameters, energies and size.")
+    p.add_argument("run", metavar="RUN.h5", help="run file (flowpost H5MD profile)")
+    p.set_defaults(handler=_cmd_info)
