@@ -1,0 +1,152 @@
+import numpy as np
+import pytest
+import xarray as xr
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from statsmodels.nonparametric.smoothers_lowess import lowess as sm_lowess
+
+from flowpost.lowess import lowess_2d
+from tests import naive
+
+skmisc_loess = pytest.importorskip("skmisc.loess")
+
+
+def surface(values, x, t):
+    return xr.DataArray(values, dims=("time", "x"), coords={"time": t, "x": x})
+
+
+def noisy(nx=30, nt=20, seed=1):
+    rng = np.random.default_rng(seed)
+    x, t = np.linspace(-0.5, 1.0, nx), np.linspace(0.0, 2.0, nt)
+    y = np.sin(3 * x[None, :]) * np.cos(2 * t[:, None]) + rng.normal(0, 0.1, (nt, nx))
+    return surface(y, x, t)
+
+
+def skmisc_fit(u, v, y, frac):
+    """skmisc.loess on the scaled grid, degree 1, no normalisation, exact (direct) surface."""
+    uu, vv = np.meshgrid(u, v)
+    n = uu.size
+    # skmisc reads its (n, 2) input column-major: np.column_stack([u, v]) would be misread as
+    # interleaved pairs; the concatenation lays u then v out as its reader expects
+    xy = np.concatenate([uu.ravel(), vv.ravel()]).reshape(n, 2)
+    model = skmisc_loess.loess(
+        xy, y.ravel(), span=frac, degree=1, family="gaussian", normalize=False, surface="direct"
+    )
+    model.fit()
+    return model.outputs.fitted_values.reshape(y.shape)
+
+
+@pytest.mark.parametrize("frac", [0.05, 0.1, 0.3])
+def test_matches_scikit_misc_loess(frac):
+    d = noisy()
+    x, t = d.x.values, d.time.values
+    u = (x - x[0]) / (x[-1] - x[0])  # the default scaling: both axes to [0, 1]
+    v = (t - t[0]) / (t[-1] - t[0])
+    np.testing.assert_allclose(lowess_2d(d, frac=frac).values, skmisc_fit(u, v, d.values, frac),
+                               atol=1e-10)
+
+
+def test_matches_direct_weighted_least_squares_twin_on_uneven_times():
+    rng = np.random.default_rng(3)
+    x = np.linspace(0, 1, 25)
+    t = np.sort(rng.uniform(0, 1, 15))  # uneven: the FFT interior path is not used
+    y = rng.normal(size=(15, 25))
+    frac = 0.08
+    q = int(frac * y.size)
+    u, v = x, (t - t[0]) / (t[-1] - t[0])
+    np.testing.assert_allclose(lowess_2d(surface(y, x, t), frac=frac).values,
+                               naive.lowess_2d(u, v, y, q), atol=1e-10)
+
+
+def test_fast_interior_path_matches_twin_on_a_larger_even_grid():
+    # 60 x 40 grid with frac 0.02: q = 48, many points lie farther than h from every edge
+    d = noisy(nx=60, nt=40, seed=5)
+    x, t = d.x.values, d.time.values
+    u, v = (x - x[0]) / (x[-1] - x[0]), (t - t[0]) / (t[-1] - t[0])
+    np.testing.assert_allclose(lowess_2d(d, frac=0.02).values,
+                               naive.lowess_2d(u, v, d.values, 48), atol=1e-10)
+
+
+@pytest.mark.parametrize("frac", [0.01, 0.2])
+def test_plane_is_reproduced_exactly_by_ours_and_by_skmisc(frac):
+    x, t = np.linspace(0.0, 3.5, 70), np.linspace(0.0, 2.0, 40)
+    plane = 4.0 + 2.5 * x[None, :] - 7.0 * t[:, None]
+    d = surface(plane, x, t)
+    np.testing.assert_allclose(lowess_2d(d, frac=frac).values, plane, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(lowess_2d(d, frac=frac, iterations=3).values, plane, atol=1e-11)
+    u, v = x / 3.5, t / 2.0
+    np.testing.assert_allclose(skmisc_fit(u, v, plane, frac), plane, atol=1e-9)
+
+
+def test_constant_in_time_matches_statsmodels_one_dimensional_lowess():
+    # with t_scale huge, distances are |x - x0| and every frame of the q nearest columns is in the
+    # neighbourhood: q = k * nt points is exactly k nearest columns, i.e. 1-D lowess with frac k/nx
+    rng = np.random.default_rng(7)
+    nx, nt, k = 80, 10, 16
+    x = np.sort(rng.uniform(0, 1, nx))
+    profile = np.cos(4 * x) + rng.normal(0, 0.2, nx)
+    t = np.linspace(0.0, 1.0, nt)
+    d = surface(np.tile(profile, (nt, 1)), x, t)
+    ours = lowess_2d(d, frac=k / nx, scale=(1.0, 1e9)).values
+    ref = sm_lowess(profile, x, frac=k / nx, it=0, delta=0.0, return_sorted=False)
+    np.testing.assert_allclose(ours, np.tile(ref, (nt, 1)), atol=1e-8)
+
+
+def test_robust_iterations_resist_an_outlier():
+    rng = np.random.default_rng(11)
+    x, t = np.linspace(0, 1, 40), np.linspace(0, 1, 30)
+    plane = 1.0 + x[None, :] + t[:, None]
+    spiked = plane + rng.normal(0, 0.01, plane.shape)
+    spiked[15, 20] += 1000.0
+    d = surface(spiked, x, t)
+    plain = lowess_2d(d, frac=0.05).values
+    robust = lowess_2d(d, frac=0.05, iterations=3).values
+    # q = 60 neighbours: the spike's tricube weight share is at most 1/sum(w) ~ 1/20, so the plain
+    # fit near it is off by tens; the bisquare gives the spike weight 0, leaving noise-level error
+    assert np.abs(plain - plane).max() > 10.0
+    assert np.abs(robust - plane).max() < 0.05
+
+
+def test_keeps_coords_and_attrs():
+    d = noisy()
+    d.attrs["units"] = "1"
+    out = lowess_2d(d, frac=0.1)
+    assert out.dims == d.dims and out.attrs["units"] == "1" and out.attrs["lowess_frac"] == 0.1
+    np.testing.assert_array_equal(out.x, d.x)
+
+
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [
+        (dict(frac=0.0), "frac"),
+        (dict(frac=1.5), "frac"),
+        (dict(frac=0.001), "frac"),  # too few neighbours
+        (dict(iterations=-1), "iterations"),
+        (dict(scale=(1.0, 0.0)), "scale"),
+    ],
+)
+def test_bad_parameters_name_the_argument(kwargs, word):
+    with pytest.raises(ValueError, match=word):
+        lowess_2d(noisy(), **kwargs)
+
+
+def test_bad_surfaces_are_refused():
+    with pytest.raises(ValueError, match="density"):
+        lowess_2d(np.zeros((3, 3)))
+    d = noisy()
+    with pytest.raises(ValueError, match="density"):
+        lowess_2d(d.transpose())
+    bad = d.copy()
+    bad.values[0, 0] = np.nan
+    with pytest.raises(ValueError, match="density"):
+        lowess_2d(bad)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 1000), a=st.floats(-10, 10), b=st.floats(-10, 10))
+def test_affine_equivariance(seed, a, b):
+    # local least squares is linear in y and reproduces constants: lowess(a y + b) = a lowess(y) + b
+    d = noisy(nx=20, nt=12, seed=seed)
+    base = lowess_2d(d, frac=0.1).values
+    moved = lowess_2d(d * a + b, frac=0.1).values
+    np.testing.assert_allclose(moved, a * base + b, atol=1e-9 * (1 + abs(a) + abs(b)))

@@ -1,0 +1,76 @@
+"""Slow, obviously correct twins of the fast algorithms (STYLE.md rule 7).
+
+Each function here is the plain NumPy/SciPy transcription of a definition, written for clarity and
+not speed; the tests compare the fast code to it. Keep the file organised by section.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# ---------------------------------------------------------------------------------------------
+# Appendix A1: eviction, x-density, LOWESS, front
+# ---------------------------------------------------------------------------------------------
+
+
+def evict_isolated(centres, radius):
+    """Kept = some other centre within ``radius``: all pairwise distances."""
+    centres = np.asarray(centres, dtype=float)
+    d = np.linalg.norm(centres[:, None, :] - centres[None, :, :], axis=-1)
+    np.fill_diagonal(d, np.inf)
+    return (d <= radius).any(axis=1)
+
+
+def x_density(x_by_frame, edges, kept=None):
+    """(F, B) counts, one numpy.histogram per frame."""
+    rows = []
+    for f, x in enumerate(x_by_frame):
+        x = np.asarray(x, dtype=float)
+        if kept is not None:
+            x = x[np.asarray(kept[f], dtype=bool)]
+        rows.append(np.histogram(x, bins=edges)[0])
+    return np.array(rows, dtype=float)
+
+
+def lowess_2d(u, v, y, q, robust=None):
+    """Local linear fit at every point of the grid (v[j], u[i]) by direct weighted least squares.
+
+    The q nearest points (all distances sorted) set the bandwidth; tricube weights; the fitted
+    plane's value at the target is returned.
+    """
+    uu, vv = np.meshgrid(u, v)
+    pu, pv, py = uu.ravel(), vv.ravel(), y.ravel()
+    rw = np.ones_like(py) if robust is None else robust.ravel()
+    out = np.empty_like(py)
+    for k in range(len(py)):
+        d = np.hypot(pu - pu[k], pv - pv[k])
+        h = np.sort(d)[q - 1]
+        w = np.where(d < h, (1 - (d / h) ** 3) ** 3, 0.0) * rw
+        a = np.column_stack([np.ones_like(pu), pu - pu[k], pv - pv[k]])
+        sw = np.sqrt(w)
+        beta = np.linalg.lstsq(a * sw[:, None], py * sw, rcond=None)[0]
+        out[k] = beta[0]
+    return out.reshape(y.shape)
+
+
+def threshold_crossings(values, x, threshold):
+    """First/last crossing of ``threshold`` per row, by an explicit scan."""
+    x_min, x_max = [], []
+    for row in np.asarray(values, dtype=float):
+        idx = np.flatnonzero(row >= threshold)
+        if len(idx) == 0:
+            x_min.append(np.nan)
+            x_max.append(np.nan)
+            continue
+        i, k = idx[0], idx[-1]
+        if i == 0:
+            x_min.append(x[0])
+        else:
+            f = (threshold - row[i - 1]) / (row[i] - row[i - 1])
+            x_min.append(x[i - 1] + f * (x[i] - x[i - 1]))
+        if k == len(row) - 1:
+            x_max.append(x[-1])
+        else:
+            f = (threshold - row[k + 1]) / (row[k] - row[k + 1])
+            x_max.append(x[k + 1] + f * (x[k] - x[k + 1]))
+    return np.array(x_min), np.array(x_max)
