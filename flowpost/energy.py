@@ -1,0 +1,259 @@
+"""Energy budgets of a run (Mollon et al. 2012, Sect. 4.2, eqs. 3-4, Fig. 9).
+
+A run file may carry the engine's cumulative energies (``/observables/energy``, J): the potential
+energy, the kinetic energy per lab axis and in rotation, the elastic energy stored in contacts and
+the energy dissipated by the four mechanisms (brick-substrate / brick-brick, normal damping /
+friction). When it does not, the potential and kinetic energies are recomputed from the positions,
+velocities, angular velocities and the shapes' principal inertia; dissipation is then unknown.
+
+The balance residual is ``E(t) - E(0)`` with ``E = potential + kinetic + elastic + dissipated``: zero
+for a code that books every joule.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from flowpost._validation import as_array, check_same_length
+from flowpost.quaternion import conjugate, rotate
+
+__all__ = ["GRAVITY", "KINETIC_NAMES", "DISSIPATION_NAMES", "frame_energies", "energy_series",
+           "with_budget", "balance_residual", "dissipation_shares", "segment_dissipation"]
+
+GRAVITY = 9.81
+"""Gravity, m/s^2, along -Y (DESIGN.md §3)."""
+KINETIC_NAMES = ("kinetic_x", "kinetic_y", "kinetic_z", "kinetic_rotation")
+DISSIPATION_NAMES = ("dissipated_bs_tangential", "dissipated_bs_normal",
+                     "dissipated_bb_tangential", "dissipated_bb_normal")
+_CLASS = {"bs": "brick_substrate", "bb": "brick_brick"}
+_MECHANISM = {"normal": "normal damping", "tangential": "friction"}
+
+
+def frame_energies(mass, inertia, position, velocity, angular_velocity=None,
+                   orientation=None) -> dict:
+    """Potential and kinetic energies of one frame, J.
+
+    Parameters
+    ----------
+    mass : (N,) ndarray of float, kg
+    inertia : (N, 3) ndarray of float, kg m^2
+        Principal moments of inertia (body frame).
+    position : (N, 3) ndarray of float, m
+    velocity : (N, 3) ndarray of float, m/s
+    angular_velocity : (N, 3) ndarray of float, rad/s, lab frame, optional
+    orientation : (N, 4) unit quaternions (w, x, y, z), body -> lab, optional
+        Needed with ``angular_velocity`` to express it in the principal axes.
+
+    Returns
+    -------
+    dict
+        ``potential`` (m g y, zero at y = 0), ``kinetic_x``, ``kinetic_y``, ``kinetic_z``
+        (1/2 m v_k^2 summed) and ``kinetic_rotation`` (1/2 sum_k I_k w_k^2 in the body frame; NaN
+        without angular velocities or orientations).
+
+    Examples
+    --------
+    >>> e = frame_energies([2.0], [[1.0, 1.0, 1.0]], [[0, 1.0, 0]], [[3.0, 0, 0]])
+    >>> e["potential"], e["kinetic_x"]
+    (19.62, 9.0)
+    """
+    mass = as_array(mass, "mass", shape=(None,))
+    n = len(mass)
+    inertia = as_array(inertia, "inertia", shape=(n, 3))
+    position = as_array(position, "position", shape=(n, 3))
+    velocity = as_array(velocity, "velocity", shape=(n, 3))
+    trans = 0.5 * mass[:, None] * velocity**2
+    out = {"potential": float(np.sum(mass * GRAVITY * position[:, 1])),
+           "kinetic_x": float(trans[:, 0].sum()), "kinetic_y": float(trans[:, 1].sum()),
+           "kinetic_z": float(trans[:, 2].sum()), "kinetic_rotation": float("nan")}
+    if angular_velocity is not None and orientation is not None:
+        omega = as_array(angular_velocity, "angular_velocity", shape=(n, 3))
+        q = as_array(orientation, "orientation", shape=(n, 4))
+        body = rotate(conjugate(q), omega)
+        out["kinetic_rotation"] = float(0.5 * np.sum(inertia * body**2))
+    return out
+
+
+def energy_series(run, progress: bool = False) -> xr.Dataset:
+    """The energy time series of a run, J, with the budget terms of :func:`with_budget`.
+
+    Parameters
+    ----------
+    run : flowpost.io.Run
+    progress : bool
+        Show a progress bar while recomputing from the frames.
+
+    Returns
+    -------
+    xarray.Dataset over ``time``
+        The file's energies when it has them (attr ``energy_source = "file"``); otherwise
+        ``potential`` and the four kinetic energies recomputed frame by frame from the velocities
+        and the shapes' inertia (``energy_source = "recomputed"``, no dissipation).
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> from flowpost.data import make_run_file
+    >>> from flowpost.io import open_run
+    >>> p = make_run_file(os.path.join(tempfile.mkdtemp(), "r.h5"), n_frames=4, n_particles=20,
+    ...                   energy=False)
+    >>> with open_run(p) as run:
+    ...     e = energy_series(run)
+    >>> e.attrs["energy_source"], e.kinetic_x.shape
+    ('recomputed', (4,))
+    """
+    energy = run.energy
+    if len(energy.data_vars):
+        energy.attrs["energy_source"] = "file"
+        return with_budget(energy)
+    rows = []
+    frames = range(run.n_frames)
+    if progress:
+        from tqdm.auto import tqdm
+
+        frames = tqdm(frames, desc="energies", unit="frame")
+    inertia, mass = run.inertia, run.mass
+    for i in frames:
+        fr = run.frame(i)
+        if fr.velocity is None:
+            raise ValueError(f"{run.path} has neither energies nor velocities; expected one of "
+                             "them to compute the kinetic energy")
+        rows.append(frame_energies(mass, inertia, fr.position, fr.velocity,
+                                   fr.angular_velocity, fr.orientation))
+    names = ["potential", *KINETIC_NAMES]
+    data = {k: ("time", np.array([r[k] for r in rows], dtype=np.float64).reshape(-1),
+                {"units": "J"}) for k in names}
+    ds = xr.Dataset(data, coords={"time": ("time", run.time, {"units": "s"})},
+                    attrs={"energy_source": "recomputed"})
+    return with_budget(ds)
+
+
+def with_budget(energy: xr.Dataset) -> xr.Dataset:
+    """Add ``kinetic`` (sum of the kinetic terms), ``dissipated`` (sum of the dissipations, when
+    any), ``total`` (potential + kinetic + elastic + dissipated) and ``residual`` = total - total
+    at the first frame, all J.
+
+    Examples
+    --------
+    >>> ds = xr.Dataset({"potential": ("time", [10.0, 4.0]), "kinetic_x": ("time", [0.0, 5.0]),
+    ...                  "dissipated_bs_tangential": ("time", [0.0, 1.0])})
+    >>> with_budget(ds).residual.values
+    array([0., 0.])
+    """
+    out = energy.copy()
+    kin = [k for k in KINETIC_NAMES if k in out]
+    if kin:
+        out["kinetic"] = sum(out[k].fillna(0.0) for k in kin)
+        out["kinetic"].attrs.update(units="J", long_name="total kinetic energy")
+    dis = [k for k in DISSIPATION_NAMES if k in out]
+    if dis:
+        out["dissipated"] = sum(out[k] for k in dis)
+        out["dissipated"].attrs.update(units="J", long_name="total dissipated energy")
+    terms = [k for k in ("potential", "kinetic", "elastic", "dissipated") if k in out]
+    if terms and out.sizes.get("time", 0):
+        total = sum(out[k] for k in terms)
+        out["total"] = total
+        out["total"].attrs.update(units="J", long_name=" + ".join(terms))
+        out["residual"] = total - total.isel(time=0)
+        out["residual"].attrs.update(units="J", long_name="energy balance residual E(t) - E(0)")
+    return out
+
+
+def balance_residual(energy: xr.Dataset) -> float:
+    """Largest |E(t) - E(0)| relative to the energy released, ``max(E_p(0) - E_p(t))`` (or, when
+    the potential energy never drops, the largest kinetic energy). NaN when neither is known or
+    the file books no dissipation (the budget cannot close).
+
+    Examples
+    --------
+    >>> ds = xr.Dataset({"potential": ("time", [10.0, 4.0]), "kinetic_x": ("time", [0.0, 5.0]),
+    ...                  "dissipated_bs_tangential": ("time", [0.0, 0.4])})
+    >>> round(balance_residual(ds), 6)   # 0.6 J missing of 6 J released
+    0.1
+    """
+    e = energy if "residual" in energy else with_budget(energy)
+    if "residual" not in e or "dissipated" not in e or "potential" not in e:
+        return float("nan")
+    released = float((e.potential.isel(time=0) - e.potential).max())
+    if released <= 0 and "kinetic" in e:
+        released = float(e.kinetic.max())
+    if released <= 0:
+        return float("nan")
+    return float(np.abs(e.residual).max()) / released
+
+
+def dissipation_shares(energy: xr.Dataset) -> dict:
+    """Final shares of the dissipated energy by mechanism and by contact class.
+
+    Parameters
+    ----------
+    energy : xarray.Dataset
+        With the cumulative ``dissipated_*`` series of DESIGN.md §4.
+
+    Returns
+    -------
+    dict of float
+        Keys ``bs_tangential``, ``bs_normal``, ``bb_tangential``, ``bb_normal`` (each mechanism),
+        ``brick_substrate``, ``brick_brick`` (each class), ``friction``, ``normal_damping``, and
+        ``dissipated`` (the total, J); shares are fractions of the total dissipated between the
+        first and last frames. Empty when the dataset has no dissipation.
+
+    Examples
+    --------
+    >>> ds = xr.Dataset({k: ("time", [0.0, v]) for k, v in zip(DISSIPATION_NAMES, (6, 2, 1.5, .5))})
+    >>> s = dissipation_shares(ds)
+    >>> s["bs_tangential"], s["brick_brick"], s["friction"]
+    (0.6, 0.2, 0.75)
+    """
+    names = [k for k in DISSIPATION_NAMES if k in energy]
+    if not names or energy.sizes.get("time", 0) == 0:
+        return {}
+    final = {k[len("dissipated_"):]: float(energy[k].isel(time=-1) - energy[k].isel(time=0))
+             for k in names}
+    total = sum(final.values())
+    out = {"dissipated": total}
+    if total <= 0:
+        return out
+    out.update({k: v / total for k, v in final.items()})
+    out["brick_substrate"] = sum(v for k, v in final.items() if k.startswith("bs_")) / total
+    out["brick_brick"] = sum(v for k, v in final.items() if k.startswith("bb_")) / total
+    out["friction"] = sum(v for k, v in final.items() if k.endswith("tangential")) / total
+    out["normal_damping"] = sum(v for k, v in final.items() if k.endswith("normal")) / total
+    return out
+
+
+def segment_dissipation(by_segment) -> xr.DataArray | None:
+    """Cumulative dissipation per X segment at the last frame, J (Fig. 9b).
+
+    Parameters
+    ----------
+    by_segment : xarray.DataArray (time, x, mechanism) or None
+        ``Run.dissipation_by_segment``.
+
+    Returns
+    -------
+    xarray.DataArray (segment, mechanism) or None
+        Coordinate ``segment`` is the segment centre (m); attrs ``segment_edges`` (S + 1,) m.
+
+    Examples
+    --------
+    >>> d = xr.DataArray(np.ones((2, 3, 4)), dims=("time", "x", "mechanism"),
+    ...                  coords={"x": [0.05, 0.15, 0.25]}, attrs={"segment_edges": [0, .1, .2, .3]})
+    >>> segment_dissipation(d).dims
+    ('segment', 'mechanism')
+    """
+    if by_segment is None:
+        return None
+    if not isinstance(by_segment, xr.DataArray) or by_segment.dims != ("time", "x", "mechanism"):
+        raise ValueError(f"by_segment has dims {getattr(by_segment, 'dims', None)!r}; expected "
+                         "a DataArray (time, x, mechanism)")
+    if by_segment.sizes["time"] == 0:
+        return None
+    last = by_segment.isel(time=-1, drop=True).rename(x="segment")
+    edges = as_array(by_segment.attrs.get("segment_edges", []), "segment_edges", shape=(None,))
+    check_same_length(segment=last.segment.values, edges=edges[1:])
+    last.attrs = {"units": "J", "long_name": "cumulative dissipation per X segment",
+                  "segment_edges": edges}
+    last.segment.attrs["units"] = "m"
+    return last
