@@ -1,0 +1,38 @@
+"""One place for the engine's Numba options, dtypes and tolerances (STYLE rule 5).
+
+``JIT`` is for serial kernels, ``PARALLEL`` for kernels with ``prange``. ``fastmath`` is off
+everywhere: the contact law branches on signs of small differences (loading versus unloading, the
+Coulomb cap) and the energy balance is checked to 0.5 %, so reassociation is not worth the risk.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+JIT = {"cache": True, "nogil": True, "fastmath": False}
+PARALLEL = {"cache": True, "nogil": True, "fastmath": False, "parallel": True}
+
+FLOAT = np.float64
+INT = np.int64
+
+#: Gravity, m/s^2, lab frame (Y up).
+GRAVITY = (0.0, -9.81, 0.0)
+
+#: Sub-contact slots kept per body pair or body-wall pair (history of the tangential force).
+MAX_SUBCONTACTS = 24
+
+#: Parametric tolerance for "interior" closest points of edge-edge tests (fraction of the edge).
+INTERIOR_EPS = 1e-9
+
+#: Edges whose directions have |sin(angle)| below this are treated as parallel (edge-edge skipped;
+#: the vertex tests cover parallel edges).
+PARALLEL_EPS = 1e-6
+
+#: Iterations of alternating projection for the segment-against-box test of wall meshes.
+SEGMENT_BOX_ITERATIONS = 12
+
+#: Verlet skin as a fraction of the sweep radius plus this absolute part, m.
+DEFAULT_SKIN = 0.002
+
+#: Contact-class parameter vector layout: kn (N/m), en2 (1), kt (N/m), mu (1).
+KN, EN2, KT, MU = 0, 1, 2, 3

@@ -1,0 +1,633 @@
+"""Numba kernels of contact detection and the contact law (paper Sect. 2, eqs. 1-4).
+
+Conventions shared by every kernel here:
+
+- A body pair ``(i, j)`` has ``i < j``; body ``i`` is "A", body ``j`` is "B". The normal ``n`` of a
+  sub-contact points from B to A; the force ``F = f_n n + f_t`` acts on A and ``-F`` on B. For a
+  body-wall pair the wall is B.
+- A sub-contact is identified within its pair by a feature id that survives frame to frame, so the
+  tangential force history follows the same geometric feature:
+  body pairs: 0-7 vertex of A against the core box of B, 8-15 vertex of B against A,
+  16 + 12 ea + eb edge ea of A against edge eb of B;
+  wall pairs: 0-7 vertex against the wall element, 8-19 edge against a mesh edge, 20 mesh edge
+  against a face of the core box, 21 mesh vertex against the core box.
+- Slot storage per pair: ``feat (P, K)`` and ``slot (P, K, NSLOT)`` with the columns below.
+- Each pair writes its own rows of ``pf`` (force and torques) and ``pe`` (energy increments); the
+  per-body reduction is a separate kernel (no shared accumulation inside ``prange``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ._config import JIT, MAX_SUBCONTACTS, PARALLEL, SEGMENT_BOX_ITERATIONS
+from ._geometry_kernels import (
+    clamp,
+    point_box,
+    point_box_distance,
+    point_triangle,
+    segment_segment_interior,
+)
+
+K = MAX_SUBCONTACTS
+# Slot columns.
+S_FN, S_FT, S_H, S_N, S_C = 0, 1, 4, 5, 8
+NSLOT = 11
+# Pair-force columns: force on A (3), torque on A (3), torque on B (3).
+NPF = 9
+# Pair-energy columns: dissipated normal, dissipated tangential, x of the contacts (for segments),
+# and a flag telling whether the pair had any contact activity this step.
+NPE = 4
+
+WALL_PLANE, WALL_RECTANGLE, WALL_TRIANGLE, WALL_SEGMENT, WALL_POINT = 0, 1, 2, 3, 4
+
+_VSIGN = np.array([[(k >> 0) & 1, (k >> 1) & 1, (k >> 2) & 1] for k in range(8)],
+                  dtype=np.float64) * 2.0 - 1.0
+_EDGES = np.array(
+    [[0 + 2 * by + 4 * bz, 1 + 2 * by + 4 * bz] for bz in (0, 1) for by in (0, 1)]
+    + [[bx + 0 + 4 * bz, bx + 2 + 4 * bz] for bz in (0, 1) for bx in (0, 1)]
+    + [[bx + 2 * by, bx + 2 * by + 4] for by in (0, 1) for bx in (0, 1)],
+    dtype=np.int64,
+)
+
+
+@njit(**JIT)
+def _add_contact(m, feat, cf, cc, cn, ch, c0, c1, c2, n0, n1, n2, h):
+    if m >= K:
+        return m + 1
+    cf[m] = feat
+    cc[m, 0] = c0
+    cc[m, 1] = c1
+    cc[m, 2] = c2
+    cn[m, 0] = n0
+    cn[m, 1] = n1
+    cn[m, 2] = n2
+    ch[m] = h
+    return m + 1
+
+
+@njit(**JIT)
+def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, cf, cc, cn, ch):
+    """Sub-contacts between two swept boxes; returns how many were found (may exceed K).
+
+    ``vA`` and ``vB`` are (8, 3) scratch arrays (A's vertices in B's frame and B's in A's).
+    Contacts (lab frame) go to ``cf`` feature ids, ``cc`` points, ``cn`` normals (B to A),
+    ``ch`` overlaps.
+    """
+    rs = rA + rB
+    # M = RB^T RA maps A's body frame to B's; t = RB^T (xA - xB) is A's centre in B's frame.
+    M = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            M[r, c] = RB[0, r] * RA[0, c] + RB[1, r] * RA[1, c] + RB[2, r] * RA[2, c]
+    d0 = xA[0] - xB[0]
+    d1 = xA[1] - xB[1]
+    d2 = xA[2] - xB[2]
+    t0 = RB[0, 0] * d0 + RB[1, 0] * d1 + RB[2, 0] * d2
+    t1 = RB[0, 1] * d0 + RB[1, 1] * d1 + RB[2, 1] * d2
+    t2 = RB[0, 2] * d0 + RB[1, 2] * d1 + RB[2, 2] * d2
+    t = (t0, t1, t2)
+    # Separating-axis pre-filter on the six face normals of the swept boxes.
+    for k in range(3):
+        ext = abs(M[k, 0]) * aA[0] + abs(M[k, 1]) * aA[1] + abs(M[k, 2]) * aA[2]
+        if abs(t[k]) - ext > aB[k] + rs:
+            return 0
+    for k in range(3):
+        ext = abs(M[0, k]) * aB[0] + abs(M[1, k]) * aB[1] + abs(M[2, k]) * aB[2]
+        proj = M[0, k] * t0 + M[1, k] * t1 + M[2, k] * t2
+        if abs(proj) - ext > aA[k] + rs:
+            return 0
+    m = 0
+    # Vertices of A against the core box of B (in B's frame).
+    for k in range(8):
+        s0 = _VSIGN[k, 0] * aA[0]
+        s1 = _VSIGN[k, 1] * aA[1]
+        s2 = _VSIGN[k, 2] * aA[2]
+        p0 = t0 + M[0, 0] * s0 + M[0, 1] * s1 + M[0, 2] * s2
+        p1 = t1 + M[1, 0] * s0 + M[1, 1] * s1 + M[1, 2] * s2
+        p2 = t2 + M[2, 0] * s0 + M[2, 1] * s1 + M[2, 2] * s2
+        vA[k, 0] = p0
+        vA[k, 1] = p1
+        vA[k, 2] = p2
+        dist, n0, n1, n2, q0, q1, q2 = point_box(p0, p1, p2, aB[0], aB[1], aB[2])
+        if dist < rs:
+            off = 0.5 * (rB + dist - rA)
+            c0 = q0 + n0 * off
+            c1 = q1 + n1 * off
+            c2 = q2 + n2 * off
+            m = _add_contact(
+                m, k, cf, cc, cn, ch,
+                xB[0] + RB[0, 0] * c0 + RB[0, 1] * c1 + RB[0, 2] * c2,
+                xB[1] + RB[1, 0] * c0 + RB[1, 1] * c1 + RB[1, 2] * c2,
+                xB[2] + RB[2, 0] * c0 + RB[2, 1] * c1 + RB[2, 2] * c2,
+                RB[0, 0] * n0 + RB[0, 1] * n1 + RB[0, 2] * n2,
+                RB[1, 0] * n0 + RB[1, 1] * n1 + RB[1, 2] * n2,
+                RB[2, 0] * n0 + RB[2, 1] * n1 + RB[2, 2] * n2,
+                rs - dist,
+            )
+    # Vertices of B against the core box of A (in A's frame): p = M^T (s - t).
+    for k in range(8):
+        s0 = _VSIGN[k, 0] * aB[0] - t0
+        s1 = _VSIGN[k, 1] * aB[1] - t1
+        s2 = _VSIGN[k, 2] * aB[2] - t2
+        p0 = M[0, 0] * s0 + M[1, 0] * s1 + M[2, 0] * s2
+        p1 = M[0, 1] * s0 + M[1, 1] * s1 + M[2, 1] * s2
+        p2 = M[0, 2] * s0 + M[1, 2] * s1 + M[2, 2] * s2
+        vB[k, 0] = p0
+        vB[k, 1] = p1
+        vB[k, 2] = p2
+        dist, n0, n1, n2, q0, q1, q2 = point_box(p0, p1, p2, aA[0], aA[1], aA[2])
+        if dist < rs:
+            off = 0.5 * (rA + dist - rB)
+            c0 = q0 + n0 * off
+            c1 = q1 + n1 * off
+            c2 = q2 + n2 * off
+            m = _add_contact(
+                m, 8 + k, cf, cc, cn, ch,
+                xA[0] + RA[0, 0] * c0 + RA[0, 1] * c1 + RA[0, 2] * c2,
+                xA[1] + RA[1, 0] * c0 + RA[1, 1] * c1 + RA[1, 2] * c2,
+                xA[2] + RA[2, 0] * c0 + RA[2, 1] * c1 + RA[2, 2] * c2,
+                -(RA[0, 0] * n0 + RA[0, 1] * n1 + RA[0, 2] * n2),
+                -(RA[1, 0] * n0 + RA[1, 1] * n1 + RA[1, 2] * n2),
+                -(RA[2, 0] * n0 + RA[2, 1] * n1 + RA[2, 2] * n2),
+                rs - dist,
+            )
+    # Edge candidates: an edge whose bounding sphere is farther than rs from the other core box
+    # cannot touch it.
+    candA = 0
+    for e in range(12):
+        i0 = _EDGES[e, 0]
+        i1 = _EDGES[e, 1]
+        h = 0.5 * math.sqrt((vA[i1, 0] - vA[i0, 0]) ** 2 + (vA[i1, 1] - vA[i0, 1]) ** 2
+                            + (vA[i1, 2] - vA[i0, 2]) ** 2)
+        dist = point_box_distance(0.5 * (vA[i0, 0] + vA[i1, 0]), 0.5 * (vA[i0, 1] + vA[i1, 1]),
+                                  0.5 * (vA[i0, 2] + vA[i1, 2]), aB[0], aB[1], aB[2])
+        if dist < h + rs:
+            candA |= 1 << e
+    if candA == 0:
+        return m
+    candB = 0
+    for e in range(12):
+        i0 = _EDGES[e, 0]
+        i1 = _EDGES[e, 1]
+        h = 0.5 * math.sqrt((vB[i1, 0] - vB[i0, 0]) ** 2 + (vB[i1, 1] - vB[i0, 1]) ** 2
+                            + (vB[i1, 2] - vB[i0, 2]) ** 2)
+        dist = point_box_distance(0.5 * (vB[i0, 0] + vB[i1, 0]), 0.5 * (vB[i0, 1] + vB[i1, 1]),
+                                  0.5 * (vB[i0, 2] + vB[i1, 2]), aA[0], aA[1], aA[2])
+        if dist < h + rs:
+            candB |= 1 << e
+    for ea in range(12):
+        if not (candA >> ea) & 1:
+            continue
+        a0 = _EDGES[ea, 0]
+        a1 = _EDGES[ea, 1]
+        for eb in range(12):
+            if not (candB >> eb) & 1:
+                continue
+            b0 = _EDGES[eb, 0]
+            b1 = _EDGES[eb, 1]
+            ok, s, tt, dist, n0, n1, n2 = segment_segment_interior(
+                vA[a0, 0], vA[a0, 1], vA[a0, 2], vA[a1, 0], vA[a1, 1], vA[a1, 2],
+                _VSIGN[b0, 0] * aB[0], _VSIGN[b0, 1] * aB[1], _VSIGN[b0, 2] * aB[2],
+                _VSIGN[b1, 0] * aB[0], _VSIGN[b1, 1] * aB[1], _VSIGN[b1, 2] * aB[2])
+            if not ok or dist >= rs:
+                continue
+            q0 = _VSIGN[b0, 0] * aB[0] * (1.0 - tt) + _VSIGN[b1, 0] * aB[0] * tt
+            q1 = _VSIGN[b0, 1] * aB[1] * (1.0 - tt) + _VSIGN[b1, 1] * aB[1] * tt
+            q2 = _VSIGN[b0, 2] * aB[2] * (1.0 - tt) + _VSIGN[b1, 2] * aB[2] * tt
+            # The normal must leave B outwards and enter A from outside; otherwise the edges
+            # have crossed through each other and the vertex tests own the contact.
+            if n0 * q0 + n1 * q1 + n2 * q2 <= 0.0:
+                continue
+            pa0 = vA[a0, 0] + s * (vA[a1, 0] - vA[a0, 0]) - t0
+            pa1 = vA[a0, 1] + s * (vA[a1, 1] - vA[a0, 1]) - t1
+            pa2 = vA[a0, 2] + s * (vA[a1, 2] - vA[a0, 2]) - t2
+            if n0 * pa0 + n1 * pa1 + n2 * pa2 >= 0.0:
+                continue
+            off = 0.5 * (rB + dist - rA)
+            c0 = q0 + n0 * off
+            c1 = q1 + n1 * off
+            c2 = q2 + n2 * off
+            m = _add_contact(
+                m, 16 + 12 * ea + eb, cf, cc, cn, ch,
+                xB[0] + RB[0, 0] * c0 + RB[0, 1] * c1 + RB[0, 2] * c2,
+                xB[1] + RB[1, 0] * c0 + RB[1, 1] * c1 + RB[1, 2] * c2,
+                xB[2] + RB[2, 0] * c0 + RB[2, 1] * c1 + RB[2, 2] * c2,
+                RB[0, 0] * n0 + RB[0, 1] * n1 + RB[0, 2] * n2,
+                RB[1, 0] * n0 + RB[1, 1] * n1 + RB[1, 2] * n2,
+                RB[2, 0] * n0 + RB[2, 1] * n1 + RB[2, 2] * n2,
+                rs - dist,
+            )
+    return m
+
+
+@njit(**JIT)
+def box_wall(x, R, a, r, wtype, wd, vl, cf, cc, cn, ch):
+    """Sub-contacts between a swept box and one static wall element (zero thickness).
+
+    ``vl`` is an (8, 3) scratch array for the box vertices in the lab frame. Normals point from
+    the wall to the box.
+    """
+    m = 0
+    for k in range(8):
+        s0 = _VSIGN[k, 0] * a[0]
+        s1 = _VSIGN[k, 1] * a[1]
+        s2 = _VSIGN[k, 2] * a[2]
+        vl[k, 0] = x[0] + R[0, 0] * s0 + R[0, 1] * s1 + R[0, 2] * s2
+        vl[k, 1] = x[1] + R[1, 0] * s0 + R[1, 1] * s1 + R[1, 2] * s2
+        vl[k, 2] = x[2] + R[2, 0] * s0 + R[2, 1] * s1 + R[2, 2] * s2
+    if wtype == WALL_PLANE or wtype == WALL_RECTANGLE:
+        n0, n1, n2 = wd[3], wd[4], wd[5]
+        for k in range(8):
+            e0 = vl[k, 0] - wd[0]
+            e1 = vl[k, 1] - wd[1]
+            e2 = vl[k, 2] - wd[2]
+            dist = e0 * n0 + e1 * n1 + e2 * n2
+            if dist >= r:
+                continue
+            if wtype == WALL_RECTANGLE:
+                if abs(e0 * wd[6] + e1 * wd[7] + e2 * wd[8]) > wd[12]:
+                    continue
+                if abs(e0 * wd[9] + e1 * wd[10] + e2 * wd[11]) > wd[13]:
+                    continue
+            h = r - dist
+            off = dist + 0.5 * h
+            m = _add_contact(m, k, cf, cc, cn, ch, vl[k, 0] - n0 * off, vl[k, 1] - n1 * off,
+                             vl[k, 2] - n2 * off, n0, n1, n2, h)
+        return m
+    if wtype == WALL_TRIANGLE:
+        n0, n1, n2 = wd[9], wd[10], wd[11]
+        for k in range(8):
+            region, q0, q1, q2 = point_triangle(vl[k, 0], vl[k, 1], vl[k, 2], wd)
+            if region != 0:
+                continue
+            dist = (vl[k, 0] - q0) * n0 + (vl[k, 1] - q1) * n1 + (vl[k, 2] - q2) * n2
+            if dist >= r or dist <= -r:
+                continue
+            h = r - dist
+            m = _add_contact(m, k, cf, cc, cn, ch, q0 - 0.5 * h * n0, q1 - 0.5 * h * n1,
+                             q2 - 0.5 * h * n2, n0, n1, n2, h)
+        return m
+    if wtype == WALL_SEGMENT:
+        g0, g1, g2 = wd[0], wd[1], wd[2]
+        d0, d1, d2 = wd[3] - g0, wd[4] - g1, wd[5] - g2
+        dd = d0 * d0 + d1 * d1 + d2 * d2
+        for k in range(8):
+            s = ((vl[k, 0] - g0) * d0 + (vl[k, 1] - g1) * d1 + (vl[k, 2] - g2) * d2) / dd
+            if s <= 0.0 or s >= 1.0:
+                continue
+            q0, q1, q2 = g0 + s * d0, g1 + s * d1, g2 + s * d2
+            w0, w1, w2 = vl[k, 0] - q0, vl[k, 1] - q1, vl[k, 2] - q2
+            dist = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+            if dist >= r or dist <= 0.0:
+                continue
+            h = r - dist
+            m = _add_contact(m, k, cf, cc, cn, ch, q0 - 0.5 * h * w0 / dist,
+                             q1 - 0.5 * h * w1 / dist, q2 - 0.5 * h * w2 / dist,
+                             w0 / dist, w1 / dist, w2 / dist, h)
+        for e in range(12):
+            i0 = _EDGES[e, 0]
+            i1 = _EDGES[e, 1]
+            ok, s, tt, dist, n0, n1, n2 = segment_segment_interior(
+                vl[i0, 0], vl[i0, 1], vl[i0, 2], vl[i1, 0], vl[i1, 1], vl[i1, 2],
+                g0, g1, g2, wd[3], wd[4], wd[5])
+            if not ok or dist >= r:
+                continue
+            h = r - dist
+            q0, q1, q2 = g0 + tt * d0, g1 + tt * d1, g2 + tt * d2
+            # The box's edge must lie on the outer side of the mesh edge.
+            if (n0 * (x[0] - q0) + n1 * (x[1] - q1) + n2 * (x[2] - q2)) <= 0.0:
+                continue
+            m = _add_contact(m, 8 + e, cf, cc, cn, ch, q0 - 0.5 * h * n0, q1 - 0.5 * h * n1,
+                             q2 - 0.5 * h * n2, n0, n1, n2, h)
+        # Mesh edge against a face of the core box, by alternating projection in the body frame.
+        b0 = g0 - x[0]
+        b1 = g1 - x[1]
+        b2 = g2 - x[2]
+        pa0 = R[0, 0] * b0 + R[1, 0] * b1 + R[2, 0] * b2
+        pa1 = R[0, 1] * b0 + R[1, 1] * b1 + R[2, 1] * b2
+        pa2 = R[0, 2] * b0 + R[1, 2] * b1 + R[2, 2] * b2
+        e0 = R[0, 0] * d0 + R[1, 0] * d1 + R[2, 0] * d2
+        e1 = R[0, 1] * d0 + R[1, 1] * d1 + R[2, 1] * d2
+        e2 = R[0, 2] * d0 + R[1, 2] * d1 + R[2, 2] * d2
+        s = 0.5
+        p0 = p1 = p2 = q0 = q1 = q2 = 0.0
+        for _ in range(SEGMENT_BOX_ITERATIONS):
+            p0, p1, p2 = pa0 + s * e0, pa1 + s * e1, pa2 + s * e2
+            q0 = clamp(p0, -a[0], a[0])
+            q1 = clamp(p1, -a[1], a[1])
+            q2 = clamp(p2, -a[2], a[2])
+            s = clamp(((q0 - pa0) * e0 + (q1 - pa1) * e1 + (q2 - pa2) * e2) / dd, 0.0, 1.0)
+        p0, p1, p2 = pa0 + s * e0, pa1 + s * e1, pa2 + s * e2
+        q0 = clamp(p0, -a[0], a[0])
+        q1 = clamp(p1, -a[1], a[1])
+        q2 = clamp(p2, -a[2], a[2])
+        on_faces = (abs(q0) >= a[0]) + (abs(q1) >= a[1]) + (abs(q2) >= a[2])
+        w0, w1, w2 = q0 - p0, q1 - p1, q2 - p2
+        dist = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+        if 0.0 < s < 1.0 and on_faces == 1 and 0.0 < dist < r:
+            h = r - dist
+            nb0, nb1, nb2 = w0 / dist, w1 / dist, w2 / dist
+            n0 = R[0, 0] * nb0 + R[0, 1] * nb1 + R[0, 2] * nb2
+            n1 = R[1, 0] * nb0 + R[1, 1] * nb1 + R[1, 2] * nb2
+            n2 = R[2, 0] * nb0 + R[2, 1] * nb1 + R[2, 2] * nb2
+            c0, c1, c2 = g0 + s * d0, g1 + s * d1, g2 + s * d2
+            m = _add_contact(m, 20, cf, cc, cn, ch, c0 - 0.5 * h * n0, c1 - 0.5 * h * n1,
+                             c2 - 0.5 * h * n2, n0, n1, n2, h)
+        return m
+    # WALL_POINT: a mesh vertex against the core box.
+    b0 = wd[0] - x[0]
+    b1 = wd[1] - x[1]
+    b2 = wd[2] - x[2]
+    p0 = R[0, 0] * b0 + R[1, 0] * b1 + R[2, 0] * b2
+    p1 = R[0, 1] * b0 + R[1, 1] * b1 + R[2, 1] * b2
+    p2 = R[0, 2] * b0 + R[1, 2] * b1 + R[2, 2] * b2
+    dist, nb0, nb1, nb2, q0, q1, q2 = point_box(p0, p1, p2, a[0], a[1], a[2])
+    if dist < r:
+        h = r - dist
+        n0 = -(R[0, 0] * nb0 + R[0, 1] * nb1 + R[0, 2] * nb2)
+        n1 = -(R[1, 0] * nb0 + R[1, 1] * nb1 + R[1, 2] * nb2)
+        n2 = -(R[2, 0] * nb0 + R[2, 1] * nb1 + R[2, 2] * nb2)
+        m = _add_contact(m, 21, cf, cc, cn, ch, wd[0] - 0.5 * h * n0, wd[1] - 0.5 * h * n1,
+                         wd[2] - 0.5 * h * n2, n0, n1, n2, h)
+    return m
+
+
+@njit(**JIT)
+def contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount,
+                xA, vA, wA, xB, vB, wB, prm, dt, pf, pe):
+    """Forces of the ``m`` sub-contacts of pair ``p`` (eqs. 1-2) and their energy increments.
+
+    History (f_n, f_t, h_n, normal, point) is looked up in the old slots by feature id; old slots
+    without a successor are closed (their stored elastic energy is released as dissipation,
+    less the work their force does during the last half step). Work is measured as the power of
+    the contact forces on the bodies with the half-step velocities, the displacement the
+    integrator actually applies, so the energy balance closes up to the integrator's error.
+    """
+    kn = prm[0]
+    en2 = prm[1]
+    kt = prm[2]
+    mu = prm[3]
+    if m > K:
+        m = K
+    F0 = F1 = F2 = 0.0
+    TA0 = TA1 = TA2 = 0.0
+    TB0 = TB1 = TB2 = 0.0
+    dDn = 0.0
+    dDt = 0.0
+    xs = 0.0
+    no = ocount[p]
+    matched = 0
+    for q in range(m):
+        f = cf[q]
+        n0 = cn[q, 0]
+        n1 = cn[q, 1]
+        n2 = cn[q, 2]
+        c0 = cc[q, 0]
+        c1 = cc[q, 1]
+        c2 = cc[q, 2]
+        h = ch[q]
+        found = -1
+        for o in range(no):
+            if ofeat[p, o] == f:
+                found = o
+                break
+        if found >= 0:
+            matched |= 1 << found
+            fn0 = oslot[p, found, S_FN]
+            u0 = oslot[p, found, S_FT]
+            u1 = oslot[p, found, S_FT + 1]
+            u2 = oslot[p, found, S_FT + 2]
+            h0 = oslot[p, found, S_H]
+            m0 = oslot[p, found, S_N]
+            m1 = oslot[p, found, S_N + 1]
+            m2 = oslot[p, found, S_N + 2]
+        else:
+            fn0 = u0 = u1 = u2 = h0 = 0.0
+            m0 = n0
+            m1 = n1
+            m2 = n2
+        ra0 = c0 - xA[0]
+        ra1 = c1 - xA[1]
+        ra2 = c2 - xA[2]
+        rb0 = c0 - xB[0]
+        rb1 = c1 - xB[1]
+        rb2 = c2 - xB[2]
+        vr0 = (vA[0] + wA[1] * ra2 - wA[2] * ra1) - (vB[0] + wB[1] * rb2 - wB[2] * rb1)
+        vr1 = (vA[1] + wA[2] * ra0 - wA[0] * ra2) - (vB[1] + wB[2] * rb0 - wB[0] * rb2)
+        vr2 = (vA[2] + wA[0] * ra1 - wA[1] * ra0) - (vB[2] + wB[0] * rb1 - wB[1] * rb0)
+        vn = vr0 * n0 + vr1 * n1 + vr2 * n2
+        # Eq. 1: incremental loading with kn, unloading on the line en2 kn h; never attractive.
+        dh = h - h0
+        if dh >= 0.0:
+            fn = fn0 + kn * dh
+        else:
+            fn = en2 * kn * h
+        if fn < 0.0:
+            fn = 0.0
+        # Eq. 2 with Hart et al. (1988): rotate the old tangential force into the new tangent
+        # plane keeping its magnitude, add the elastic increment, cap at mu fn.
+        un = u0 * n0 + u1 * n1 + u2 * n2
+        g0 = u0 - un * n0
+        g1 = u1 - un * n1
+        g2 = u2 - un * n2
+        mag0 = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+        magr = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+        if magr > 0.0:
+            sc = mag0 / magr
+            g0 *= sc
+            g1 *= sc
+            g2 *= sc
+        vt0 = vr0 - vn * n0
+        vt1 = vr1 - vn * n1
+        vt2 = vr2 - vn * n2
+        ft0 = g0 - kt * vt0 * dt
+        ft1 = g1 - kt * vt1 * dt
+        ft2 = g2 - kt * vt2 * dt
+        mag = math.sqrt(ft0 * ft0 + ft1 * ft1 + ft2 * ft2)
+        cap = mu * fn
+        if mag > cap:
+            sc = cap / mag
+            ft0 *= sc
+            ft1 *= sc
+            ft2 *= sc
+            mag = cap
+        # Work absorbed by the contact over the last step (trapezoid of the old and new force).
+        dWn = -0.5 * (fn0 * (m0 * vr0 + m1 * vr1 + m2 * vr2) + fn * vn) * dt
+        dWt = -0.5 * ((u0 + ft0) * vr0 + (u1 + ft1) * vr1 + (u2 + ft2) * vr2) * dt
+        dDn += dWn - 0.5 * en2 * kn * (h * h - h0 * h0)
+        dDt += dWt - 0.5 * (mag * mag - mag0 * mag0) / kt
+        Fx = fn * n0 + ft0
+        Fy = fn * n1 + ft1
+        Fz = fn * n2 + ft2
+        F0 += Fx
+        F1 += Fy
+        F2 += Fz
+        TA0 += ra1 * Fz - ra2 * Fy
+        TA1 += ra2 * Fx - ra0 * Fz
+        TA2 += ra0 * Fy - ra1 * Fx
+        TB0 -= rb1 * Fz - rb2 * Fy
+        TB1 -= rb2 * Fx - rb0 * Fz
+        TB2 -= rb0 * Fy - rb1 * Fx
+        nfeat[p, q] = f
+        nslot[p, q, S_FN] = fn
+        nslot[p, q, S_FT] = ft0
+        nslot[p, q, S_FT + 1] = ft1
+        nslot[p, q, S_FT + 2] = ft2
+        nslot[p, q, S_H] = h
+        nslot[p, q, S_N] = n0
+        nslot[p, q, S_N + 1] = n1
+        nslot[p, q, S_N + 2] = n2
+        nslot[p, q, S_C] = c0
+        nslot[p, q, S_C + 1] = c1
+        nslot[p, q, S_C + 2] = c2
+        xs += c0
+    n_dead = 0
+    xd = 0.0
+    for o in range(no):
+        if (matched >> o) & 1:
+            continue
+        fn0 = oslot[p, o, S_FN]
+        u0 = oslot[p, o, S_FT]
+        u1 = oslot[p, o, S_FT + 1]
+        u2 = oslot[p, o, S_FT + 2]
+        h0 = oslot[p, o, S_H]
+        c0 = oslot[p, o, S_C]
+        c1 = oslot[p, o, S_C + 1]
+        c2 = oslot[p, o, S_C + 2]
+        ra0 = c0 - xA[0]
+        ra1 = c1 - xA[1]
+        ra2 = c2 - xA[2]
+        rb0 = c0 - xB[0]
+        rb1 = c1 - xB[1]
+        rb2 = c2 - xB[2]
+        vr0 = (vA[0] + wA[1] * ra2 - wA[2] * ra1) - (vB[0] + wB[1] * rb2 - wB[2] * rb1)
+        vr1 = (vA[1] + wA[2] * ra0 - wA[0] * ra2) - (vB[1] + wB[2] * rb0 - wB[0] * rb2)
+        vr2 = (vA[2] + wA[0] * ra1 - wA[1] * ra0) - (vB[2] + wB[0] * rb1 - wB[1] * rb0)
+        dWn = -0.5 * fn0 * (oslot[p, o, S_N] * vr0 + oslot[p, o, S_N + 1] * vr1
+                            + oslot[p, o, S_N + 2] * vr2) * dt
+        dWt = -0.5 * (u0 * vr0 + u1 * vr1 + u2 * vr2) * dt
+        dDn += dWn + 0.5 * en2 * kn * h0 * h0
+        dDt += dWt + 0.5 * (u0 * u0 + u1 * u1 + u2 * u2) / kt
+        n_dead += 1
+        xd += c0
+    ncount[p] = m
+    pf[p, 0] = F0
+    pf[p, 1] = F1
+    pf[p, 2] = F2
+    pf[p, 3] = TA0
+    pf[p, 4] = TA1
+    pf[p, 5] = TA2
+    pf[p, 6] = TB0
+    pf[p, 7] = TB1
+    pf[p, 8] = TB2
+    pe[p, 0] = dDn
+    pe[p, 1] = dDt
+    if m > 0:
+        pe[p, 2] = xs / m
+        pe[p, 3] = 1.0
+    elif n_dead > 0:
+        pe[p, 2] = xd / n_dead
+        pe[p, 3] = 1.0
+    else:
+        pe[p, 2] = 0.0
+        pe[p, 3] = 0.0
+
+
+@njit(**PARALLEL)
+def pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
+                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
+    """Contact forces of every body pair of the Verlet list (prange over chunks of pairs)."""
+    P = pairs.shape[0]
+    nch = min(P, 512)
+    if nch == 0:
+        return
+    size = (P + nch - 1) // nch
+    for ci in prange(nch):
+        vA = np.empty((8, 3))
+        vB = np.empty((8, 3))
+        cf = np.empty(K, dtype=np.int64)
+        cc = np.empty((K, 3))
+        cn = np.empty((K, 3))
+        ch = np.empty(K)
+        for p in range(ci * size, min(P, (ci + 1) * size)):
+            i = pairs[p, 0]
+            j = pairs[p, 1]
+            si = species[i]
+            sj = species[j]
+            d0 = pos[i, 0] - pos[j, 0]
+            d1 = pos[i, 1] - pos[j, 1]
+            d2 = pos[i, 2] - pos[j, 2]
+            reach = (math.sqrt(half[si, 0] ** 2 + half[si, 1] ** 2 + half[si, 2] ** 2)
+                     + math.sqrt(half[sj, 0] ** 2 + half[sj, 1] ** 2 + half[sj, 2] ** 2)
+                     + rad[si] + rad[sj])
+            m = 0
+            if d0 * d0 + d1 * d1 + d2 * d2 < reach * reach:
+                m = box_box(pos[i], rot[i], half[si], rad[si], pos[j], rot[j], half[sj],
+                            rad[sj], vA, vB, cf, cc, cn, ch)
+            overflow[p] = m > K
+            if m == 0 and ocount[p] == 0:
+                ncount[p] = 0
+                for c in range(NPF):
+                    pf[p, c] = 0.0
+                for c in range(NPE):
+                    pe[p, c] = 0.0
+                continue
+            contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount,
+                        pos[i], vel[i], omg[i], pos[j], vel[j], omg[j], prm, dt, pf, pe)
+
+
+@njit(**PARALLEL)
+def wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive, prm, dt,
+                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
+    """Contact forces of every body-wall pair (the wall is B, static)."""
+    P = wpairs.shape[0]
+    nch = min(P, 512)
+    if nch == 0:
+        return
+    size = (P + nch - 1) // nch
+    zero = np.zeros(3)
+    for ci in prange(nch):
+        vl = np.empty((8, 3))
+        cf = np.empty(K, dtype=np.int64)
+        cc = np.empty((K, 3))
+        cn = np.empty((K, 3))
+        ch = np.empty(K)
+        for p in range(ci * size, min(P, (ci + 1) * size)):
+            b = wpairs[p, 0]
+            w = wpairs[p, 1]
+            s = species[b]
+            m = 0
+            if wactive[w]:
+                m = box_wall(pos[b], rot[b], half[s], rad[s], wtype[w], wdata[w], vl,
+                             cf, cc, cn, ch)
+            overflow[p] = m > K
+            if m == 0 and ocount[p] == 0:
+                ncount[p] = 0
+                for c in range(NPF):
+                    pf[p, c] = 0.0
+                for c in range(NPE):
+                    pe[p, c] = 0.0
+                continue
+            contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount,
+                        pos[b], vel[b], omg[b], pos[b], zero, zero, prm, dt, pf, pe)
+
+
+@njit(**JIT)
+def elastic_energy(count, slot, prm):
+    """Stored elastic energy, J: en2 kn h^2 / 2 (recoverable on unloading) + |f_t|^2 / (2 kt)."""
+    kn = prm[0]
+    en2 = prm[1]
+    kt = prm[2]
+    e = 0.0
+    for p in range(count.shape[0]):
+        for q in range(count[p]):
+            h = slot[p, q, S_H]
+            t0 = slot[p, q, S_FT]
+            t1 = slot[p, q, S_FT + 1]
+            t2 = slot[p, q, S_FT + 2]
+            e += 0.5 * en2 * kn * h * h + 0.5 * (t0 * t0 + t1 * t1 + t2 * t2) / kt
+    return e

@@ -1,0 +1,170 @@
+"""Time integration kernels (Numba): velocity Verlet for translation, unit quaternions and the
+body-frame angular velocity for rotation, and the per-body reduction of pair forces.
+
+Rotation: the angular momentum ``L`` (lab frame) receives the torque kicks exactly; between kicks
+the body rotates freely with ``omega_body = I^-1 R^T L``, which is what Euler's equations
+``I dw/dt + w x (I w) = 0`` in the body frame describe. The free rotation over a step is done with
+a midpoint quaternion update (second order, keeps ``L`` exactly and ``|q| = 1`` by
+normalisation).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ._config import JIT, PARALLEL
+
+
+@njit(**JIT)
+def quat_to_matrix(q0, q1, q2, q3, R):
+    R[0, 0] = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
+    R[0, 1] = 2.0 * (q1 * q2 - q0 * q3)
+    R[0, 2] = 2.0 * (q1 * q3 + q0 * q2)
+    R[1, 0] = 2.0 * (q1 * q2 + q0 * q3)
+    R[1, 1] = 1.0 - 2.0 * (q1 * q1 + q3 * q3)
+    R[1, 2] = 2.0 * (q2 * q3 - q0 * q1)
+    R[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
+    R[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
+    R[2, 2] = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+
+
+@njit(**JIT)
+def _body_omega(R, L, invI):
+    """omega in the body frame: I^-1 R^T L."""
+    w0 = (R[0, 0] * L[0] + R[1, 0] * L[1] + R[2, 0] * L[2]) * invI[0]
+    w1 = (R[0, 1] * L[0] + R[1, 1] * L[1] + R[2, 1] * L[2]) * invI[1]
+    w2 = (R[0, 2] * L[0] + R[1, 2] * L[1] + R[2, 2] * L[2]) * invI[2]
+    return w0, w1, w2
+
+
+@njit(**JIT)
+def _rotate_quat(q0, q1, q2, q3, w0, w1, w2, h):
+    """q * exp(w h / 2) with w in the body frame (right multiplication)."""
+    wn = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    if wn * h == 0.0:
+        return q0, q1, q2, q3
+    half = 0.5 * wn * h
+    c = math.cos(half)
+    s = math.sin(half) / wn
+    e0, e1, e2, e3 = c, s * w0, s * w1, s * w2
+    r0 = q0 * e0 - q1 * e1 - q2 * e2 - q3 * e3
+    r1 = q0 * e1 + q1 * e0 + q2 * e3 - q3 * e2
+    r2 = q0 * e2 - q1 * e3 + q2 * e0 + q3 * e1
+    r3 = q0 * e3 + q1 * e2 - q2 * e1 + q3 * e0
+    nrm = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3)
+    return r0 / nrm, r1 / nrm, r2 / nrm, r3 / nrm
+
+
+@njit(**JIT)
+def lab_omega(R, L, invI, out):
+    w0, w1, w2 = _body_omega(R, L, invI)
+    out[0] = R[0, 0] * w0 + R[0, 1] * w1 + R[0, 2] * w2
+    out[1] = R[1, 0] * w0 + R[1, 1] * w1 + R[1, 2] * w2
+    out[2] = R[2, 0] * w0 + R[2, 1] * w1 + R[2, 2] * w2
+
+
+@njit(**PARALLEL)
+def kick_drift(pos, vel, angmom, quat, rot, omg, force, torque, invm, invI, dt, xref, disp2):
+    """Half kick with the forces of the current step, then a full drift; ``omg`` becomes the
+    half-step angular velocity (lab), ``disp2`` the squared displacement since ``xref``."""
+    n = pos.shape[0]
+    for b in prange(n):
+        Rm = np.empty((3, 3))
+        for k in range(3):
+            vel[b, k] += 0.5 * dt * force[b, k] * invm[b]
+            angmom[b, k] += 0.5 * dt * torque[b, k]
+            pos[b, k] += dt * vel[b, k]
+        q0, q1, q2, q3 = quat[b, 0], quat[b, 1], quat[b, 2], quat[b, 3]
+        w0, w1, w2 = _body_omega(rot[b], angmom[b], invI[b])
+        m0, m1, m2, m3 = _rotate_quat(q0, q1, q2, q3, w0, w1, w2, 0.5 * dt)
+        quat_to_matrix(m0, m1, m2, m3, Rm)
+        w0, w1, w2 = _body_omega(Rm, angmom[b], invI[b])
+        q0, q1, q2, q3 = _rotate_quat(q0, q1, q2, q3, w0, w1, w2, dt)
+        quat[b, 0] = q0
+        quat[b, 1] = q1
+        quat[b, 2] = q2
+        quat[b, 3] = q3
+        quat_to_matrix(q0, q1, q2, q3, rot[b])
+        lab_omega(rot[b], angmom[b], invI[b], omg[b])
+        d = 0.0
+        for k in range(3):
+            d += (pos[b, k] - xref[b, k]) ** 2
+        disp2[b] = d
+
+
+@njit(**PARALLEL)
+def kick(vel, angmom, rot, omg, force, torque, invm, invI, dt):
+    """Second half kick; ``omg`` becomes the full-step angular velocity (lab)."""
+    n = vel.shape[0]
+    for b in prange(n):
+        for k in range(3):
+            vel[b, k] += 0.5 * dt * force[b, k] * invm[b]
+            angmom[b, k] += 0.5 * dt * torque[b, k]
+        lab_omega(rot[b], angmom[b], invI[b], omg[b])
+
+
+@njit(**PARALLEL)
+def reduce_forces(mass, gravity, boff, bent, pf, woff, wpf, force, torque):
+    """Per-body force and torque: gravity + the pair results of the body's pairs (explicit
+    reduction in a fixed order, so results do not depend on thread scheduling)."""
+    n = mass.shape[0]
+    for b in prange(n):
+        f0 = mass[b] * gravity[0]
+        f1 = mass[b] * gravity[1]
+        f2 = mass[b] * gravity[2]
+        t0 = t1 = t2 = 0.0
+        for e in range(boff[b], boff[b + 1]):
+            p = bent[e] >> 1
+            if bent[e] & 1 == 0:
+                f0 += pf[p, 0]
+                f1 += pf[p, 1]
+                f2 += pf[p, 2]
+                t0 += pf[p, 3]
+                t1 += pf[p, 4]
+                t2 += pf[p, 5]
+            else:
+                f0 -= pf[p, 0]
+                f1 -= pf[p, 1]
+                f2 -= pf[p, 2]
+                t0 += pf[p, 6]
+                t1 += pf[p, 7]
+                t2 += pf[p, 8]
+        for p in range(woff[b], woff[b + 1]):
+            f0 += wpf[p, 0]
+            f1 += wpf[p, 1]
+            f2 += wpf[p, 2]
+            t0 += wpf[p, 3]
+            t1 += wpf[p, 4]
+            t2 += wpf[p, 5]
+        force[b, 0] = f0
+        force[b, 1] = f1
+        force[b, 2] = f2
+        torque[b, 0] = t0
+        torque[b, 1] = t1
+        torque[b, 2] = t2
+
+
+@njit(**JIT)
+def accumulate_dissipation(pe, column, diss, seg, x0, width):
+    """Add a step's per-pair dissipation to the cumulative totals and the X segments.
+
+    ``column`` is 0 for brick-substrate pairs (columns bs_normal, bs_tangential) and 2 for
+    brick-brick pairs. Contacts outside the segment range go to the first or last segment.
+    """
+    ns = seg.shape[0]
+    for p in range(pe.shape[0]):
+        if pe[p, 3] == 0.0:
+            continue
+        diss[column] += pe[p, 0]
+        diss[column + 1] += pe[p, 1]
+        if ns > 0:
+            k = int(math.floor((pe[p, 2] - x0) / width))
+            if k < 0:
+                k = 0
+            elif k >= ns:
+                k = ns - 1
+            seg[k, column] += pe[p, 0]
+            seg[k, column + 1] += pe[p, 1]

@@ -1,0 +1,208 @@
+"""Broad phase (Numba): cell lists, Verlet lists of body pairs and body-wall pairs, and the
+carrying of sub-contact history from one Verlet list to the next.
+
+A Verlet list holds every pair whose bounding spheres come within ``skin`` of each other; it
+stays valid until some body has moved by more than ``skin / 2`` (bounding spheres do not change
+with rotation). Lists are sorted by (i, j) so that history carries over by a merge.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._config import JIT
+from ._contact_kernels import (
+    WALL_PLANE,
+    WALL_POINT,
+    WALL_RECTANGLE,
+    WALL_SEGMENT,
+    WALL_TRIANGLE,
+)
+from ._geometry_kernels import point_triangle
+
+
+@njit(**JIT)
+def build_pairs(pos, brad, skin):
+    """Body pairs (i < j) with ``|x_i - x_j| < brad_i + brad_j + skin``, sorted by (i, j)."""
+    n = pos.shape[0]
+    if n < 2:
+        return np.empty((0, 2), dtype=np.int64)
+    cell = 2.0 * brad.max() + skin
+    lo = np.empty(3)
+    dims = np.empty(3, dtype=np.int64)
+    for k in range(3):
+        lo[k] = pos[:, k].min()
+        dims[k] = int((pos[:, k].max() - lo[k]) / cell) + 1
+    idx = np.empty((n, 3), dtype=np.int64)
+    key = np.empty(n, dtype=np.int64)
+    for b in range(n):
+        for k in range(3):
+            idx[b, k] = int((pos[b, k] - lo[k]) / cell)
+        key[b] = idx[b, 0] + dims[0] * (idx[b, 1] + dims[1] * idx[b, 2])
+    order = np.argsort(key, kind="mergesort")
+    skey = key[order]
+    # Unique cell keys and where their bodies start in ``order``.
+    ucount = 1
+    for b in range(1, n):
+        if skey[b] != skey[b - 1]:
+            ucount += 1
+    ukey = np.empty(ucount, dtype=np.int64)
+    ustart = np.empty(ucount + 1, dtype=np.int64)
+    u = 0
+    ukey[0] = skey[0]
+    ustart[0] = 0
+    for b in range(1, n):
+        if skey[b] != skey[b - 1]:
+            u += 1
+            ukey[u] = skey[b]
+            ustart[u] = b
+    ustart[ucount] = n
+    cap = 16 * n
+    out = np.empty((cap, 2), dtype=np.int64)
+    npairs = 0
+    for i in range(n):
+        for dz in range(-1, 2):
+            cz = idx[i, 2] + dz
+            if cz < 0 or cz >= dims[2]:
+                continue
+            for dy in range(-1, 2):
+                cy = idx[i, 1] + dy
+                if cy < 0 or cy >= dims[1]:
+                    continue
+                for dx in range(-1, 2):
+                    cx = idx[i, 0] + dx
+                    if cx < 0 or cx >= dims[0]:
+                        continue
+                    kk = cx + dims[0] * (cy + dims[1] * cz)
+                    u = np.searchsorted(ukey, kk)
+                    if u >= ucount or ukey[u] != kk:
+                        continue
+                    for s in range(ustart[u], ustart[u + 1]):
+                        j = order[s]
+                        if j <= i:
+                            continue
+                        d0 = pos[i, 0] - pos[j, 0]
+                        d1 = pos[i, 1] - pos[j, 1]
+                        d2 = pos[i, 2] - pos[j, 2]
+                        reach = brad[i] + brad[j] + skin
+                        if d0 * d0 + d1 * d1 + d2 * d2 < reach * reach:
+                            if npairs == cap:
+                                bigger = np.empty((2 * cap, 2), dtype=np.int64)
+                                bigger[:cap] = out
+                                out = bigger
+                                cap *= 2
+                            out[npairs, 0] = i
+                            out[npairs, 1] = j
+                            npairs += 1
+    pairs = out[:npairs]
+    pk = pairs[:, 0] * n + pairs[:, 1]
+    o = np.argsort(pk, kind="mergesort")
+    res = np.empty((npairs, 2), dtype=np.int64)
+    for p in range(npairs):
+        res[p, 0] = pairs[o[p], 0]
+        res[p, 1] = pairs[o[p], 1]
+    return res
+
+
+@njit(**JIT)
+def body_pair_index(pairs, n):
+    """CSR of pair ends per body: ``entries[off[b]:off[b+1]]`` hold ``2 p + role`` (0 = A, 1 = B)."""
+    off = np.zeros(n + 1, dtype=np.int64)
+    for p in range(pairs.shape[0]):
+        off[pairs[p, 0] + 1] += 1
+        off[pairs[p, 1] + 1] += 1
+    for b in range(n):
+        off[b + 1] += off[b]
+    fill = off[:-1].copy()
+    ent = np.empty(2 * pairs.shape[0], dtype=np.int64)
+    for p in range(pairs.shape[0]):
+        for role in range(2):
+            b = pairs[p, role]
+            ent[fill[b]] = 2 * p + role
+            fill[b] += 1
+    return off, ent
+
+
+@njit(**JIT)
+def _wall_distance(x0, x1, x2, wtype, wd):
+    """Distance from a point to a wall element, for the Verlet list (conservative)."""
+    if wtype == WALL_PLANE:
+        return (x0 - wd[0]) * wd[3] + (x1 - wd[1]) * wd[4] + (x2 - wd[2]) * wd[5]
+    if wtype == WALL_RECTANGLE:
+        e0, e1, e2 = x0 - wd[0], x1 - wd[1], x2 - wd[2]
+        dn = abs(e0 * wd[3] + e1 * wd[4] + e2 * wd[5])
+        du = max(abs(e0 * wd[6] + e1 * wd[7] + e2 * wd[8]) - wd[12], 0.0)
+        dv = max(abs(e0 * wd[9] + e1 * wd[10] + e2 * wd[11]) - wd[13], 0.0)
+        return math.sqrt(dn * dn + du * du + dv * dv)
+    if wtype == WALL_TRIANGLE:
+        _, q0, q1, q2 = point_triangle(x0, x1, x2, wd)
+        return math.sqrt((x0 - q0) ** 2 + (x1 - q1) ** 2 + (x2 - q2) ** 2)
+    if wtype == WALL_SEGMENT:
+        d0, d1, d2 = wd[3] - wd[0], wd[4] - wd[1], wd[5] - wd[2]
+        s = ((x0 - wd[0]) * d0 + (x1 - wd[1]) * d1 + (x2 - wd[2]) * d2) / (
+            d0 * d0 + d1 * d1 + d2 * d2)
+        s = min(max(s, 0.0), 1.0)
+        return math.sqrt((x0 - wd[0] - s * d0) ** 2 + (x1 - wd[1] - s * d1) ** 2
+                         + (x2 - wd[2] - s * d2) ** 2)
+    if wtype == WALL_POINT:
+        return math.sqrt((x0 - wd[0]) ** 2 + (x1 - wd[1]) ** 2 + (x2 - wd[2]) ** 2)
+    return 1e300
+
+
+@njit(**JIT)
+def build_wall_pairs(pos, brad, skin, wtype, wdata, wactive, wlo, whi):
+    """Body-wall pairs within reach, sorted by body then element; and the CSR offsets per body.
+
+    ``wlo``/``whi`` (W, 3) are the elements' bounding boxes, a cheap first rejection.
+    """
+    n = pos.shape[0]
+    nw = wtype.shape[0]
+    cap = 4 * n + 16
+    out = np.empty((cap, 2), dtype=np.int64)
+    off = np.zeros(n + 1, dtype=np.int64)
+    npairs = 0
+    for b in range(n):
+        reach = brad[b] + skin
+        for w in range(nw):
+            if not wactive[w]:
+                continue
+            if wtype[w] != WALL_PLANE:
+                far = False
+                for k in range(3):
+                    if pos[b, k] < wlo[w, k] - reach or pos[b, k] > whi[w, k] + reach:
+                        far = True
+                if far:
+                    continue
+            if _wall_distance(pos[b, 0], pos[b, 1], pos[b, 2], wtype[w], wdata[w]) < reach:
+                if npairs == cap:
+                    bigger = np.empty((2 * cap, 2), dtype=np.int64)
+                    bigger[:cap] = out
+                    out = bigger
+                    cap *= 2
+                out[npairs, 0] = b
+                out[npairs, 1] = w
+                npairs += 1
+        off[b + 1] = npairs
+    return out[:npairs].copy(), off
+
+
+@njit(**JIT)
+def carry_history(old_pairs, ofeat, oslot, ocount, new_pairs, nfeat, nslot, ncount, stride):
+    """Copy the sub-contact slots of pairs present in both sorted lists (key i * stride + j)."""
+    a = 0
+    na = old_pairs.shape[0]
+    for p in range(new_pairs.shape[0]):
+        key = new_pairs[p, 0] * stride + new_pairs[p, 1]
+        while a < na and old_pairs[a, 0] * stride + old_pairs[a, 1] < key:
+            a += 1
+        ncount[p] = 0
+        if a < na and old_pairs[a, 0] * stride + old_pairs[a, 1] == key:
+            c = ocount[a]
+            ncount[p] = c
+            for q in range(c):
+                nfeat[p, q] = ofeat[a, q]
+                for col in range(oslot.shape[2]):
+                    nslot[p, q, col] = oslot[a, q, col]

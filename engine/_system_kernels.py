@@ -1,0 +1,137 @@
+"""The time-stepping loop (Numba): many steps per call, Verlet lists rebuilt inside the loop.
+
+One step (kick-drift-kick velocity Verlet):
+
+1. half kick with the current forces, drift positions and orientations (``kick_drift``);
+2. rebuild the Verlet lists if a body moved more than ``skin / 2`` since the last build,
+   carrying each pair's sub-contact history into the new list;
+3. contact forces of body pairs and body-wall pairs into per-pair buffers (``prange``);
+4. per-body reduction plus gravity, second half kick;
+5. the step's dissipation into the cumulative totals and X segments; swap history buffers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._config import JIT, MAX_SUBCONTACTS
+from ._contact_kernels import NPE, NPF, NSLOT, pair_forces, wall_forces
+from ._integrate_kernels import accumulate_dissipation, kick, kick_drift, reduce_forces
+from ._neighbour_kernels import body_pair_index, build_pairs, build_wall_pairs, carry_history
+
+K = MAX_SUBCONTACTS
+
+
+@njit(**JIT)
+def new_slots(n):
+    """Empty history buffers for ``n`` pairs: feature ids, slot values, counts."""
+    return (np.full((n, K), -1, dtype=np.int64), np.zeros((n, K, NSLOT)),
+            np.zeros(n, dtype=np.int64))
+
+
+@njit(**JIT)
+def advance(nsteps, dt, gravity, skin, vmax_step,
+            pos, vel, angmom, quat, rot, omg, force, torque, mass, invm, invI,
+            species, half, rad, brad,
+            wtype, wdata, wactive, wlo, whi, prm_bb, prm_bs,
+            xref, disp2, diss, seg, seg_x0, seg_w,
+            pairs, boff, bent, feat, slot, cnt, feat2, slot2, cnt2,
+            wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2):
+    """Run up to ``nsteps`` steps. Returns ``(done, status, rebuilds, overflow, lists...)``.
+
+    status 0: all steps done; 2: a body moved more than ``vmax_step`` in one step or a
+    non-finite value appeared (the state is that of the offending step).
+    """
+    n = pos.shape[0]
+    status = 0
+    rebuilds = 0
+    overflow = 0
+    done = 0
+    pf = np.zeros((pairs.shape[0], NPF))
+    pe = np.zeros((pairs.shape[0], NPE))
+    ovf = np.zeros(pairs.shape[0], dtype=np.bool_)
+    wpf = np.zeros((wpairs.shape[0], NPF))
+    wpe = np.zeros((wpairs.shape[0], NPE))
+    wovf = np.zeros(wpairs.shape[0], dtype=np.bool_)
+    for _ in range(nsteps):
+        kick_drift(pos, vel, angmom, quat, rot, omg, force, torque, invm, invI, dt, xref, disp2)
+        dmax = 0.0
+        vmax = 0.0
+        finite = True
+        for b in range(n):
+            if disp2[b] > dmax:
+                dmax = disp2[b]
+            v2 = vel[b, 0] ** 2 + vel[b, 1] ** 2 + vel[b, 2] ** 2
+            if v2 > vmax:
+                vmax = v2
+            if not (math.isfinite(disp2[b]) and math.isfinite(v2)):
+                finite = False
+        if not finite or math.sqrt(vmax) * dt > vmax_step:
+            status = 2
+            break
+        if dmax > 0.25 * skin * skin:
+            rebuilds += 1
+            npairs = build_pairs(pos, brad, skin)
+            f_, s_, c_ = new_slots(npairs.shape[0])
+            carry_history(pairs, feat, slot, cnt, npairs, f_, s_, c_, n)
+            pairs = npairs
+            feat, slot, cnt = f_, s_, c_
+            feat2, slot2, cnt2 = new_slots(npairs.shape[0])
+            boff, bent = body_pair_index(pairs, n)
+            nw, woff = build_wall_pairs(pos, brad, skin, wtype, wdata, wactive, wlo, whi)
+            f_, s_, c_ = new_slots(nw.shape[0])
+            carry_history(wpairs, wfeat, wslot, wcnt, nw, f_, s_, c_, wtype.shape[0])
+            wpairs = nw
+            wfeat, wslot, wcnt = f_, s_, c_
+            wfeat2, wslot2, wcnt2 = new_slots(nw.shape[0])
+            pf = np.zeros((pairs.shape[0], NPF))
+            pe = np.zeros((pairs.shape[0], NPE))
+            ovf = np.zeros(pairs.shape[0], dtype=np.bool_)
+            wpf = np.zeros((wpairs.shape[0], NPF))
+            wpe = np.zeros((wpairs.shape[0], NPE))
+            wovf = np.zeros(wpairs.shape[0], dtype=np.bool_)
+            xref[:] = pos
+        pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm_bb, dt,
+                    feat, slot, cnt, feat2, slot2, cnt2, pf, pe, ovf)
+        wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
+                    prm_bs, dt, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf)
+        reduce_forces(mass, gravity, boff, bent, pf, woff, wpf, force, torque)
+        kick(vel, angmom, rot, omg, force, torque, invm, invI, dt)
+        accumulate_dissipation(wpe, 0, diss, seg, seg_x0, seg_w)
+        accumulate_dissipation(pe, 2, diss, seg, seg_x0, seg_w)
+        for p in range(ovf.shape[0]):
+            overflow += ovf[p]
+        for p in range(wovf.shape[0]):
+            overflow += wovf[p]
+        feat, feat2 = feat2, feat
+        slot, slot2 = slot2, slot
+        cnt, cnt2 = cnt2, cnt
+        wfeat, wfeat2 = wfeat2, wfeat
+        wslot, wslot2 = wslot2, wslot
+        wcnt, wcnt2 = wcnt2, wcnt
+        done += 1
+    return (done, status, rebuilds, overflow,
+            pairs, boff, bent, feat, slot, cnt, feat2, slot2, cnt2,
+            wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2)
+
+
+@njit(**JIT)
+def initial_forces(gravity, pos, vel, omg, rot, force, torque, mass, species, half, rad,
+                   wtype, wdata, wactive, prm_bb, prm_bs,
+                   pairs, boff, bent, feat, slot, cnt, feat2, slot2, cnt2,
+                   wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2):
+    """Forces at the initial state (dt = 0: no increments, only overlaps present at start)."""
+    pf = np.zeros((pairs.shape[0], NPF))
+    pe = np.zeros((pairs.shape[0], NPE))
+    ovf = np.zeros(pairs.shape[0], dtype=np.bool_)
+    wpf = np.zeros((wpairs.shape[0], NPF))
+    wpe = np.zeros((wpairs.shape[0], NPE))
+    wovf = np.zeros(wpairs.shape[0], dtype=np.bool_)
+    pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm_bb, 0.0,
+                feat, slot, cnt, feat2, slot2, cnt2, pf, pe, ovf)
+    wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
+                prm_bs, 0.0, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf)
+    reduce_forces(mass, gravity, boff, bent, pf, woff, wpf, force, torque)

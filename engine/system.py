@@ -1,0 +1,290 @@
+"""The simulated system: bodies, walls, contact classes and the step loop's state.
+
+:class:`System` holds structure-of-arrays state (positions, quaternions, velocities, angular
+momenta, forces), the Verlet lists and the sub-contact history, and advances it with
+:func:`engine._system_kernels.advance`. It is what :func:`engine.simulate` and
+:func:`engine.drop_test` drive; its state round-trips through :meth:`System.state_dict` /
+:meth:`System.load_state` for checkpoints (bit-identical continuation).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from flowpost import quaternion as quat
+from flowpost._validation import as_array, as_positive, as_quaternions, check_same_length
+
+from . import _system_kernels as sk
+from ._config import DEFAULT_SKIN, GRAVITY
+from ._contact_kernels import NSLOT, elastic_energy
+from ._integrate_kernels import lab_omega, quat_to_matrix
+from ._neighbour_kernels import body_pair_index, build_pairs, build_wall_pairs
+from .walls import compile_walls
+
+__all__ = ["ContactParameters", "System", "AdvanceResult", "ENERGY_KEYS"]
+
+ENERGY_KEYS = ("potential", "kinetic_x", "kinetic_y", "kinetic_z", "kinetic_rotation", "elastic",
+               "dissipated_bs_normal", "dissipated_bs_tangential", "dissipated_bb_normal",
+               "dissipated_bb_tangential")
+
+
+@dataclass(frozen=True)
+class ContactParameters:
+    """One contact class (paper Table 1): kn N/m, en2 (0, 1], kt N/m, mu >= 0."""
+
+    kn: float
+    en2: float
+    kt: float
+    mu: float
+
+    def __post_init__(self):
+        for name in ("kn", "kt"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} is {v}; expected a positive stiffness in N/m")
+        if not 0.0 < float(self.en2) <= 1.0:
+            raise ValueError(f"en2 is {self.en2}; expected in (0, 1]")
+        if not (math.isfinite(float(self.mu)) and float(self.mu) >= 0.0):
+            raise ValueError(f"mu is {self.mu}; expected >= 0")
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.kn, self.en2, self.kt, self.mu], dtype=np.float64)
+
+    def as_dict(self) -> dict:
+        return {"kn": float(self.kn), "en2": float(self.en2), "kt": float(self.kt),
+                "mu": float(self.mu)}
+
+
+#: Table 1 of the paper.
+TABLE1_BRICK_SUBSTRATE = ContactParameters(kn=1e5, en2=0.53, kt=0.42e5, mu=0.46)
+TABLE1_BRICK_BRICK = ContactParameters(kn=1e5, en2=0.13, kt=0.27e5, mu=0.86)
+
+
+@dataclass(frozen=True)
+class AdvanceResult:
+    steps: int
+    unstable: bool
+    rebuilds: int
+    overflow: int
+
+
+_LIST_NAMES = ("pairs", "boff", "bent", "feat", "slot", "cnt", "feat2", "slot2", "cnt2",
+               "wpairs", "woff", "wfeat", "wslot", "wcnt", "wfeat2", "wslot2", "wcnt2")
+_STATE_NAMES = ("pos", "vel", "angmom", "quat", "rot", "omg", "force", "torque", "xref",
+                "diss", "seg", "wactive")
+
+
+class System:
+    """Bricks, walls and contact history, advanced by velocity Verlet.
+
+    Parameters
+    ----------
+    shapes : sequence of :class:`engine.shapes.Shape`
+    species : (N,) array_like of int
+        Shape index of each brick.
+    position : (N, 3) array_like of float, m
+    orientation : (N, 4) array_like of float
+        Unit quaternions (w, x, y, z), body -> lab.
+    velocity, angular_velocity : (N, 3) array_like of float, m/s and rad/s (lab)
+    walls : sequence of Plane, Rectangle or TriangleMesh
+    brick_brick, brick_substrate : ContactParameters
+    dt : float, s
+    skin : float, m
+        Verlet skin (lists rebuilt when a body has moved ``skin / 2``).
+    segment_edges : (S + 1,) array_like of float, m, optional
+        Equal-width X segments for the dissipation map (Fig. 9b).
+    """
+
+    def __init__(self, shapes, species, position, orientation, velocity, angular_velocity,
+                 walls, brick_brick, brick_substrate, dt, skin=DEFAULT_SKIN,
+                 segment_edges=None, gravity=GRAVITY):
+        pos = as_array(position, "position", shape=(None, 3))
+        n = len(pos)
+        q = as_quaternions(orientation, "orientation")
+        vel = as_array(velocity, "velocity", shape=(None, 3))
+        w = as_array(angular_velocity, "angular_velocity", shape=(None, 3))
+        species = as_array(species, "species", shape=(None,), dtype=np.int64)
+        check_same_length(position=pos, orientation=q, velocity=vel, angular_velocity=w,
+                          species=species)
+        if n and (species.min() < 0 or species.max() >= len(shapes)):
+            raise ValueError(f"species has values {species.min()}..{species.max()}; expected "
+                             f"indices into {len(shapes)} shape(s)")
+        self.shapes = list(shapes)
+        self.dt = as_positive(dt, "dt")
+        self.skin = as_positive(skin, "skin")
+        self.gravity = np.asarray(gravity, dtype=np.float64)
+        self.brick_brick = brick_brick
+        self.brick_substrate = brick_substrate
+        self.walls = list(walls)
+        self.species = species
+        self.half = np.array([s.half_extents for s in self.shapes], dtype=np.float64)
+        self.rad = np.array([s.sweep_radius for s in self.shapes], dtype=np.float64)
+        self.mass = np.array([self.shapes[s].mass for s in species], dtype=np.float64)
+        self.invm = 1.0 / self.mass
+        inertia = np.array([self.shapes[s].principal_inertia for s in species]).reshape(n, 3)
+        self.inertia = np.ascontiguousarray(inertia)
+        self.invI = 1.0 / self.inertia
+        self.brad = np.array([self.shapes[s].bounding_radius for s in species])
+        self.vmax_step = 0.5 * min(float(2 * (s.half_extents.min() + s.sweep_radius))
+                                   for s in self.shapes) if self.shapes else 1.0
+        wa = compile_walls(self.walls)
+        self.wall_arrays = wa
+        self.remove_at = np.array([getattr(wl, "remove_at", math.inf) for wl in self.walls])
+        if segment_edges is None:
+            self.seg_x0, self.seg_w, nseg = 0.0, 1.0, 0
+            self.segment_edges = None
+        else:
+            e = as_array(segment_edges, "segment_edges", shape=(None,), min_rows=2)
+            widths = np.diff(e)
+            if np.any(widths <= 0) or not np.allclose(widths, widths[0], rtol=1e-9):
+                raise ValueError("segment_edges must be increasing with equal widths")
+            self.seg_x0, self.seg_w, nseg = float(e[0]), float(widths[0]), len(e) - 1
+            self.segment_edges = e
+        self.pos = pos.copy()
+        self.quat = quat.normalise(q) if n else q.copy()
+        self.vel = vel.copy()
+        self.rot = np.zeros((n, 3, 3))
+        for b in range(n):
+            quat_to_matrix(*self.quat[b], self.rot[b])
+        # Angular momentum L = R I R^T omega.
+        wb = np.einsum("bji,bj->bi", self.rot, w) * self.inertia
+        self.angmom = np.ascontiguousarray(np.einsum("bij,bj->bi", self.rot, wb))
+        self.omg = np.zeros((n, 3))
+        for b in range(n):
+            lab_omega(self.rot[b], self.angmom[b], self.invI[b], self.omg[b])
+        self.force = np.zeros((n, 3))
+        self.torque = np.zeros((n, 3))
+        self.xref = self.pos.copy()
+        self.disp2 = np.zeros(n)
+        self.diss = np.zeros(4)
+        self.seg = np.zeros((nseg, 4))
+        self.wactive = np.ones(len(wa.wtype), dtype=np.bool_)
+        self.step = 0
+        self.time = 0.0
+        self.overflow = 0
+        self.rebuilds = 0
+        self._apply_wall_removal()
+        self._build_lists()
+        lists = self._lists()
+        sk.initial_forces(self.gravity, self.pos, self.vel, self.omg, self.rot, self.force,
+                          self.torque, self.mass, self.species, self.half, self.rad,
+                          wa.wtype, wa.wdata, self.wactive, self.brick_brick.as_array(),
+                          self.brick_substrate.as_array(), *lists)
+        self._swap()
+        self.diss[:] = 0.0
+
+    # -- lists -------------------------------------------------------------------------------
+    def _build_lists(self):
+        n = len(self.pos)
+        wa = self.wall_arrays
+        self.pairs = build_pairs(self.pos, self.brad, self.skin)
+        self.boff, self.bent = body_pair_index(self.pairs, n)
+        self.feat, self.slot, self.cnt = sk.new_slots(len(self.pairs))
+        self.feat2, self.slot2, self.cnt2 = sk.new_slots(len(self.pairs))
+        self.wpairs, self.woff = build_wall_pairs(self.pos, self.brad, self.skin, wa.wtype,
+                                                  wa.wdata, self.wactive, wa.lo, wa.hi)
+        self.wfeat, self.wslot, self.wcnt = sk.new_slots(len(self.wpairs))
+        self.wfeat2, self.wslot2, self.wcnt2 = sk.new_slots(len(self.wpairs))
+        self.xref[:] = self.pos
+
+    def _lists(self):
+        return [getattr(self, k) for k in _LIST_NAMES]
+
+    def _swap(self):
+        for a in ("feat", "slot", "cnt", "wfeat", "wslot", "wcnt"):
+            x, y = getattr(self, a), getattr(self, a + "2")
+            setattr(self, a, y)
+            setattr(self, a + "2", x)
+
+    def _apply_wall_removal(self):
+        gone = self.remove_at <= self.time + 0.5 * self.dt
+        if len(self.wall_arrays.owner):
+            self.wactive[:] = ~gone[self.wall_arrays.owner]
+
+    def next_wall_event(self) -> float:
+        """Time of the next wall removal after now (``inf`` if none)."""
+        later = self.remove_at[self.remove_at > self.time + 0.5 * self.dt]
+        return float(later.min()) if len(later) else math.inf
+
+    # -- stepping ----------------------------------------------------------------------------
+    def advance(self, nsteps: int) -> AdvanceResult:
+        """Advance ``nsteps`` steps (fewer if the run became unstable)."""
+        wa = self.wall_arrays
+        out = sk.advance(
+            int(nsteps), self.dt, self.gravity, self.skin, self.vmax_step,
+            self.pos, self.vel, self.angmom, self.quat, self.rot, self.omg, self.force,
+            self.torque, self.mass, self.invm, self.invI, self.species, self.half, self.rad,
+            self.brad, wa.wtype, wa.wdata, self.wactive, wa.lo, wa.hi,
+            self.brick_brick.as_array(), self.brick_substrate.as_array(),
+            self.xref, self.disp2, self.diss, self.seg, self.seg_x0, self.seg_w,
+            *self._lists())
+        done, status, rebuilds, overflow = out[:4]
+        for k, v in zip(_LIST_NAMES, out[4:], strict=True):
+            setattr(self, k, v)
+        self.step += int(done)
+        self.time = self.step * self.dt
+        self.rebuilds += int(rebuilds)
+        self.overflow += int(overflow)
+        before = self.wactive.copy()
+        self._apply_wall_removal()
+        if np.any(before != self.wactive):
+            # Removed walls keep their pairs until the next rebuild so that the history of their
+            # contacts is closed (and its elastic energy accounted) on the next step.
+            pass
+        return AdvanceResult(int(done), status == 2, int(rebuilds), int(overflow))
+
+    # -- observables -------------------------------------------------------------------------
+    def energy(self) -> dict:
+        """Energies, J (names of ``flowpost.io.ENERGY_NAMES``); potential relative to y = 0."""
+        m = self.mass
+        v = self.vel
+        e = {
+            "potential": float(-np.sum(m * (self.pos @ self.gravity))),
+            "kinetic_x": float(0.5 * np.sum(m * v[:, 0] ** 2)),
+            "kinetic_y": float(0.5 * np.sum(m * v[:, 1] ** 2)),
+            "kinetic_z": float(0.5 * np.sum(m * v[:, 2] ** 2)),
+            "kinetic_rotation": float(0.5 * np.sum(self.omg * self.angmom)),
+            "elastic": float(elastic_energy(self.cnt, self.slot, self.brick_brick.as_array())
+                             + elastic_energy(self.wcnt, self.wslot,
+                                              self.brick_substrate.as_array())),
+            "dissipated_bs_normal": float(self.diss[0]),
+            "dissipated_bs_tangential": float(self.diss[1]),
+            "dissipated_bb_normal": float(self.diss[2]),
+            "dissipated_bb_tangential": float(self.diss[3]),
+        }
+        return e
+
+    def total_energy(self) -> float:
+        return float(sum(self.energy().values()))
+
+    @property
+    def angular_velocity(self) -> np.ndarray:
+        """(N, 3) lab-frame angular velocity, rad/s."""
+        return self.omg.copy()
+
+    def n_contacts(self) -> tuple[int, int]:
+        """Active sub-contacts (brick-brick, brick-substrate)."""
+        return int(self.cnt.sum()), int(self.wcnt.sum())
+
+    # -- checkpoints ------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        """Everything needed to continue bit-identically (arrays and counters)."""
+        d = {k: np.array(getattr(self, k)) for k in _STATE_NAMES + _LIST_NAMES}
+        d["counters"] = np.array([self.step, self.overflow, self.rebuilds], dtype=np.int64)
+        return d
+
+    def load_state(self, d) -> None:
+        for k in _STATE_NAMES + _LIST_NAMES:
+            cur = getattr(self, k)
+            arr = np.ascontiguousarray(d[k]).astype(np.asarray(cur).dtype, copy=True)
+            if k not in _LIST_NAMES and arr.shape != np.shape(cur):
+                raise ValueError(f"checkpoint field {k} has shape {arr.shape}; expected "
+                                 f"{np.shape(cur)} (a checkpoint of a different scenario?)")
+            setattr(self, k, arr)
+        if self.slot.shape[1:] != (sk.K, NSLOT):
+            raise ValueError("checkpoint history has an unexpected layout")
+        self.step, self.overflow, self.rebuilds = (int(x) for x in d["counters"])
+        self.time = self.step * self.dt
