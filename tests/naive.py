@@ -74,3 +74,62 @@ def threshold_crossings(values, x, threshold):
             f = (threshold - row[k + 1]) / (row[k] - row[k + 1])
             x_max.append(x[k + 1] + f * (x[k] - x[k + 1]))
     return np.array(x_min), np.array(x_max)
+
+
+# ---------------------------------------------------------------------------------------------
+# Appendix A2: alpha shapes
+# ---------------------------------------------------------------------------------------------
+
+
+def circumradius(a, b, c, d):
+    """Circumradius from the linear system |x - p|^2 = |x - a|^2 for p in b, c, d."""
+    m = 2.0 * np.array([b - a, c - a, d - a])
+    rhs = np.array([b @ b - a @ a, c @ c - a @ a, d @ d - a @ a])
+    centre = np.linalg.solve(m, rhs)
+    return float(np.linalg.norm(centre - a))
+
+
+def alpha_tetrahedra(points, alpha):
+    """Kept tetrahedra by a loop over scipy's Delaunay simplices (non-degenerate input only)."""
+    from scipy.spatial import Delaunay
+
+    points = np.asarray(points, dtype=float)
+    tri = Delaunay(points)
+    kept = []
+    for s in tri.simplices:
+        a, b, c, d = points[s]
+        if abs(np.linalg.det(np.array([b - a, c - a, d - a]))) < 1e-14:
+            continue
+        if circumradius(a, b, c, d) < alpha:
+            kept.append(s)
+    return np.array(kept, dtype=np.int64).reshape(-1, 4)
+
+
+def tetra_volume(points, simplices):
+    """Sum of |det| / 6 over the tetrahedra."""
+    p = np.asarray(points)[simplices]
+    return float(sum(abs(np.linalg.det(t[1:] - t[0])) / 6.0 for t in p))
+
+
+def boundary_faces(simplices):
+    """Faces (as sorted vertex triples) that belong to exactly one tetrahedron."""
+    from collections import Counter
+
+    count = Counter()
+    for s in simplices:
+        for i in range(4):
+            count[tuple(sorted(np.delete(s, i)))] += 1
+    return {f for f, n in count.items() if n == 1}
+
+
+def in_tetrahedra(points, simplices, query, tol=1e-12):
+    """Brute force: is each query point inside any tetrahedron (barycentric coordinates >= -tol)?"""
+    points = np.asarray(points, dtype=float)
+    out = np.zeros(len(query), dtype=bool)
+    for s in simplices:
+        a = points[s[0]]
+        m = (points[s[1:]] - a).T
+        lam = np.linalg.solve(m, (np.asarray(query) - a).T).T
+        bary = np.column_stack([1 - lam.sum(axis=1), lam])
+        out |= (bary >= -tol).all(axis=1)
+    return out

@@ -1,0 +1,205 @@
+"""Numba kernels of the alpha-shape envelope (see :mod:`flowpost.alpha`).
+
+Inputs are a Delaunay triangulation as plain arrays: ``points`` (N, 3) float64, ``simplices``
+(K, 4) int64 and ``neighbors`` (K, 4) int64, where ``neighbors[s, i]`` is the tetrahedron across
+the face of ``s`` opposite its vertex i (-1 on the convex hull), as scipy.spatial.Delaunay gives.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from flowpost._config import FLAT_TOL, JIT, JIT_PARALLEL
+
+# vertices of the face opposite vertex i, in an order whose normal points away from vertex i
+# when the tetrahedron (0, 1, 2, 3) is positively oriented
+FACES = np.array([[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]], dtype=np.int64)
+
+
+@njit(**JIT)
+def _sub(a, b):
+    return a[0] - b[0], a[1] - b[1], a[2] - b[2]
+
+
+@njit(**JIT)
+def _cross(ax, ay, az, bx, by, bz):
+    return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+
+
+@njit(**JIT)
+def _triangle_circumradius(a, b, c):
+    """R = |ab| |bc| |ca| / (4 area); inf for a degenerate triangle."""
+    ux, uy, uz = _sub(b, a)
+    vx, vy, vz = _sub(c, a)
+    wx, wy, wz = _sub(c, b)
+    nx, ny, nz = _cross(ux, uy, uz, vx, vy, vz)
+    area2 = np.sqrt(nx * nx + ny * ny + nz * nz)  # twice the area
+    lu = np.sqrt(ux * ux + uy * uy + uz * uz)
+    lv = np.sqrt(vx * vx + vy * vy + vz * vz)
+    lw = np.sqrt(wx * wx + wy * wy + wz * wz)
+    if area2 <= 1e-14 * max(lu * lv, 1e-300):
+        return np.inf
+    return lu * lv * lw / (2.0 * area2)
+
+
+@njit(**JIT_PARALLEL)
+def tetra_geometry(points, simplices):
+    """Signed 6 x volume, circumradius and flatness of each tetrahedron.
+
+    A tetrahedron is flat when |6 V| <= FLAT_TOL * (longest edge)^3: its circumsphere is then
+    undefined in floating point, and the radius reported is the largest circumradius of its four
+    faces (for four concyclic points, the radius of their common circle: the smallest sphere
+    through them). Returns (six_v (K,), radius (K,), flat (K,) bool).
+    """
+    k = simplices.shape[0]
+    six_v = np.empty(k)
+    radius = np.empty(k)
+    flat = np.zeros(k, dtype=np.bool_)
+    for s in prange(k):
+        a = points[simplices[s, 0]]
+        b = points[simplices[s, 1]]
+        c = points[simplices[s, 2]]
+        d = points[simplices[s, 3]]
+        ux, uy, uz = _sub(b, a)
+        vx, vy, vz = _sub(c, a)
+        wx, wy, wz = _sub(d, a)
+        cx, cy, cz = _cross(vx, vy, vz, wx, wy, wz)  # v x w
+        det = ux * cx + uy * cy + uz * cz
+        six_v[s] = det
+        lu = ux * ux + uy * uy + uz * uz
+        lv = vx * vx + vy * vy + vz * vz
+        lw = wx * wx + wy * wy + wz * wz
+        e2 = max(lu, lv, lw)
+        for p, q in ((b, c), (b, d), (c, d)):
+            ex, ey, ez = _sub(p, q)
+            e2 = max(e2, ex * ex + ey * ey + ez * ez)
+        lmax = np.sqrt(e2)
+        if abs(det) <= FLAT_TOL * lmax * lmax * lmax:
+            flat[s] = True
+            r = max(_triangle_circumradius(b, c, d), _triangle_circumradius(a, c, d))
+            r = max(r, _triangle_circumradius(a, b, d))
+            radius[s] = max(r, _triangle_circumradius(a, b, c))
+            continue
+        # circumcentre - a = (|u|^2 (v x w) + |v|^2 (w x u) + |w|^2 (u x v)) / (2 u . (v x w))
+        px, py, pz = _cross(wx, wy, wz, ux, uy, uz)
+        qx, qy, qz = _cross(ux, uy, uz, vx, vy, vz)
+        ox = (lu * cx + lv * px + lw * qx) / (2.0 * det)
+        oy = (lu * cy + lv * py + lw * qy) / (2.0 * det)
+        oz = (lu * cz + lv * pz + lw * qz) / (2.0 * det)
+        radius[s] = np.sqrt(ox * ox + oy * oy + oz * oz)
+    return six_v, radius, flat
+
+
+@njit(**JIT)
+def _find(parent, x):
+    while parent[x] != x:
+        parent[x] = parent[parent[x]]
+        x = parent[x]
+    return x
+
+
+@njit(**JIT)
+def count_components(neighbors, filled, solid):
+    """Connected regions of filled tetrahedra through shared faces, counting only regions that
+    hold at least one ``solid`` (non-flat) tetrahedron. Returns (n_regions, label (K,) int64,
+    -1 for tetrahedra not filled)."""
+    k = neighbors.shape[0]
+    parent = np.arange(k)
+    for s in range(k):
+        if not filled[s]:
+            continue
+        for i in range(4):
+            t = neighbors[s, i]
+            if t > s and filled[t]:
+                rs = _find(parent, s)
+                rt = _find(parent, t)
+                if rs != rt:
+                    parent[max(rs, rt)] = min(rs, rt)
+    label = np.full(k, -1, dtype=np.int64)
+    root_label = np.full(k, -1, dtype=np.int64)
+    has_solid = np.zeros(k, dtype=np.bool_)
+    for s in range(k):
+        if filled[s]:
+            r = _find(parent, s)
+            if solid[s]:
+                has_solid[r] = True
+    n = 0
+    for s in range(k):
+        if filled[s]:
+            r = _find(parent, s)
+            if has_solid[r]:
+                if root_label[r] < 0:
+                    root_label[r] = n
+                    n += 1
+                label[s] = root_label[r]
+    return n, label
+
+
+@njit(**JIT_PARALLEL)
+def boundary_faces(points, simplices, neighbors, filled, flat, six_v):
+    """Faces of filled tetrahedra whose neighbour is not filled, oriented outward.
+
+    Returns (faces (M, 3) int64, area (M,) float64). A face of a non-flat tetrahedron is turned so
+    that its normal points away from the opposite vertex. A flat tetrahedron has no inside of its
+    own, so its boundary faces are turned away from the apexes of its filled, non-flat neighbours.
+    """
+    k = simplices.shape[0]
+    count = np.zeros(k, dtype=np.int64)
+    for s in prange(k):
+        if filled[s]:
+            c = 0
+            for i in range(4):
+                t = neighbors[s, i]
+                if t < 0 or not filled[t]:
+                    c += 1
+            count[s] = c
+    offset = np.zeros(k + 1, dtype=np.int64)
+    for s in range(k):
+        offset[s + 1] = offset[s] + count[s]
+    faces = np.empty((offset[k], 3), dtype=np.int64)
+    area = np.empty(offset[k])
+    for s in prange(k):
+        if count[s] == 0:
+            continue
+        m = offset[s]
+        for i in range(4):
+            t = neighbors[s, i]
+            if t >= 0 and filled[t]:
+                continue
+            f0 = simplices[s, FACES[i, 0]]
+            f1 = simplices[s, FACES[i, 1]]
+            f2 = simplices[s, FACES[i, 2]]
+            ux, uy, uz = _sub(points[f1], points[f0])
+            vx, vy, vz = _sub(points[f2], points[f0])
+            nx, ny, nz = _cross(ux, uy, uz, vx, vy, vz)
+            if not flat[s]:
+                flip = six_v[s] < 0.0
+            else:
+                side = 0.0
+                for j in range(4):
+                    nb = neighbors[s, j]
+                    if j == i or nb < 0 or not filled[nb] or flat[nb]:
+                        continue
+                    # the neighbour's vertex not on the shared face is on the inside
+                    for v in range(4):
+                        apex = simplices[nb, v]
+                        shared = False
+                        for w in range(4):
+                            if simplices[s, w] == apex:
+                                shared = True
+                        if not shared:
+                            ax, ay, az = _sub(points[apex], points[f0])
+                            side += nx * ax + ny * ay + nz * az
+                flip = side > 0.0
+            if flip:
+                faces[m, 0] = f0
+                faces[m, 1] = f2
+                faces[m, 2] = f1
+            else:
+                faces[m, 0] = f0
+                faces[m, 1] = f1
+                faces[m, 2] = f2
+            area[m] = 0.5 * np.sqrt(nx * nx + ny * ny + nz * nz)
+            m += 1
+    return faces, area

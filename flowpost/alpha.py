@@ -1,0 +1,280 @@
+"""Alpha-shape envelope of a cloud of points (Mollon et al. 2012, Appendix A2).
+
+The cloud (normally the eight corners of every brick) is triangulated by Delaunay; the tetrahedra
+whose circumscribed sphere has a radius below ``alpha`` are kept. Their union is the non-convex
+envelope of the flow: its volume is the flow's volume, its boundary the flow's outline, and a point
+is inside the flow when it is inside one of the kept tetrahedra. With ``alpha = inf`` it is the
+convex hull.
+
+Convention: a tetrahedron is kept when its circumradius R < alpha (the paper's alpha, a length).
+CGAL and gudhi parametrise the same shapes by alpha^2 = R^2; VTK's ``Delaunay3D`` and OVITO use the
+length directly (their "alpha" / probe radius).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+from scipy.spatial import Delaunay, QhullError
+
+from flowpost import _alpha_kernels as _k
+from flowpost._validation import as_array, as_points
+
+__all__ = ["AlphaShape", "alpha_shape", "alpha_volume_curve", "QHULL_OPTIONS", "triangulate"]
+
+#: Qhull options for the triangulation: Qbb scales the paraboloid lift, Qc keeps coplanar
+#: (duplicate) points out of the vertices, Qz adds a point at infinity, which makes cospherical
+#: input (the 8 corners of a box, a perfect lattice) well conditioned, Q12 tolerates wide facets.
+#: Triangulated output (Qt, always on in scipy) may hold flat tetrahedra where points are
+#: cospherical; they are detected and handled (see :class:`AlphaShape`).
+QHULL_OPTIONS = "Qbb Qc Qz Q12"
+
+
+@dataclass(frozen=True)
+class _Triangulation:
+    delaunay: Delaunay
+    six_v: np.ndarray  # (K,) signed 6 x volume
+    radius: np.ndarray  # (K,) circumradius, m
+    flat: np.ndarray  # (K,) bool
+
+
+def triangulate(points) -> _Triangulation | None:
+    """Delaunay triangulation with per-tetrahedron geometry; None when the cloud spans no volume.
+
+    Parameters
+    ----------
+    points : (N, 3) ndarray of float, m
+
+    Examples
+    --------
+    >>> tri = triangulate(np.eye(4, 3))
+    >>> float(tri.radius[0]) > 0, triangulate(np.zeros((3, 3))) is None
+    (True, True)
+    """
+    points = as_points(points, "points")
+    if len(points) < 4 or not _spans_volume(points):
+        return None
+    try:
+        tri = Delaunay(points, qhull_options=QHULL_OPTIONS)
+    except QhullError:
+        return None
+    simplices = np.ascontiguousarray(tri.simplices, dtype=np.int64)
+    six_v, radius, flat = _k.tetra_geometry(points, simplices)
+    return _Triangulation(tri, six_v, radius, flat)
+
+
+def _spans_volume(points: np.ndarray) -> bool:
+    centred = points - points.mean(axis=0)
+    sv = np.linalg.svd(centred[: min(len(points), 100_000)], compute_uv=False)
+    return bool(len(sv) == 3 and sv[2] > 1e-10 * sv[0])
+
+
+@dataclass(frozen=True, eq=False)
+class AlphaShape:
+    """The union of the Delaunay tetrahedra of ``points`` with circumradius < ``alpha``.
+
+    Attributes
+    ----------
+    points : (N, 3) ndarray of float, m
+        The cloud.
+    alpha : float, m
+        The radius bound.
+    simplices : (K, 4) ndarray of int
+        Kept tetrahedra (indices into ``points``), flat ones excluded, positively oriented:
+        ``det(p1 - p0, p2 - p0, p3 - p0) > 0``.
+    volume : float, m^3
+        Sum of the kept tetrahedra's volumes.
+    boundary_faces : (M, 3) ndarray of int
+        Triangles that bound the shape, each with a normal (right-hand rule) pointing out of it.
+    area : float, m^2
+        Total area of ``boundary_faces``.
+    n_components : int
+        Number of regions connected through shared faces.
+
+    Notes
+    -----
+    Flat tetrahedra (zero volume, where Qhull split cospherical points) carry the radius of their
+    circumscribed circle: they are "filled" with their neighbours, so that they neither open holes
+    in the boundary nor cut a region in two, but they add no volume and are not in ``simplices``.
+    """
+
+    points: np.ndarray
+    alpha: float
+    simplices: np.ndarray
+    volume: float
+    boundary_faces: np.ndarray
+    area: float
+    n_components: int
+    _triangulation: _Triangulation | None = field(default=None, repr=False)
+    _filled: np.ndarray | None = field(default=None, repr=False)
+
+    def contains(self, query) -> np.ndarray:
+        """Whether each query point lies in a kept tetrahedron.
+
+        Parameters
+        ----------
+        query : (Q, 3) ndarray of float, m
+
+        Returns
+        -------
+        (Q,) ndarray of bool
+        """
+        return self.locate(query) >= 0
+
+    def locate(self, query) -> np.ndarray:
+        """Index into the Delaunay simplices of the filled tetrahedron holding each query point.
+
+        Returns (Q,) int64, -1 outside the shape. Points on a shared face may be given either side.
+        """
+        query = as_points(query, "query")
+        if self._triangulation is None:
+            return np.full(len(query), -1, dtype=np.int64)
+        s = self._triangulation.delaunay.find_simplex(query).astype(np.int64)
+        inside = s >= 0
+        inside[inside] = self._filled[s[inside]]
+        s[~inside] = -1
+        return s
+
+    def to_pyvista(self):
+        """The kept tetrahedra as a ``pyvista.UnstructuredGrid`` (cell type TETRA)."""
+        import pyvista as pv
+
+        return pv.UnstructuredGrid({pv.CellType.TETRA: self.simplices}, self.points)
+
+    def surface(self):
+        """The boundary as a ``pyvista.PolyData`` of outward triangles."""
+        import pyvista as pv
+
+        faces = np.hstack([np.full((len(self.boundary_faces), 1), 3), self.boundary_faces])
+        return pv.PolyData(self.points, faces=faces.ravel())
+
+
+def _empty(points: np.ndarray, alpha: float) -> AlphaShape:
+    return AlphaShape(points, alpha, np.zeros((0, 4), np.int64), 0.0, np.zeros((0, 3), np.int64),
+                      0.0, 0)
+
+
+def _as_alpha(alpha, name: str = "alpha") -> float:
+    try:
+        value = float(alpha)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} is {alpha!r}; expected a number > 0 (inf allowed)") from None
+    if not value > 0:  # also catches NaN
+        raise ValueError(f"{name} is {value}; expected a number > 0 (inf allowed)")
+    return value
+
+
+def alpha_shape(points, alpha: float) -> AlphaShape:
+    """Alpha-shape envelope: the Delaunay tetrahedra with circumradius < ``alpha``.
+
+    Parameters
+    ----------
+    points : (N, 3) ndarray of float, m
+        The cloud, e.g. the corners of every brick, ``corners.reshape(-1, 3)``.
+    alpha : float, m
+        Largest circumradius kept, > 0; ``numpy.inf`` gives the convex hull. The paper uses
+        0.05 m for 31 mm bricks and advises about twice the largest particle dimension; use
+        :func:`alpha_volume_curve` to choose.
+
+    Returns
+    -------
+    AlphaShape
+        Fewer than 4 points, or points on a plane or a line, give an empty shape (volume 0).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = np.linspace(0.0, 1.0, 5)
+    >>> cube = np.stack(np.meshgrid(g, g, g), -1).reshape(-1, 3)
+    >>> shape = alpha_shape(cube, alpha=0.5)
+    >>> round(shape.volume, 9), round(shape.area, 9), shape.n_components
+    (1.0, 6.0, 1)
+    >>> bool(shape.contains([[0.5, 0.5, 0.5]])[0]), bool(shape.contains([[1.5, 0.5, 0.5]])[0])
+    (True, False)
+    """
+    points = as_points(points, "points")
+    alpha = _as_alpha(alpha)
+    tri = triangulate(points)
+    if tri is None:
+        return _empty(points, alpha)
+    return _shape(points, alpha, tri)
+
+
+def _shape(points: np.ndarray, alpha: float, tri: _Triangulation) -> AlphaShape:
+    simplices = np.ascontiguousarray(tri.delaunay.simplices, dtype=np.int64)
+    neighbors = np.ascontiguousarray(tri.delaunay.neighbors, dtype=np.int64)
+    filled = tri.radius < alpha
+    solid = filled & ~tri.flat
+    faces, areas = _k.boundary_faces(points, simplices, neighbors, filled, tri.flat, tri.six_v)
+    n_components, _ = _k.count_components(neighbors, filled, solid)
+    kept = simplices[solid]
+    # positive orientation (det(b - a, c - a, d - a) > 0), as VTK expects of a TETRA cell
+    negative = tri.six_v[solid] < 0
+    kept[negative] = kept[negative][:, [0, 1, 3, 2]]
+    return AlphaShape(
+        points=points,
+        alpha=alpha,
+        simplices=kept,
+        volume=float(np.abs(tri.six_v[solid]).sum() / 6.0),
+        boundary_faces=faces,
+        area=float(areas.sum()),
+        n_components=int(n_components),
+        _triangulation=tri,
+        _filled=filled,
+    )
+
+
+def alpha_volume_curve(points, alphas) -> xr.Dataset:
+    """Volume and number of regions of the alpha shape against alpha (to choose alpha).
+
+    One triangulation serves every alpha. A good alpha is the smallest one at which the envelope is
+    one region and the volume has stopped falling fast (paper, A2: about twice the largest
+    particle dimension).
+
+    Parameters
+    ----------
+    points : (N, 3) ndarray of float, m
+    alphas : (A,) ndarray of float, m
+        Values > 0 (inf allowed).
+
+    Returns
+    -------
+    xarray.Dataset over ``alpha`` (m)
+        ``volume`` (m^3), ``n_components``, and ``hull_volume`` (m^3, attrs): the convex hull's.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = np.linspace(0.0, 1.0, 5)
+    >>> cube = np.stack(np.meshgrid(g, g, g), -1).reshape(-1, 3)
+    >>> curve = alpha_volume_curve(cube, [0.1, 0.5, np.inf])
+    >>> curve.volume.values.round(9).tolist(), curve.n_components.values.tolist()
+    ([0.0, 1.0, 1.0], [0, 1, 1])
+    """
+    points = as_points(points, "points")
+    alphas = as_array(alphas, "alphas", shape=(None,), finite=False)
+    for i, a in enumerate(alphas):
+        _as_alpha(a, f"alphas[{i}]")
+    tri = triangulate(points)
+    volume = np.zeros(len(alphas))
+    n_components = np.zeros(len(alphas), dtype=np.int64)
+    hull = 0.0
+    if tri is not None:
+        neighbors = np.ascontiguousarray(tri.delaunay.neighbors, dtype=np.int64)
+        vol6 = np.abs(tri.six_v)
+        hull = float(vol6[~tri.flat].sum() / 6.0)
+        for j, a in enumerate(alphas):
+            filled = tri.radius < a
+            solid = filled & ~tri.flat
+            volume[j] = vol6[solid].sum() / 6.0
+            n_components[j] = _k.count_components(neighbors, filled, solid)[0]
+    return xr.Dataset(
+        {
+            "volume": ("alpha", volume, {"units": "m^3"}),
+            "n_components": ("alpha", n_components, {"units": "1"}),
+        },
+        coords={"alpha": ("alpha", alphas, {"units": "m"})},
+        attrs={"hull_volume": hull},
+    )
