@@ -1,6 +1,8 @@
-"""Run files: the H5MD 1.1 profile of DESIGN.md §4, its writer and its lazy reader."""
+"""Run files: the H5MD 1.1 profile of DESIGN.md §4, its writer and its lazy reader, and readers
+of other codes' output (LAMMPS/LIGGGHTS dumps, H5MD)."""
 
-from flowpost.io.reader import Frame, Run, open_run
+from flowpost.io.reader import FlowpostRun, open_run
+from flowpost.io.run import Frame, Run, parse_axes
 from flowpost.io.schema import (
     CONTACT_CLASSES,
     DISSIPATION_COLUMNS,
@@ -17,6 +19,7 @@ __all__ = [
     "DISSIPATION_COLUMNS",
     "ENERGY_NAMES",
     "SCHEMA_VERSION",
+    "FlowpostRun",
     "Frame",
     "Run",
     "RunFileError",
@@ -24,4 +27,5 @@ __all__ = [
     "ShapeRecord",
     "box_shape",
     "open_run",
+    "parse_axes",
 ]

@@ -1,20 +1,21 @@
-"""Reading run files lazily: :func:`open_run` and :class:`Run` (DESIGN.md §4-5).
+"""Reading run files lazily: :func:`open_run` and the reader of flowpost's own files.
 
 Everything small (shapes, masses, parameters, times) is read when the file is opened and checked
 against the schema; per-frame arrays are read on demand. A file that does not follow the schema
 raises :class:`RunFileError` naming the file, the path inside it and what was expected.
+:func:`open_run` also opens H5MD files from other codes and LAMMPS/LIGGGHTS text dumps
+(:mod:`flowpost.io.readers`), chosen by content.
 """
 
 from __future__ import annotations
 
 import contextlib
 import pathlib
-import tomllib
-from typing import NamedTuple
 
 import h5py
 import numpy as np
 
+from flowpost.io.run import Frame, Run, parse_axes
 from flowpost.io.schema import (
     ENERGY_NAMES,
     PARTICLE_GROUP,
@@ -23,20 +24,8 @@ from flowpost.io.schema import (
     RunFileError,
     ShapeRecord,
 )
-from flowpost.quaternion import rotate
 
-__all__ = ["open_run", "Run", "Frame", "count_frames"]
-
-
-class Frame(NamedTuple):
-    """One output frame. Arrays are (N, 3) except ``orientation`` (N, 4); ``None`` where the file
-    has no such element."""
-
-    time: float
-    position: np.ndarray
-    orientation: np.ndarray | None
-    velocity: np.ndarray | None
-    angular_velocity: np.ndarray | None
+__all__ = ["open_run", "FlowpostRun", "Run", "Frame", "count_frames"]
 
 
 def _open_h5(path) -> h5py.File:
@@ -97,32 +86,10 @@ def _attrs(node) -> dict:
     return out
 
 
-class Run:
-    """A run file opened for reading; frames are read on demand.
+class FlowpostRun(Run):
+    """A flowpost run file (docs/schema.md) opened for reading; see :class:`flowpost.io.Run`."""
 
-    Use :func:`open_run` to make one. A ``Run`` is a context manager and closes its file when
-    garbage-collected.
-
-    Attributes
-    ----------
-    path : pathlib.Path
-    n_frames, n_particles : int
-    time : (F,) ndarray of float, s
-    step : (F,) ndarray of int
-    species : (N,) ndarray of int
-    mass : (N,) ndarray of float, kg
-    shapes : list of ShapeRecord
-    parameters : dict
-        ``{"contact": {class: {"kn", "en2", "kt", "mu"}}}``.
-    scene : dict
-        Scene attributes and the substrate arrays (``substrate_vertices`` m, ``substrate_triangles``).
-    scenario : str
-        The scenario TOML text the run was made from ("" if none).
-    schema_version : str
-    h5md_version : tuple of int
-    creator : (str, str)
-        Name and version of the program that wrote the file.
-    """
+    format = "flowpost"
 
     def __init__(self, path, _file: h5py.File):
         self.path = pathlib.Path(path)
@@ -242,67 +209,20 @@ class Run:
 
     # -- frames -------------------------------------------------------------------------------
 
-    def _index(self, i: int) -> int:
-        if isinstance(i, bool) or not isinstance(i, int | np.integer):
-            raise ValueError(f"frame index is {i!r}; expected an integer")
-        j = int(i) + (self.n_frames if i < 0 else 0)
-        if not 0 <= j < self.n_frames:
-            raise IndexError(f"frame {i} is out of range; {self.path} has {self.n_frames} frames")
-        return j
+    def has(self, name: str) -> bool:
+        return name in self._elements
 
-    def _read(self, name: str, j):
+    def _read_element(self, name: str, j: int):
         value = self._elements.get(name)
         if value is None:
             return None
         return np.asarray(value[j], dtype=np.float64)
 
-    def frame(self, i: int) -> Frame:
-        """Frame ``i`` (negative counts from the end)."""
-        j = self._index(i)
-        return Frame(float(self.time[j]), *(self._read(k, j) for k in TRAJECTORY_ELEMENTS))
-
     def trajectory(self, name: str = "position", frames: slice | None = None) -> np.ndarray:
-        """(F', N, k) values of one element over a slice of frames (default all)."""
-        if name not in TRAJECTORY_ELEMENTS:
-            raise ValueError(f"name is {name!r}; expected one of {list(TRAJECTORY_ELEMENTS)}")
-        if name not in self._elements:
-            raise RunFileError(self.path, f"{PARTICLE_GROUP}/{name}", "missing in this run")
-        frames = slice(None) if frames is None else frames
-        start, stop, stride = frames.indices(self.n_frames)
+        if self._axes is not None or name not in self._elements:
+            return super().trajectory(name, frames)
+        start, stop, stride = (slice(None) if frames is None else frames).indices(self.n_frames)
         return np.asarray(self._elements[name][start:stop:stride], dtype=np.float64)
-
-    def corners(self, i: int) -> np.ndarray:
-        """(N, V, 3) vertices of each particle's shape in the lab frame at frame ``i``, m.
-
-        Each species' body-frame vertices are rotated by the particle's orientation and moved to
-        its centre. Species with fewer vertices than the largest repeat their first vertex (which
-        changes no hull).
-        """
-        fr = self.frame(i)
-        if fr.orientation is None:
-            raise RunFileError(self.path, f"{PARTICLE_GROUP}/orientation",
-                               "missing: corners need orientations (use the centres instead)")
-        verts = self._padded_vertices()
-        body = verts[self.species]                       # (N, V, 3)
-        return fr.position[:, None, :] + rotate(fr.orientation[:, None, :], body)
-
-    def _padded_vertices(self) -> np.ndarray:
-        vmax = max(len(s.vertices) for s in self.shapes)
-        out = np.empty((len(self.shapes), vmax, 3))
-        for k, s in enumerate(self.shapes):
-            out[k, : len(s.vertices)] = s.vertices
-            out[k, len(s.vertices):] = s.vertices[0]
-        return out
-
-    @property
-    def particle_volume(self) -> np.ndarray:
-        """(N,) volume of each particle, m^3."""
-        return np.array([s.volume for s in self.shapes])[self.species]
-
-    @property
-    def inertia(self) -> np.ndarray:
-        """(N, 3) principal moments of inertia of each particle, kg m^2."""
-        return np.array([s.principal_inertia for s in self.shapes])[self.species]
 
     @property
     def energy_names(self) -> list[str]:
@@ -352,46 +272,37 @@ class Run:
                     "mechanism": list(a["columns"])},
             attrs={"units": "J", "segment_edges": edges}, name="dissipation_by_segment")
 
-    @property
-    def scenario_dict(self) -> dict:
-        """The scenario parsed as TOML (``{}`` when the run has none)."""
-        return tomllib.loads(self.scenario) if self.scenario.strip() else {}
-
-    @property
-    def file_size(self) -> int:
-        """Size of the file on disk, bytes."""
-        return self.path.stat().st_size
-
-    # -- life cycle ---------------------------------------------------------------------------
-
     def close(self):
         if getattr(self, "_file", None) is not None:
             with contextlib.suppress(Exception):
                 self._file.close()
             self._file = None
 
-    def __enter__(self):
-        return self
 
-    def __exit__(self, *exc):
-        self.close()
+def open_run(path, *, axes=None, dt: float | None = None, shape=None, radius: float | None = None,
+             density: float | None = None) -> Run:
+    """Open a run for reading (lazily: frames are read on demand).
 
-    def __del__(self):
-        self.close()
-
-    def __repr__(self):
-        return (f"<flowpost.Run {self.path.name}: {self.n_frames} frames, {self.n_particles} "
-                f"particles, t = {self.time[0] if self.n_frames else 0:.3g}.."
-                f"{self.time[-1] if self.n_frames else 0:.3g} s>")
-
-
-def open_run(path) -> Run:
-    """Open a run file for reading (lazily: frames are read on demand).
+    The reader is chosen by the file's content, not its name: a flowpost run file
+    (docs/schema.md), an H5MD file from another code (e.g. LAMMPS ``dump h5md``), or a
+    LAMMPS/LIGGGHTS ``dump custom`` text file (docs/interop.md).
 
     Parameters
     ----------
     path : str or path-like
-        An HDF5 run file following the flowpost H5MD profile (docs/schema.md).
+    axes : str, optional
+        Which input axis is the flow direction, which points up and which is lateral, signed, e.g.
+        ``"x,z,y"`` (gravity along -z); see :func:`flowpost.io.run.parse_axes`. Default: the
+        input already uses flowpost's frame (X flow, Y up, Z lateral).
+    dt : float, s, optional
+        Time step of a LAMMPS dump without time information (time = timestep x dt).
+    shape : ShapeRecord, optional
+        Shape of every particle of another code's run (e.g. ``flowpost.io.box_shape(L, H, W)``
+        for oriented bricks). Default: spheres of the dump's ``radius`` column or ``radius``.
+    radius : float, m, optional
+        Sphere radius for another code's run that records none.
+    density : float, kg/m^3, optional
+        Density to compute masses from volumes when another code's run records no mass.
 
     Returns
     -------
@@ -400,8 +311,8 @@ def open_run(path) -> Run:
     Raises
     ------
     RunFileError
-        The file is missing, not HDF5, or does not follow the schema; the message names the file,
-        the path inside it and what was expected.
+        The file is missing, of no known kind, or does not follow its format; the message names
+        the file, the place inside it (path or line number) and what was expected.
 
     Examples
     --------
@@ -413,5 +324,20 @@ def open_run(path) -> Run:
     ...     print(run.n_frames, run.n_particles, run.corners(0).shape)
     3 10 (10, 8, 3)
     """
-    f = _open_h5(path)
-    return Run(path, f)
+    from flowpost.io import readers
+
+    kind = readers.detect(path)
+    m = parse_axes(axes)
+    if kind == "flowpost":
+        extras = {k: v for k, v in dict(dt=dt, shape=shape, radius=radius, density=density).items()
+                  if v is not None}
+        if extras:
+            raise ValueError(f"{path}: {sorted(extras)} apply only to other codes' runs; a "
+                             "flowpost run file records them")
+        run = FlowpostRun(path, _open_h5(path))
+    elif kind == "h5md":
+        run = readers.open_h5md(path, shape=shape, radius=radius, density=density, dt=dt)
+    else:
+        run = readers.open_lammps_dump(path, dt=dt, shape=shape, radius=radius, density=density)
+    run._axes = m
+    return run

@@ -84,7 +84,8 @@ class ShapeRecord:
     volume : float, m^3
         Volume of the swept solid.
     principal_inertia : (3,) ndarray of float, kg m^2
-        Principal moments of inertia of one body about its centre of mass, along the body axes.
+        Principal moments of inertia of one body about its centre of mass, along the body axes
+        (NaN when unknown, for another code's run that records no mass).
     """
 
     name: str
@@ -111,8 +112,9 @@ class ShapeRecord:
                 raise ValueError(
                     f"shape {self.name!r} {label} index vertices outside 0..{n_v - 1}"
                 )
+        # NaN where another code's run gives no mass to derive it from
         inertia = as_array(self.principal_inertia, f"shape {self.name!r} principal_inertia",
-                           shape=(3,))
+                           shape=(3,), finite=False)
         object.__setattr__(self, "vertices", vertices)
         object.__setattr__(self, "edges", edges)
         object.__setattr__(self, "faces", faces)

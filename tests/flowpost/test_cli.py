@@ -31,7 +31,7 @@ def test_info_prints_the_counts(tmp_path):
 
 @pytest.mark.parametrize("content, message", [
     (None, "no such file"),
-    ("not a run\n", "is not an HDF5 file"),
+    ("not a run\n", "is neither an HDF5 run file nor a LAMMPS"),
 ])
 def test_bad_input_is_one_line_and_status_2(tmp_path, content, message):
     path = tmp_path / "x.h5"

@@ -234,8 +234,8 @@ def _nan_position(f):
 
 BAD_FILES = {
     "missing file": (lambda p: p, "", "no such file"),
-    "not HDF5": (lambda p: (p.write_text("ITEM: TIMESTEP\n0\n"), p)[1], "",
-                 "is not an HDF5 file"),
+    "not HDF5": (lambda p: (p.write_text("step,x,y\n0,1,2\n"), p)[1], "",
+                 "is neither an HDF5 run file nor a LAMMPS/LIGGGHTS text dump"),
     "no /particles": (_edit(lambda f: f.__delitem__("particles")), "/particles", "missing"),
     "wrong schema": (_edit(lambda f: f.attrs.__setitem__("flowpost_schema", "7.0")), "/",
                      "flowpost_schema is '7.0'; expected '1.0'"),

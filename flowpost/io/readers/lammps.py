@@ -1,0 +1,371 @@
+"""LAMMPS / LIGGGHTS ``dump custom`` text files, read frame by frame.
+
+A dump is a sequence of frames::
+
+    ITEM: TIME                  (optional: dump_modify time yes)
+    0.0125
+    ITEM: TIMESTEP
+    2500
+    ITEM: NUMBER OF ATOMS
+    6300
+    ITEM: BOX BOUNDS ff ff ff   (3 lines of lo hi [tilt])
+    ...
+    ITEM: ATOMS id type x y z vx vy vz radius omegax omegay omegaz ...
+    <one line per atom, columns in the header's order>
+
+The file is indexed once (byte offset, timestep, time, atom count and first line number of each
+frame, and the ids present), with ``mmap`` searches and a C parser, never loading it whole; the
+index is kept in memory and cached beside the dump (``<name>.fpindex.npz``, reused while the dump's
+size and modification time are unchanged). Each frame is then parsed on demand; atoms are sorted
+by id. The particles of the run are the union of the ids of all frames; a particle absent from a
+frame (inserted later, or deleted on leaving the domain) has NaN values there and
+``Frame.present`` says which are present.
+
+Recognised columns: ``id`` (required), ``type``, positions ``x y z`` (or unwrapped ``xu yu zu``, or
+scaled ``xs ys zs`` in an orthogonal box), ``vx vy vz``, ``omegax omegay omegaz``, ``radius`` or
+``diameter``, ``mass``, orientations ``quatw quati quatj quatk`` or ``c_orient[1..4]`` (w, x, y, z),
+and a per-atom ``time`` column if the dump has no TIME item. Other columns are ignored.
+"""
+
+from __future__ import annotations
+
+import io
+import mmap
+import os
+import pathlib
+
+import numpy as np
+
+from flowpost.io.readers import species_of_spheres
+from flowpost.io.run import Run
+from flowpost.io.schema import RunFileError, ShapeRecord
+
+__all__ = ["LammpsDumpRun", "index_dump"]
+
+_POSITION_SETS = (("x", "y", "z"), ("xu", "yu", "zu"), ("xs", "ys", "zs"))
+_ORIENTATION_SETS = (("quatw", "quati", "quatj", "quatk"),
+                     ("c_orient[1]", "c_orient[2]", "c_orient[3]", "c_orient[4]"))
+_VELOCITY = ("vx", "vy", "vz")
+_OMEGA = ("omegax", "omegay", "omegaz")
+_INDEX_VERSION = 1
+
+
+class _Index:
+    """Where each frame of a dump is, and what it holds."""
+
+    def __init__(self, **arrays):
+        self.__dict__.update(arrays)
+
+
+def _lines(mm, pos, count, line_no, path):
+    """Read ``count`` lines starting at byte ``pos``; return them (str) and the new position."""
+    out = []
+    for _ in range(count):
+        end = mm.find(b"\n", pos)
+        if end < 0:
+            end = len(mm)
+            if pos >= end:
+                raise RunFileError(path, f"line {line_no + len(out)}",
+                                   "the file ends inside a frame header (truncated frame)")
+        out.append(mm[pos:end].decode("ascii", "replace").strip())
+        pos = end + 1
+    return out, pos
+
+
+def _parse_block(mm, start, stop, columns, first_line, path) -> np.ndarray:
+    """Parse the atom lines of one frame into a (n, k) float array, naming the line on error."""
+    import pandas as pd
+
+    names = list(columns)
+    try:
+        table = pd.read_csv(io.BytesIO(mm[start:stop]), sep=r"\s+", header=None, names=names,
+                            dtype=np.float64, engine="c")
+        values = table.to_numpy()
+        if not np.isnan(values).any():
+            return values
+    except (ValueError, pd.errors.ParserError):
+        pass
+    # slow path, only to say which line is wrong
+    for k, raw in enumerate(mm[start:stop].splitlines()):
+        fields = raw.split()
+        line = first_line + k
+        if len(fields) != len(names):
+            raise RunFileError(path, f"line {line}", f"has {len(fields)} values; expected "
+                                                     f"{len(names)} ({' '.join(names)})")
+        for name, field in zip(names, fields, strict=True):
+            try:
+                float(field)
+            except ValueError:
+                raise RunFileError(path, f"line {line}", f"column {name!r} is {field.decode()!r}; "
+                                                         "expected a number") from None
+    raise RunFileError(path, f"line {first_line}", "could not be parsed as numbers")
+
+
+def index_dump(path) -> _Index:
+    """Index a dump file: one pass, never holding more than one frame's bytes."""
+    path = pathlib.Path(path)
+    offsets, atom_start, atom_stop, n_atoms, timestep, times, first_line = ([] for _ in range(7))
+    columns = None
+    box = []
+    ids = []
+    triclinic = False
+    with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+        pos, line_no, size = 0, 1, len(mm)
+        while pos < size:
+            if mm[pos:pos + 1].isspace() and not mm[pos:].strip():   # trailing blank lines
+                break
+            frame_start, frame_line = pos, line_no
+            time, step, n, frame_box = np.nan, None, None, [[np.nan, np.nan]] * 3
+            header, pos = _lines(mm, pos, 1, line_no, path)
+            line_no += 1
+            item = header[0]
+            while True:
+                if not item.startswith("ITEM:"):
+                    raise RunFileError(path, f"line {line_no - 1}",
+                                       f"is {item[:40]!r}; expected an 'ITEM:' header")
+                key = item[5:].strip()
+                if key == "UNITS":
+                    _, pos = _lines(mm, pos, 1, line_no, path)
+                    line_no += 1
+                elif key == "TIME":
+                    (value,), pos = _lines(mm, pos, 1, line_no, path)
+                    time = _number(value, float, path, line_no)
+                    line_no += 1
+                elif key == "TIMESTEP":
+                    (value,), pos = _lines(mm, pos, 1, line_no, path)
+                    step = _number(value, int, path, line_no)
+                    line_no += 1
+                elif key == "NUMBER OF ATOMS":
+                    (value,), pos = _lines(mm, pos, 1, line_no, path)
+                    n = _number(value, int, path, line_no)
+                    line_no += 1
+                elif key.startswith("BOX BOUNDS"):
+                    bounds, pos = _lines(mm, pos, 3, line_no, path)
+                    frame_box = [[_number(v, float, path, line_no + k) for v in b.split()[:2]]
+                                 for k, b in enumerate(bounds)]
+                    triclinic = triclinic or "xy" in key.split()
+                    line_no += 3
+                elif key.startswith("ATOMS"):
+                    cols = tuple(key.split()[1:])
+                    if columns is None:
+                        columns = cols
+                        _check_columns(columns, path, line_no - 1)
+                    elif cols != columns:
+                        raise RunFileError(path, f"line {line_no - 1}",
+                                           f"ATOMS columns {' '.join(cols)!r} differ from the first "
+                                           f"frame's {' '.join(columns)!r}")
+                    break
+                else:
+                    raise RunFileError(path, f"line {line_no - 1}", f"unknown header {item!r}")
+                (item,), pos = _lines(mm, pos, 1, line_no, path)
+                line_no += 1
+            if step is None or n is None:
+                raise RunFileError(path, f"line {frame_line}",
+                                   "frame lacks 'ITEM: TIMESTEP' or 'ITEM: NUMBER OF ATOMS'")
+            start = pos
+            nxt = mm.find(b"ITEM:", start)
+            stop = size if nxt < 0 else nxt
+            got = mm[start:stop].count(b"\n")
+            if stop == size and stop > start and mm[stop - 1:stop] != b"\n":
+                got += 1
+            if got != n:
+                raise RunFileError(path, f"line {line_no}", f"frame at timestep {step} has {got} atom "
+                                                            f"lines; expected {n} (truncated frame?)")
+            # parse every value once here, so a malformed line is reported when the file is opened
+            block = _parse_block(mm, start, stop, columns, line_no, path)
+            ids.append(block[:, columns.index("id")].astype(np.int64))
+            offsets.append(frame_start)
+            atom_start.append(start)
+            atom_stop.append(stop)
+            n_atoms.append(n)
+            timestep.append(step)
+            times.append(time)
+            first_line.append(line_no)
+            box.append(frame_box)
+            line_no += n
+            pos = stop
+    if columns is None:
+        raise RunFileError(path, "line 1", "holds no frame; expected 'ITEM: TIMESTEP'")
+    all_ids = np.unique(np.concatenate(ids))
+    return _Index(version=_INDEX_VERSION, columns=np.array(columns), offsets=np.array(offsets),
+                  atom_start=np.array(atom_start), atom_stop=np.array(atom_stop),
+                  n_atoms=np.array(n_atoms), timestep=np.array(timestep, dtype=np.int64),
+                  time=np.array(times, dtype=np.float64), first_line=np.array(first_line),
+                  box=np.array(box, dtype=np.float64), ids=all_ids,
+                  triclinic=np.array(triclinic))
+
+
+def _number(text, kind, path, line_no):
+    try:
+        return kind(text.split()[0])
+    except (ValueError, IndexError):
+        raise RunFileError(path, f"line {line_no}", f"is {text!r}; expected a number") from None
+
+
+def _check_columns(columns, path, line_no):
+    if "id" not in columns:
+        raise RunFileError(path, f"line {line_no}", "ATOMS header lacks the 'id' column")
+    if not any(all(c in columns for c in s) for s in _POSITION_SETS):
+        raise RunFileError(path, f"line {line_no}",
+                           f"ATOMS header {' '.join(columns)!r} lacks positions; expected x y z "
+                           "(or xu yu zu, or xs ys zs)")
+
+
+def _cached_index(path) -> _Index:
+    """The dump's index, from ``<name>.fpindex.npz`` when it matches the dump, else made anew."""
+    st = os.stat(path)
+    cache = path.with_name(path.name + ".fpindex.npz")
+    key = np.array([st.st_size, st.st_mtime_ns, _INDEX_VERSION], dtype=np.int64)
+    if cache.exists():
+        try:
+            with np.load(cache, allow_pickle=False) as z:
+                if np.array_equal(z["key"], key):
+                    return _Index(**{k: z[k] for k in z.files if k != "key"})
+        except (OSError, ValueError, KeyError):
+            pass
+    index = index_dump(path)
+    try:  # best effort: a read-only folder just means no cache
+        tmp = cache.with_name(cache.name + ".tmp.npz")
+        np.savez(tmp, key=key, **index.__dict__)
+        os.replace(tmp, cache)
+    except OSError:
+        pass
+    return index
+
+
+class LammpsDumpRun(Run):
+    """A LAMMPS/LIGGGHTS ``dump custom`` file; see the module docstring and :class:`Run`."""
+
+    format = "lammps-dump"
+
+    def __init__(self, path, dt: float | None = None, shape: ShapeRecord | None = None,
+                 radius: float | None = None, density: float | None = None):
+        self.path = pathlib.Path(path)
+        self._dump = idx = _cached_index(self.path)
+        self.columns = tuple(str(c) for c in idx.columns)
+        cols = self.columns
+        self.n_frames = len(idx.offsets)
+        self.ids = idx.ids
+        self.n_particles = len(self.ids)
+        self.step = idx.timestep
+        self.time = self._times(dt)
+        if self.n_frames > 1 and np.any(np.diff(self.time) <= 0):
+            raise RunFileError(self.path, "", "frame times are not strictly increasing")
+        self._pos_cols, self._scaled = next(
+            ([cols.index(c) for c in s], s[0] == "xs")
+            for s in _POSITION_SETS if all(c in cols for c in s))
+        if self._scaled and bool(idx.triclinic):
+            raise RunFileError(self.path, f"line {idx.first_line[0] - 1}",
+                               "scaled positions in a triclinic box are not supported; dump x y z")
+        self._cols = {"position": self._pos_cols}
+        for name, sets in (("orientation", _ORIENTATION_SETS), ("velocity", (_VELOCITY,)),
+                           ("angular_velocity", (_OMEGA,))):
+            for s in sets:
+                if all(c in cols for c in s):
+                    self._cols[name] = [cols.index(c) for c in s]
+                    break
+        self._cache = (None, None)
+        self._static(shape, radius, density)
+        self.parameters = {"contact": {}}
+        self.scene = {}
+        self.scenario = ""
+        self.schema_version = "lammps dump"
+        self.creator = ("LAMMPS/LIGGGHTS dump", "")
+
+    def _times(self, dt):
+        idx = self._dump
+        if dt is not None:
+            dt = float(dt)
+            if not dt > 0:
+                raise ValueError(f"dt is {dt}; expected a time step > 0 in s")
+            return idx.timestep * dt
+        if np.all(np.isfinite(idx.time)):
+            return idx.time.copy()
+        if "time" in self.columns:
+            c = self.columns.index("time")
+            return np.array([self._block(j)[0, c] for j in range(self.n_frames)])
+        raise ValueError(f"{self.path}: the dump has no time (no 'ITEM: TIME', no 'time' column); "
+                         "give the time step (dt=..., or --dt on the command line)")
+
+    def _static(self, shape, radius, density):
+        """Species, shapes and masses from the first frame each particle appears in."""
+        cols = self.columns
+        n = self.n_particles
+        rad = np.full(n, np.nan)
+        mass = np.full(n, np.nan)
+        seen = np.zeros(n, bool)
+        want = [c for c in ("radius", "diameter", "mass") if c in cols]
+        for j in range(self.n_frames):
+            if seen.all() or not want:
+                break
+            block, where = self._atoms(j)
+            new = ~seen[where]
+            rows, at = block[new], where[new]
+            if "radius" in cols:
+                rad[at] = rows[:, cols.index("radius")]
+            elif "diameter" in cols:
+                rad[at] = rows[:, cols.index("diameter")] / 2
+            if "mass" in cols:
+                mass[at] = rows[:, cols.index("mass")]
+            seen[at] = True
+        if shape is not None:
+            if not isinstance(shape, ShapeRecord):
+                raise ValueError("shape must be a flowpost.io.ShapeRecord (e.g. box_shape(L, H, W))")
+            self.species = np.zeros(n, np.int64)
+            self.shapes = [shape]
+            volume = np.full(n, shape.volume)
+        else:
+            if np.all(np.isnan(rad)):
+                if radius is None:
+                    raise ValueError(f"{self.path}: the dump has no radius or diameter column; "
+                                     "give the particle radius (radius=..., --radius) or a shape")
+                rad[:] = float(radius)
+            volume = 4.0 / 3.0 * np.pi * rad**3
+        if np.all(np.isnan(mass)) and density is not None:
+            mass = float(density) * volume
+        self.mass = mass
+        if shape is None:
+            self.species, self.shapes = species_of_spheres(rad, mass)
+
+    # -- frames -------------------------------------------------------------------------------
+
+    def _block(self, j: int) -> np.ndarray:
+        idx = self._dump
+        with open(self.path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+            return _parse_block(mm, int(idx.atom_start[j]), int(idx.atom_stop[j]), self.columns,
+                                int(idx.first_line[j]), self.path)
+
+    def _atoms(self, j: int):
+        """Frame ``j``'s rows sorted by id, and each row's particle index."""
+        if self._cache[0] == j:
+            return self._cache[1]
+        block = self._block(j)
+        block = block[np.argsort(block[:, self.columns.index("id")], kind="stable")]
+        where = np.searchsorted(self.ids, block[:, self.columns.index("id")].astype(np.int64))
+        if self._scaled:
+            box = self._dump.box[j]
+            block = block.copy()
+            for axis, c in enumerate(self._pos_cols):
+                lo, hi = box[axis]
+                block[:, c] = lo + block[:, c] * (hi - lo)
+        self._cache = (j, (block, where))
+        return block, where
+
+    def has(self, name: str) -> bool:
+        return name in self._cols
+
+    def _read_element(self, name: str, j: int):
+        cols = self._cols.get(name)
+        if cols is None:
+            return None
+        block, where = self._atoms(j)
+        out = np.full((self.n_particles, len(cols)), np.nan)
+        out[where] = block[:, cols]
+        return out
+
+    def _present(self, j: int):
+        if self._dump.n_atoms[j] == self.n_particles:
+            return None
+        mask = np.zeros(self.n_particles, bool)
+        mask[self._atoms(j)[1]] = True
+        return mask

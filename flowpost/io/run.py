@@ -1,0 +1,270 @@
+"""What every run looks like to the analyses, whichever file it came from.
+
+:class:`Run` holds the logic shared by all readers (frames, corners, volumes, the axis remapping);
+a reader subclass fills in the metadata and implements ``_read_element(name, j)`` for one frame.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import pathlib
+import tomllib
+from typing import NamedTuple
+
+import numpy as np
+
+from flowpost.io.schema import PARTICLE_GROUP, TRAJECTORY_ELEMENTS, RunFileError
+from flowpost.quaternion import from_matrix, rotate, to_matrix
+
+__all__ = ["Frame", "Run", "parse_axes"]
+
+_AXIS = {"x": 0, "y": 1, "z": 2}
+
+
+class Frame(NamedTuple):
+    """One output frame. Arrays are (N, 3) except ``orientation`` (N, 4); ``None`` where the run
+    has no such element. ``present`` is ``None`` when every particle is in the frame, else an (N,)
+    bool mask (particles absent from this frame have NaN values)."""
+
+    time: float
+    position: np.ndarray
+    orientation: np.ndarray | None
+    velocity: np.ndarray | None
+    angular_velocity: np.ndarray | None
+    present: np.ndarray | None = None
+
+
+def parse_axes(axes) -> np.ndarray | None:
+    """The (3, 3) matrix taking input coordinates to flowpost's frame (X flow, Y up, Z lateral).
+
+    Parameters
+    ----------
+    axes : str or sequence of 3 str, or None
+        Which input axis is the flow direction, which points *up* (against gravity) and which is
+        lateral, each optionally signed: ``"x,z,y"`` for a code with gravity along -z;
+        ``"x,-z,y"`` when gravity is along +z. ``None`` or ``"x,y,z"``: no change.
+
+    Examples
+    --------
+    >>> parse_axes("x,z,y") @ [1.0, 2.0, 3.0]
+    array([1., 3., 2.])
+    """
+    if axes is None:
+        return None
+    parts = [p.strip().lower() for p in (axes.split(",") if isinstance(axes, str) else axes)]
+    ok = len(parts) == 3 and all(p.lstrip("+-") in _AXIS for p in parts)
+    if ok:
+        used = sorted(_AXIS[p.lstrip("+-")] for p in parts)
+        ok = used == [0, 1, 2]
+    if not ok:
+        raise ValueError(f"axes is {axes!r}; expected three distinct signed input axes for flow, "
+                         "up and lateral, e.g. 'x,z,y' or 'x,-z,y'")
+    m = np.zeros((3, 3))
+    for row, p in enumerate(parts):
+        m[row, _AXIS[p.lstrip("+-")]] = -1.0 if p.startswith("-") else 1.0
+    return None if np.array_equal(m, np.eye(3)) else m
+
+
+class Run:
+    """A simulation's output, read on demand: the interface every analysis uses.
+
+    Make one with :func:`flowpost.open_run`. A ``Run`` is a context manager and closes its file
+    when garbage-collected.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+    n_frames, n_particles : int
+    time : (F,) ndarray of float, s
+    step : (F,) ndarray of int
+    species : (N,) ndarray of int
+    mass : (N,) ndarray of float, kg
+    shapes : list of ShapeRecord
+    parameters : dict
+        ``{"contact": {class: {"kn", "en2", "kt", "mu"}}}`` (empty when unknown).
+    scene : dict
+        Scene attributes and the substrate arrays (``substrate_vertices`` m, ``substrate_triangles``).
+    scenario : str
+        The scenario TOML text the run was made from ("" if none).
+    schema_version : str
+    h5md_version : tuple of int
+    creator : (str, str)
+        Name and version of the program that wrote the file.
+    format : str
+        ``"flowpost"``, ``"h5md"`` or ``"lammps-dump"``.
+    """
+
+    format = "flowpost"
+    # set by subclasses
+    path: pathlib.Path
+    n_frames: int
+    n_particles: int
+    time: np.ndarray
+    step: np.ndarray
+    species: np.ndarray
+    shapes: list
+    parameters: dict
+    scene: dict
+    scenario: str = ""
+    schema_version: str = ""
+    h5md_version: tuple = ()
+    creator: tuple = ("", "")
+    _axes: np.ndarray | None = None
+
+    # -- what a subclass provides -------------------------------------------------------------
+
+    def _read_element(self, name: str, j: int) -> np.ndarray | None:
+        """(N, k) float64 values of element ``name`` at frame ``j`` in the input's own axes, or
+        ``None`` when the run has no such element."""
+        raise NotImplementedError
+
+    def has(self, name: str) -> bool:
+        """Whether the run has the time-dependent element ``name`` (e.g. ``"orientation"``)."""
+        raise NotImplementedError
+
+    def _present(self, j: int) -> np.ndarray | None:
+        return None
+
+    def close(self):
+        pass
+
+    # -- frames -------------------------------------------------------------------------------
+
+    def _index(self, i: int) -> int:
+        if isinstance(i, bool) or not isinstance(i, int | np.integer):
+            raise ValueError(f"frame index is {i!r}; expected an integer")
+        j = int(i) + (self.n_frames if i < 0 else 0)
+        if not 0 <= j < self.n_frames:
+            raise IndexError(f"frame {i} is out of range; {self.path} has {self.n_frames} frames")
+        return j
+
+    def _read(self, name: str, j: int) -> np.ndarray | None:
+        value = self._read_element(name, j)
+        m = self._axes
+        if value is None or m is None:
+            return value
+        if name == "orientation":
+            # Body frame unchanged, lab frame turned: R' = M R. When M is a reflection (a
+            # left-handed input frame), M R is improper; R' = M R S with S = diag(-1, 1, 1) is a
+            # rotation that places the same corners, for shapes symmetric about their body y-z
+            # plane (bricks, spheres).
+            r = m @ to_matrix(value)
+            if np.linalg.det(m) < 0:
+                r = r * np.array([-1.0, 1.0, 1.0])
+            return from_matrix(r)
+        if name == "angular_velocity":
+            return np.linalg.det(m) * value @ m.T   # a pseudo-vector
+        return value @ m.T
+
+    def frame(self, i: int) -> Frame:
+        """Frame ``i`` (negative counts from the end)."""
+        j = self._index(i)
+        return Frame(float(self.time[j]), *(self._read(k, j) for k in TRAJECTORY_ELEMENTS),
+                     self._present(j))
+
+    def trajectory(self, name: str = "position", frames: slice | None = None) -> np.ndarray:
+        """(F', N, k) values of one element over a slice of frames (default all)."""
+        if name not in TRAJECTORY_ELEMENTS:
+            raise ValueError(f"name is {name!r}; expected one of {list(TRAJECTORY_ELEMENTS)}")
+        if not self.has(name):
+            raise RunFileError(self.path, f"{PARTICLE_GROUP}/{name}", "missing in this run")
+        frames = slice(None) if frames is None else frames
+        idx = range(*frames.indices(self.n_frames))
+        tail = TRAJECTORY_ELEMENTS[name][0]
+        out = np.empty((len(idx), self.n_particles, *tail))
+        for k, j in enumerate(idx):
+            out[k] = self._read(name, j)
+        return out
+
+    def corners(self, i: int) -> np.ndarray:
+        """(N, V, 3) vertices of each particle's shape in the lab frame at frame ``i``, m.
+
+        Each species' body-frame vertices are rotated by the particle's orientation and moved to
+        its centre. A sphere (a shape of one vertex swept by its radius) gives the six points of
+        its surface on the axes, centre +- radius along X, Y and Z, so that envelopes wrap the
+        spheres rather than their centres. Species with fewer vertices than the largest repeat
+        their first vertex (which changes no hull). Spheres need no orientation.
+        """
+        fr = self.frame(i)
+        verts, spheres = self._padded_vertices()
+        body = verts[self.species]                       # (N, V, 3)
+        if fr.orientation is None or np.all(spheres):
+            if not np.all(spheres[self.species]):
+                raise RunFileError(self.path, f"{PARTICLE_GROUP}/orientation",
+                                   "missing: corners of non-spherical particles need "
+                                   "orientations (use the centres instead)")
+            return fr.position[:, None, :] + body
+        return fr.position[:, None, :] + rotate(fr.orientation[:, None, :], body)
+
+    def _padded_vertices(self) -> tuple[np.ndarray, np.ndarray]:
+        """(K, Vmax, 3) body-frame points per species, and which species are spheres."""
+        spheres = np.array([len(s.vertices) == 1 and s.sweep_radius > 0 for s in self.shapes])
+        points = [np.vstack([np.eye(3), -np.eye(3)]) * s.sweep_radius + s.vertices[0] if sph
+                  else s.vertices for s, sph in zip(self.shapes, spheres, strict=True)]
+        vmax = max(len(p) for p in points)
+        out = np.empty((len(self.shapes), vmax, 3))
+        for k, p in enumerate(points):
+            out[k, : len(p)] = p
+            out[k, len(p):] = p[0]
+        return out, spheres
+
+    # -- static data --------------------------------------------------------------------------
+
+    @property
+    def particle_volume(self) -> np.ndarray:
+        """(N,) volume of each particle, m^3."""
+        return np.array([s.volume for s in self.shapes])[self.species]
+
+    @property
+    def inertia(self) -> np.ndarray:
+        """(N, 3) principal moments of inertia of each particle, kg m^2."""
+        return np.array([s.principal_inertia for s in self.shapes])[self.species]
+
+    @property
+    def energy_names(self) -> list[str]:
+        return []
+
+    @property
+    def energy(self):
+        """xarray.Dataset over ``time`` of the cumulative energies, J (empty when none)."""
+        import xarray as xr
+
+        return xr.Dataset(coords={"time": ("time", self.time, {"units": "s"})})
+
+    @property
+    def segment_edges(self):
+        """(S + 1,) edges of the dissipation segments along X, m; ``None`` when none."""
+        return None
+
+    @property
+    def dissipation_by_segment(self):
+        """xarray.DataArray (time, x, mechanism) of cumulative dissipation per X segment, J;
+        ``None`` when the run has none."""
+        return None
+
+    @property
+    def scenario_dict(self) -> dict:
+        """The scenario parsed as TOML (``{}`` when the run has none)."""
+        return tomllib.loads(self.scenario) if self.scenario.strip() else {}
+
+    @property
+    def file_size(self) -> int:
+        """Size of the file on disk, bytes."""
+        return self.path.stat().st_size
+
+    # -- life cycle ---------------------------------------------------------------------------
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __del__(self):
+        with contextlib.suppress(Exception):
+            self.close()
+
+    def __repr__(self):
+        span = (f"{self.time[0]:.3g}..{self.time[-1]:.3g}" if self.n_frames else "none")
+        return (f"<flowpost.Run {self.path.name} ({self.format}): {self.n_frames} frames, "
+                f"{self.n_particles} particles, t = {span} s>")
