@@ -1,0 +1,495 @@
+"""The analysis pipeline: everything ``flowpost analyse`` computes from a run file, as one
+``xarray.Dataset`` (Mollon et al. 2012, Sects. 3.3-4, Figs. 5-9, Appendix A).
+
+Per frame (in parallel: a process pool, or a Dask cluster): isolated-particle eviction (A1), the
+alpha envelope of the kept particles' vertices and its volume (A2, Fig. 7), the overall solid
+fraction (particle volume / envelope volume) and the kinetic energies. Over frames: the x-density
+surface, raw and LOWESS-smoothed, and the tail and front (A1, Fig. 5b). At a few field times: the
+symmetry-plane maps of speed, angular speed and per-particle solid fraction (A3-A4, Fig. 8). At the
+end: the deposit metrics (Fig. 3), the energy budget and the dissipation per X segment (Fig. 9).
+
+The Dataset's attrs identify the run it was computed from (:func:`run_fingerprint`), so that a
+report refuses an analysis file of another run (:func:`check_matches`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import pathlib
+import sys
+
+import numpy as np
+import xarray as xr
+
+from flowpost._validation import as_int, as_positive
+
+__all__ = ["analyse", "run_fingerprint", "check_matches", "save_analysis", "load_analysis",
+           "default_field_frames", "FIELD_SPACING"]
+
+FIELD_SPACING = 0.01
+"""Grid spacing of the symmetry-plane maps, m."""
+_FIELD_NAMES = ("speed", "angular_speed", "particle_solid_fraction")
+_LOWESS_FRAC = 0.01
+_FIELD_NEIGHBOURS = 50
+
+
+# -- identity of a run ------------------------------------------------------------------------
+
+
+def run_fingerprint(run) -> dict:
+    """What identifies a run file: its path, size, frame and particle counts and a SHA-256 of its
+    scenario, frame times, masses and first-frame positions.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> from flowpost.data import make_run_file
+    >>> from flowpost.io import open_run
+    >>> p = make_run_file(os.path.join(tempfile.mkdtemp(), "r.h5"), n_frames=2, n_particles=5)
+    >>> with open_run(p) as run:
+    ...     sorted(run_fingerprint(run))
+    ['run_hash', 'run_n_frames', 'run_n_particles', 'run_path', 'run_size']
+    """
+    h = hashlib.sha256()
+    h.update(run.scenario.encode())
+    h.update(np.ascontiguousarray(run.time, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(run.mass, dtype=np.float64).tobytes())
+    if run.n_frames:
+        h.update(np.ascontiguousarray(run.frame(0).position, dtype=np.float64).tobytes())
+    return {"run_path": str(pathlib.Path(run.path).resolve()), "run_size": int(run.file_size),
+            "run_n_frames": int(run.n_frames), "run_n_particles": int(run.n_particles),
+            "run_hash": h.hexdigest()}
+
+
+def check_matches(analysis: xr.Dataset, run) -> None:
+    """Raise ValueError when ``analysis`` was not computed from ``run`` (hash, frame count or
+    particle count differ). The path may differ: a run file may be moved."""
+    mine = run_fingerprint(run)
+    theirs = {k: analysis.attrs.get(k) for k in mine}
+    if theirs["run_hash"] is None:
+        raise ValueError("the analysis has no run fingerprint (attr run_hash); expected a file "
+                         "written by flowpost analyse")
+    for key in ("run_hash", "run_n_frames", "run_n_particles"):
+        if str(theirs[key]) != str(mine[key]):
+            raise ValueError(
+                f"the analysis was computed from another run ({theirs['run_path']}: {key} "
+                f"{theirs[key]!r}, expected {mine[key]!r} for {run.path}); rerun flowpost analyse "
+                "or pass --force")
+
+
+# -- per-frame work (runs in worker processes) ---------------------------------------------------
+
+_OPEN_RUNS: dict = {}
+
+
+def _open_cached(path: str):
+    """One open Run per worker process and path (opening costs the schema checks)."""
+    from flowpost.io import open_run
+
+    run = _OPEN_RUNS.get(path)
+    if run is None:
+        run = _OPEN_RUNS[path] = open_run(path)
+    return run
+
+
+def _frame_task(path: str, i: int, alpha: float, evict_radius: float, grid=None,
+                surface: bool = False) -> dict:
+    """Everything computed on frame ``i`` alone; returns small arrays only."""
+    from flowpost.alpha import alpha_shape
+    from flowpost.energy import frame_energies
+    from flowpost.eviction import evict_isolated
+
+    run = _open_cached(path)
+    fr = run.frame(i)
+    kept = evict_isolated(fr.position, evict_radius)
+    points = run.corners(i) if fr.orientation is not None else fr.position[:, None, :]
+    envelope = alpha_shape(points[kept].reshape(-1, 3), alpha)
+    out = {"i": i, "kept": kept, "volume": envelope.volume,
+           "n_components": envelope.n_components,
+           "particle_volume": float(run.particle_volume[kept].sum())}
+    if fr.velocity is not None:
+        out["energy"] = frame_energies(run.mass, run.inertia, fr.position, fr.velocity,
+                                       fr.angular_velocity, fr.orientation)
+    if surface:
+        faces = envelope.boundary_faces
+        used, inverse = np.unique(faces, return_inverse=True)
+        out["surface"] = (envelope.points[used], inverse.reshape(faces.shape))
+    if grid is not None:
+        out["fields"] = _fields(run, fr, kept, points, alpha, grid)
+    return out
+
+
+def _fields(run, fr, kept, points, alpha, grid) -> dict:
+    """Speed, angular speed and solid fraction of the kept particles, interpolated on the
+    symmetry plane z = 0 at the grid points (NaN outside the particles' envelope)."""
+    from flowpost.fraction import solid_fraction
+    from flowpost.interpolation import interpolate
+
+    gx, gy = grid
+    xx, yy = np.meshgrid(gx, gy)
+    query = np.column_stack([xx.ravel(), yy.ravel(), np.zeros(xx.size)])
+    centres = fr.position[kept]
+    nan = np.full(xx.shape, np.nan)
+    if len(centres) < 5:
+        return dict.fromkeys(_FIELD_NAMES, nan)
+    values = {}
+    if fr.velocity is not None:
+        values["speed"] = np.linalg.norm(fr.velocity[kept], axis=1)
+    if fr.angular_velocity is not None:
+        values["angular_speed"] = np.linalg.norm(fr.angular_velocity[kept], axis=1)
+    n_neighbors = min(_FIELD_NEIGHBOURS, len(centres) - 1)
+    values["particle_solid_fraction"] = solid_fraction(
+        points[kept], centres, run.particle_volume[kept], n_neighbors=n_neighbors, alpha=alpha)
+    out = {}
+    for name in _FIELD_NAMES:
+        if name not in values:
+            out[name] = nan
+            continue
+        out[name] = np.asarray(interpolate(centres, values[name], query, alpha),
+                               dtype=np.float64).reshape(xx.shape)
+    return out
+
+
+# -- scheduling ---------------------------------------------------------------------------------
+
+
+def _map_frames(tasks, workers, scheduler, progress):
+    """Run ``_frame_task(*args)`` for each args tuple: serially (workers == 1), in a process pool,
+    or on a Dask cluster; results in task order."""
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(tasks), desc="analyse", unit="frame")
+    try:
+        if scheduler is not None:
+            return _map_dask(tasks, scheduler, bar)
+        if workers == 1 or len(tasks) <= 1:
+            out = []
+            for args in tasks:
+                out.append(_frame_task(*args))
+                if bar is not None:
+                    bar.update()
+            return out
+        import concurrent.futures as cf
+        import multiprocessing
+
+        # spawn: workers open the HDF5 file themselves, never inheriting the parent's handles
+        ctx = multiprocessing.get_context("spawn")
+        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futures = {pool.submit(_frame_task, *args): k for k, args in enumerate(tasks)}
+            out = [None] * len(tasks)
+            for fut in cf.as_completed(futures):
+                out[futures[fut]] = fut.result()
+                if bar is not None:
+                    bar.update()
+            return out
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _map_dask(tasks, scheduler, bar):
+    from distributed import Client, as_completed
+
+    own = not isinstance(scheduler, Client)
+    client = Client(scheduler) if own else scheduler
+    try:
+        futures = [client.submit(_frame_task, *args, pure=False) for args in tasks]
+        index = {f.key: k for k, f in enumerate(futures)}
+        out = [None] * len(tasks)
+        for fut in as_completed(futures):
+            out[index[fut.key]] = fut.result()
+            if bar is not None:
+                bar.update()
+        return out
+    finally:
+        if own:
+            client.close()
+
+
+# -- the pipeline -------------------------------------------------------------------------------
+
+
+def default_field_frames(n_frames: int, count: int = 6) -> np.ndarray:
+    """``count`` evenly spaced frame indices from the first to the last (fewer if the run is
+    shorter).
+
+    Examples
+    --------
+    >>> default_field_frames(11).tolist()
+    [0, 2, 4, 6, 8, 10]
+    >>> default_field_frames(2).tolist()
+    [0, 1]
+    """
+    if n_frames <= 0:
+        return np.zeros(0, dtype=np.int64)
+    return np.unique(np.round(np.linspace(0, n_frames - 1, count)).astype(np.int64))
+
+
+def _field_frames(run, field_times) -> np.ndarray:
+    if field_times is None:
+        return default_field_frames(run.n_frames)
+    times = np.atleast_1d(np.asarray(field_times, dtype=np.float64))
+    if times.ndim != 1 or not np.all(np.isfinite(times)):
+        raise ValueError(f"field_times is {field_times!r}; expected finite times in s")
+    lo, hi = run.time[0], run.time[-1]
+    if np.any(times < lo - 1e-12) or np.any(times > hi + 1e-12):
+        raise ValueError(f"field_times has values outside the run's {lo:.4g} .. {hi:.4g} s")
+    return np.unique(np.abs(run.time[None, :] - times[:, None]).argmin(axis=1))
+
+
+def _grid(run, frames, evict_radius, spacing):
+    """A common (x, y) grid over the kept centres of the field frames, one spacing of margin."""
+    from flowpost.eviction import evict_isolated
+
+    lo, hi = np.full(2, np.inf), np.full(2, -np.inf)
+    for i in frames:
+        c = run.frame(int(i)).position
+        c = c[evict_isolated(c, evict_radius)]
+        if len(c):
+            lo = np.minimum(lo, c[:, :2].min(axis=0))
+            hi = np.maximum(hi, c[:, :2].max(axis=0))
+    if not np.all(np.isfinite(lo)):
+        lo, hi = np.zeros(2), np.full(2, spacing)
+    lo = np.floor(lo / spacing) * spacing - spacing
+    hi = np.ceil(hi / spacing) * spacing + spacing
+    return tuple(np.round(np.arange(a, b + spacing / 2, spacing), 12) for a, b in zip(lo, hi,
+                                                                                      strict=True))
+
+
+def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: float = 0.01,
+            threshold: float = 5.0, field_times=None, workers: int | None = None,
+            scheduler=None, progress: bool | None = None,
+            field_spacing: float = FIELD_SPACING) -> xr.Dataset:
+    """Analyse a run: envelope volume, fronts, energies, fields and deposit metrics.
+
+    Parameters
+    ----------
+    run : flowpost.io.Run or path-like
+        The run (opened and closed here when a path is given).
+    alpha : float, m
+        Alpha-shape radius of the envelope (A2; paper 0.05 m).
+    evict_radius : float, m
+        Isolation distance of the eviction (A1; paper 0.03 m), also the link distance of the
+        deposit's main mass.
+    bin_width : float, m
+        Segment length of the x-density (A1).
+    threshold : float
+        x-density level (particles per segment) that delimits the flow (A1; paper 5).
+    field_times : (T,) array_like of float, s, optional
+        Times of the symmetry-plane maps (each snapped to the nearest frame); default 6 evenly
+        spaced frames.
+    workers : int, optional
+        Processes of the pool (default ``os.cpu_count()``); 1 runs in this process.
+    scheduler : str or distributed.Client, optional
+        A Dask scheduler address (or client): the frames are computed on that cluster, whose
+        workers must be able to read the run file at the same path.
+    progress : bool, optional
+        Show a progress bar (default: when stderr is a terminal).
+    field_spacing : float, m
+        Grid spacing of the maps.
+
+    Returns
+    -------
+    xarray.Dataset
+        Variables and units in docs/analysis.md. Over ``time``: ``n_kept``, ``n_evicted``,
+        ``volume`` (m^3), ``volume_ratio`` (V/V0), ``solid_fraction``, ``n_components``, ``x_min``,
+        ``x_max`` (m), ``v_tail``, ``v_front`` (m/s) and the energies (J). Over ``(time, x)``:
+        ``x_density`` and ``x_density_smooth``. Over ``(field_time, map_y, map_x)``: ``speed``
+        (m/s), ``angular_speed`` (rad/s), ``particle_solid_fraction``. Scalars: the deposit
+        metrics and dissipation shares. ``attrs``: the parameters and :func:`run_fingerprint`.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> from flowpost.data import make_run_file
+    >>> p = make_run_file(os.path.join(tempfile.mkdtemp(), "r.h5"), n_frames=3, n_particles=40)
+    >>> ds = analyse(p, workers=1, field_times=[])
+    >>> float(ds.volume_ratio[0]), int(ds.n_kept[0] + ds.n_evicted[0])
+    (1.0, 40)
+    """
+    from flowpost.io import open_run
+
+    alpha = as_positive(alpha, "alpha")
+    evict_radius = as_positive(evict_radius, "evict_radius")
+    bin_width = as_positive(bin_width, "bin_width")
+    threshold = float(threshold)
+    if not math.isfinite(threshold):
+        raise ValueError(f"threshold is {threshold}; expected a finite number of particles")
+    field_spacing = as_positive(field_spacing, "field_spacing")
+    if workers is None:
+        workers = os.cpu_count() or 1
+    workers = as_int(workers, "workers", minimum=1)
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if isinstance(run, str | os.PathLike):
+        with open_run(run) as opened:
+            return _analyse(opened, alpha, evict_radius, bin_width, threshold, field_times,
+                            workers, scheduler, progress, field_spacing)
+    return _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, workers,
+                    scheduler, progress, field_spacing)
+
+
+def _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, workers, scheduler,
+             progress, spacing) -> xr.Dataset:
+    from flowpost import __version__
+    from flowpost.deposit import METRIC_UNITS, run_deposit_metrics
+    from flowpost.energy import dissipation_shares, segment_dissipation
+
+    if run.n_frames < 1:
+        raise ValueError(f"{run.path} has no complete frame; expected at least one")
+    n_frames = run.n_frames
+    fields_at = _field_frames(run, field_times)
+    grid = _grid(run, fields_at, evict_radius, spacing) if len(fields_at) else None
+    path = str(pathlib.Path(run.path).resolve())
+    tasks = [(path, i, alpha, evict_radius, grid if i in set(fields_at.tolist()) else None,
+              i == n_frames - 1) for i in range(n_frames)]
+    results = _map_frames(tasks, workers, scheduler, progress)
+
+    time = run.time
+    coords = {"time": ("time", time, {"units": "s"})}
+    ds = xr.Dataset(coords=coords)
+    kept = np.array([r["kept"] for r in results])                       # (F, N)
+    n_kept = kept.sum(axis=1)
+    ds["n_kept"] = ("time", n_kept, {"units": "1", "long_name": "particles kept (A1)"})
+    ds["n_evicted"] = ("time", run.n_particles - n_kept,
+                       {"units": "1", "long_name": "isolated particles evicted (A1)"})
+    volume = np.array([r["volume"] for r in results])
+    ds["volume"] = ("time", volume, {"units": "m^3",
+                                     "long_name": f"alpha envelope volume (alpha = {alpha} m)"})
+    v0 = volume[0]
+    ds["volume_ratio"] = ("time", volume / v0 if v0 > 0 else np.full(n_frames, np.nan),
+                          {"units": "1", "long_name": "V/V0"})
+    pv = np.array([r["particle_volume"] for r in results])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        phi = np.where(volume > 0, pv / volume, np.nan)
+    ds["solid_fraction"] = ("time", phi, {"units": "1",
+                                          "long_name": "particle volume / envelope volume"})
+    ds["n_components"] = ("time", np.array([r["n_components"] for r in results]),
+                          {"units": "1", "long_name": "connected regions of the envelope"})
+
+    _add_fronts(ds, run, kept, bin_width, threshold)
+    energy = _energy(run, results)
+    for name, var in energy.data_vars.items():
+        ds[name] = ("time", var.values, dict(var.attrs))
+    shares = dissipation_shares(energy)
+    for name, value in shares.items():
+        unit = "J" if name == "dissipated" else "1"
+        ds[f"share_{name}" if name != "dissipated" else "dissipated_final"] = (
+            (), value, {"units": unit})
+    seg = segment_dissipation(run.dissipation_by_segment)
+    if seg is not None:
+        ds["segment_dissipation"] = seg
+        ds = ds.assign_coords(segment_edge=("segment_edge", seg.attrs["segment_edges"],
+                                            {"units": "m"}))
+        ds["segment_dissipation"].attrs.pop("segment_edges", None)
+
+    if grid is not None:
+        _add_fields(ds, results, fields_at, time, grid)
+    surf_points, surf_faces = results[-1]["surface"]
+    ds["deposit_surface_points"] = (("surface_point", "xyz"), surf_points,
+                                    {"units": "m", "long_name": "final envelope vertices"})
+    ds["deposit_surface_faces"] = (("surface_face", "corner"), surf_faces.astype(np.int64),
+                                   {"units": "1", "long_name": "final envelope triangles"})
+
+    metrics = run_deposit_metrics(run, radius=evict_radius)
+    for name, value in metrics.as_dict().items():
+        ds[name] = ((), value, {"units": METRIC_UNITS[name]})
+
+    scene = run.scene
+    ds.attrs.update(run_fingerprint(run))
+    ds.attrs.update(
+        flowpost_version=__version__, alpha=alpha, evict_radius=evict_radius,
+        bin_width=bin_width, threshold=threshold, field_spacing=spacing,
+        energy_source=energy.attrs.get("energy_source", "none"),
+        slope_angle_deg=float(scene.get("slope_angle_deg", np.nan)),
+        transition_x=float(scene.get("transition_x", 0.0)),
+        scenario=run.scenario)
+    return ds
+
+
+def _add_fronts(ds, run, kept, bin_width, threshold):
+    """x-density of the kept centres, its LOWESS smoothing and the tail and front (A1)."""
+    from flowpost.density import x_density
+    from flowpost.front import track_front
+    from flowpost.lowess import MIN_NEIGHBOURS, lowess_2d
+
+    x = run.trajectory("position")[:, :, 0]
+    if not kept.any():
+        return
+    density = x_density(x, run.time, bin_width=bin_width, kept=kept)
+    # the paper's span is not given; 1 % of the (x, t) grid, at least LOWESS's minimum
+    frac = min(1.0, max(_LOWESS_FRAC, (MIN_NEIGHBOURS + 1) / density.size))
+    smooth = lowess_2d(density, frac=frac)
+    front = track_front(smooth, threshold=threshold)
+    ds.coords["x"] = ("x", density.x.values)
+    ds["x_density"] = (("time", "x"), density.values,
+                       {"units": "1", "long_name": "kept particles per x segment"})
+    ds["x_density_smooth"] = (("time", "x"), smooth.values,
+                              {"units": "1", "long_name": "LOWESS-smoothed x-density",
+                               "lowess_frac": frac})
+    ds["x"].attrs.update(units="m", long_name="segment centre")
+    for name in ("x_min", "x_max", "v_tail", "v_front"):
+        ds[name] = ("time", front[name].values, dict(front[name].attrs))
+
+
+def _energy(run, results) -> xr.Dataset:
+    from flowpost.energy import with_budget
+
+    file_energy = run.energy
+    if len(file_energy.data_vars):
+        file_energy.attrs["energy_source"] = "file"
+        return with_budget(file_energy)
+    rows = [r.get("energy") for r in results]
+    if any(r is None for r in rows):
+        return xr.Dataset(coords={"time": run.time}, attrs={"energy_source": "none"})
+    data = {k: ("time", np.array([r[k] for r in rows]), {"units": "J"}) for k in rows[0]}
+    ds = xr.Dataset(data, coords={"time": ("time", run.time, {"units": "s"})},
+                    attrs={"energy_source": "recomputed"})
+    return with_budget(ds)
+
+
+def _add_fields(ds, results, fields_at, time, grid):
+    gx, gy = grid
+    ds.coords["field_time"] = ("field_time", time[fields_at], {"units": "s"})
+    ds.coords["map_x"] = ("map_x", gx, {"units": "m", "long_name": "X on the plane z = 0"})
+    ds.coords["map_y"] = ("map_y", gy, {"units": "m", "long_name": "Y on the plane z = 0"})
+    units = {"speed": ("m/s", "velocity magnitude"),
+             "angular_speed": ("rad/s", "angular velocity magnitude"),
+             "particle_solid_fraction": ("1", "solid fraction (A3)")}
+    for name in _FIELD_NAMES:
+        stack = np.array([results[int(i)]["fields"][name] for i in fields_at])
+        ds[name] = (("field_time", "map_y", "map_x"), stack,
+                    {"units": units[name][0], "long_name": units[name][1]})
+
+
+# -- files --------------------------------------------------------------------------------------
+
+
+def save_analysis(ds: xr.Dataset, path, force: bool = False) -> pathlib.Path:
+    """Write an analysis to NetCDF-4 (``.nc``) or HDF5 (``.h5``; the same NetCDF-4/HDF5 file,
+    readable with h5py). Refuses an existing path unless ``force``."""
+    path = pathlib.Path(path)
+    if path.suffix not in (".nc", ".h5", ".hdf5"):
+        raise ValueError(f"output is {path}; expected a .nc or .h5 file")
+    if path.exists() and not force:
+        raise FileExistsError(f"{path} exists; pass --force (force=True) to overwrite it")
+    tmp = path.with_name(path.name + ".tmp")
+    ds.to_netcdf(tmp, engine="netcdf4")
+    os.replace(tmp, path)
+    return path
+
+
+def load_analysis(path) -> xr.Dataset:
+    """Read an analysis written by :func:`save_analysis` (into memory)."""
+    path = pathlib.Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such analysis file")
+    try:
+        return xr.load_dataset(path, engine="netcdf4")
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{path} is not an analysis file written by flowpost analyse: "
+                         f"{exc}") from None

@@ -1,0 +1,132 @@
+"""The analysis pipeline end to end on small synthetic runs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from flowpost.alpha import alpha_shape
+from flowpost.analysis import (
+    analyse,
+    check_matches,
+    default_field_frames,
+    load_analysis,
+    save_analysis,
+)
+from flowpost.data import make_run_file
+from flowpost.deposit import run_deposit_metrics
+from flowpost.eviction import evict_isolated
+from flowpost.io import open_run
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    return make_run_file(tmp_path_factory.mktemp("a") / "run.h5", n_frames=5, n_particles=150,
+                         seed=7)
+
+
+@pytest.fixture(scope="module")
+def serial(small_run):
+    return analyse(small_run, workers=1, field_times=[], progress=False)
+
+
+def test_per_frame_quantities(small_run, serial):
+    ds = serial
+    with open_run(small_run) as run:
+        for i in (0, run.n_frames - 1):
+            fr = run.frame(i)
+            kept = evict_isolated(fr.position, 0.03)
+            assert int(ds.n_kept[i]) == kept.sum()
+            assert int(ds.n_evicted[i]) == run.n_particles - kept.sum()
+            env = alpha_shape(run.corners(i)[kept].reshape(-1, 3), 0.05)
+            assert float(ds.volume[i]) == pytest.approx(env.volume)
+            # solid fraction = volume of the kept bricks / envelope volume
+            assert float(ds.solid_fraction[i]) == pytest.approx(
+                run.particle_volume[kept].sum() / env.volume)
+        metrics = run_deposit_metrics(run, radius=0.03)
+        energy = run.energy
+    assert float(ds.volume_ratio[0]) == 1.0
+    np.testing.assert_allclose(ds.volume_ratio, ds.volume / ds.volume[0])
+    # every kept particle falls in one x segment
+    np.testing.assert_array_equal(ds.x_density.sum("x"), ds.n_kept)
+    assert float(ds.runout) == pytest.approx(metrics.runout)
+    assert float(ds.fahrboeschung_deg) == pytest.approx(metrics.fahrboeschung_deg)
+    np.testing.assert_allclose(ds.kinetic_x, energy.kinetic_x)
+    assert ds.attrs["energy_source"] == "file"
+    # the synthetic run's shares (make_run_file docstring)
+    assert float(ds.share_bs_tangential) == pytest.approx(0.6)
+    assert ds.segment_dissipation.dims == ("segment", "mechanism")
+    # the front lies ahead of the tail, inside the segments
+    assert np.all(ds.x_max >= ds.x_min)
+    assert ds.attrs["run_n_particles"] == 150
+
+
+def test_pool_gives_the_serial_result(small_run, serial):
+    pooled = analyse(small_run, workers=2, field_times=[], progress=False)
+    for name in ("n_kept", "volume", "solid_fraction", "x_density", "x_max"):
+        np.testing.assert_allclose(pooled[name], serial[name], err_msg=name)
+
+
+def test_dask_local_cluster_gives_the_serial_result(small_run, serial):
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        on_dask = analyse(small_run, scheduler=client, field_times=[], progress=False)
+    np.testing.assert_allclose(on_dask.volume, serial.volume)
+    np.testing.assert_array_equal(on_dask.n_kept, serial.n_kept)
+
+
+def test_one_frame_run(tmp_path):
+    path = make_run_file(tmp_path / "one.h5", n_frames=1, n_particles=60)
+    ds = analyse(path, workers=1, field_times=[], progress=False)
+    assert ds.sizes["time"] == 1
+    assert np.isnan(ds.v_front).all()
+    assert float(ds.volume_ratio[0]) == 1.0
+
+
+def test_run_without_energies_recomputes_kinetic(tmp_path, small_run, serial):
+    path = make_run_file(tmp_path / "noe.h5", n_frames=5, n_particles=150, seed=7, energy=False)
+    ds = analyse(path, workers=1, field_times=[], progress=False)
+    assert ds.attrs["energy_source"] == "recomputed"
+    assert "dissipated" not in ds and "segment_dissipation" not in ds
+    np.testing.assert_allclose(ds.kinetic_x, serial.kinetic_x, rtol=1e-10)
+    np.testing.assert_allclose(ds.kinetic_rotation, serial.kinetic_rotation, rtol=1e-10)
+
+
+def test_fingerprint_refuses_another_run(tmp_path, small_run, serial):
+    other = make_run_file(tmp_path / "other.h5", n_frames=5, n_particles=150, seed=8)
+    with open_run(small_run) as run:
+        check_matches(serial, run)  # its own run: accepted
+    with open_run(other) as run, pytest.raises(ValueError, match="another run"):
+        check_matches(serial, run)
+
+
+def test_save_load_round_trip(tmp_path, serial):
+    for name in ("a.nc", "a.h5"):
+        out = save_analysis(serial, tmp_path / name)
+        back = load_analysis(out)
+        np.testing.assert_allclose(back.volume, serial.volume)
+        assert back.attrs["run_hash"] == serial.attrs["run_hash"]
+        with pytest.raises(FileExistsError, match="exists"):
+            save_analysis(serial, out)
+        save_analysis(serial, out, force=True)
+    with pytest.raises(ValueError, match=".nc or .h5"):
+        save_analysis(serial, tmp_path / "a.txt")
+
+
+def test_default_field_frames():
+    assert default_field_frames(1).tolist() == [0]
+    assert default_field_frames(101).tolist() == [0, 20, 40, 60, 80, 100]
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"alpha": 0.0}, "alpha"),
+    ({"workers": 0}, "workers"),
+    ({"evict_radius": -1.0}, "evict_radius"),
+    ({"field_times": [99.0]}, "field_times"),
+    ({"threshold": float("nan")}, "threshold"),
+])
+def test_bad_input(small_run, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        analyse(small_run, progress=False, **kwargs)
