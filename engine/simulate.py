@@ -1,0 +1,242 @@
+"""Run a scenario and write the run file (DESIGN.md section 4), with checkpoints and resume.
+
+``simulate(scenario, output)`` builds a :class:`engine.system.System` from the scenario, writes a
+frame every ``output.interval`` through :class:`flowpost.io.RunWriter`, saves a checkpoint (state,
+Verlet lists and contact history) every ``output.checkpoint_every`` frames next to the output,
+and stops at ``time.t_max`` or when the kinetic energy falls below ``time.stop_kinetic_energy``
+after ``time.stop_after``. ``resume=True`` continues from the last checkpoint exactly as the
+uninterrupted run would (same kernels, same lists, same history: bit-identical state).
+
+A step that moves a body by more than half its smallest size, a non-finite value, or a total
+energy that rises above its initial value by more than 1 % of the energy scale stops the run with
+:class:`SimulationError`; every frame written before stays in the file.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import pathlib
+import time as _time
+
+import numpy as np
+
+from .scenario import Scenario, load_scenario
+from .system import System
+from .walls import TriangleMesh
+
+__all__ = ["simulate", "build_system", "SimulationError", "checkpoint_path"]
+
+#: Relative rise of the total energy (fraction of the energy scale) taken as an instability.
+ENERGY_RISE_TOLERANCE = 0.01
+
+
+class SimulationError(RuntimeError):
+    """The run became unstable or cannot continue."""
+
+
+def checkpoint_path(output) -> pathlib.Path:
+    """Where :func:`simulate` keeps the checkpoint of ``output``."""
+    output = pathlib.Path(output)
+    return output.with_name(output.name + ".checkpoint.npz")
+
+
+def build_system(scenario: Scenario) -> System:
+    """The :class:`System` at t = 0 for a scenario."""
+    b = scenario.bricks
+    return System(list(scenario.shapes), b.species, b.position, b.orientation, b.velocity,
+                  b.angular_velocity, list(scenario.walls), scenario.brick_brick,
+                  scenario.brick_substrate, scenario.time.dt, skin=scenario.output.skin,
+                  segment_edges=scenario.output.segment_edges)
+
+
+def _substrate_mesh(scenario: Scenario):
+    """Triangles of the substrate for plots: the slope and plane over the scene extent, and any
+    mesh walls."""
+    verts, tris = [], []
+    sc = scenario.scene
+    (x_lo, x_hi), (z_lo, z_hi) = sc.extent_x, sc.extent_z
+    if sc.slope_angle_deg is not None:
+        tan = math.tan(math.radians(sc.slope_angle_deg))
+        x0 = sc.transition_x
+        for xa, xb in ((min(x_lo, x0), x0), (x0, max(x_hi, x0))):
+            ya = -(xa - x0) * tan if xa < x0 else 0.0
+            yb = -(xb - x0) * tan if xb < x0 else 0.0
+            k = len(verts)
+            verts += [[xa, ya, z_lo], [xb, yb, z_lo], [xb, yb, z_hi], [xa, ya, z_hi]]
+            tris += [[k, k + 2, k + 1], [k, k + 3, k + 2]]
+    for w in scenario.walls:
+        if isinstance(w, TriangleMesh):
+            k = len(verts)
+            verts += w.vertices.tolist()
+            tris += (w.triangles + k).tolist()
+    return (np.asarray(verts, dtype=np.float64).reshape(-1, 3),
+            np.asarray(tris, dtype=np.int64).reshape(-1, 3))
+
+
+def _parameters(scenario: Scenario) -> dict:
+    verts, tris = _substrate_mesh(scenario)
+    sc = scenario.scene
+    scene = {
+        "slope_angle_deg": float("nan") if sc.slope_angle_deg is None else sc.slope_angle_deg,
+        "transition_x": sc.transition_x,
+        "substrate_vertices": verts,
+        "substrate_triangles": tris,
+        "wall_names": ",".join(getattr(w, "name", "") for w in scenario.walls),
+    }
+    fill = scenario.data.get("bricks", {}).get("fill")
+    if fill:
+        scene["release_box_min"] = np.asarray(fill["box_min"], dtype=np.float64)
+        scene["release_box_max"] = np.asarray(fill["box_max"], dtype=np.float64)
+    gate = [w.remove_at for w in scenario.walls if math.isfinite(w.remove_at)]
+    if gate:
+        scene["release_time"] = float(min(gate))
+    return {"contact": {"brick_brick": scenario.brick_brick.as_dict(),
+                        "brick_substrate": scenario.brick_substrate.as_dict()},
+            "scene": scene}
+
+
+def _energy_scale(system: System, e0: float) -> float:
+    e = system.energy()
+    moving = sum(v for k, v in e.items() if k != "potential")
+    return max(abs(e0), abs(moving), 1e-12)
+
+
+def _save_checkpoint(path: pathlib.Path, system: System, frames: int, e0: float, toml: str):
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez(tmp, frames=np.int64(frames), e0=np.float64(e0), toml=np.array(toml),
+             **system.state_dict())
+    os.replace(tmp, path)
+
+
+def simulate(scenario, output, progress: bool = True, resume: bool = False,
+             overwrite: bool = False) -> pathlib.Path:
+    """Run a scenario and write its run file.
+
+    Parameters
+    ----------
+    scenario : Scenario, str or pathlib.Path
+        A loaded scenario or a TOML file.
+    output : str or pathlib.Path
+        The run file (HDF5, DESIGN.md section 4) to write.
+    progress : bool
+        Show a tqdm bar of simulated time with the speed in brick-steps per second.
+    resume : bool
+        Continue ``output`` from its checkpoint (``<output>.checkpoint.npz``).
+    overwrite : bool
+        Replace an existing ``output`` when not resuming.
+
+    Returns
+    -------
+    pathlib.Path
+        ``output``.
+
+    Raises
+    ------
+    SimulationError
+        On instability (frames written before are kept) or when resume is impossible.
+
+    Examples
+    --------
+    >>> import tempfile, os, engine
+    >>> sc = engine.load_scenario({"bricks": {"list": [{"position": [0.1, 0.01, 0.0]}]},
+    ...                            "scene": {"slope_angle_deg": 30.0},
+    ...                            "time": {"t_max": 0.002}, "output": {"interval": 0.001}})
+    >>> path = simulate(sc, os.path.join(tempfile.mkdtemp(), "run.h5"), progress=False)
+    >>> import flowpost
+    >>> flowpost.open_run(path).n_frames
+    3
+    """
+    from flowpost.io import RunWriter
+
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    output = pathlib.Path(output)
+    ckpt = checkpoint_path(output)
+    dt = scenario.time.dt
+    per_frame = int(round(scenario.output.interval / dt))
+    if abs(per_frame * dt - scenario.output.interval) > 1e-9 * scenario.output.interval:
+        raise SimulationError(f"output.interval ({scenario.output.interval} s) is not a multiple "
+                              f"of time.dt ({dt} s)")
+    n_frames_max = int(math.floor(scenario.time.t_max / scenario.output.interval + 1e-9))
+    system = build_system(scenario)
+    if resume:
+        if not ckpt.exists() or not output.exists():
+            raise SimulationError(f"cannot resume {output}: no checkpoint {ckpt.name} beside it")
+        with np.load(ckpt) as d:
+            if str(d["toml"]) != scenario.toml:
+                raise SimulationError(f"cannot resume {output}: its checkpoint was made from a "
+                                      "different scenario")
+            system.load_state(d)
+            frames = int(d["frames"])
+            e0 = float(d["e0"])
+        writer = RunWriter.reopen(output, n_frames=frames)
+    else:
+        if output.exists() and not overwrite:
+            raise FileExistsError(f"{output} exists; pass resume=True to continue it or "
+                                  "overwrite=True to replace it")
+        ckpt.unlink(missing_ok=True)
+        shapes = [s.to_record() for s in scenario.shapes]
+        writer = RunWriter(output, shapes=shapes, species=system.species, mass=system.mass,
+                           parameters=_parameters(scenario), scenario_toml=scenario.toml,
+                           segment_edges=scenario.output.segment_edges, overwrite=True,
+                           creator="engine")
+        e0 = system.total_energy()
+        _write_frame(writer, system)
+        frames = 1
+    n = len(system.pos)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=round(n_frames_max * scenario.output.interval, 6), unit="s",
+                   initial=round((frames - 1) * scenario.output.interval, 6),
+                   desc=f"{scenario.name} ({n} bricks)", bar_format="{l_bar}{bar}| {n:.3f}/"
+                   "{total:.3f} s [{elapsed}<{remaining}{postfix}]")
+    try:
+        while frames <= n_frames_max:
+            target = frames * per_frame
+            t_wall = _time.perf_counter()
+            steps0 = system.step
+            while system.step < target:
+                event = system.next_wall_event()
+                stop = target
+                if math.isfinite(event):
+                    stop = min(stop, max(system.step + 1, int(round(event / dt))))
+                res = system.advance(stop - system.step)
+                if res.unstable:
+                    raise SimulationError(
+                        f"the run became unstable at t = {system.time:.6g} s (a body moved more "
+                        f"than half its size in one step, or a value became non-finite); "
+                        f"try a smaller time.dt than {dt}; {frames} frame(s) kept in {output}")
+            e = system.total_energy()
+            if e - e0 > ENERGY_RISE_TOLERANCE * _energy_scale(system, e0):
+                raise SimulationError(
+                    f"the total energy rose from {e0:.6g} J to {e:.6g} J by t = "
+                    f"{system.time:.6g} s without a source: the run is unstable; try a smaller "
+                    f"time.dt than {dt}; {frames} frame(s) kept in {output}")
+            _write_frame(writer, system)
+            frames += 1
+            if bar is not None:
+                elapsed = max(_time.perf_counter() - t_wall, 1e-9)
+                bar.set_postfix_str(f"{n * (system.step - steps0) / elapsed:.3g} brick-steps/s")
+                bar.update(scenario.output.interval)
+            if (frames - 1) % scenario.output.checkpoint_every == 0:
+                _save_checkpoint(ckpt, system, frames, e0, scenario.toml)
+            ek = sum(v for k, v in system.energy().items() if k.startswith("kinetic"))
+            if (scenario.time.stop_kinetic_energy > 0 and system.time >= scenario.time.stop_after
+                    and ek < scenario.time.stop_kinetic_energy):
+                break
+    finally:
+        writer.close()
+        if bar is not None:
+            bar.close()
+    return output
+
+
+def _write_frame(writer, system: System):
+    writer.append_frame(system.step, system.time, system.pos, system.quat, system.vel,
+                        system.angular_velocity, energy=system.energy(),
+                        dissipation_by_segment=system.seg.copy()
+                        if system.segment_edges is not None else None)
+
