@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from flowpost.commands._input import add_input_options
+
 
 def _format_size(n: int) -> str:
     for unit in ("B", "KiB", "MiB", "GiB"):
@@ -66,9 +68,9 @@ def info_text(run) -> str:
 
 
 def _cmd_info(args) -> int:
-    from flowpost.io import open_run
+    from flowpost.commands._input import open_input
 
-    with open_run(args.run) as run:
+    with open_input(args) as run:
         print(info_text(run))
     return 0
 
@@ -77,5 +79,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser("info", help="summarise a run file",
                        description="Print a run file's schema version, frames, particles, time "
                                    "span, shapes, contact parameters, energies and size.")
-    p.add_argument("run", metavar="RUN.h5", help="run file (flowpost H5MD profile)")
+    p.add_argument("run", metavar="RUN", help="run file (flowpost H5MD profile, another code's "
+                                              "H5MD, or a LAMMPS/LIGGGHTS dump)")
+    add_input_options(p)
     p.set_defaults(handler=_cmd_info)

@@ -1,0 +1,236 @@
+"""Exports for the viewers and spreadsheets DEM users already have.
+
+- :func:`export_vtk`: a ParaView time series of a run: ``bricks.pvd`` (one ``.vtp`` per frame: each
+  particle's polyhedron with its velocity, angular velocity, speed and, optionally, solid fraction as
+  cell data), ``envelope.pvd`` (the alpha envelope of each frame as a surface) and
+  ``substrate.vtp``.
+- :func:`export_csv`: an analysis file's time series and deposit metrics as CSV.
+"""
+
+from __future__ import annotations
+
+import pathlib
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from flowpost._validation import as_positive
+
+__all__ = ["export_vtk", "export_csv"]
+
+
+def _display_vertices(shape) -> np.ndarray:
+    """Body-frame vertices to draw: a box-like core (8 vertices at +-a, +-b, +-c) is inflated by
+    its sweep radius to the solid's outer box; other cores are drawn as they are."""
+    v = shape.vertices
+    r = shape.sweep_radius
+    if len(v) == 8 and r > 0 and np.allclose(np.abs(v), np.abs(v[0])):
+        return v + r * np.sign(v)
+    return v
+
+
+def _faces(shape) -> list[list[int]]:
+    faces = [[int(i) for i in f if i >= 0] for f in shape.faces]
+    return [f for f in faces if len(f) >= 3]
+
+
+def _write_pvd(path: pathlib.Path, entries: list[tuple[float, str]]) -> None:
+    lines = ['<?xml version="1.0"?>',
+             '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
+             "  <Collection>"]
+    lines += [f'    <DataSet timestep="{t:.9g}" group="" part="0" file={quoteattr(name)}/>'
+              for t, name in entries]
+    lines += ["  </Collection>", "</VTKFile>", ""]
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("\n".join(lines))
+    tmp.replace(path)
+
+
+def bricks_polydata(run, i: int, solid_fraction=None):
+    """The particles of frame ``i`` as a ``pyvista.PolyData``: polyhedra (or, for spheres, points
+    with a ``radius`` array), with per-particle cell data."""
+    import pyvista as pv
+
+    from flowpost.quaternion import rotate
+
+    fr = run.frame(i)
+    keep = np.ones(run.n_particles, bool) if fr.present is None else fr.present
+    spheres = all(len(s.vertices) == 1 for s in run.shapes)
+    data = {"particle": np.arange(run.n_particles)[keep]}
+    if fr.velocity is not None:
+        data["velocity"] = fr.velocity[keep]
+        data["speed"] = np.linalg.norm(fr.velocity[keep], axis=1)
+    if fr.angular_velocity is not None:
+        data["angular_velocity"] = fr.angular_velocity[keep]
+    if solid_fraction is not None:
+        data["solid_fraction"] = np.asarray(solid_fraction)[keep]
+    if spheres:
+        mesh = pv.PolyData(fr.position[keep])
+        radius = np.array([s.sweep_radius for s in run.shapes])[run.species[keep]]
+        for k, v in {**data, "radius": radius}.items():
+            mesh.point_data[k] = v
+        return mesh
+    if fr.orientation is None:
+        raise ValueError(f"{run.path}: the run has no orientations, so its particles cannot be "
+                         "drawn as oriented bodies")
+    points, faces, owner = [], [], []
+    offset = 0
+    idx = np.flatnonzero(keep)
+    for k, shape in enumerate(run.shapes):
+        members = idx[run.species[idx] == k]
+        if not len(members):
+            continue
+        v = _display_vertices(shape)
+        fcs = _faces(shape)
+        lab = fr.position[members, None, :] + rotate(fr.orientation[members, None, :], v)
+        points.append(lab.reshape(-1, 3))
+        for m in range(len(members)):
+            base = offset + m * len(v)
+            for f in fcs:
+                faces.append([len(f), *(base + j for j in f)])
+                owner.append(members[m])
+        offset += len(members) * len(v)
+    mesh = pv.PolyData(np.vstack(points), faces=np.concatenate(faces))
+    owner = np.asarray(owner)
+    position_of = np.full(run.n_particles, -1)
+    position_of[idx] = np.arange(len(idx))
+    for k, v in data.items():
+        mesh.cell_data[k] = v[position_of[owner]]
+    return mesh
+
+
+def export_vtk(run, directory, alpha: float = 0.05, frames=None, solid_fraction: bool = False,
+               n_neighbors: int = 50, progress: bool | None = None, force: bool = False) -> pathlib.Path:
+    """Write a ParaView time series of a run.
+
+    Parameters
+    ----------
+    run : Run or path-like
+        The run (opened with :func:`flowpost.open_run` when a path).
+    directory : path-like
+        Output folder; refused if it holds a previous export unless ``force``.
+    alpha : float, m
+        Alpha of the envelope (a Delaunay tetrahedron of the corners is kept when its circumradius
+        is < alpha; see docs/algorithms.md).
+    frames : sequence of int, optional
+        Frames to export (default all).
+    solid_fraction : bool
+        Also compute each particle's solid fraction (Appendix A3) per frame (costly: seconds per
+        frame for thousands of particles).
+    n_neighbors : int
+        Neighbours of the solid fraction.
+    progress : bool, optional
+        Show a progress bar (default: when on a terminal).
+    force : bool
+        Replace a previous export in ``directory``.
+
+    Returns
+    -------
+    pathlib.Path
+        The ``bricks.pvd`` file; ``envelope.pvd`` and ``substrate.vtp`` lie beside it.
+    """
+    import pyvista as pv
+    from tqdm.auto import tqdm
+
+    from flowpost.alpha import alpha_shape
+    from flowpost.io import open_run
+
+    alpha = as_positive(alpha, "alpha")
+    own = not hasattr(run, "frame")
+    run = open_run(run) if own else run
+    try:
+        out = pathlib.Path(directory)
+        if (out / "bricks.pvd").exists() and not force:
+            raise FileExistsError(f"{out / 'bricks.pvd'} exists; pass force=True (--force) to "
+                                  "replace the export")
+        out.mkdir(parents=True, exist_ok=True)
+        frames = range(run.n_frames) if frames is None else [run._index(i) for i in frames]
+        bricks, envelopes = [], []
+        bar = tqdm(frames, desc="export", unit="frame", disable=not progress if progress is not None
+                   else None)
+        for j in bar:
+            sf = None
+            if solid_fraction:
+                from flowpost.fraction import solid_fraction as _sf
+
+                fr = run.frame(j)
+                sf = _sf(run.corners(j), fr.position, run.particle_volume, n_neighbors=n_neighbors,
+                         alpha=alpha)
+            name = f"bricks_{j:05d}.vtp"
+            bricks_polydata(run, j, sf).save(out / name)
+            bricks.append((float(run.time[j]), name))
+            corners = run.corners(j)
+            fr_present = run.frame(j).present
+            if fr_present is not None:
+                corners = corners[fr_present]
+            shape = alpha_shape(corners.reshape(-1, 3), alpha)
+            surface = shape.surface() if shape.n_components else pv.PolyData()
+            ename = f"envelope_{j:05d}.vtp"
+            surface.field_data["volume"] = [shape.volume]
+            surface.save(out / ename)
+            envelopes.append((float(run.time[j]), ename))
+        _write_pvd(out / "bricks.pvd", bricks)
+        _write_pvd(out / "envelope.pvd", envelopes)
+        verts = run.scene.get("substrate_vertices")
+        tris = run.scene.get("substrate_triangles")
+        if verts is not None and tris is not None:
+            tris = np.asarray(tris, dtype=np.int64)
+            faces = np.hstack([np.full((len(tris), 1), 3), tris]).ravel()
+            pv.PolyData(np.asarray(verts, dtype=np.float64), faces=faces).save(out / "substrate.vtp")
+        return out / "bricks.pvd"
+    finally:
+        if own:
+            run.close()
+
+
+def export_csv(analysis, directory, force: bool = False) -> list[pathlib.Path]:
+    """Write an analysis's time series and scalar results as CSV files for spreadsheets.
+
+    Parameters
+    ----------
+    analysis : xarray.Dataset or path-like
+        The output of :func:`flowpost.analyse` (or the file ``flowpost analyse`` wrote).
+    directory : path-like
+        Output folder.
+    force : bool
+        Replace existing CSV files.
+
+    Returns
+    -------
+    list of pathlib.Path
+        ``timeseries.csv`` (every variable over ``time`` alone, a column each, headed
+        ``name [unit]``), ``metrics.csv`` (every scalar: name, value, unit) and one long-format
+        ``<name>.csv`` for each other variable (e.g. the x-density surface).
+    """
+    import xarray as xr
+
+    ds = analysis if isinstance(analysis, xr.Dataset) else xr.open_dataset(analysis)
+    out = pathlib.Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+
+    def target(name):
+        path = out / name
+        if path.exists() and not force:
+            raise FileExistsError(f"{path} exists; pass force=True (--force) to replace it")
+        written.append(path)
+        return path
+
+    def label(name):
+        unit = ds[name].attrs.get("units", "")
+        return f"{name} [{unit}]" if unit else name
+
+    series = [k for k, v in ds.data_vars.items() if v.dims == ("time",)]
+    if series:
+        frame = ds[series].to_dataframe()
+        frame.columns = [label(k) for k in frame.columns]
+        frame.index.name = label("time") if "time" in ds.coords else "time"
+        frame.to_csv(target("timeseries.csv"))
+    scalars = [k for k, v in ds.data_vars.items() if v.ndim == 0]
+    rows = ["name,value,unit"] + [f"{k},{float(ds[k].values)!r},{ds[k].attrs.get('units', '')}"
+                                  for k in scalars]
+    target("metrics.csv").write_text("\n".join(rows) + "\n")
+    for k, v in ds.data_vars.items():
+        if v.ndim >= 1 and v.dims != ("time",):
+            v.to_dataframe(name=k).to_csv(target(f"{k}.csv"))
+    return written
