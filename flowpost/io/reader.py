@@ -340,4 +340,7 @@ def open_run(path, *, axes=None, dt: float | None = None, shape=None, radius: fl
     else:
         run = readers.open_lammps_dump(path, dt=dt, shape=shape, radius=radius, density=density)
     run._axes = m
+    # what it takes to open the same run again (worker processes do)
+    run.open_options = {k: v for k, v in dict(axes=axes, dt=dt, shape=shape, radius=radius,
+                                              density=density).items() if v is not None}
     return run

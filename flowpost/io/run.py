@@ -110,6 +110,7 @@ class Run:
     h5md_version: tuple = ()
     creator: tuple = ("", "")
     _axes: np.ndarray | None = None
+    open_options: dict = {}
 
     # -- what a subclass provides -------------------------------------------------------------
 
@@ -251,6 +252,13 @@ class Run:
     def file_size(self) -> int:
         """Size of the file on disk, bytes."""
         return self.path.stat().st_size
+
+    def reopen(self) -> Run:
+        """A new, independent ``Run`` of the same file read the same way (for worker processes:
+        ``open_run(run.path, **run.open_options)`` is the same)."""
+        from flowpost.io.reader import open_run
+
+        return open_run(self.path, **self.open_options)
 
     # -- life cycle ---------------------------------------------------------------------------
 
