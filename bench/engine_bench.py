@@ -1,0 +1,181 @@
+"""Engine benchmark: a dense block of bricks sliding and collapsing on the 45 degree slope.
+
+A block of ``--bricks`` bricks (a lattice in the slope's frame, 2 % gaps, small random tilts,
+body length along the slope) is placed on the Table 1 slope and released; after ``--warmup``
+steps (contacts formed, the block in motion) ``--steps`` steps are timed. The time split between
+the kernels is then measured by calling each kernel alone on the same state.
+
+    python bench/engine_bench.py [--bricks 2000] [--warmup 2000] [--steps 2000]
+
+Last line: ``brick_steps_per_s: <float>``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from engine import _system_kernels as sk
+from engine._contact_kernels import K, box_box, pair_forces, wall_forces
+from engine._integrate_kernels import (
+    accumulate_dissipation,
+    kick,
+    kick_drift,
+    reduce_forces,
+)
+from engine._neighbour_kernels import body_pair_index, build_pairs, build_wall_pairs
+from engine.shapes import brick
+from engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
+from engine.walls import slope_and_plane
+from flowpost import quaternion as quat
+
+
+def sliding_block(n_bricks: int, seed: int = 0, gap: float = 0.02, tilt_deg: float = 2.0):
+    """Positions and orientations of a lattice block resting on the 45 degree slope."""
+    shape = brick()
+    outer = shape.outer_dimensions  # length (x), height (y), width (z)
+    cell = outer * (1 + gap)
+    ns, nz = 10, 10
+    nn = math.ceil(n_bricks / (ns * nz))
+    theta = math.radians(45.0)
+    down = np.array([math.cos(theta), -math.sin(theta), 0.0])  # downslope
+    normal = np.array([math.sin(theta), math.cos(theta), 0.0])
+    origin = np.array([-0.6, 0.6, 0.0])  # a point of the slope surface
+    q_slope = quat.from_axis_angle([0, 0, 1], -theta)
+    rng = np.random.default_rng(seed)
+    pos, ori = [], []
+    for k in range(nn):
+        for i in range(ns):
+            for j in range(nz):
+                if len(pos) == n_bricks:
+                    break
+                p = (origin + down * (i + 0.5) * cell[0] + normal * ((k + 0.5) * cell[1] + 1e-4)
+                     + np.array([0, 0, (j - nz / 2 + 0.5) * cell[2]]))
+                axis = rng.normal(size=3)
+                tilt = quat.from_axis_angle(axis / np.linalg.norm(axis),
+                                            math.radians(tilt_deg) * rng.random())
+                pos.append(p)
+                ori.append(quat.multiply(q_slope, tilt))
+    return shape, np.array(pos), quat.normalise(np.array(ori))
+
+
+@njit(parallel=True, cache=True)
+def _narrow_only(pairs, pos, rot, species, half, rad, counts):
+    P = pairs.shape[0]
+    nch = min(P, 512)
+    size = (P + nch - 1) // nch
+    for ci in prange(nch):
+        vA = np.empty((8, 3))
+        vB = np.empty((8, 3))
+        cf = np.empty(K, dtype=np.int64)
+        cc = np.empty((K, 3))
+        cn = np.empty((K, 3))
+        ch = np.empty(K)
+        for p in range(ci * size, min(P, (ci + 1) * size)):
+            i = pairs[p, 0]
+            j = pairs[p, 1]
+            counts[p] = box_box(pos[i], rot[i], half[species[i]], rad[species[i]], pos[j],
+                                rot[j], half[species[j]], rad[species[j]], vA, vB, cf, cc, cn, ch)
+
+
+def _best(f, repeat=5):
+    ts = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        f()
+        ts.append(time.perf_counter() - t)
+    return min(ts)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--bricks", type=int, default=2000)
+    ap.add_argument("--warmup", type=int, default=2000)
+    ap.add_argument("--steps", type=int, default=2000)
+    args = ap.parse_args()
+    shape, pos, ori = sliding_block(args.bricks)
+    n = len(pos)
+    zeros = np.zeros((n, 3))
+    s = System([shape], np.zeros(n, dtype=np.int64), pos, ori, zeros, zeros,
+               list(slope_and_plane(45.0)), TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, 5e-6)
+    t = time.perf_counter()
+    s.advance(args.warmup)
+    print(f"warm-up: {args.warmup} steps in {time.perf_counter() - t:.1f} s (compile included)")
+    r0 = s.rebuilds
+    t = time.perf_counter()
+    res = s.advance(args.steps)
+    wall = time.perf_counter() - t
+    if res.unstable:
+        raise SystemExit("benchmark run unstable")
+    vmean = np.linalg.norm(s.vel, axis=1).mean()
+    bb, bs = s.n_contacts()
+    active = int(np.count_nonzero(s.cnt))
+    print(f"bricks {n}, threads {numba.get_num_threads()}, steps {args.steps}, "
+          f"{wall / args.steps * 1e3:.3f} ms/step")
+    print(f"mean speed {vmean:.3f} m/s; body pairs in the Verlet list {len(s.pairs)}, "
+          f"touching {active}; sub-contacts brick-brick {bb}, brick-substrate {bs}; "
+          f"rebuilds {s.rebuilds - r0} in {args.steps} steps; overflow {s.overflow}")
+    # Time split: each kernel alone on the current state (history buffers are scratch copies).
+    wa = s.wall_arrays
+    bbp = s.brick_brick.as_array()
+    bsp = s.brick_substrate.as_array()
+    P = len(s.pairs)
+    pf = np.zeros((P, 9))
+    pe = np.zeros((P, 4))
+    ovf = np.zeros(P, dtype=np.bool_)
+    W = len(s.wpairs)
+    wpf = np.zeros((W, 9))
+    wpe = np.zeros((W, 4))
+    wovf = np.zeros(W, dtype=np.bool_)
+    f2, s2, c2 = sk.new_slots(P)
+    wf2, ws2, wc2 = sk.new_slots(W)
+    counts = np.zeros(P, dtype=np.int64)
+    pos_c, vel_c, L_c, q_c, R_c = (s.pos.copy(), s.vel.copy(), s.angmom.copy(), s.quat.copy(),
+                                   s.rot.copy())
+    w_c, F_c, T_c = s.omg.copy(), s.force.copy(), s.torque.copy()
+    disp2 = np.zeros(n)
+    diss = np.zeros(4)
+    seg = np.zeros((1, 4))
+    parts = {
+        "broad phase (pair list + wall list + CSR), per rebuild": lambda: (
+            build_pairs(s.pos, s.brad, s.skin), body_pair_index(s.pairs, n),
+            build_wall_pairs(s.pos, s.brad, s.skin, wa.wtype, wa.wdata, s.wactive, wa.lo,
+                             wa.hi)),
+        "narrow phase alone (brick-brick detection)": lambda: _narrow_only(
+            s.pairs, s.pos, s.rot, s.species, s.half, s.rad, counts),
+        "brick-brick detection + contact law": lambda: pair_forces(
+            s.pairs, s.pos, s.vel, s.omg, s.rot, s.species, s.half, s.rad, bbp, s.dt,
+            s.feat, s.slot, s.cnt, f2, s2, c2, pf, pe, ovf),
+        "brick-substrate detection + contact law": lambda: wall_forces(
+            s.wpairs, s.pos, s.vel, s.omg, s.rot, s.species, s.half, s.rad, wa.wtype, wa.wdata,
+            s.wactive, bsp, s.dt, s.wfeat, s.wslot, s.wcnt, wf2, ws2, wc2, wpf, wpe, wovf),
+        "reduction per body + gravity": lambda: reduce_forces(
+            s.mass, s.gravity, s.boff, s.bent, pf, s.woff, wpf, F_c, T_c),
+        "integration (kick-drift + kick)": lambda: (
+            kick_drift(pos_c, vel_c, L_c, q_c, R_c, w_c, F_c, T_c, s.invm, s.invI, 0.0,
+                       s.xref, disp2),
+            kick(vel_c, L_c, R_c, w_c, F_c, T_c, s.invm, s.invI, 0.0)),
+        "energy accumulation": lambda: (accumulate_dissipation(pe, 2, diss, seg, 0.0, 1.0),
+                                        accumulate_dissipation(wpe, 0, diss, seg, 0.0, 1.0)),
+    }
+    per_step = wall / args.steps
+    rebuild_every = args.steps / max(s.rebuilds - r0, 1)
+    print(f"time split (best of 5, ms; share of the measured {per_step * 1e3:.3f} ms/step):")
+    for name, f in parts.items():
+        f()
+        ms = _best(f) * 1e3
+        if name.startswith("broad"):
+            print(f"  {name}: {ms:.3f} ms, every {rebuild_every:.0f} steps -> "
+                  f"{ms / rebuild_every:.3f} ms/step ({ms / rebuild_every / per_step / 10:.1f} %)")
+        else:
+            print(f"  {name}: {ms:.3f} ms ({ms / per_step / 10:.1f} %)")
+    print(f"brick_steps_per_s: {n * args.steps / wall:.4g}")
+
+
+if __name__ == "__main__":
+    main()
