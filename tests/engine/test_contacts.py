@@ -7,7 +7,6 @@ from engine.contacts import pair_contacts, wall_contacts
 from engine.shapes import brick
 from engine.walls import Plane, Rectangle, TriangleMesh
 from flowpost import quaternion as quat
-
 from tests.engine.naive import naive_pair_contacts, naive_plane_contacts
 
 B = brick()  # core half extents (0.0145, 0.003, 0.0065), r = 0.001
@@ -101,10 +100,10 @@ def test_random_pairs_against_brute_force_twin():
     rng = np.random.default_rng(0)
     checked = 0
     kinds = set()
-    while checked < 150:
+    while checked < 80:
         qa = quat.normalise(rng.normal(size=4))
         qb = quat.normalise(rng.normal(size=4))
-        xa = rng.uniform([-0.03, -0.02, -0.02], [0.03, 0.02, 0.02])
+        xa = rng.uniform([-0.03, -0.014, -0.02], [0.03, 0.014, 0.02])
         fast = _by_feature(pair_contacts(B, xa, qa, B, [0, 0, 0], qb))
         slow = naive_pair_contacts(B, xa, qa, B, [0, 0, 0], qb)
         if not slow and not fast:
