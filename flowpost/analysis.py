@@ -84,24 +84,26 @@ def check_matches(analysis: xr.Dataset, run) -> None:
 _OPEN_RUNS: dict = {}
 
 
-def _open_cached(path: str):
-    """One open Run per worker process and path (opening costs the schema checks)."""
+def _open_cached(path: str, options: dict):
+    """One open Run per worker process, path and open options (opening costs the schema
+    checks); the options are those the parent opened the run with (other codes' runs)."""
     from flowpost.io import open_run
 
-    run = _OPEN_RUNS.get(path)
+    key = (path, repr(sorted(options.items())))
+    run = _OPEN_RUNS.get(key)
     if run is None:
-        run = _OPEN_RUNS[path] = open_run(path)
+        run = _OPEN_RUNS[key] = open_run(path, **options)
     return run
 
 
-def _frame_task(path: str, i: int, alpha: float, evict_radius: float, grid=None,
+def _frame_task(path: str, options: dict, i: int, alpha: float, evict_radius: float, grid=None,
                 surface: bool = False) -> dict:
     """Everything computed on frame ``i`` alone; returns small arrays only."""
     from flowpost.alpha import alpha_shape
     from flowpost.energy import frame_energies
     from flowpost.eviction import evict_isolated
 
-    run = _open_cached(path)
+    run = _open_cached(path, options)
     fr = run.frame(i)
     kept = evict_isolated(fr.position, evict_radius)
     points = run.corners(i) if fr.orientation is not None else fr.position[:, None, :]
@@ -345,7 +347,9 @@ def _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, worker
     fields_at = _field_frames(run, field_times)
     grid = _grid(run, fields_at, evict_radius, spacing) if len(fields_at) else None
     path = str(pathlib.Path(run.path).resolve())
-    tasks = [(path, i, alpha, evict_radius, grid if i in set(fields_at.tolist()) else None,
+    options = dict(getattr(run, "open_options", {}) or {})
+    with_fields = set(fields_at.tolist())
+    tasks = [(path, options, i, alpha, evict_radius, grid if i in with_fields else None,
               i == n_frames - 1) for i in range(n_frames)]
     results = _map_frames(tasks, workers, scheduler, progress)
 

@@ -1,0 +1,26 @@
+"""The paper's figures (Mollon et al. 2012, Figs. 4-10, A1, A2) from an analysis.
+
+Each is ``fig_<name>(results, ...) -> matplotlib.figure.Figure``; ``results`` is the Dataset of
+:func:`flowpost.analyse` (a list of comparison rows for :func:`fig_10`). Figures that draw particles
+(4 and A2) read them from the run file the analysis records, or from ``run=``. Figures are made
+without pyplot, so they work without a display; save them with ``fig.savefig(path, dpi=DPI)``.
+"""
+
+from __future__ import annotations
+
+from flowpost.plots._style import DPI
+from flowpost.plots.compare import compare_table, fig_10, run_summary
+from flowpost.plots.energy import fig_9
+from flowpost.plots.envelope import fig_6, fig_A2
+from flowpost.plots.fields import fig_8
+from flowpost.plots.kinematics import fig_5, fig_7, fig_A1
+from flowpost.plots.views import fig_4
+
+FIGURES = {"fig4": fig_4, "fig5": fig_5, "fig6": fig_6, "fig7": fig_7, "fig8": fig_8,
+           "fig9": fig_9, "figA1": fig_A1, "figA2": fig_A2}
+"""Figure name (as on the command line) -> function of an analysis; fig10 compares runs."""
+NEEDS_RUN = frozenset({"fig4", "figA2"})
+"""Figures that also read the run file (they take ``run=``)."""
+
+__all__ = ["DPI", "FIGURES", "NEEDS_RUN", "fig_4", "fig_5", "fig_6", "fig_7", "fig_8", "fig_9",
+           "fig_10", "fig_A1", "fig_A2", "compare_table", "run_summary"]

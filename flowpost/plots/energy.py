@@ -1,0 +1,89 @@
+"""Fig. 9: energy transfers over time and the dissipation per X segment."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flowpost.plots._style import (
+    KINETIC_LABELS,
+    MECHANISM_COLOURS,
+    MECHANISM_LABELS,
+    MECHANISMS,
+    new_figure,
+    no_data,
+)
+
+__all__ = ["fig_9"]
+
+
+def fig_9(results, fig=None):
+    """Fig. 9: (a) potential energy, kinetic energies (X, Y, Z, rotation) and the four cumulative
+    dissipations over time; (b) cumulative dissipation per X segment by mechanism at the end.
+
+    A run without energies gets panels that say so; one without dissipation (energies recomputed
+    from the velocities) shows the potential and kinetic energies only.
+
+    Parameters
+    ----------
+    results : xarray.Dataset
+        From :func:`flowpost.analyse`.
+    fig : matplotlib.figure.Figure, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig = new_figure(fig, (12.0, 4.8))
+    a, b = fig.subplots(1, 2, gridspec_kw={"width_ratios": (1.15, 1.0)})
+    t = results.time.values
+    source = results.attrs.get("energy_source", "none")
+    if "potential" not in results and "kinetic_x" not in results:
+        no_data(a, "this run file has no energies\n(and no velocities to recompute them)")
+    else:
+        if "potential" in results:
+            a.plot(t, results.potential, color="k", lw=2, label="potential")
+        styles = {"kinetic_x": "-", "kinetic_y": "--", "kinetic_z": ":", "kinetic_rotation": "-."}
+        for name, label in KINETIC_LABELS.items():
+            if name in results and np.isfinite(results[name].values).any():
+                a.plot(t, results[name], styles[name], color="#2ca02c", lw=1.5, label=label)
+        for m in MECHANISMS:
+            name = f"dissipated_{m}"
+            if name in results:
+                a.plot(t, results[name], color=MECHANISM_COLOURS[m], lw=1.5,
+                       label=f"dissipated: {MECHANISM_LABELS[m]}")
+        if "elastic" in results and float(np.abs(results.elastic).max()) > 0:
+            a.plot(t, results.elastic, color="0.6", lw=1, label="elastic")
+        note = {"file": "", "recomputed": " (recomputed from velocities; no dissipation "
+                                          "recorded)"}.get(source, "")
+        a.set_title("(a) energies" + note, fontsize=10, loc="left")
+        a.legend(fontsize=7, loc="center right")
+        a.set_xlabel("time t (s)")
+        a.set_ylabel("energy (J)")
+        a.grid(alpha=0.3)
+    if "segment_dissipation" not in results:
+        no_data(b, "no dissipation per segment in this run file")
+    else:
+        seg = results.segment_dissipation
+        edges = results.segment_edge.values
+        widths = np.diff(edges)
+        left = edges[:-1]
+        bottom = np.zeros(len(left))
+        mechs = [str(m) for m in seg.mechanism.values]
+        for m in MECHANISMS:
+            if m not in mechs:
+                continue
+            val = seg.sel(mechanism=m).values
+            b.bar(left, val, width=widths, bottom=bottom, align="edge",
+                  color=MECHANISM_COLOURS[m], edgecolor="white", lw=0.3,
+                  label=MECHANISM_LABELS[m])
+            bottom = bottom + val
+        used = np.flatnonzero(bottom > 0)
+        if len(used):
+            b.set_xlim(edges[used[0]] - widths[0], edges[used[-1] + 1] + widths[0])
+        b.axvline(float(results.attrs.get("transition_x", 0.0)), color="0.4", ls="--", lw=1)
+        b.set_xlabel(f"X (m), segments of {float(np.median(widths)):.2g} m")
+        b.set_ylabel("cumulative dissipation (J)")
+        b.set_title("(b) dissipation per X segment, end of the flow", fontsize=10, loc="left")
+        b.legend(fontsize=7)
+        b.grid(alpha=0.3, axis="y")
+    return fig

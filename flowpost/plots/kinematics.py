@@ -1,0 +1,208 @@
+"""Kinematics figures: the deposit contour and front velocity (Fig. 5), the relative volume V/V0
+(Fig. 7) and the x-density surfaces with the tail and front (Fig. A1)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flowpost.plots._style import new_figure, no_data, substrate_profile, to_scale
+
+__all__ = ["fig_5", "fig_7", "fig_A1", "read_contour_csv"]
+
+
+def read_contour_csv(path) -> dict:
+    """A measured deposit contour from a CSV with a header row naming columns among ``x``, ``y``,
+    ``z`` (m): the top view uses (x, z), the side view (x, y). Rows of one view may leave the other
+    view's column empty.
+
+    Returns
+    -------
+    dict of (M,) ndarray of float, m, keyed by column name.
+    """
+    import csv
+
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise ValueError(f"{path} has no rows; expected a header x,y,z and contour points in m")
+    cols = {}
+    for name in ("x", "y", "z"):
+        if name in rows[0]:
+            cols[name] = np.array([float(r[name]) if r[name] not in ("", None) else np.nan
+                                   for r in rows])
+    if "x" not in cols or len(cols) < 2:
+        raise ValueError(f"{path} has columns {list(rows[0])}; expected x and y and/or z")
+    return cols
+
+
+def _silhouette(ax, points, faces, i, j, colour):
+    from matplotlib.collections import PolyCollection
+
+    polys = points[faces][:, :, [i, j]]
+    ax.add_collection(PolyCollection(polys, facecolors=colour, edgecolors=colour, lw=0.3))
+
+
+def fig_5(results, measured=None, fig=None):
+    """Fig. 5: (a) top and side views of the deposit contour, with an optional measured contour;
+    (b) front velocity against front position on the horizontal plane.
+
+    Parameters
+    ----------
+    results : xarray.Dataset
+        From :func:`flowpost.analyse`.
+    measured : dict or path-like, optional
+        A measured contour (:func:`read_contour_csv`).
+    fig : matplotlib.figure.Figure, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig = new_figure(fig, (11.0, 5.5))
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.3, 1.0))
+    top, side = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[1, 0])
+    vel = fig.add_subplot(grid[:, 1])
+    if measured is not None and not isinstance(measured, dict):
+        measured = read_contour_csv(measured)
+    pts = results.deposit_surface_points.values if "deposit_surface_points" in results else None
+    faces = results.deposit_surface_faces.values if pts is not None else None
+    if pts is None or len(faces) == 0:
+        no_data(top, "no deposit envelope")
+        no_data(side, "no deposit envelope")
+    else:
+        _silhouette(top, pts, faces, 0, 2, "#4a7ab5")
+        _silhouette(side, pts, faces, 0, 1, "#4a7ab5")
+        lo, hi = pts[:, 0].min(), pts[:, 0].max()
+        pad = 0.05 * (hi - lo + 1e-9)
+        substrate_profile(side, results, (lo - pad, hi + pad))
+        for ax in (top, side):
+            to_scale(ax, (lo - pad, hi + pad))
+        if measured is not None:
+            for ax, key in ((top, "z"), (side, "y")):
+                if key in measured:
+                    ax.plot(measured["x"], measured[key], "k--", lw=1.5, label="measured")
+                    ax.legend(loc="upper left", fontsize=8)
+        top.set_title("(a) deposit, top view (simulated: filled)", fontsize=10, loc="left")
+        side.set_title("side view", fontsize=10, loc="left")
+    top.set_ylabel("Z (m)")
+    side.set_ylabel("Y (m)")
+    side.set_xlabel("X (m)")
+
+    xt = float(results.attrs.get("transition_x", 0.0))
+    if "x_max" in results and np.isfinite(results.v_front.values).any():
+        x, v = results.x_max.values, results.v_front.values
+        on_plane = (x >= xt) & np.isfinite(v)
+        if on_plane.any():
+            vel.plot(x[on_plane] - xt, v[on_plane], "o-", ms=3, color="#c0392b",
+                     label="simulated front")
+            vel.set_xlim(left=0.0)
+            vel.set_ylim(bottom=min(0.0, float(np.nanmin(v[on_plane]))))
+            vel.legend(fontsize=8)
+        else:
+            no_data(vel, "the front never reached the horizontal plane")
+    else:
+        no_data(vel, "no front velocity\n(fewer than two frames)")
+    vel.set_xlabel("front position on the horizontal plane, X (m)")
+    vel.set_ylabel("front velocity (m/s)")
+    vel.set_title("(b) front velocity", fontsize=10, loc="left")
+    vel.grid(alpha=0.3)
+    return fig
+
+
+def fig_7(results, ax=None):
+    """Fig. 7: relative volume V/V0 of the alpha envelope over time.
+
+    Parameters
+    ----------
+    results : xarray.Dataset
+    ax : matplotlib.axes.Axes, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    if ax is None:
+        fig = new_figure(None, (6.5, 4.0))
+        ax = fig.add_subplot()
+    else:
+        fig = ax.figure
+    t, r = results.time.values, results.volume_ratio.values
+    ax.plot(t, r, "-", color="#1f4e79", lw=1.8, marker="o" if len(t) < 30 else None, ms=3)
+    if np.isfinite(r).any():
+        k = int(np.nanargmax(r))
+        ax.plot(t[k], r[k], "o", color="#c0392b", ms=6, label=f"max {r[k]:.2f} at t = {t[k]:.2f} s")
+        ax.plot(t[-1], r[-1], "s", color="#1f4e79", ms=5, label=f"final {r[-1]:.2f}")
+        ax.legend(loc="lower right", fontsize=8)
+        ax.set_ylim(0.0, max(1.05 * float(np.nanmax(r)), 1.1))
+    xt = float(results.attrs.get("transition_x", 0.0))
+    if "x_max" in results:
+        reached = np.flatnonzero(results.x_max.values >= xt)
+        if len(reached):
+            ax.axvline(t[reached[0]], color="0.5", ls="--", lw=1)
+            ax.text(t[reached[0]], 0.03, " front at the slope change", transform=ax.get_xaxis_transform(),
+                    fontsize=8, color="0.35")
+    ax.axhline(1.0, color="0.7", lw=0.8)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("relative volume V/V0")
+    v0 = float(results.volume[0]) * 1e3
+    ax.set_title(f"Envelope volume (alpha = {results.attrs.get('alpha', 0.05):g} m, "
+                 f"V0 = {v0:.3g} L)", fontsize=10)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def fig_A1(results, fig=None, time=None):
+    """Fig. A1: (a) the x-density at one time with the threshold, (b) the raw x-density in
+    (X, t), (c) the smoothed one with the threshold contour and X_min(t), X_max(t).
+
+    Parameters
+    ----------
+    results : xarray.Dataset
+    fig : matplotlib.figure.Figure, optional
+    time : float, s, optional
+        Time of panel (a) (default the middle frame).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig = new_figure(fig, (13.0, 4.5))
+    axes = fig.subplots(1, 3)
+    if "x_density" not in results:
+        for ax in axes:
+            no_data(ax, "no x-density (no kept particle)")
+        return fig
+    d, s = results.x_density, results.x_density_smooth
+    x, t = results.x.values, results.time.values
+    thr = float(results.attrs.get("threshold", 5.0))
+    k = len(t) // 2 if time is None else int(np.abs(t - time).argmin())
+    a = axes[0]
+    a.bar(x, d.values[k], width=float(results.attrs.get("bin_width", np.diff(x[:2])[0]
+                                                        if len(x) > 1 else 0.01)),
+          color="#7f8c8d", label="raw")
+    a.plot(x, s.values[k], color="#c0392b", lw=1.5, label="smoothed")
+    a.axhline(thr, color="k", ls="--", lw=1, label=f"threshold {thr:g}")
+    a.set_xlabel("X (m)")
+    a.set_ylabel("particles per segment")
+    a.set_title(f"(a) x-density at t = {t[k]:.2f} s", fontsize=10, loc="left")
+    a.legend(fontsize=8)
+    vmax = float(np.nanmax(d.values)) or 1.0
+    for ax, data, title in ((axes[1], d.values, "(b) raw x-density"),
+                            (axes[2], s.values, "(c) smoothed, X_min(t) and X_max(t)")):
+        if len(t) > 1:
+            mesh = ax.pcolormesh(x, t, data, shading="nearest", cmap="viridis", vmin=0,
+                                 vmax=vmax)
+        else:
+            mesh = ax.imshow(data, aspect="auto", cmap="viridis", vmin=0, vmax=vmax,
+                             extent=(x[0], x[-1], t[0] - 0.5, t[0] + 0.5), origin="lower")
+        fig.colorbar(mesh, ax=ax, label="particles per segment")
+        ax.set_xlabel("X (m)")
+        ax.set_ylabel("time t (s)")
+        ax.set_title(title, fontsize=10, loc="left")
+    c = axes[2]
+    if len(t) > 1 and np.nanmax(s.values) > thr:
+        c.contour(x, t, s.values, levels=[thr], colors="r", linewidths=0.8)
+    c.plot(results.x_min, t, "w-", lw=1.6, label="X_min (tail)")
+    c.plot(results.x_max, t, "w--", lw=1.6, label="X_max (front)")
+    c.legend(fontsize=8, loc="upper left", facecolor="0.3", labelcolor="w")
+    return fig

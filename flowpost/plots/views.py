@@ -1,0 +1,142 @@
+"""Fig. 4: perspective views of the flow at several times, rendered with PyVista off screen:
+bricks as oriented polyhedra coloured by speed, the substrate in grey."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flowpost.plots._style import new_figure
+
+__all__ = ["fig_4", "render_frame"]
+
+
+def _particle_mesh(run, i: int):
+    import pyvista as pv
+
+    from flowpost.plots.envelope import particle_polygons
+
+    polys, owner = particle_polygons(run, i)
+    fr = run.frame(i)
+    speed = (np.linalg.norm(fr.velocity, axis=1) if fr.velocity is not None
+             else np.zeros(run.n_particles))
+    k = polys.shape[1]
+    faces = np.hstack([np.full((len(polys), 1), k), np.arange(len(polys) * k).reshape(-1, k)])
+    mesh = pv.PolyData(polys.reshape(-1, 3), faces=faces.ravel())
+    mesh.cell_data["speed"] = speed[owner]
+    return mesh
+
+
+def _substrate_mesh(run):
+    import pyvista as pv
+
+    v = run.scene.get("substrate_vertices")
+    tri = run.scene.get("substrate_triangles")
+    if v is None or tri is None or len(tri) == 0:
+        return None
+    tri = np.asarray(tri, dtype=np.int64)
+    return pv.PolyData(np.asarray(v, dtype=np.float64),
+                       faces=np.hstack([np.full((len(tri), 1), 3), tri]).ravel())
+
+
+def _quiet_vtk():
+    """VTK logs to stderr when it falls back from X to an off-screen context; say nothing."""
+    try:
+        from vtkmodules.vtkCommonCore import vtkLogger
+
+        vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
+    except ImportError:  # pragma: no cover - an older VTK without the logger
+        pass
+
+
+def render_frame(run, i: int, clim, window_size=(900, 600), camera=None) -> np.ndarray:
+    """(H, W, 3) uint8 image of frame ``i``: the bricks coloured by speed (m/s) over the
+    substrate, seen from the side and above, behind the release."""
+    import pyvista as pv
+
+    pv.OFF_SCREEN = True
+    _quiet_vtk()
+    plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
+    try:
+        plotter.set_background("white")
+        sub = _substrate_mesh(run)
+        if sub is not None:
+            plotter.add_mesh(sub, color="#c8c8c8", opacity=1.0, show_edges=False)
+        plotter.add_mesh(_particle_mesh(run, i), scalars="speed", cmap="viridis", clim=clim,
+                         show_scalar_bar=False, lighting=True)
+        if camera is not None:
+            plotter.camera_position = camera
+        return np.asarray(plotter.screenshot(return_img=True))
+    finally:
+        plotter.close()
+
+
+def _camera(run, frames):
+    """One camera for every view: looking at the centre of the flow's extent, from the +Z side,
+    above and ahead, far enough to hold every frame."""
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for i in frames:
+        p = run.frame(int(i)).position
+        lo, hi = np.minimum(lo, p.min(axis=0)), np.maximum(hi, p.max(axis=0))
+    centre = (lo + hi) / 2
+    size = float(np.max(hi - lo)) + 0.2
+    eye = centre + size * np.array([0.45, 0.75, 1.3])
+    return [tuple(eye), tuple(centre), (0.0, 1.0, 0.0)]
+
+
+def fig_4(results, run=None, frames=None, fig=None):
+    """Fig. 4: perspective views of the flow at several times (default the analysis' field
+    times, at most 6), bricks coloured by speed.
+
+    Parameters
+    ----------
+    results : xarray.Dataset
+        From :func:`flowpost.analyse`.
+    run : flowpost.io.Run, optional
+        Default: the run file recorded in ``results``.
+    frames : sequence of int, optional
+        Frame indices to show.
+    fig : matplotlib.figure.Figure, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib as mpl
+
+    from flowpost.analysis import default_field_frames
+    from flowpost.plots.envelope import open_results_run
+
+    run, opened = open_results_run(results, run)
+    try:
+        if frames is None:
+            if "field_time" in results and results.sizes["field_time"]:
+                ft = results.field_time.values
+                frames = np.unique(np.abs(run.time[None, :] - ft[:, None]).argmin(axis=1))
+            else:
+                frames = default_field_frames(run.n_frames)
+        frames = [int(f) for f in frames][:6]
+        vmax = 0.0
+        for i in frames:
+            v = run.frame(i).velocity
+            if v is not None:
+                vmax = max(vmax, float(np.percentile(np.linalg.norm(v, axis=1), 99)))
+        clim = (0.0, vmax or 1.0)
+        camera = _camera(run, frames)
+        images = [(run.time[i], render_frame(run, i, clim, camera=camera)) for i in frames]
+    finally:
+        if opened:
+            run.close()
+    ncol = min(3, len(images))
+    nrow = int(np.ceil(len(images) / ncol))
+    fig = new_figure(fig, (4.4 * ncol + 1.0, 3.2 * nrow + 0.6))
+    axes = np.atleast_1d(fig.subplots(nrow, ncol, squeeze=False).ravel())
+    for ax, (t, img) in zip(axes, images, strict=False):
+        ax.imshow(img)
+        ax.set_title(f"t = {t:.2f} s", fontsize=10)
+        ax.set_axis_off()
+    for ax in axes[len(images):]:
+        ax.set_axis_off()
+    norm = mpl.colors.Normalize(*clim)
+    fig.colorbar(mpl.cm.ScalarMappable(norm, mpl.colormaps["viridis"]), ax=list(axes),
+                 label="brick speed (m/s)", shrink=0.7)
+    return fig
