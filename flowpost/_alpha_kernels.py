@@ -43,51 +43,55 @@ def _triangle_circumradius(a, b, c):
     return lu * lv * lw / (2.0 * area2)
 
 
+@njit(**JIT)
+def tetra_radius(a, b, c, d):
+    """(signed 6 x volume, circumradius, flat) of the tetrahedron (a, b, c, d).
+
+    It is flat when |6 V| <= FLAT_TOL * (longest edge)^3: its circumsphere is then undefined in
+    floating point, and the radius reported is the largest circumradius of its four faces (for
+    four concyclic points, the radius of their common circle: the smallest sphere through them).
+    """
+    ux, uy, uz = _sub(b, a)
+    vx, vy, vz = _sub(c, a)
+    wx, wy, wz = _sub(d, a)
+    cx, cy, cz = _cross(vx, vy, vz, wx, wy, wz)  # v x w
+    det = ux * cx + uy * cy + uz * cz
+    lu = ux * ux + uy * uy + uz * uz
+    lv = vx * vx + vy * vy + vz * vz
+    lw = wx * wx + wy * wy + wz * wz
+    e2 = max(lu, lv, lw)
+    ex, ey, ez = _sub(b, c)
+    e2 = max(e2, ex * ex + ey * ey + ez * ez)
+    ex, ey, ez = _sub(b, d)
+    e2 = max(e2, ex * ex + ey * ey + ez * ez)
+    ex, ey, ez = _sub(c, d)
+    e2 = max(e2, ex * ex + ey * ey + ez * ez)
+    lmax = np.sqrt(e2)
+    if abs(det) <= FLAT_TOL * lmax * lmax * lmax:
+        r = max(_triangle_circumradius(b, c, d), _triangle_circumradius(a, c, d))
+        r = max(r, _triangle_circumradius(a, b, d))
+        return det, max(r, _triangle_circumradius(a, b, c)), True
+    # circumcentre - a = (|u|^2 (v x w) + |v|^2 (w x u) + |w|^2 (u x v)) / (2 u . (v x w))
+    px, py, pz = _cross(wx, wy, wz, ux, uy, uz)
+    qx, qy, qz = _cross(ux, uy, uz, vx, vy, vz)
+    ox = (lu * cx + lv * px + lw * qx) / (2.0 * det)
+    oy = (lu * cy + lv * py + lw * qy) / (2.0 * det)
+    oz = (lu * cz + lv * pz + lw * qz) / (2.0 * det)
+    return det, np.sqrt(ox * ox + oy * oy + oz * oz), False
+
+
 @njit(**JIT_PARALLEL)
 def tetra_geometry(points, simplices):
-    """Signed 6 x volume, circumradius and flatness of each tetrahedron.
-
-    A tetrahedron is flat when |6 V| <= FLAT_TOL * (longest edge)^3: its circumsphere is then
-    undefined in floating point, and the radius reported is the largest circumradius of its four
-    faces (for four concyclic points, the radius of their common circle: the smallest sphere
-    through them). Returns (six_v (K,), radius (K,), flat (K,) bool).
-    """
+    """:func:`tetra_radius` of every tetrahedron: (six_v (K,), radius (K,), flat (K,) bool)."""
     k = simplices.shape[0]
     six_v = np.empty(k)
     radius = np.empty(k)
     flat = np.zeros(k, dtype=np.bool_)
     for s in prange(k):
-        a = points[simplices[s, 0]]
-        b = points[simplices[s, 1]]
-        c = points[simplices[s, 2]]
-        d = points[simplices[s, 3]]
-        ux, uy, uz = _sub(b, a)
-        vx, vy, vz = _sub(c, a)
-        wx, wy, wz = _sub(d, a)
-        cx, cy, cz = _cross(vx, vy, vz, wx, wy, wz)  # v x w
-        det = ux * cx + uy * cy + uz * cz
-        six_v[s] = det
-        lu = ux * ux + uy * uy + uz * uz
-        lv = vx * vx + vy * vy + vz * vz
-        lw = wx * wx + wy * wy + wz * wz
-        e2 = max(lu, lv, lw)
-        for p, q in ((b, c), (b, d), (c, d)):
-            ex, ey, ez = _sub(p, q)
-            e2 = max(e2, ex * ex + ey * ey + ez * ez)
-        lmax = np.sqrt(e2)
-        if abs(det) <= FLAT_TOL * lmax * lmax * lmax:
-            flat[s] = True
-            r = max(_triangle_circumradius(b, c, d), _triangle_circumradius(a, c, d))
-            r = max(r, _triangle_circumradius(a, b, d))
-            radius[s] = max(r, _triangle_circumradius(a, b, c))
-            continue
-        # circumcentre - a = (|u|^2 (v x w) + |v|^2 (w x u) + |w|^2 (u x v)) / (2 u . (v x w))
-        px, py, pz = _cross(wx, wy, wz, ux, uy, uz)
-        qx, qy, qz = _cross(ux, uy, uz, vx, vy, vz)
-        ox = (lu * cx + lv * px + lw * qx) / (2.0 * det)
-        oy = (lu * cy + lv * py + lw * qy) / (2.0 * det)
-        oz = (lu * cz + lv * pz + lw * qz) / (2.0 * det)
-        radius[s] = np.sqrt(ox * ox + oy * oy + oz * oz)
+        six_v[s], radius[s], flat[s] = tetra_radius(
+            points[simplices[s, 0]], points[simplices[s, 1]], points[simplices[s, 2]],
+            points[simplices[s, 3]],
+        )
     return six_v, radius, flat
 
 

@@ -133,3 +133,34 @@ def in_tetrahedra(points, simplices, query, tol=1e-12):
         bary = np.column_stack([1 - lam.sum(axis=1), lam])
         out |= (bary >= -tol).all(axis=1)
     return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Appendix A3: solid fraction
+# ---------------------------------------------------------------------------------------------
+
+
+def solid_fraction(corners, centres, particle_volume, n_neighbors, alpha, which=None):
+    """Loop over particles: sorted distances for the neighbours, scipy Delaunay for the envelope."""
+    from scipy.spatial import Delaunay
+
+    corners = np.asarray(corners, dtype=float)
+    centres = np.asarray(centres, dtype=float)
+    which = range(len(centres)) if which is None else which
+    out = []
+    for i in which:
+        d = np.linalg.norm(centres - centres[i], axis=1)
+        d[i] = -1.0  # the particle itself first
+        members = np.argsort(d, kind="stable")[: n_neighbors + 1]
+        pts = corners[members].reshape(-1, 3)
+        tri = Delaunay(pts)
+        total = 0.0
+        for s in tri.simplices:
+            a, b, c, e = pts[s]
+            six_v = abs(np.linalg.det(np.array([b - a, c - a, e - a])))
+            if six_v < 1e-10 * np.ptp(pts, axis=0).max() ** 3:
+                continue  # flat: no volume
+            if circumradius(a, b, c, e) < alpha:
+                total += six_v / 6.0
+        out.append(np.asarray(particle_volume)[members].sum() / total)
+    return np.array(out)

@@ -1,0 +1,139 @@
+"""Per-particle solid fraction (Mollon et al. 2012, Appendix A3, eq. A1).
+
+The representative volume of a particle is the alpha-shape envelope of the corners of it and its
+``n_neighbors`` nearest particles (by centre distance); its solid fraction is the volume of those
+particles over the volume of that envelope, ``s = V_m / V_tot``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from flowpost import _fraction_kernels as _k
+from flowpost._validation import as_array, as_int, as_points
+from flowpost.alpha import _as_alpha, triangulate
+
+__all__ = ["solid_fraction", "neighbourhoods", "JITTER"]
+
+#: relative size of the jitter that makes cospherical corners generic for the triangulation
+JITTER = 1e-9
+
+
+def neighbourhoods(centres: np.ndarray, n_neighbors: int) -> np.ndarray:
+    """Each particle followed by its ``n_neighbors`` nearest others, by centre distance.
+
+    Returns (N, n_neighbors + 1) int64. Ties at the last distance are broken by the k-d tree.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> neighbourhoods(np.array([[0.0, 0, 0], [1, 0, 0], [3, 0, 0]]), 1)
+    array([[0, 1],
+           [1, 0],
+           [2, 1]])
+    """
+    n = len(centres)
+    _, nb = cKDTree(centres).query(centres, k=n_neighbors + 1)
+    nb = np.asarray(nb, dtype=np.int64).reshape(n, n_neighbors + 1)
+    own = np.arange(n)
+    has_self = (nb == own[:, None]).any(axis=1)
+    # coincident centres: the query may list a twin before the particle itself
+    nb[~has_self, -1] = own[~has_self]
+    # put the particle first
+    first = np.argmax(nb == own[:, None], axis=1)
+    rows = np.arange(n)
+    nb[rows, first] = nb[rows, 0]
+    nb[:, 0] = own
+    return nb
+
+
+def solid_fraction(corners, centres, particle_volume, n_neighbors: int = 50, alpha: float = 0.05,
+                   method: str = "bowyer-watson") -> np.ndarray:
+    """Solid fraction attached to each particle.
+
+    Definition (paper, eq. A1): for particle i, let P_i be i and its ``n_neighbors`` nearest
+    particles by centre distance, and E_i the alpha shape (:func:`flowpost.alpha_shape`) of the
+    corners of P_i. Then ``s_i = sum(particle_volume[P_i]) / volume(E_i)``.
+
+    Parameters
+    ----------
+    corners : (N, V, 3) ndarray of float, m
+        Vertices of every particle in the lab frame (8 for a brick; ``Run.corners(i)``).
+    centres : (N, 3) ndarray of float, m
+        Particle centres, which define the neighbours.
+    particle_volume : (N,) ndarray of float, m^3
+        Volume of each particle, > 0.
+    n_neighbors : int
+        Neighbours in each representative volume, 1 <= n_neighbors < N (paper: 50).
+    alpha : float, m
+        Alpha-shape radius bound, > 0 (paper: 0.05 m).
+    method : {"bowyer-watson", "qhull"}
+        Triangulation of each neighbourhood: the built-in Numba Bowyer-Watson code, parallel over
+        particles (default), or scipy's Qhull, one particle at a time (slower, for checking).
+        A neighbourhood the Numba code cannot triangulate cleanly is redone with Qhull.
+
+    Returns
+    -------
+    s : (N,) ndarray of float
+        Solid fraction; NaN where the envelope has no volume (flat neighbourhood).
+
+    Notes
+    -----
+    Particles whose centre lies outside E_i but which overlap it are not counted (the paper's
+    caveat), so s is an underestimate that shrinks as ``n_neighbors`` grows. For the Numba code,
+    corners that coincide within 1e-9 of the cloud's size are merged and the rest are jittered by
+    up to ``JITTER`` times that size, so that a perfect lattice triangulates robustly; ``s``
+    changes by a relative ~1e-8 for brick-sized cells in a cloud ten times their size.
+
+    Examples
+    --------
+    >>> from flowpost.data import make_packing
+    >>> row = make_packing((6, 1, 1), gap=(0.001, 0.0, 0.0))
+    >>> s = solid_fraction(row.corners, row.centres, row.volume, n_neighbors=2, alpha=0.05)
+    >>> bool(np.allclose(s, 3 * 0.031 / (3 * 0.031 + 2 * 0.001)))
+    True
+    """
+    centres = as_points(centres, "centres")
+    n = len(centres)
+    corners = as_array(corners, "corners", shape=(n, None, 3))
+    particle_volume = as_array(particle_volume, "particle_volume", shape=(n,))
+    if np.any(particle_volume <= 0):
+        raise ValueError("particle_volume has values <= 0; expected volumes > 0 (m^3)")
+    if n < 2:
+        raise ValueError(f"centres has {n} rows; expected at least 2 particles")
+    n_neighbors = as_int(n_neighbors, "n_neighbors", minimum=1, maximum=n - 1)
+    alpha = _as_alpha(alpha)
+    if method not in ("bowyer-watson", "qhull"):
+        raise ValueError(f"method is {method!r}; expected 'bowyer-watson' or 'qhull'")
+    nb = neighbourhoods(centres, n_neighbors)
+    if method == "qhull":
+        volume = np.array([_qhull_volume(corners[row].reshape(-1, 3), alpha) for row in nb])
+    else:
+        points, ids = _merged_jittered(corners)
+        volume, ok = _k.neighbourhood_volumes(points, ids, nb, alpha)
+        for i in np.flatnonzero(~ok):
+            volume[i] = _qhull_volume(corners[nb[i]].reshape(-1, 3), alpha)
+    solid = particle_volume[nb].sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(volume > 0, solid / volume, np.nan)
+
+
+def _merged_jittered(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct corner positions (jittered) and the row of each particle's corners among them."""
+    flat = corners.reshape(-1, 3)
+    extent = float(np.ptp(flat, axis=0).max()) or 1.0
+    keys = np.round(flat / (1e-9 * extent)).astype(np.int64)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    rng = np.random.default_rng(20120216)  # fixed: the same input gives the same output
+    points = flat[first] + rng.uniform(-1.0, 1.0, size=(len(first), 3)) * (JITTER * extent)
+    ids = inverse.reshape(corners.shape[:2]).astype(np.int64)
+    return np.ascontiguousarray(points), np.ascontiguousarray(ids)
+
+
+def _qhull_volume(points: np.ndarray, alpha: float) -> float:
+    tri = triangulate(points)
+    if tri is None:
+        return 0.0
+    keep = (tri.radius < alpha) & ~tri.flat
+    return float(np.abs(tri.six_v[keep]).sum() / 6.0)

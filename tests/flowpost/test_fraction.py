@@ -1,0 +1,122 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from flowpost.data import make_brick_cloud, make_packing
+from flowpost.fraction import neighbourhoods, solid_fraction
+from flowpost.quaternion import from_axis_angle, rotate
+from tests import naive
+
+L, H, W = 0.031, 0.008, 0.015  # brick length (x), height (y), width (z), m
+
+
+@pytest.mark.parametrize("method", ["bowyer-watson", "qhull"])
+@pytest.mark.parametrize("gap", [0.0, 0.001, 0.004])
+def test_row_of_bricks_matches_hand_computed_value(method, gap):
+    # 10 bricks in a row along x with gaps g. The n = 4 nearest of any brick, with itself, are
+    # 5 consecutive bricks (distances are multiples of the pitch), whose corners span a box of
+    # 5 L + 4 g by H by W tiled by cospherical cells of circumradius <= sqrt(L^2+H^2+W^2)/2 < alpha.
+    # So s = 5 L H W / ((5 L + 4 g) H W) = 5 L / (5 L + 4 g) for every brick.
+    row = make_packing((10, 1, 1), gap=(gap, 0.0, 0.0))
+    s = solid_fraction(row.corners, row.centres, row.volume, n_neighbors=4, alpha=0.05,
+                       method=method)
+    np.testing.assert_allclose(s, 5 * L / (5 * L + 4 * gap), rtol=1e-7)
+
+
+def test_centre_of_a_3x3x3_block_matches_hand_computed_value():
+    # the 26 nearest of the centre brick are the whole block; its envelope is the outer box
+    g = np.array([0.002, 0.001, 0.003])
+    block = make_packing((3, 3, 3), gap=tuple(g))
+    s = solid_fraction(block.corners, block.centres, block.volume, n_neighbors=26, alpha=0.05)
+    box = np.prod(3 * np.array([L, H, W]) + 2 * g)
+    assert s[13] == pytest.approx(27 * L * H * W / box, rel=1e-7)
+    assert np.all(s[np.arange(27) != 13] > 0) and np.all(s <= 1 + 1e-6)
+
+
+def test_touching_lattice_with_shared_corners_matches_qhull():
+    p = make_packing((4, 6, 5))
+    fast = solid_fraction(p.corners, p.centres, p.volume, n_neighbors=20)
+    slow = solid_fraction(p.corners, p.centres, p.volume, n_neighbors=20, method="qhull")
+    np.testing.assert_allclose(fast, slow, rtol=1e-7)
+    assert np.all((fast > 0) & (fast <= 1 + 1e-6))
+
+
+def test_random_brick_cloud_matches_the_naive_loop():
+    cloud = make_brick_cloud(150, region=((0, 0.15), (0, 0.1), (0, 0.15)), seed=4)
+    s = solid_fraction(cloud.corners, cloud.centres, cloud.volume, n_neighbors=20, alpha=0.05)
+    which = np.arange(0, 150, 7)
+    want = naive.solid_fraction(cloud.corners, cloud.centres, cloud.volume, 20, 0.05, which)
+    np.testing.assert_allclose(s[which], want, rtol=1e-7)
+    qhull = solid_fraction(cloud.corners, cloud.centres, cloud.volume, n_neighbors=20,
+                           method="qhull")
+    np.testing.assert_allclose(s, qhull, rtol=1e-7)
+
+
+def test_neighbourhoods_put_the_particle_first_even_with_twins():
+    centres = np.array([[0.0, 0, 0], [0.0, 0, 0], [1.0, 0, 0], [5.0, 0, 0]])
+    nb = neighbourhoods(centres, 2)
+    np.testing.assert_array_equal(nb[:, 0], np.arange(4))
+    assert set(nb[0]) == {0, 1, 2} and set(nb[1]) == {0, 1, 2}
+    assert all(len(set(row)) == 3 for row in nb)
+
+
+@settings(max_examples=10, deadline=None)
+@given(gap=st.floats(0.0, 0.01), angle=st.floats(0.0, 6.0), shift=st.floats(-10.0, 10.0))
+def test_rigid_motion_leaves_the_row_value_unchanged(gap, angle, shift):
+    row = make_packing((7, 1, 1), gap=(gap, 0.0, 0.0))
+    q = from_axis_angle(np.array([1.0, 2.0, 3.0]), angle)
+    moved = rotate(np.broadcast_to(q, (7 * 8, 4)), row.corners.reshape(-1, 3)).reshape(7, 8, 3)
+    centres = rotate(np.broadcast_to(q, (7, 4)), row.centres) + shift
+    s = solid_fraction(moved + shift, centres, row.volume, n_neighbors=2, alpha=0.05)
+    expected = 3 * L / (3 * L + 2 * gap)
+    np.testing.assert_allclose(s, expected, rtol=1e-6)
+    assert np.all((0 < s) & (s <= 1 + 1e-6))
+
+
+def test_flat_neighbourhood_gives_nan():
+    corners = np.zeros((3, 8, 3))
+    corners[:, :, 0] = np.arange(8)[None, :] + 10 * np.arange(3)[:, None]  # all on the x axis
+    s = solid_fraction(corners, corners.mean(axis=1), np.ones(3), n_neighbors=2)
+    assert np.isnan(s).all()
+
+
+@pytest.mark.parametrize(
+    "change, word",
+    [
+        (dict(n_neighbors=10), "n_neighbors"),
+        (dict(n_neighbors=0), "n_neighbors"),
+        (dict(alpha=0.0), "alpha"),
+        (dict(alpha=-0.05), "alpha"),
+        (dict(corners=np.zeros((9, 8, 3))), "corners"),
+        (dict(centres=np.zeros((10, 2))), "centres"),
+        (dict(particle_volume=-np.ones(10)), "particle_volume"),
+        (dict(particle_volume=np.full(10, np.nan)), "particle_volume"),
+        (dict(method="cgal"), "method"),
+    ],
+)
+def test_bad_input_names_the_argument(change, word):
+    row = make_packing((10, 1, 1))
+    kwargs = dict(corners=row.corners, centres=row.centres, particle_volume=row.volume,
+                  n_neighbors=4, alpha=0.05)
+    kwargs.update(change)
+    with pytest.raises(ValueError, match=word):
+        solid_fraction(**kwargs)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_bowyer_watson_kernel_matches_scipy_delaunay(seed):
+    from scipy.spatial import Delaunay
+
+    from flowpost import _fraction_kernels as kern
+
+    pts = np.random.default_rng(seed).uniform(0, 1, (500, 3))
+    p, tets, count, ok = kern.delaunay(pts)
+    assert ok
+    ours = {tuple(sorted(t - 4)) for t in tets[:count] if t.min() >= 4}
+    ref = {tuple(sorted(t)) for t in Delaunay(pts).simplices}
+    # every tetrahedron of ours is Delaunay; only hull slivers with huge circumspheres, which the
+    # enclosing tetrahedron cuts off, may be missing
+    assert ours <= ref and len(ref - ours) < 0.01 * len(ref)
+    small = {t for t in ref if naive.circumradius(*pts[list(t)]) < 0.2}
+    assert small <= ours
