@@ -1,0 +1,60 @@
+"""``flowpost analyse RUN.h5 [-o OUT]``: the analysis of a run, saved as NetCDF or HDF5."""
+
+from __future__ import annotations
+
+import pathlib
+
+
+def default_output(run_path) -> pathlib.Path:
+    """``<run name>_analysis.nc`` beside the run."""
+    run_path = pathlib.Path(run_path)
+    return run_path.with_name(run_path.stem + "_analysis.nc")
+
+
+def _cmd_analyse(args) -> int:
+    from flowpost.analysis import analyse, default_field_frames, save_analysis
+    from flowpost.io import open_run
+
+    out = pathlib.Path(args.output) if args.output else default_output(args.run)
+    if out.suffix not in (".nc", ".h5", ".hdf5"):
+        raise ValueError(f"output is {out}; expected a .nc or .h5 file")
+    if out.exists() and not args.force:
+        raise FileExistsError(f"{out} exists; pass --force to overwrite it")
+    if args.fields < 0:
+        raise ValueError(f"--fields is {args.fields}; expected 0 or more field times")
+    with open_run(args.run) as run:
+        frames = default_field_frames(run.n_frames, args.fields) if args.fields else []
+        ds = analyse(run, alpha=args.alpha, evict_radius=args.evict_radius,
+                     bin_width=args.bin_width, threshold=args.threshold, workers=args.workers,
+                     scheduler=args.scheduler, progress=None,
+                     field_times=run.time[frames] if len(frames) else [])
+    save_analysis(ds, out, force=args.force)
+    print(f"wrote {out}: {ds.sizes['time']} frames, runout {float(ds.runout):.3f} m, "
+          f"V/V0 max {float(ds.volume_ratio.max()):.2f}")
+    return 0
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "analyse", help="analyse a run (envelope volume, fronts, energies, fields, deposit)",
+        description="Compute everything the figures and the report need (Mollon et al. 2012, "
+                    "Appendix A) and save it as NetCDF (.nc) or HDF5 (.h5). Frames are processed "
+                    "in a process pool, or on a Dask cluster with --scheduler.")
+    p.add_argument("run", metavar="RUN.h5", help="run file (flowpost H5MD profile)")
+    p.add_argument("-o", "--output", metavar="OUT", help="output .nc or .h5 "
+                   "(default <run>_analysis.nc beside the run)")
+    p.add_argument("--alpha", type=float, default=0.05, help="alpha-shape radius, m (0.05)")
+    p.add_argument("--evict-radius", type=float, default=0.03,
+                   help="isolation distance of the eviction, m (0.03)")
+    p.add_argument("--threshold", type=float, default=5.0,
+                   help="x-density threshold of the front, particles per segment (5)")
+    p.add_argument("--bin-width", type=float, default=0.01, help="x-density segment, m (0.01)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes (default: one per CPU; 1: no pool)")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="Dask scheduler address (e.g. tcp://host:8786); its workers must see "
+                        "the run file at the same path")
+    p.add_argument("--fields", type=int, default=6, metavar="N",
+                   help="symmetry-plane maps at N evenly spaced frames (6; 0: none)")
+    p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    p.set_defaults(handler=_cmd_analyse)

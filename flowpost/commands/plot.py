@@ -1,0 +1,66 @@
+"""``flowpost plot RUN.h5 NAME [-o FILE]``: one of the paper's figures."""
+
+from __future__ import annotations
+
+import pathlib
+
+NAMES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "figA1", "figA2")
+
+
+def load_or_analyse(run, analysis_path, workers=None):
+    """The analysis of ``run``: from ``analysis_path`` (checked against the run), else from the
+    default ``<run>_analysis.nc`` when it matches, else computed now (not saved)."""
+    from flowpost.analysis import analyse, check_matches, load_analysis
+    from flowpost.commands.analyse import default_output
+
+    if analysis_path is not None:
+        ds = load_analysis(analysis_path)
+        check_matches(ds, run)
+        return ds
+    cached = default_output(run.path)
+    if cached.exists():
+        ds = load_analysis(cached)
+        try:
+            check_matches(ds, run)
+            return ds
+        except ValueError:
+            pass  # a stale file of an older run at that path: analyse anew
+    return analyse(run, workers=workers, progress=None)
+
+
+def _cmd_plot(args) -> int:
+    from flowpost.io import open_run
+    from flowpost.plots import DPI, FIGURES, NEEDS_RUN
+
+    run_path = pathlib.Path(args.run)
+    out = pathlib.Path(args.output) if args.output else run_path.with_name(
+        f"{run_path.stem}_{args.name}.png")
+    if out.exists() and not args.force:
+        raise FileExistsError(f"{out} exists; pass --force to overwrite it")
+    if out.suffix.lower() not in (".png", ".pdf", ".svg", ".jpg"):
+        raise ValueError(f"output is {out}; expected .png, .pdf, .svg or .jpg")
+    with open_run(run_path) as run:
+        ds = load_or_analyse(run, args.analysis, args.workers)
+        kwargs = {"run": run} if args.name in NEEDS_RUN else {}
+        if args.name == "fig5" and args.measured:
+            kwargs["measured"] = args.measured
+        fig = FIGURES[args.name](ds, **kwargs)
+    fig.savefig(out, dpi=DPI)
+    print(f"wrote {out}")
+    return 0
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("plot", help="draw one of the paper's figures",
+                       description="Draw one figure of Mollon et al. (2012) from a run, using "
+                                   "its analysis (--analysis, or <run>_analysis.nc when it "
+                                   "matches the run, or a new one).")
+    p.add_argument("run", metavar="RUN.h5", help="run file")
+    p.add_argument("name", choices=NAMES, metavar="NAME", help="one of " + ", ".join(NAMES))
+    p.add_argument("-o", "--output", metavar="FILE", help="image (default <run>_<NAME>.png)")
+    p.add_argument("--analysis", metavar="FILE", help="analysis of this run (flowpost analyse)")
+    p.add_argument("--measured", metavar="CSV", help="measured deposit contour for fig5 "
+                   "(columns x, y, z in m)")
+    p.add_argument("--workers", type=int, default=None, help="processes of the analysis")
+    p.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
+    p.set_defaults(handler=_cmd_plot)

@@ -1,0 +1,28 @@
+"""``flowpost report RUN.h5 [-o DIR]``: every figure, the metrics and an index.html."""
+
+from __future__ import annotations
+
+
+def _cmd_report(args) -> int:
+    from flowpost.report import write_report
+
+    index = write_report(args.run, args.output, analysis=args.analysis, force=args.force,
+                         progress=None, workers=args.workers, measured=args.measured)
+    print(f"report: {index}")
+    return 0
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("report", help="write a run's report (figures, metrics, index.html)",
+                       description="Analyse a run (or reuse its analysis), draw every figure as "
+                                   "PNG, write metrics.json and metrics.csv, and an index.html "
+                                   "showing them with the run's scenario.")
+    p.add_argument("run", metavar="RUN.h5", help="run file")
+    p.add_argument("-o", "--output", metavar="DIR", help="report folder "
+                   "(default <run>_report beside the run)")
+    p.add_argument("--analysis", metavar="FILE",
+                   help="analysis of this run to reuse (refused if it is of another run)")
+    p.add_argument("--measured", metavar="CSV", help="measured deposit contour for fig5")
+    p.add_argument("--workers", type=int, default=None, help="processes of the analysis")
+    p.add_argument("--force", action="store_true", help="overwrite an existing report")
+    p.set_defaults(handler=_cmd_report)

@@ -1,0 +1,246 @@
+"""One-page report of a run: every figure as PNG, a metrics table (JSON and CSV) and an
+``index.html`` showing them with the run's scenario (``flowpost report``).
+
+The analysis is computed once and kept in the report folder (``analysis.nc``); a later report of
+the same run reuses it. An analysis file of another run is refused (its fingerprint differs).
+"""
+
+from __future__ import annotations
+
+import csv
+import html
+import json
+import math
+import pathlib
+import sys
+import traceback
+
+import numpy as np
+
+__all__ = ["write_report", "report_metrics", "ANALYSIS_NAME"]
+
+ANALYSIS_NAME = "analysis.nc"
+_CAPTIONS = {
+    "fig4": "Perspective views of the flow, bricks coloured by speed (Fig. 4).",
+    "fig5": "(a) Top and side views of the deposit; (b) front velocity against front position "
+            "on the horizontal plane (Fig. 5).",
+    "fig6": "Top and side views of the deposit's alpha envelope, coloured by altitude (Fig. 6).",
+    "fig7": "Relative volume V/V0 of the alpha envelope over time (Fig. 7).",
+    "fig8": "Velocity magnitude, angular velocity magnitude and solid fraction in the plane of "
+            "symmetry (Fig. 8).",
+    "fig9": "(a) Energies over time; (b) cumulative dissipation per X segment (Fig. 9).",
+    "figA1": "x-density: one frame, the raw (X, t) surface, the smoothed one with X_min(t) and "
+             "X_max(t) (Fig. A1).",
+    "figA2": "Steps of the envelope: bricks, corners, convex hull, alpha envelope (Fig. A2).",
+}
+
+
+def _scalar(ds, name):
+    if name not in ds:
+        return None
+    v = float(ds[name].values)
+    return v if math.isfinite(v) else None
+
+
+def report_metrics(ds) -> list[tuple[str, float | int | str | None, str, str]]:
+    """The report's table rows: ``(name, value, unit, description)`` (None: not available)."""
+    from flowpost.energy import balance_residual
+
+    rows = []
+
+    def add(name, value, unit, text):
+        if isinstance(value, float) and not math.isfinite(value):
+            value = None
+        rows.append((name, value, unit, text))
+
+    add("n_frames", int(ds.sizes["time"]), "1", "frames analysed")
+    add("n_particles", int(ds.attrs.get("run_n_particles", 0)), "1", "particles")
+    add("duration", float(ds.time[-1] - ds.time[0]), "s", "time span of the frames")
+    for name, unit, text in (
+            ("runout", "m", "R, transition line to deposit front"),
+            ("length", "m", "L, deposit length along X"),
+            ("width", "m", "W, deposit width along Z"),
+            ("height", "m", "H, deposit height above the substrate"),
+            ("x_cm", "m", "X_CM, X of the deposit's centre of mass"),
+            ("travel_angle_deg", "degree", "phi_CM, travel angle of the centre of mass"),
+            ("fahrboeschung_deg", "degree", "phi_ap, fahrboeschung"),
+            ("n_deposit", "1", "particles in the deposit")):
+        add(name, _scalar(ds, name), unit, text)
+    ratio = ds.volume_ratio.values
+    if np.isfinite(ratio).any():
+        k = int(np.nanargmax(ratio))
+        add("volume_initial", float(ds.volume[0]), "m^3", "V0, envelope volume at the first frame")
+        add("volume_ratio_max", float(ratio[k]), "1", "largest V/V0")
+        add("volume_ratio_max_time", float(ds.time[k]), "s", "time of the largest V/V0")
+        add("volume_ratio_final", float(ratio[-1]), "1", "V/V0 at the last frame")
+    if "v_front" in ds and np.isfinite(ds.v_front.values).any():
+        add("front_velocity_max", float(np.nanmax(ds.v_front.values)), "m/s",
+            "largest front velocity")
+    add("n_evicted_final", int(ds.n_evicted[-1]), "1", "isolated particles at the last frame")
+    for key, text in (("bs_tangential", "brick-substrate friction"),
+                      ("bs_normal", "brick-substrate normal damping"),
+                      ("bb_tangential", "brick-brick friction"),
+                      ("bb_normal", "brick-brick normal damping")):
+        add(f"share_{key}", _scalar(ds, f"share_{key}"), "1", f"share of dissipation: {text}")
+    add("dissipated_final", _scalar(ds, "dissipated_final"), "J", "energy dissipated in all")
+    if "potential" in ds:
+        add("energy_residual", balance_residual(ds), "1",
+            "largest |E(t) - E(0)| / energy released")
+    add("energy_source", ds.attrs.get("energy_source", "none"), "", "where the energies come from")
+    return rows
+
+
+def _resolve_analysis(run, out_dir, analysis, workers, progress, force):
+    from flowpost.analysis import analyse, check_matches, load_analysis, save_analysis
+
+    if analysis is not None:
+        ds = analysis if not isinstance(analysis, str | pathlib.Path) else load_analysis(analysis)
+        check_matches(ds, run)
+        return ds, "given"
+    cached = out_dir / ANALYSIS_NAME
+    if cached.exists():
+        ds = load_analysis(cached)
+        try:
+            check_matches(ds, run)
+            return ds, "reused"
+        except ValueError:
+            if not force:
+                raise
+    ds = analyse(run, workers=workers, progress=progress)
+    save_analysis(ds, cached, force=True)
+    return ds, "computed"
+
+
+def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
+                 progress: bool | None = None, workers: int | None = None,
+                 measured=None) -> pathlib.Path:
+    """Write the report of a run and return the path of its ``index.html``.
+
+    Parameters
+    ----------
+    run_path : path-like
+        The run file.
+    out_dir : path-like, optional
+        Folder of the report (default ``<run name>_report`` beside the run). A folder that
+        already holds a report is refused unless ``force``.
+    analysis : path-like or xarray.Dataset, optional
+        An analysis of this run (from ``flowpost analyse``); refused if it is of another run.
+        Default: ``out_dir/analysis.nc`` when it matches the run, else a new analysis (saved
+        there).
+    force : bool
+        Overwrite an existing report.
+    progress : bool, optional
+        Progress bars (default: when stderr is a terminal).
+    workers : int, optional
+        Processes of the analysis.
+    measured : path-like, optional
+        A measured deposit contour for Fig. 5 (CSV, see :func:`flowpost.plots.kinematics.read_contour_csv`).
+
+    Returns
+    -------
+    pathlib.Path
+        ``out_dir/index.html``.
+    """
+    from flowpost.commands.info import info_text
+    from flowpost.io import open_run
+    from flowpost.plots import DPI, FIGURES, NEEDS_RUN
+
+    run_path = pathlib.Path(run_path)
+    out_dir = (run_path.with_name(run_path.stem + "_report") if out_dir is None
+               else pathlib.Path(out_dir))
+    if out_dir.exists() and not out_dir.is_dir():
+        raise FileExistsError(f"{out_dir} exists and is not a folder; expected a report folder")
+    index = out_dir / "index.html"
+    if index.exists() and not force:
+        raise FileExistsError(f"{out_dir} already holds a report; pass --force (force=True) to "
+                              "overwrite it")
+    if progress is None:
+        progress = sys.stderr.isatty()
+    with open_run(run_path) as run:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        ds, how = _resolve_analysis(run, out_dir, analysis, workers, progress, force)
+        figures, failures = [], {}
+        names = list(FIGURES)
+        if progress:
+            from tqdm.auto import tqdm
+
+            names = tqdm(names, desc="figures", unit="figure")
+        for name in names:
+            try:
+                kwargs = {"run": run} if name in NEEDS_RUN else {}
+                if name == "fig5" and measured is not None:
+                    kwargs["measured"] = measured
+                fig = FIGURES[name](ds, **kwargs)
+                fig.savefig(out_dir / f"{name}.png", dpi=DPI)
+                figures.append(name)
+            except Exception as exc:  # one broken figure must not lose the report
+                failures[name] = f"{type(exc).__name__}: {exc}"
+                print(f"flowpost report: {name} failed: {failures[name]}", file=sys.stderr)
+                if progress:
+                    traceback.print_exc()
+        summary = info_text(run)
+        scenario = run.scenario
+    rows = report_metrics(ds)
+    _write_metrics(out_dir, rows, ds)
+    index.write_text(_html(run_path, ds, rows, figures, failures, summary, scenario, how))
+    return index
+
+
+def _write_metrics(out_dir, rows, ds):
+    meta = {k: ds.attrs.get(k) for k in ("run_path", "run_hash", "alpha", "evict_radius",
+                                         "bin_width", "threshold")}
+    data = {"run": {k: (v.item() if hasattr(v, "item") else v) for k, v in meta.items()},
+            "metrics": {name: {"value": value, "unit": unit, "description": text}
+                        for name, value, unit, text in rows}}
+    (out_dir / "metrics.json").write_text(json.dumps(data, indent=2) + "\n")
+    with open(out_dir / "metrics.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["name", "value", "unit", "description"])
+        for name, value, unit, text in rows:
+            w.writerow([name, "" if value is None else value, unit, text])
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return "n/a"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def _html(run_path, ds, rows, figures, failures, summary, scenario, how) -> str:
+    e = html.escape
+    parts = [
+        "<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
+        f"<title>flowpost report: {e(run_path.name)}</title>",
+        "<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;"
+        "color:#222}img{max-width:100%;border:1px solid #ddd}table{border-collapse:collapse}"
+        "td,th{border:1px solid #ccc;padding:3px 8px;text-align:left}"
+        "pre{background:#f6f6f6;padding:1em;overflow-x:auto}figure{margin:2em 0}"
+        ".err{color:#a00}</style></head><body>",
+        f"<h1>Report of {e(run_path.name)}</h1>",
+        f"<p>Analysis {e(how)} with alpha = {e(_fmt(ds.attrs.get('alpha')))} m, eviction "
+        f"radius {e(_fmt(ds.attrs.get('evict_radius')))} m, x-density segments of "
+        f"{e(_fmt(ds.attrs.get('bin_width')))} m, threshold {e(_fmt(ds.attrs.get('threshold')))}"
+        f" (Mollon et al. 2012, Appendix A). Files: <a href='metrics.json'>metrics.json</a>, "
+        f"<a href='metrics.csv'>metrics.csv</a>, <a href='{ANALYSIS_NAME}'>{ANALYSIS_NAME}</a>."
+        "</p>",
+        "<h2>Run</h2>", f"<pre>{e(summary)}</pre>",
+        "<h2>Metrics</h2>", "<table><tr><th>name</th><th>value</th><th>unit</th>"
+                            "<th>description</th></tr>",
+    ]
+    for name, value, unit, text in rows:
+        parts.append(f"<tr><td>{e(name)}</td><td>{e(_fmt(value))}</td><td>{e(unit)}</td>"
+                     f"<td>{e(text)}</td></tr>")
+    parts.append("</table><h2>Figures</h2>")
+    for name in _CAPTIONS:
+        if name in figures:
+            parts.append(f"<figure><img src='{name}.png' alt='{name}'><figcaption><b>{name}</b>: "
+                         f"{e(_CAPTIONS[name])}</figcaption></figure>")
+        elif name in failures:
+            parts.append(f"<p class='err'><b>{name}</b> could not be drawn: "
+                         f"{e(failures[name])}</p>")
+    parts.append("<h2>Scenario</h2>")
+    parts.append(f"<pre>{e(scenario) if scenario.strip() else '(the run records none)'}</pre>")
+    parts.append("</body></html>")
+    return "\n".join(parts) + "\n"
