@@ -156,3 +156,16 @@ def test_run_deposit_metrics_matches_direct_call(tmp_path):
     assert m.fahrboeschung_deg == pytest.approx(
         math.degrees(math.atan2(top[1] - front[1], front[0] - top[0])))
     assert np.isfinite(pos0).all()
+
+
+def test_main_mass_matches_the_naive_search():
+    from tests.flowpost import naive_analysis as naive
+
+    rng = np.random.default_rng(0)
+    for trial in range(5):
+        c = rng.random((120, 3)) * [0.5, 0.1, 0.3]
+        kept = rng.random(120) > 0.1
+        for radius in (0.02, 0.04):
+            np.testing.assert_array_equal(main_mass(c, radius, kept),
+                                          naive.main_mass(c, radius, kept),
+                                          err_msg=f"trial {trial}, radius {radius}")

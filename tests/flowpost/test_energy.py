@@ -95,3 +95,16 @@ def test_segment_dissipation_rejects_wrong_dims():
     with pytest.raises(ValueError, match="by_segment"):
         segment_dissipation(xr.DataArray(np.zeros((2, 3)), dims=("time", "x")))
     assert segment_dissipation(None) is None
+
+
+def test_rotation_energy_matches_the_naive_sum():
+    from flowpost.quaternion import normalise
+    from tests.flowpost import naive_analysis as naive
+
+    rng = np.random.default_rng(1)
+    n = 40
+    inertia = rng.random((n, 3))
+    omega = rng.standard_normal((n, 3))
+    q = normalise(rng.standard_normal((n, 4)))
+    e = frame_energies(np.ones(n), inertia, np.zeros((n, 3)), np.zeros((n, 3)), omega, q)
+    assert e["kinetic_rotation"] == pytest.approx(naive.rotational_energy(inertia, omega, q))
