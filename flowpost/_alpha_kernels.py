@@ -207,3 +207,126 @@ def boundary_faces(points, simplices, neighbors, filled, flat, six_v):
             area[m] = 0.5 * np.sqrt(nx * nx + ny * ny + nz * nz)
             m += 1
     return faces, area
+
+
+@njit(**JIT)
+def _orient4(p, q, a, b, c, d):
+    """Signed 6 x volume of (a, b, c, d) where an index of -1 stands for the query point q."""
+    ax = q[0] if a < 0 else p[a, 0]
+    ay = q[1] if a < 0 else p[a, 1]
+    az = q[2] if a < 0 else p[a, 2]
+    bx = (q[0] if b < 0 else p[b, 0]) - ax
+    by = (q[1] if b < 0 else p[b, 1]) - ay
+    bz = (q[2] if b < 0 else p[b, 2]) - az
+    cx = (q[0] if c < 0 else p[c, 0]) - ax
+    cy = (q[1] if c < 0 else p[c, 1]) - ay
+    cz = (q[2] if c < 0 else p[c, 2]) - az
+    dx = (q[0] if d < 0 else p[d, 0]) - ax
+    dy = (q[1] if d < 0 else p[d, 1]) - ay
+    dz = (q[2] if d < 0 else p[d, 2]) - az
+    return bx * (cy * dz - cz * dy) - by * (cx * dz - cz * dx) + bz * (cx * dy - cy * dx)
+
+
+@njit(**JIT)
+def _barycentric(p, simplices, t, q, sign, lam):
+    """Barycentric coordinates of q in tetrahedron t (sign: +1 or -1, its orientation)."""
+    a, b, c, d = simplices[t, 0], simplices[t, 1], simplices[t, 2], simplices[t, 3]
+    whole = _orient4(p, q, a, b, c, d)
+    lam[0] = _orient4(p, q, -1, b, c, d) / whole
+    lam[1] = _orient4(p, q, a, -1, c, d) / whole
+    lam[2] = _orient4(p, q, a, b, -1, d) / whole
+    lam[3] = _orient4(p, q, a, b, c, -1) / whole
+
+
+@njit(**JIT)
+def _walk(p, simplices, neighbors, sign, six_v, q, start, max_steps):
+    """Stochastic visibility walk to the tetrahedron holding q.
+
+    Returns its index, -1 when q is outside the convex hull, -2 if the step limit is reached. The
+    face tried first is drawn at random at each step, which breaks the cycles a deterministic
+    order can fall into around nearly flat tetrahedra (Devillers, Pion & Teillaud 2002).
+    """
+    t = start
+    rnd = np.uint32(2463534242)
+    for _step in range(max_steps):
+        a, b, c, d = simplices[t, 0], simplices[t, 1], simplices[t, 2], simplices[t, 3]
+        moved = False
+        # xorshift32
+        rnd ^= rnd << np.uint32(13)
+        rnd ^= rnd >> np.uint32(17)
+        rnd ^= rnd << np.uint32(5)
+        first = np.int64(rnd & np.uint32(3))
+        for r in range(4):
+            i = (r + first) & 3
+            if i == 0:
+                o = _orient4(p, q, -1, b, c, d)
+            elif i == 1:
+                o = _orient4(p, q, a, -1, c, d)
+            elif i == 2:
+                o = _orient4(p, q, a, b, -1, d)
+            else:
+                o = _orient4(p, q, a, b, c, -1)
+            # q within rounding of a face (on a vertex, an edge, a face) counts as inside it:
+            # without the margin the walk can circle a vertex it stands on
+            if o * sign[t] < -1e-12 * abs(six_v[t]):
+                t = neighbors[t, i]
+                moved = True
+                break
+        if not moved:
+            return t
+        if t < 0:
+            return -1
+    return -2
+
+
+@njit(**JIT_PARALLEL)
+def locate(points, simplices, neighbors, six_v, flat, queries, n_chunks):
+    """Tetrahedron holding each query point and its barycentric coordinates there.
+
+    Queries are split into ``n_chunks`` runs walked in parallel; in a run, each walk starts from
+    the previous answer, so queries in grid order take a few steps each. A point found in a flat
+    tetrahedron is moved to a non-flat neighbour holding it (up to 1e-9 in barycentric terms).
+    Returns (simplex (Q,) int64, -1 outside the convex hull; bary (Q, 4)).
+    """
+    nq = queries.shape[0]
+    k = simplices.shape[0]
+    sign = np.where(six_v < 0.0, -1.0, 1.0)
+    out = np.full(nq, -1, dtype=np.int64)
+    bary = np.full((nq, 4), np.nan)
+    chunk = (nq + n_chunks - 1) // n_chunks
+    start0 = 0
+    for s in range(k):
+        if not flat[s]:
+            start0 = s
+            break
+    for c in prange(n_chunks):
+        lam = np.empty(4)
+        start = start0
+        for j in range(c * chunk, min(nq, (c + 1) * chunk)):
+            q = queries[j]
+            t = _walk(points, simplices, neighbors, sign, six_v, q, start, 4 * k + 16)
+            if t == -2:  # lost (possible only around flat tetrahedra): try every tetrahedron
+                t = -1
+                for s in range(k):
+                    if flat[s]:
+                        continue
+                    _barycentric(points, simplices, s, q, sign[s], lam)
+                    if lam.min() >= -1e-12:
+                        t = s
+                        break
+            if t >= 0 and flat[t]:
+                found = -1
+                for i in range(4):
+                    nb = neighbors[t, i]
+                    if nb >= 0 and not flat[nb]:
+                        _barycentric(points, simplices, nb, q, sign[nb], lam)
+                        if lam.min() >= -1e-9:
+                            found = nb
+                            break
+                t = found
+            if t >= 0:
+                _barycentric(points, simplices, t, q, sign[t], lam)
+                out[j] = t
+                bary[j] = lam
+                start = t
+    return out, bary

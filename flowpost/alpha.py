@@ -128,14 +128,40 @@ class AlphaShape:
 
         Returns (Q,) int64, -1 outside the shape. Points on a shared face may be given either side.
         """
+        return self.locate_barycentric(query)[0]
+
+    def locate_barycentric(self, query) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`locate` and the barycentric coordinates (Q, 4) of each point (NaN outside).
+
+        The coordinates refer to the vertices of ``delaunay_simplices[index]``.
+        """
         query = as_points(query, "query")
-        if self._triangulation is None:
-            return np.full(len(query), -1, dtype=np.int64)
-        s = self._triangulation.delaunay.find_simplex(query).astype(np.int64)
+        if self._triangulation is None or len(query) == 0:
+            return np.full(len(query), -1, dtype=np.int64), np.full((len(query), 4), np.nan)
+        tri = self._triangulation
+        # walks start from the previous answer: visiting the queries along a space-filling
+        # curve keeps each walk to a few steps whatever order they come in
+        order = _morton_order(query)
+        s, bary = _k.locate(
+            self.points, self.delaunay_simplices,
+            np.ascontiguousarray(tri.delaunay.neighbors, dtype=np.int64),
+            tri.six_v, tri.flat, np.ascontiguousarray(query[order]),
+            max(1, min(64, len(query) // 256)),
+        )
+        s[order] = s.copy()
+        bary[order] = bary.copy()
         inside = s >= 0
-        inside[inside] = self._filled[s[inside]]
+        inside[inside] = self._filled[s[inside]] & ~tri.flat[s[inside]]
         s[~inside] = -1
-        return s
+        bary[~inside] = np.nan
+        return s, bary
+
+    @property
+    def delaunay_simplices(self) -> np.ndarray:
+        """(K_all, 4) int64: every tetrahedron of the triangulation, kept or not."""
+        if self._triangulation is None:
+            return np.zeros((0, 4), np.int64)
+        return np.ascontiguousarray(self._triangulation.delaunay.simplices, dtype=np.int64)
 
     def to_pyvista(self):
         """The kept tetrahedra as a ``pyvista.UnstructuredGrid`` (cell type TETRA)."""
@@ -149,6 +175,18 @@ class AlphaShape:
 
         faces = np.hstack([np.full((len(self.boundary_faces), 1), 3), self.boundary_faces])
         return pv.PolyData(self.points, faces=faces.ravel())
+
+
+def _morton_order(points: np.ndarray, bits: int = 10) -> np.ndarray:
+    """Indices sorting points along a 3-D Morton (Z-order) curve."""
+    lo = points.min(axis=0)
+    span = np.where(np.ptp(points, axis=0) > 0, np.ptp(points, axis=0), 1.0)
+    cells = ((points - lo) / span * (2**bits - 1)).astype(np.int64)
+    code = np.zeros(len(points), dtype=np.int64)
+    for b in range(bits):
+        for axis in range(3):
+            code |= ((cells[:, axis] >> b) & 1) << (3 * b + axis)
+    return np.argsort(code, kind="stable")
 
 
 def _empty(points: np.ndarray, alpha: float) -> AlphaShape:

@@ -164,3 +164,24 @@ def solid_fraction(corners, centres, particle_volume, n_neighbors, alpha, which=
                 total += six_v / 6.0
         out.append(np.asarray(particle_volume)[members].sum() / total)
     return np.array(out)
+
+
+# ---------------------------------------------------------------------------------------------
+# Appendix A4: tetrahedral interpolation
+# ---------------------------------------------------------------------------------------------
+
+
+def interpolate(points, simplices, values, query, tol=1e-12):
+    """Per query point, the first tetrahedron holding it (brute force) and its linear value."""
+    points = np.asarray(points, dtype=float)
+    values = np.asarray(values, dtype=float)
+    out = np.full((len(query),) + values.shape[1:], np.nan)
+    for j, q in enumerate(np.asarray(query, dtype=float)):
+        for s in simplices:
+            a = points[s[0]]
+            lam = np.linalg.solve((points[s[1:]] - a).T, q - a)
+            bary = np.concatenate([[1 - lam.sum()], lam])
+            if (bary >= -tol).all():
+                out[j] = np.tensordot(bary, values[s], axes=1)
+                break
+    return out
