@@ -172,16 +172,17 @@ def solid_fraction(corners, centres, particle_volume, n_neighbors, alpha, which=
 
 
 def interpolate(points, simplices, values, query, tol=1e-12):
-    """Per query point, the first tetrahedron holding it (brute force) and its linear value."""
+    """Brute force: each query point takes the linear value of the first tetrahedron holding it."""
     points = np.asarray(points, dtype=float)
     values = np.asarray(values, dtype=float)
+    query = np.asarray(query, dtype=float)
     out = np.full((len(query),) + values.shape[1:], np.nan)
-    for j, q in enumerate(np.asarray(query, dtype=float)):
-        for s in simplices:
-            a = points[s[0]]
-            lam = np.linalg.solve((points[s[1:]] - a).T, q - a)
-            bary = np.concatenate([[1 - lam.sum()], lam])
-            if (bary >= -tol).all():
-                out[j] = np.tensordot(bary, values[s], axes=1)
-                break
+    done = np.zeros(len(query), dtype=bool)
+    for s in simplices:
+        a = points[s[0]]
+        lam = np.linalg.solve((points[s[1:]] - a).T, (query - a).T).T
+        bary = np.column_stack([1 - lam.sum(axis=1), lam])
+        hit = (bary >= -tol).all(axis=1) & ~done
+        out[hit] = np.tensordot(bary[hit], values[s], axes=1)
+        done |= hit
     return out

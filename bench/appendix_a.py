@@ -1,0 +1,104 @@
+"""Benchmarks of the Appendix A algorithms (issue 3); prints one ``name: seconds`` line each.
+
+Input: ``flowpost.data.make_brick_cloud(6300, seed=0)`` (6,300 randomly oriented 31 x 15 x 8 mm
+bricks in a 0.4 x 0.2 x 0.6 m region; 50,400 corners), a 350 x 200 (x, t) surface and 300,000
+query points. Every timed call is made once beforehand so Numba compile time is excluded.
+Each figure is the best of ``--repeat`` runs (default 3). Run from the repository root:
+
+    python bench/appendix_a.py [--repeat 3] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+
+import numpy as np
+import xarray as xr
+from scipy.spatial import Delaunay
+
+import flowpost as fp
+from flowpost.alpha import QHULL_OPTIONS
+from flowpost.data import make_brick_cloud
+
+
+def best(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def report(name: str, seconds: float) -> None:
+    print(f"{name}: {seconds:.3f}", flush=True)
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--quick", action="store_true", help="skip the slow Qhull reference loop")
+    args = parser.parse_args(argv)
+    r = args.repeat
+
+    cloud = make_brick_cloud(6300, seed=0)
+    corners = cloud.corners.reshape(-1, 3)
+
+    # A1: eviction and x-density (200 frames of 6,300 particles)
+    fp.evict_isolated(cloud.centres[:10])
+    report("evict_isolated_6300", best(lambda: fp.evict_isolated(cloud.centres), r))
+    rng = np.random.default_rng(0)
+    xs = rng.uniform(-1.0, 2.5, size=(200, 6300))
+    report("x_density_200x6300", best(lambda: fp.x_density(xs, np.arange(200) * 0.01), r))
+
+    # A1: 2-D LOWESS on a 350 x 200 (x, t) grid
+    t = np.linspace(0.0, 2.0, 200)
+    x = np.linspace(-1.0, 2.5, 350)
+    y = 50 * np.exp(-(((x[None, :] - 0.5 * t[:, None]) / 0.3) ** 2)) + rng.normal(0, 3, (200, 350))
+    surf = xr.DataArray(y, dims=("time", "x"), coords={"time": t, "x": x})
+    for frac, it in ((0.01, 0), (0.05, 0), (0.01, 2)):
+        fp.lowess_2d(surf.isel(x=slice(0, 60), time=slice(0, 40)), frac=0.2, iterations=it)
+        report(f"lowess_2d_350x200_frac{frac}_it{it}",
+               best(lambda f=frac, i=it: fp.lowess_2d(surf, frac=f, iterations=i), r))
+
+    # A2: alpha shape of 50,400 corners against scipy's Delaunay alone
+    report("scipy_delaunay_50400", best(lambda: Delaunay(corners, qhull_options=QHULL_OPTIONS), r))
+    fp.alpha_shape(corners[:2000], 0.05)
+    report("alpha_shape_50400", best(lambda: fp.alpha_shape(corners, 0.05), r))
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"# peak resident memory so far: {rss:.0f} MB", flush=True)
+    alphas = np.array([0.01, 0.02, 0.03, 0.05, 0.1, np.inf])
+    report("alpha_volume_curve_50400_6alphas", best(lambda: fp.alpha_volume_curve(corners, alphas),
+                                                    r))
+
+    # A3: solid fraction of every particle (n = 50, alpha = 0.05 m)
+    fp.solid_fraction(cloud.corners[:200], cloud.centres[:200], cloud.volume[:200])
+    report("solid_fraction_6300",
+           best(lambda: fp.solid_fraction(cloud.corners, cloud.centres, cloud.volume), r))
+    if not args.quick:
+        sub = slice(0, 300)
+        per = best(lambda: fp.solid_fraction(cloud.corners[sub], cloud.centres[sub],
+                                             cloud.volume[sub], method="qhull"), 1)
+        # the Qhull loop is serial: 300 particles timed, scaled to 6,300
+        report("solid_fraction_qhull_loop_6300_extrapolated", per * 6300 / 300)
+
+    # A4: interpolation of a value at 300,000 points, on the alpha shape of the 6,300 centres
+    values = np.linalg.norm(cloud.centres, axis=1)
+    query = rng.uniform((0.0, 0.0, 0.0), (0.4, 0.2, 0.6), size=(300_000, 3))
+    shape = fp.alpha_shape(cloud.centres, 0.05)
+    fp.interpolate(cloud.centres, values, query[:100], 0.05, shape=shape)
+    report("alpha_shape_6300_centres", best(lambda: fp.alpha_shape(cloud.centres, 0.05), r))
+    report("interpolate_300000_random_prebuilt_shape",
+           best(lambda: fp.interpolate(cloud.centres, values, query, 0.05, shape=shape), r))
+    report("interpolate_300000_random_with_shape",
+           best(lambda: fp.interpolate(cloud.centres, values, query, 0.05), r))
+    report("plane_field_z0.3_600x300_grid",
+           best(lambda: fp.plane_field(cloud.centres, values, plane="z", offset=0.3,
+                                       spacing=0.4 / 599, alpha=0.05,
+                                       extent=((0.0, 0.4), (0.0, 0.2))), r))
+
+
+if __name__ == "__main__":
+    main()
