@@ -144,14 +144,11 @@ def _fields(run, fr, kept, points, alpha, grid) -> dict:
     n_neighbors = min(_FIELD_NEIGHBOURS, len(centres) - 1)
     values["particle_solid_fraction"] = solid_fraction(
         points[kept], centres, run.particle_volume[kept], n_neighbors=n_neighbors, alpha=alpha)
-    out = {}
-    for name in _FIELD_NAMES:
-        if name not in values:
-            out[name] = nan
-            continue
-        out[name] = np.asarray(interpolate(centres, values[name], query, alpha),
-                               dtype=np.float64).reshape(xx.shape)
-    return out
+    # one interpolation (one point location) for the three fields
+    stacked = np.column_stack([values.get(name, np.full(len(centres), np.nan))
+                               for name in _FIELD_NAMES])
+    maps = np.asarray(interpolate(centres, stacked, query, alpha), dtype=np.float64)
+    return {name: maps[:, k].reshape(xx.shape) for k, name in enumerate(_FIELD_NAMES)}
 
 
 # -- scheduling ---------------------------------------------------------------------------------

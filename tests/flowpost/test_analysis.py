@@ -130,3 +130,25 @@ def test_default_field_frames():
 def test_bad_input(small_run, kwargs, match):
     with pytest.raises(ValueError, match=match):
         analyse(small_run, progress=False, **kwargs)
+
+
+def test_symmetry_plane_maps(small_run):
+    ds = analyse(small_run, workers=1, progress=False)  # default: 6 field times -> all 5 frames
+    assert ds.sizes["field_time"] == 5
+    assert ds.speed.dims == ("field_time", "map_y", "map_x")
+    with open_run(small_run) as run:
+        for k in range(5):
+            fr = run.frame(k)
+            kept = evict_isolated(fr.position, 0.03)
+            speed = np.linalg.norm(fr.velocity[kept], axis=1)
+            m = ds.speed.values[k]
+            assert np.isfinite(m).any()
+            # linear interpolation is a convex combination of the particles' values
+            assert np.nanmin(m) >= speed.min() - 1e-12
+            assert np.nanmax(m) <= speed.max() + 1e-12
+    # the synthetic run stops at its last frame
+    assert np.nanmax(np.abs(ds.speed.values[-1])) == pytest.approx(0.0, abs=1e-12)
+    phi = ds.particle_solid_fraction.values
+    assert np.nanmin(phi) >= 0 and np.nanmax(phi) <= 1
+    # the grid is a regular 0.01 m grid
+    np.testing.assert_allclose(np.diff(ds.map_x), 0.01)
