@@ -72,15 +72,18 @@ def _narrow_only(pairs, pos, rot, species, half, rad, counts):
     for ci in prange(nch):
         vA = np.empty((8, 3))
         vB = np.empty((8, 3))
+        hA = np.empty((8, 7))
+        hB = np.empty((8, 7))
         cf = np.empty(K, dtype=np.int64)
         cc = np.empty((K, 3))
-        cn = np.empty((K, 3))
-        ch = np.empty(K)
+        cn = np.empty((K, 9))
+        ch = np.empty((K, 2))
         for p in range(ci * size, min(P, (ci + 1) * size)):
             i = pairs[p, 0]
             j = pairs[p, 1]
             counts[p] = box_box(pos[i], rot[i], half[species[i]], rad[species[i]], pos[j],
-                                rot[j], half[species[j]], rad[species[j]], vA, vB, cf, cc, cn, ch)
+                                rot[j], half[species[j]], rad[species[j]], vA, vB, hA, hB, cf, cc,
+                                cn, ch)
 
 
 def _best(f, repeat=5):

@@ -34,8 +34,8 @@ from ._geometry_kernels import (
 
 K = MAX_SUBCONTACTS
 # Slot columns.
-S_FN, S_FT, S_H, S_N, S_C = 0, 1, 4, 5, 8
-NSLOT = 11
+S_FN, S_FT, S_H, S_N, S_C, S_W = 0, 1, 4, 5, 8, 11
+NSLOT = 12
 # Pair-force columns: force on A (3), torque on A (3), torque on B (3).
 NPF = 9
 # Pair-energy columns: dissipated normal, dissipated tangential, x of the contacts (for segments),
@@ -65,17 +65,20 @@ def _add_contact(m, feat, cf, cc, cn, ch, c0, c1, c2, n0, n1, n2, h):
     cn[m, 0] = n0
     cn[m, 1] = n1
     cn[m, 2] = n2
-    ch[m] = h
+    ch[m, 0] = h
+    ch[m, 1] = 0.0
     return m + 1
 
 
 @njit(**JIT)
-def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, cf, cc, cn, ch):
+def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch):
     """Sub-contacts between two swept boxes; returns how many were found (may exceed K).
 
-    ``vA`` and ``vB`` are (8, 3) scratch arrays (A's vertices in B's frame and B's in A's).
-    Contacts (lab frame) go to ``cf`` feature ids, ``cc`` points, ``cn`` normals (B to A),
-    ``ch`` overlaps.
+    ``vA`` and ``vB`` are (8, 3) scratch arrays (A's vertices in B's frame and B's in A's),
+    ``hA`` and ``hB`` (8, 7) scratch for each vertex contact: overlap, lab normal, lab point.
+    Contacts (lab frame) go to ``cf`` feature ids, ``cc`` points, ``cn (K, 9)`` normals (B to
+    A) followed by an edge-edge contact's secondary normal and point, ``ch (K, 2)`` overlaps and
+    the flag of the secondary (see ``contact_law``).
     """
     rs = rA + rB
     # M = RB^T RA maps A's body frame to B's; t = RB^T (xA - xB) is A's centre in B's frame.
@@ -113,6 +116,7 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, cf, cc, cn, ch):
         vA[k, 1] = p1
         vA[k, 2] = p2
         dist, n0, n1, n2, q0, q1, q2 = point_box(p0, p1, p2, aB[0], aB[1], aB[2])
+        hA[k, 0] = rs - dist
         if dist < rs:
             off = 0.5 * (rB + dist - rA)
             c0 = q0 + n0 * off
@@ -128,6 +132,7 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, cf, cc, cn, ch):
                 RB[2, 0] * n0 + RB[2, 1] * n1 + RB[2, 2] * n2,
                 rs - dist,
             )
+            _keep_vertex(hA, k, m - 1, cc, cn)
     # Vertices of B against the core box of A (in A's frame): p = M^T (s - t).
     for k in range(8):
         s0 = _VSIGN[k, 0] * aB[0] - t0
@@ -140,6 +145,7 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, cf, cc, cn, ch):
         vB[k, 1] = p1
         vB[k, 2] = p2
         dist, n0, n1, n2, q0, q1, q2 = point_box(p0, p1, p2, aA[0], aA[1], aA[2])
+        hB[k, 0] = rs - dist
         if dist < rs:
             off = 0.5 * (rA + dist - rB)
             c0 = q0 + n0 * off
@@ -155,6 +161,7 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, cf, cc, cn, ch):
                 -(RA[2, 0] * n0 + RA[2, 1] * n1 + RA[2, 2] * n2),
                 rs - dist,
             )
+            _keep_vertex(hB, k, m - 1, cc, cn)
     # Edge candidates: an edge whose bounding sphere is farther than rs from the other core box
     # cannot touch it.
     candA = 0
@@ -195,6 +202,22 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, cf, cc, cn, ch):
                 _VSIGN[b1, 0] * aB[0], _VSIGN[b1, 1] * aB[1], _VSIGN[b1, 2] * aB[2])
             if not ok or dist >= rs:
                 continue
+            # Overlap less that of the edges' most overlapping end vertex: where the closest
+            # points reach an edge end, that vertex's contact has the same overlap, so the
+            # edge-edge overlap grows from zero there instead of doubling the contact. The
+            # potential (1/2) kn h^2 of h = h_ee - h_v then also pulls back along the vertex's
+            # normal (the secondary force of contact_law), which keeps the law conservative.
+            hv = 0.0
+            sec = hA
+            sk_ = -1
+            for cand, arr in ((a0, hA), (a1, hA), (b0, hB), (b1, hB)):
+                if arr[cand, 0] > hv:
+                    hv = arr[cand, 0]
+                    sec = arr
+                    sk_ = cand
+            h = rs - dist - hv
+            if h <= 0.0:
+                continue
             q0 = _VSIGN[b0, 0] * aB[0] * (1.0 - tt) + _VSIGN[b1, 0] * aB[0] * tt
             q1 = _VSIGN[b0, 1] * aB[1] * (1.0 - tt) + _VSIGN[b1, 1] * aB[1] * tt
             q2 = _VSIGN[b0, 2] * aB[2] * (1.0 - tt) + _VSIGN[b1, 2] * aB[2] * tt
@@ -219,9 +242,24 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, cf, cc, cn, ch):
                 RB[0, 0] * n0 + RB[0, 1] * n1 + RB[0, 2] * n2,
                 RB[1, 0] * n0 + RB[1, 1] * n1 + RB[1, 2] * n2,
                 RB[2, 0] * n0 + RB[2, 1] * n1 + RB[2, 2] * n2,
-                rs - dist,
+                h,
             )
+            if sk_ >= 0 and m <= K:
+                for c in range(6):
+                    cn[m - 1, 3 + c] = sec[sk_, 1 + c]
+                ch[m - 1, 1] = 1.0
     return m
+
+
+@njit(**JIT)
+def _keep_vertex(store, k, q, cc, cn):
+    """Remember vertex k's contact normal and point (slot q) for the edge-edge hand-over."""
+    if q >= K:
+        store[k, 0] = 0.0
+        return
+    for c in range(3):
+        store[k, 1 + c] = cn[q, c]
+        store[k, 4 + c] = cc[q, c]
 
 
 @njit(**JIT)
@@ -389,7 +427,7 @@ def contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount
         c0 = cc[q, 0]
         c1 = cc[q, 1]
         c2 = cc[q, 2]
-        h = ch[q]
+        h = ch[q, 0]
         found = -1
         for o in range(no):
             if ofeat[p, o] == f:
@@ -463,6 +501,36 @@ def contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount
         Fx = fn * n0 + ft0
         Fy = fn * n1 + ft1
         Fz = fn * n2 + ft2
+        if ch[q, 1] != 0.0:
+            # Secondary of an edge-edge contact: -fn along the end vertex's normal, on that
+            # vertex contact's line of action (the gradient of -h_v in h = h_ee - h_v).
+            e0 = cn[q, 3]
+            e1 = cn[q, 4]
+            e2 = cn[q, 5]
+            sa0 = cn[q, 6] - xA[0]
+            sa1 = cn[q, 7] - xA[1]
+            sa2 = cn[q, 8] - xA[2]
+            sb0 = cn[q, 6] - xB[0]
+            sb1 = cn[q, 7] - xB[1]
+            sb2 = cn[q, 8] - xB[2]
+            ws0 = (vA[0] + wA[1] * sa2 - wA[2] * sa1) - (vB[0] + wB[1] * sb2 - wB[2] * sb1)
+            ws1 = (vA[1] + wA[2] * sa0 - wA[0] * sa2) - (vB[1] + wB[2] * sb0 - wB[0] * sb2)
+            ws2 = (vA[2] + wA[0] * sa1 - wA[1] * sa0) - (vB[2] + wB[0] * sb1 - wB[1] * sb0)
+            old_on = found >= 0 and oslot[p, found, S_W] != 0.0
+            dDn += 0.5 * ((fn0 if old_on else 0.0) + fn) * (e0 * ws0 + e1 * ws1 + e2 * ws2) * dt
+            c0x = -fn * e0
+            c1x = -fn * e1
+            c2x = -fn * e2
+            F0 += c0x
+            F1 += c1x
+            F2 += c2x
+            TA0 += sa1 * c2x - sa2 * c1x
+            TA1 += sa2 * c0x - sa0 * c2x
+            TA2 += sa0 * c1x - sa1 * c0x
+            TB0 -= sb1 * c2x - sb2 * c1x
+            TB1 -= sb2 * c0x - sb0 * c2x
+            TB2 -= sb0 * c1x - sb1 * c0x
+        nslot[p, q, S_W] = ch[q, 1]
         F0 += Fx
         F1 += Fy
         F2 += Fz
@@ -549,10 +617,12 @@ def pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
     for ci in prange(nch):
         vA = np.empty((8, 3))
         vB = np.empty((8, 3))
+        hA = np.empty((8, 7))
+        hB = np.empty((8, 7))
         cf = np.empty(K, dtype=np.int64)
         cc = np.empty((K, 3))
-        cn = np.empty((K, 3))
-        ch = np.empty(K)
+        cn = np.empty((K, 9))
+        ch = np.empty((K, 2))
         for p in range(ci * size, min(P, (ci + 1) * size)):
             i = pairs[p, 0]
             j = pairs[p, 1]
@@ -567,7 +637,7 @@ def pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
             m = 0
             if d0 * d0 + d1 * d1 + d2 * d2 < reach * reach:
                 m = box_box(pos[i], rot[i], half[si], rad[si], pos[j], rot[j], half[sj],
-                            rad[sj], vA, vB, cf, cc, cn, ch)
+                            rad[sj], vA, vB, hA, hB, cf, cc, cn, ch)
             overflow[p] = m > K
             if m == 0 and ocount[p] == 0:
                 ncount[p] = 0
@@ -594,8 +664,8 @@ def wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wa
         vl = np.empty((8, 3))
         cf = np.empty(K, dtype=np.int64)
         cc = np.empty((K, 3))
-        cn = np.empty((K, 3))
-        ch = np.empty(K)
+        cn = np.empty((K, 9))
+        ch = np.empty((K, 2))
         for p in range(ci * size, min(P, (ci + 1) * size)):
             b = wpairs[p, 0]
             w = wpairs[p, 1]

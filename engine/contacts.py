@@ -4,7 +4,10 @@ The simulation runs the same kernels inside its step loop; these wrappers expose
 inspection, tests and plots. Sub-contacts follow the paper's sub-element decomposition
 (Sect. 2): vertex-face, vertex-edge and vertex-vertex come out of one clamping test of each
 vertex against the other core box, edge-edge contacts are kept when both closest points are
-interior to their edges (face-face contact becomes several vertex-face contacts).
+interior to their edges (face-face contact becomes several vertex-face contacts). An edge-edge
+contact's overlap is reduced by the largest overlap of the four end vertices against the other
+core box, so that it grows from zero where the closest points leave an edge end (where the
+vertex contact already holds the same overlap) and the contact force stays continuous.
 """
 
 from __future__ import annotations
@@ -75,7 +78,7 @@ def _pose(position, orientation, name):
 def _result(m, cf, cc, cn, ch):
     if m > K:
         raise RuntimeError(f"{m} sub-contacts exceed the {K} slots of a pair")
-    return SubContacts(cf[:m].copy(), cc[:m].copy(), cn[:m].copy(), ch[:m].copy())
+    return SubContacts(cf[:m].copy(), cc[:m].copy(), cn[:m, :3].copy(), ch[:m, 0].copy())
 
 
 def pair_contacts(shape_a: Shape, position_a, orientation_a, shape_b: Shape, position_b,
@@ -98,9 +101,10 @@ def pair_contacts(shape_a: Shape, position_a, orientation_a, shape_b: Shape, pos
     """
     xa, ra = _pose(position_a, orientation_a, "A")
     xb, rb = _pose(position_b, orientation_b, "B")
-    cf, cc, cn, ch = np.empty(K, np.int64), np.empty((K, 3)), np.empty((K, 3)), np.empty(K)
+    cf, cc, cn, ch = np.empty(K, np.int64), np.empty((K, 3)), np.empty((K, 9)), np.empty((K, 2))
     m = box_box(xa, ra, shape_a.half_extents, shape_a.sweep_radius, xb, rb, shape_b.half_extents,
-                shape_b.sweep_radius, np.empty((8, 3)), np.empty((8, 3)), cf, cc, cn, ch)
+                shape_b.sweep_radius, np.empty((8, 3)), np.empty((8, 3)), np.empty((8, 7)), np.empty((8, 7)),
+                cf, cc, cn, ch)
     return _result(m, cf, cc, cn, ch)
 
 
@@ -120,7 +124,7 @@ def wall_contacts(shape: Shape, position, orientation, wall) -> SubContacts:
     out = [np.empty((0,), np.int64), np.empty((0, 3)), np.empty((0, 3)), np.empty((0,))]
     parts = []
     for w in range(len(wa.wtype)):
-        cf, cc, cn, ch = np.empty(K, np.int64), np.empty((K, 3)), np.empty((K, 3)), np.empty(K)
+        cf, cc, cn, ch = np.empty(K, np.int64), np.empty((K, 3)), np.empty((K, 9)), np.empty((K, 2))
         m = box_wall(x, r, shape.half_extents, shape.sweep_radius, wa.wtype[w], wa.wdata[w],
                      np.empty((8, 3)), cf, cc, cn, ch)
         parts.append(_result(m, cf, cc, cn, ch))

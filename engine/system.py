@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from flowpost import quaternion as quat
@@ -25,6 +26,9 @@ from ._neighbour_kernels import body_pair_index, build_pairs, build_wall_pairs
 from .walls import compile_walls
 
 __all__ = ["ContactParameters", "System", "AdvanceResult", "ENERGY_KEYS"]
+
+#: Systems with fewer bricks than this advance on one thread.
+SERIAL_BELOW = 256
 
 ENERGY_KEYS = ("potential", "kinetic_x", "kinetic_y", "kinetic_z", "kinetic_rotation", "elastic",
                "dissipated_bs_normal", "dissipated_bs_tangential", "dissipated_bb_normal",
@@ -213,14 +217,21 @@ class System:
     def advance(self, nsteps: int) -> AdvanceResult:
         """Advance ``nsteps`` steps (fewer if the run became unstable)."""
         wa = self.wall_arrays
-        out = sk.advance(
-            int(nsteps), self.dt, self.gravity, self.skin, self.vmax_step,
-            self.pos, self.vel, self.angmom, self.quat, self.rot, self.omg, self.force,
-            self.torque, self.mass, self.invm, self.invI, self.species, self.half, self.rad,
-            self.brad, wa.wtype, wa.wdata, self.wactive, wa.lo, wa.hi,
-            self.brick_brick.as_array(), self.brick_substrate.as_array(),
-            self.xref, self.disp2, self.diss, self.seg, self.seg_x0, self.seg_w,
-            *self._lists())
+        threads = numba.get_num_threads()
+        # Small systems run faster on one thread: a parallel launch costs more than their work.
+        if len(self.pos) < SERIAL_BELOW:
+            numba.set_num_threads(1)
+        try:
+            out = sk.advance(
+                int(nsteps), self.dt, self.gravity, self.skin, self.vmax_step,
+                self.pos, self.vel, self.angmom, self.quat, self.rot, self.omg, self.force,
+                self.torque, self.mass, self.invm, self.invI, self.species, self.half, self.rad,
+                self.brad, wa.wtype, wa.wdata, self.wactive, wa.lo, wa.hi,
+                self.brick_brick.as_array(), self.brick_substrate.as_array(),
+                self.xref, self.disp2, self.diss, self.seg, self.seg_x0, self.seg_w,
+                *self._lists())
+        finally:
+            numba.set_num_threads(threads)
         done, status, rebuilds, overflow = out[:4]
         for k, v in zip(_LIST_NAMES, out[4:], strict=True):
             setattr(self, k, v)
@@ -228,12 +239,9 @@ class System:
         self.time = self.step * self.dt
         self.rebuilds += int(rebuilds)
         self.overflow += int(overflow)
-        before = self.wactive.copy()
+        # A removed wall keeps its pairs until the next rebuild, so that its contacts are closed
+        # (their elastic energy accounted) on the next step.
         self._apply_wall_removal()
-        if np.any(before != self.wactive):
-            # Removed walls keep their pairs until the next rebuild so that the history of their
-            # contacts is closed (and its elastic energy accounted) on the next step.
-            pass
         return AdvanceResult(int(done), status == 2, int(rebuilds), int(overflow))
 
     # -- observables -------------------------------------------------------------------------

@@ -5,7 +5,8 @@ Vertex against box: the closest point of the box is found with ``scipy.optimize.
 pairs are enumerated (no candidate filter) and the closest points of the two lines solved with
 ``numpy.linalg.lstsq``. The definitions (contact point in the middle of the overlap, normal from
 B to A, interior-only edge-edge with the normal leaving B and entering A) are those of the
-engine's docs.
+engine's docs, and the edge-edge overlap is reduced by the largest overlap of the four end
+vertices against the other core box.
 """
 
 from __future__ import annotations
@@ -43,17 +44,20 @@ def naive_pair_contacts(shape_a, xa, qa, shape_b, xb, qb):
     rA, rB = shape_a.sweep_radius, shape_b.sweep_radius
     rs = rA + rB
     out = {}
+    hv = {}
     va_lab = xa + box_vertices(aA) @ Ra.T
     vb_lab = xb + box_vertices(aB) @ Rb.T
     for k in range(8):
         p = Rb.T @ (va_lab[k] - xb)
         dist, n, q = closest_on_box(p, aB)
+        hv[("A", k)] = rs - dist
         if dist < rs:
             c = q + n * 0.5 * (rB + dist - rA)
             out[k] = (xb + Rb @ c, Rb @ n, rs - dist)
     for k in range(8):
         p = Ra.T @ (vb_lab[k] - xa)
         dist, n, q = closest_on_box(p, aA)
+        hv[("B", k)] = rs - dist
         if dist < rs:
             c = q + n * 0.5 * (rA + dist - rB)
             out[8 + k] = (xa + Ra @ c, -(Ra @ n), rs - dist)
@@ -75,7 +79,10 @@ def naive_pair_contacts(shape_a, xa, qa, shape_b, xb, qb):
             n = (pa - pb) / dist
             if np.dot(n, pb - xb) <= 0 or np.dot(n, pa - xa) >= 0:
                 continue
-            out[16 + 12 * ea + eb] = (pb + n * 0.5 * (rB + dist - rA), n, rs - dist)
+            # Edge-edge overlap less the largest end-vertex overlap (continuous hand-over).
+            h = rs - dist - max(0.0, hv[("A", a0)], hv[("A", a1)], hv[("B", b0)], hv[("B", b1)])
+            if h > 0:
+                out[16 + 12 * ea + eb] = (pb + n * 0.5 * (rB + dist - rA), n, h)
     return out
 
 
