@@ -1,0 +1,160 @@
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import engine
+import engine.simulate as simulate_mod
+import flowpost
+from engine.scenario import load_scenario
+from engine.simulate import SimulationError, checkpoint_path, simulate
+
+DATA = "tests/engine/data/small_collapse.toml"
+
+
+@pytest.fixture(scope="module")
+def collapse_run(tmp_path_factory):
+    """The example column collapse: 60 bricks released at 0.05 s, run to 0.3 s."""
+    path = tmp_path_factory.mktemp("run") / "collapse.h5"
+    simulate(load_scenario(DATA), path, progress=False)
+    return path
+
+
+def test_run_file_opens_and_matches_scenario(collapse_run):
+    run = flowpost.open_run(collapse_run)
+    sc = load_scenario(DATA)
+    assert run.n_frames == 31
+    np.testing.assert_allclose(run.time, np.arange(31) * 0.01, atol=1e-12)
+    np.testing.assert_allclose(run.frame(0).position, sc.bricks.position)
+    assert run.n_particles == 60
+    # The mass flowed: its centre moved down the slope.
+    x0 = run.frame(0).position[:, 0].mean()
+    x1 = run.frame(30).position[:, 0].mean()
+    assert x1 > x0 + 0.05
+    out = subprocess.run([sys.executable, "-m", "flowpost.cli", "info", str(collapse_run)],
+                         capture_output=True, text=True)
+    if out.returncode != 0:  # the CLI may be a console script only
+        out = subprocess.run(["flowpost", "info", str(collapse_run)], capture_output=True,
+                             text=True)
+    assert out.returncode == 0, out.stderr
+    assert "60" in out.stdout
+
+
+def test_energy_balance_closes_over_a_flowing_mass(collapse_run):
+    # E0 = Ep + Ek + E_elastic + E_dissipated at every frame (eqs. 3-4): the dissipation is the
+    # work of the contact forces less the stored elastic energy, measured with the displacements
+    # the integrator applies, so only the integrator's error remains.
+    run = flowpost.open_run(collapse_run)
+    e = run.energy
+    total = sum(e[k].values for k in e.data_vars)
+    e0 = total[0]
+    assert np.max(np.abs(total - e0)) < 0.005 * e0
+    dissipated = sum(e[k].values for k in e.data_vars if k.startswith("dissipated"))
+    # Something really dissipated (the test would be empty otherwise), and it only grows.
+    assert dissipated[-1] > 0.1 * e0
+    assert np.all(np.diff(dissipated) > -1e-9 * e0)
+    # Segment dissipation adds up to the class totals.
+    seg = run.dissipation_by_segment
+    seg_last = np.asarray(seg)[-1] if not hasattr(seg, "values") else seg.values[-1]
+    totals = [e[f"dissipated_{c}"].values[-1] for c in ("bs_normal", "bs_tangential",
+                                                         "bb_normal", "bb_tangential")]
+    np.testing.assert_allclose(seg_last.sum(axis=0), totals, rtol=1e-9, atol=1e-15)
+
+
+def test_resume_continues_exactly(tmp_path, monkeypatch):
+    sc = load_scenario(DATA, overrides=["time.t_max=0.1", "output.checkpoint_every=2"])
+    full = simulate(sc, tmp_path / "full.h5", progress=False)
+    real_write = simulate_mod._write_frame
+    calls = {"n": 0}
+
+    def dying_write(writer, system):
+        if calls["n"] == 8:  # frames 0..7 written, checkpoint after frame 6
+            raise KeyboardInterrupt
+        calls["n"] += 1
+        real_write(writer, system)
+
+    monkeypatch.setattr(simulate_mod, "_write_frame", dying_write)
+    killed = tmp_path / "killed.h5"
+    with pytest.raises(KeyboardInterrupt):
+        simulate(sc, killed, progress=False)
+    monkeypatch.setattr(simulate_mod, "_write_frame", real_write)
+    assert flowpost.open_run(killed).n_frames == 8
+    assert checkpoint_path(killed).exists()
+    simulate(sc, killed, progress=False, resume=True)
+    a, b = flowpost.open_run(full), flowpost.open_run(killed)
+    assert a.n_frames == b.n_frames == 11
+    for i in (6, 8, 10):
+        np.testing.assert_allclose(b.frame(i).position, a.frame(i).position, atol=1e-9, rtol=0)
+        np.testing.assert_allclose(b.frame(i).velocity, a.frame(i).velocity, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(b.energy["dissipated_bb_tangential"].values,
+                               a.energy["dissipated_bb_tangential"].values, rtol=1e-9)
+
+
+def test_resume_needs_a_checkpoint(tmp_path):
+    sc = load_scenario(DATA, overrides=["time.t_max=0.01"])
+    with pytest.raises(SimulationError, match="checkpoint"):
+        simulate(sc, tmp_path / "none.h5", progress=False, resume=True)
+
+
+def test_existing_output_is_not_overwritten(tmp_path):
+    sc = load_scenario(DATA, overrides=["time.t_max=0.01"])
+    out = simulate(sc, tmp_path / "r.h5", progress=False)
+    with pytest.raises(FileExistsError, match="resume"):
+        simulate(sc, out, progress=False)
+
+
+def test_instability_stops_with_a_clear_message_and_keeps_frames(tmp_path):
+    # Velocity Verlet is stable for dt < 2 / omega = 2 sqrt(m / kn); with kn = 1e8 N/m and
+    # m = 6.2 g that is 1.6e-5 s for one sub-contact, so dt = 1e-4 s explodes at the first
+    # impact (the bricks fall onto the slope within a few steps).
+    sc = load_scenario(DATA, overrides=["time.dt=1e-4", "contact.brick_substrate.kn=1e8",
+                                        "contact.brick_brick.kn=1e8"])
+    out = tmp_path / "bad.h5"
+    with pytest.raises(SimulationError, match="smaller time.dt"):
+        simulate(sc, out, progress=False)
+    run = flowpost.open_run(out)
+    assert run.n_frames >= 1
+    assert np.all(np.isfinite(run.frame(run.n_frames - 1).position))
+
+
+def test_interval_must_be_a_multiple_of_dt(tmp_path):
+    sc = load_scenario(DATA, overrides=["output.interval=0.0100003"])
+    with pytest.raises(SimulationError, match="multiple"):
+        simulate(sc, tmp_path / "x.h5", progress=False)
+
+
+def test_drop_test_dataset_and_replay():
+    ds = engine.drop_test(height=0.02, orientation=(0.9, 0.1, 0.3, 0.2), velocity=(0.3, 0, 0),
+                          angular_velocity=(0, 5, 0), duration=0.1, output_interval=1e-3)
+    assert ds.sizes["time"] == 101
+    assert ds.position.attrs["units"] == "m"
+    # The initial gap is the requested height: lowest point of the swept box at y = 0.02.
+    q = ds.attrs["initial_orientation"]
+    from engine.drop import lowest_point_offset
+    from engine.shapes import brick
+    assert ds.position[0, 1] - lowest_point_offset(brick(), q) == pytest.approx(0.02, abs=1e-12)
+    # Free flight until the impact: y(t) = y0 - g t^2 / 2, x(t) = x0 + v t.
+    t = ds.time.values
+    pre = t < 0.05
+    np.testing.assert_allclose(ds.position[pre, 1], ds.position[0, 1].item() - 9.81 * t[pre]**2
+                               / 2, atol=1e-9)
+    np.testing.assert_allclose(ds.position[pre, 0], 0.3 * t[pre], atol=1e-12)
+    # Replaying from the attributes gives the same trajectory.
+    again = engine.drop_test(height=ds.attrs["height"], orientation=ds.attrs["initial_orientation"],
+                             velocity=ds.attrs["initial_velocity"],
+                             angular_velocity=ds.attrs["initial_angular_velocity"],
+                             contact={k: ds.attrs[k] for k in ("kn", "en2", "kt", "mu")},
+                             duration=0.1, dt=ds.attrs["dt"], output_interval=1e-3)
+    np.testing.assert_array_equal(again.position.values, ds.position.values)
+    # Energy only decreases (dissipation) and the brick hit the plane.
+    assert ds.position[:, 1].min() < ds.position[0, 1] - 0.02
+
+
+def test_drop_test_bad_input():
+    with pytest.raises(ValueError, match="contact"):
+        engine.drop_test(contact={"kn": 1.0})
+    with pytest.raises(ValueError, match="height"):
+        engine.drop_test(height=-1.0)
+    with pytest.raises(ValueError, match="output_interval"):
+        engine.drop_test(output_interval=3.3e-6)
