@@ -37,6 +37,9 @@ def report(name: str, seconds: float) -> None:
 
 
 def main(argv=None) -> None:
+    import os
+
+    print(f"# load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores", flush=True)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--quick", action="store_true", help="skip the slow Qhull reference loop")
@@ -77,6 +80,11 @@ def main(argv=None) -> None:
     fp.solid_fraction(cloud.corners[:200], cloud.centres[:200], cloud.volume[:200])
     report("solid_fraction_6300",
            best(lambda: fp.solid_fraction(cloud.corners, cloud.centres, cloud.volume), r))
+    # CPU time summed over threads: on a shared machine, wall time / (CPU time / cores) shows
+    # how much of the machine the run actually had
+    cpu0 = time.process_time()
+    fp.solid_fraction(cloud.corners, cloud.centres, cloud.volume)
+    report("solid_fraction_6300_cpu_seconds_all_threads", time.process_time() - cpu0)
     if not args.quick:
         sub = slice(0, 300)
         per = best(lambda: fp.solid_fraction(cloud.corners[sub], cloud.centres[sub],

@@ -18,21 +18,22 @@ FACES = np.array([[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]], dtype=np.int64)
 
 
 @njit(**JIT)
-def _sub(a, b):
-    return a[0] - b[0], a[1] - b[1], a[2] - b[2]
-
-
-@njit(**JIT)
 def _cross(ax, ay, az, bx, by, bz):
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
 @njit(**JIT)
-def _triangle_circumradius(a, b, c):
-    """R = |ab| |bc| |ca| / (4 area); inf for a degenerate triangle."""
-    ux, uy, uz = _sub(b, a)
-    vx, vy, vz = _sub(c, a)
-    wx, wy, wz = _sub(c, b)
+def _triangle_circumradius(p, a, b, c):
+    """R = |ab| |bc| |ca| / (4 area) of the triangle of rows a, b, c of p; inf if degenerate."""
+    ux = p[b, 0] - p[a, 0]
+    uy = p[b, 1] - p[a, 1]
+    uz = p[b, 2] - p[a, 2]
+    vx = p[c, 0] - p[a, 0]
+    vy = p[c, 1] - p[a, 1]
+    vz = p[c, 2] - p[a, 2]
+    wx = p[c, 0] - p[b, 0]
+    wy = p[c, 1] - p[b, 1]
+    wz = p[c, 2] - p[b, 2]
     nx, ny, nz = _cross(ux, uy, uz, vx, vy, vz)
     area2 = np.sqrt(nx * nx + ny * ny + nz * nz)  # twice the area
     lu = np.sqrt(ux * ux + uy * uy + uz * uz)
@@ -44,33 +45,40 @@ def _triangle_circumradius(a, b, c):
 
 
 @njit(**JIT)
-def tetra_radius(a, b, c, d):
-    """(signed 6 x volume, circumradius, flat) of the tetrahedron (a, b, c, d).
+def tetra_radius(p, a, b, c, d):
+    """(signed 6 x volume, circumradius, flat) of the tetrahedron of rows a, b, c, d of p.
 
     It is flat when |6 V| <= FLAT_TOL * (longest edge)^3: its circumsphere is then undefined in
     floating point, and the radius reported is the largest circumradius of its four faces (for
     four concyclic points, the radius of their common circle: the smallest sphere through them).
+    Indices, not row views, are passed: a view costs a reference count per call.
     """
-    ux, uy, uz = _sub(b, a)
-    vx, vy, vz = _sub(c, a)
-    wx, wy, wz = _sub(d, a)
+    ux = p[b, 0] - p[a, 0]
+    uy = p[b, 1] - p[a, 1]
+    uz = p[b, 2] - p[a, 2]
+    vx = p[c, 0] - p[a, 0]
+    vy = p[c, 1] - p[a, 1]
+    vz = p[c, 2] - p[a, 2]
+    wx = p[d, 0] - p[a, 0]
+    wy = p[d, 1] - p[a, 1]
+    wz = p[d, 2] - p[a, 2]
     cx, cy, cz = _cross(vx, vy, vz, wx, wy, wz)  # v x w
     det = ux * cx + uy * cy + uz * cz
     lu = ux * ux + uy * uy + uz * uz
     lv = vx * vx + vy * vy + vz * vz
     lw = wx * wx + wy * wy + wz * wz
     e2 = max(lu, lv, lw)
-    ex, ey, ez = _sub(b, c)
+    ex, ey, ez = vx - ux, vy - uy, vz - uz  # c - b
     e2 = max(e2, ex * ex + ey * ey + ez * ez)
-    ex, ey, ez = _sub(b, d)
+    ex, ey, ez = wx - ux, wy - uy, wz - uz  # d - b
     e2 = max(e2, ex * ex + ey * ey + ez * ez)
-    ex, ey, ez = _sub(c, d)
+    ex, ey, ez = wx - vx, wy - vy, wz - vz  # d - c
     e2 = max(e2, ex * ex + ey * ey + ez * ez)
     lmax = np.sqrt(e2)
     if abs(det) <= FLAT_TOL * lmax * lmax * lmax:
-        r = max(_triangle_circumradius(b, c, d), _triangle_circumradius(a, c, d))
-        r = max(r, _triangle_circumradius(a, b, d))
-        return det, max(r, _triangle_circumradius(a, b, c)), True
+        r = max(_triangle_circumradius(p, b, c, d), _triangle_circumradius(p, a, c, d))
+        r = max(r, _triangle_circumradius(p, a, b, d))
+        return det, max(r, _triangle_circumradius(p, a, b, c)), True
     # circumcentre - a = (|u|^2 (v x w) + |v|^2 (w x u) + |w|^2 (u x v)) / (2 u . (v x w))
     px, py, pz = _cross(wx, wy, wz, ux, uy, uz)
     qx, qy, qz = _cross(ux, uy, uz, vx, vy, vz)
@@ -80,17 +88,19 @@ def tetra_radius(a, b, c, d):
     return det, np.sqrt(ox * ox + oy * oy + oz * oz), False
 
 
-@njit(**JIT_PARALLEL)
+@njit(**JIT)
 def tetra_geometry(points, simplices):
-    """:func:`tetra_radius` of every tetrahedron: (six_v (K,), radius (K,), flat (K,) bool)."""
+    """:func:`tetra_radius` of every tetrahedron: (six_v (K,), radius (K,), flat (K,) bool).
+
+    Serial: ~0.1 us per tetrahedron, less than a thread pool's start-up on a busy machine.
+    """
     k = simplices.shape[0]
     six_v = np.empty(k)
     radius = np.empty(k)
     flat = np.zeros(k, dtype=np.bool_)
-    for s in prange(k):
+    for s in range(k):
         six_v[s], radius[s], flat[s] = tetra_radius(
-            points[simplices[s, 0]], points[simplices[s, 1]], points[simplices[s, 2]],
-            points[simplices[s, 3]],
+            points, simplices[s, 0], simplices[s, 1], simplices[s, 2], simplices[s, 3]
         )
     return six_v, radius, flat
 
@@ -174,8 +184,12 @@ def boundary_faces(points, simplices, neighbors, filled, flat, six_v):
             f0 = simplices[s, FACES[i, 0]]
             f1 = simplices[s, FACES[i, 1]]
             f2 = simplices[s, FACES[i, 2]]
-            ux, uy, uz = _sub(points[f1], points[f0])
-            vx, vy, vz = _sub(points[f2], points[f0])
+            ux = points[f1, 0] - points[f0, 0]
+            uy = points[f1, 1] - points[f0, 1]
+            uz = points[f1, 2] - points[f0, 2]
+            vx = points[f2, 0] - points[f0, 0]
+            vy = points[f2, 1] - points[f0, 1]
+            vz = points[f2, 2] - points[f0, 2]
             nx, ny, nz = _cross(ux, uy, uz, vx, vy, vz)
             if not flat[s]:
                 flip = six_v[s] < 0.0
@@ -193,7 +207,9 @@ def boundary_faces(points, simplices, neighbors, filled, flat, six_v):
                             if simplices[s, w] == apex:
                                 shared = True
                         if not shared:
-                            ax, ay, az = _sub(points[apex], points[f0])
+                            ax = points[apex, 0] - points[f0, 0]
+                            ay = points[apex, 1] - points[f0, 1]
+                            az = points[apex, 2] - points[f0, 2]
                             side += nx * ax + ny * ay + nz * az
                 flip = side > 0.0
             if flip:

@@ -5,10 +5,11 @@ Each particle needs the alpha-shape volume of a small cloud (the corners of it a
 compact Bowyer-Watson Delaunay triangulation specialised to 3-D does it in a fraction of that and
 runs on every core (``prange`` over particles, each with its own buffers).
 
-Robustness: the points reach the kernel jittered by ~1e-9 of the cloud size (see
-:mod:`flowpost.fraction`), so cospherical input (a lattice, the 8 corners of a box) becomes
-generic while every predicate (orientation and in-sphere determinants) keeps a margin far above
-rounding. A volume is insensitive to the jitter (relative change ~1e-9). Each triangulation is
+Robustness: the points reach the kernel jittered by ~1e-9 of the particle size (see
+:mod:`flowpost.fraction`) and are shifted to local coordinates, so cospherical input (a lattice,
+the 8 corners of a box) becomes generic while every predicate (orientation and in-sphere
+determinants) keeps a margin far above rounding. A volume is insensitive to the jitter (relative
+change ~1e-9). Each triangulation is
 checked (every tetrahedron positively oriented, volumes summing to the enclosing tetrahedron's);
 one that fails is reported so the caller can redo that particle with Qhull.
 """
@@ -350,7 +351,7 @@ def alpha_volume(pts, alpha):
         a, b, c, d = tets[s, 0], tets[s, 1], tets[s, 2], tets[s, 3]
         if a < 4 or b < 4 or c < 4 or d < 4:
             continue
-        six_v, r, flat = tetra_radius(p[a], p[b], p[c], p[d])
+        six_v, r, flat = tetra_radius(p, a, b, c, d)
         if r < alpha and not flat:
             vol += abs(six_v) / 6.0
     return vol, True
@@ -371,7 +372,9 @@ def neighbourhood_volumes(points, point_ids, neighbours, alpha):
         ids = point_ids[neighbours[i]].ravel()
         ids = np.unique(ids)  # neighbours share corners where they touch
         pts = np.empty((ids.shape[0], 3))
+        # local coordinates: the predicates' rounding then scales with the neighbourhood's size
         for k in range(ids.shape[0]):
-            pts[k] = points[ids[k]]
+            for d in range(3):
+                pts[k, d] = points[ids[k], d] - points[ids[0], d]
         volume[i], ok[i] = alpha_volume(pts, alpha)
     return volume, ok

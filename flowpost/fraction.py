@@ -16,7 +16,7 @@ from flowpost.alpha import _as_alpha, triangulate
 
 __all__ = ["solid_fraction", "neighbourhoods", "JITTER"]
 
-#: relative size of the jitter that makes cospherical corners generic for the triangulation
+#: size of the jitter that makes cospherical corners generic, relative to the particle size
 JITTER = 1e-9
 
 
@@ -82,9 +82,9 @@ def solid_fraction(corners, centres, particle_volume, n_neighbors: int = 50, alp
     -----
     Particles whose centre lies outside E_i but which overlap it are not counted (the paper's
     caveat), so s is an underestimate that shrinks as ``n_neighbors`` grows. For the Numba code,
-    corners that coincide within 1e-9 of the cloud's size are merged and the rest are jittered by
-    up to ``JITTER`` times that size, so that a perfect lattice triangulates robustly; ``s``
-    changes by a relative ~1e-8 for brick-sized cells in a cloud ten times their size.
+    corners that coincide within ``JITTER`` times the median particle size are merged and all are
+    jittered by up to that much, so that a perfect lattice triangulates robustly; ``s`` changes by
+    a relative ~1e-9.
 
     Examples
     --------
@@ -120,13 +120,18 @@ def solid_fraction(corners, centres, particle_volume, n_neighbors: int = 50, alp
 
 
 def _merged_jittered(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distinct corner positions (jittered) and the row of each particle's corners among them."""
+    """Distinct corner positions (jittered) and the row of each particle's corners among them.
+
+    The jitter scale is ``JITTER`` times the median particle size, but at least 1e-12 of the
+    largest coordinate, so that it stays far above the rounding of the coordinates themselves.
+    """
     flat = corners.reshape(-1, 3)
-    extent = float(np.ptp(flat, axis=0).max()) or 1.0
-    keys = np.round(flat / (1e-9 * extent)).astype(np.int64)
+    size = float(np.median(np.ptp(corners, axis=1).max(axis=1))) if len(corners) else 0.0
+    scale = max(JITTER * size, 1e-12 * float(np.abs(flat).max(initial=0.0)), 1e-300)
+    keys = np.round(flat / scale).astype(np.int64)
     _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
     rng = np.random.default_rng(20120216)  # fixed: the same input gives the same output
-    points = flat[first] + rng.uniform(-1.0, 1.0, size=(len(first), 3)) * (JITTER * extent)
+    points = flat[first] + rng.uniform(-1.0, 1.0, size=(len(first), 3)) * scale
     ids = inverse.reshape(corners.shape[:2]).astype(np.int64)
     return np.ascontiguousarray(points), np.ascontiguousarray(ids)
 
