@@ -11,9 +11,9 @@ from flowpost.plots._style import new_figure, no_data
 
 __all__ = ["fig_10", "run_summary", "compare_table"]
 
-_PANELS = (("runout", "R, deposit runout (m)"), ("width", "W, deposit width (m)"),
-           ("travel_angle_deg", "phi_CM, travel angle (deg)"),
-           ("fahrboeschung_deg", "phi_ap, fahrboeschung (deg)"))
+_PANELS = (("runout", "$R$, deposit runout (m)"), ("width", "$W$, deposit width (m)"),
+           ("travel_angle_deg", r"$\varphi_{CM}$, travel angle (deg)"),
+           ("fahrboeschung_deg", r"$\varphi_{ap}$, fahrböschung (deg)"))
 
 
 def _case_name(scenario: dict, fallback: str) -> str:
