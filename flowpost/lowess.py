@@ -127,7 +127,17 @@ def _fit(u: np.ndarray, v: np.ndarray, y: np.ndarray, q: int, iterations: int) -
     if _uniform(u) and _uniform(v):
         interior = _Interior(du, dv, q, r0, u, v)
     todo = np.ones(y.shape, dtype=bool) if interior is None else ~interior.mask
-    h = _k.neighbourhood_radius(u, v, q, r0, todo)
+    if interior is None:
+        h = _k.neighbourhood_radius(u, v, q, r0, todo)
+    else:
+        # an evenly spaced grid is symmetric under i -> nx-1-i and j -> nt-1-j, and so is h:
+        # compute it on one quadrant and mirror it
+        quad = todo.copy()
+        quad[(nt + 1) // 2:, :] = False
+        quad[:, (nx + 1) // 2:] = False
+        h = _k.neighbourhood_radius(u, v, q, r0, quad)
+        h = np.fmin(h, h[::-1, :])
+        h = np.fmin(h, h[:, ::-1])
     robust = np.ones_like(y)
     yhat = _fit_once(u, v, y, robust, h, todo, interior)
     for _ in range(iterations):
