@@ -125,10 +125,11 @@ def drop_column(shape: Shape, count: int, box, seed: int = 0, max_tilt_deg: floa
 
     Each brick lies roughly flat, as a dropped brick lands: a uniformly random turn about the
     vertical, then a tilt about a random horizontal axis by up to ``max_tilt_deg`` (fully random
-    orientations make a column about five times taller than the settled packing). At each of 32 random ``(x, z)`` inside the box
-    it is lowered until its axis-aligned bounding box rests on the floor or on the bounding box of
-    a brick placed before (plus a 0.5 mm gap), and the lowest of these resting places is kept
-    (plain ballistic deposition at one random place builds a column many times too tall).
+    orientations make a column about five times taller than the settled packing). At each of
+    32 random ``(x, z)`` inside the box it is lowered until its axis-aligned bounding box rests
+    on the floor or on the bounding box of a brick placed before (plus a 0.5 mm gap), and the
+    lowest of these resting places is kept (plain ballistic deposition at one random place
+    builds a column many times too tall).
     Bounding boxes contain the bricks, so no two bricks overlap.
 
     Parameters
