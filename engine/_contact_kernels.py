@@ -605,85 +605,124 @@ def contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount
         pe[p, 3] = 0.0
 
 
+@njit(**JIT)
+def _pair_chunk(lo, hi, pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
+                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
+    """Body pairs ``lo:hi`` (serial; called from the parallel loops)."""
+    vA = np.empty((8, 3))
+    vB = np.empty((8, 3))
+    hA = np.empty((8, 7))
+    hB = np.empty((8, 7))
+    cf = np.empty(K, dtype=np.int64)
+    cc = np.empty((K, 3))
+    cn = np.empty((K, 9))
+    ch = np.empty((K, 2))
+    for p in range(lo, hi):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        si = species[i]
+        sj = species[j]
+        d0 = pos[i, 0] - pos[j, 0]
+        d1 = pos[i, 1] - pos[j, 1]
+        d2 = pos[i, 2] - pos[j, 2]
+        reach = (math.sqrt(half[si, 0] ** 2 + half[si, 1] ** 2 + half[si, 2] ** 2)
+                 + math.sqrt(half[sj, 0] ** 2 + half[sj, 1] ** 2 + half[sj, 2] ** 2)
+                 + rad[si] + rad[sj])
+        m = 0
+        if d0 * d0 + d1 * d1 + d2 * d2 < reach * reach:
+            m = box_box(pos[i], rot[i], half[si], rad[si], pos[j], rot[j], half[sj],
+                        rad[sj], vA, vB, hA, hB, cf, cc, cn, ch)
+        overflow[p] = m > K
+        if m == 0 and ocount[p] == 0:
+            ncount[p] = 0
+            for c in range(NPF):
+                pf[p, c] = 0.0
+            for c in range(NPE):
+                pe[p, c] = 0.0
+            continue
+        contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount,
+                    pos[i], vel[i], omg[i], pos[j], vel[j], omg[j], prm, dt, pf, pe)
+
+
+@njit(**JIT)
+def _wall_chunk(lo, hi, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
+                prm, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
+    """Body-wall pairs ``lo:hi`` (the wall is B, static)."""
+    zero = np.zeros(3)
+    vl = np.empty((8, 3))
+    cf = np.empty(K, dtype=np.int64)
+    cc = np.empty((K, 3))
+    cn = np.empty((K, 9))
+    ch = np.empty((K, 2))
+    for p in range(lo, hi):
+        b = wpairs[p, 0]
+        w = wpairs[p, 1]
+        s = species[b]
+        m = 0
+        if wactive[w]:
+            m = box_wall(pos[b], rot[b], half[s], rad[s], wtype[w], wdata[w], vl,
+                         cf, cc, cn, ch)
+        overflow[p] = m > K
+        if m == 0 and ocount[p] == 0:
+            ncount[p] = 0
+            for c in range(NPF):
+                pf[p, c] = 0.0
+            for c in range(NPE):
+                pe[p, c] = 0.0
+            continue
+        contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount,
+                    pos[b], vel[b], omg[b], pos[b], zero, zero, prm, dt, pf, pe)
+
+
+#: Pairs per parallel work item (small enough to balance two threads, large enough that the
+#: per-item scratch allocation does not count).
+CHUNK = 64
+
+
 @njit(**PARALLEL)
 def pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
                 ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
     """Contact forces of every body pair of the Verlet list (prange over chunks of pairs)."""
     P = pairs.shape[0]
-    nch = min(P, 512)
-    if nch == 0:
-        return
-    size = (P + nch - 1) // nch
+    nch = (P + CHUNK - 1) // CHUNK
     for ci in prange(nch):
-        vA = np.empty((8, 3))
-        vB = np.empty((8, 3))
-        hA = np.empty((8, 7))
-        hB = np.empty((8, 7))
-        cf = np.empty(K, dtype=np.int64)
-        cc = np.empty((K, 3))
-        cn = np.empty((K, 9))
-        ch = np.empty((K, 2))
-        for p in range(ci * size, min(P, (ci + 1) * size)):
-            i = pairs[p, 0]
-            j = pairs[p, 1]
-            si = species[i]
-            sj = species[j]
-            d0 = pos[i, 0] - pos[j, 0]
-            d1 = pos[i, 1] - pos[j, 1]
-            d2 = pos[i, 2] - pos[j, 2]
-            reach = (math.sqrt(half[si, 0] ** 2 + half[si, 1] ** 2 + half[si, 2] ** 2)
-                     + math.sqrt(half[sj, 0] ** 2 + half[sj, 1] ** 2 + half[sj, 2] ** 2)
-                     + rad[si] + rad[sj])
-            m = 0
-            if d0 * d0 + d1 * d1 + d2 * d2 < reach * reach:
-                m = box_box(pos[i], rot[i], half[si], rad[si], pos[j], rot[j], half[sj],
-                            rad[sj], vA, vB, hA, hB, cf, cc, cn, ch)
-            overflow[p] = m > K
-            if m == 0 and ocount[p] == 0:
-                ncount[p] = 0
-                for c in range(NPF):
-                    pf[p, c] = 0.0
-                for c in range(NPE):
-                    pe[p, c] = 0.0
-                continue
-            contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount,
-                        pos[i], vel[i], omg[i], pos[j], vel[j], omg[j], prm, dt, pf, pe)
+        _pair_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), pairs, pos, vel, omg, rot, species,
+                    half, rad, prm, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe,
+                    overflow)
 
 
 @njit(**PARALLEL)
 def wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive, prm, dt,
                 ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
-    """Contact forces of every body-wall pair (the wall is B, static)."""
+    """Contact forces of every body-wall pair (prange over chunks)."""
     P = wpairs.shape[0]
-    nch = min(P, 512)
-    if nch == 0:
-        return
-    size = (P + nch - 1) // nch
-    zero = np.zeros(3)
+    nch = (P + CHUNK - 1) // CHUNK
     for ci in prange(nch):
-        vl = np.empty((8, 3))
-        cf = np.empty(K, dtype=np.int64)
-        cc = np.empty((K, 3))
-        cn = np.empty((K, 9))
-        ch = np.empty((K, 2))
-        for p in range(ci * size, min(P, (ci + 1) * size)):
-            b = wpairs[p, 0]
-            w = wpairs[p, 1]
-            s = species[b]
-            m = 0
-            if wactive[w]:
-                m = box_wall(pos[b], rot[b], half[s], rad[s], wtype[w], wdata[w], vl,
-                             cf, cc, cn, ch)
-            overflow[p] = m > K
-            if m == 0 and ocount[p] == 0:
-                ncount[p] = 0
-                for c in range(NPF):
-                    pf[p, c] = 0.0
-                for c in range(NPE):
-                    pe[p, c] = 0.0
-                continue
-            contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount,
-                        pos[b], vel[b], omg[b], pos[b], zero, zero, prm, dt, pf, pe)
+        _wall_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), wpairs, pos, vel, omg, rot, species,
+                    half, rad, wtype, wdata, wactive, prm, dt, ofeat, oslot, ocount, nfeat,
+                    nslot, ncount, pf, pe, overflow)
+
+
+@njit(**PARALLEL)
+def all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
+               prm_bb, prm_bs, dt,
+               ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow,
+               wofeat, woslot, wocount, wnfeat, wnslot, wncount, wpf, wpe, woverflow):
+    """Body pairs and body-wall pairs in one parallel loop (one fork-join per step)."""
+    P = pairs.shape[0]
+    W = wpairs.shape[0]
+    ncp = (P + CHUNK - 1) // CHUNK
+    ncw = (W + CHUNK - 1) // CHUNK
+    for ci in prange(ncp + ncw):
+        if ci < ncp:
+            _pair_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), pairs, pos, vel, omg, rot,
+                        species, half, rad, prm_bb, dt, ofeat, oslot, ocount, nfeat, nslot,
+                        ncount, pf, pe, overflow)
+        else:
+            c = ci - ncp
+            _wall_chunk(c * CHUNK, min(W, (c + 1) * CHUNK), wpairs, pos, vel, omg, rot,
+                        species, half, rad, wtype, wdata, wactive, prm_bs, dt, wofeat, woslot,
+                        wocount, wnfeat, wnslot, wncount, wpf, wpe, woverflow)
 
 
 @njit(**JIT)

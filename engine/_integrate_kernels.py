@@ -66,6 +66,29 @@ def lab_omega(R, L, invI, out):
     out[2] = R[2, 0] * w0 + R[2, 1] * w1 + R[2, 2] * w2
 
 
+@njit(**JIT)
+def _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, disp2, Rm):
+    """Drift body b by dt: position, orientation (midpoint rule), half-step lab omega."""
+    for k in range(3):
+        pos[b, k] += dt * vel[b, k]
+    q0, q1, q2, q3 = quat[b, 0], quat[b, 1], quat[b, 2], quat[b, 3]
+    w0, w1, w2 = _body_omega(rot[b], angmom[b], invI[b])
+    m0, m1, m2, m3 = _rotate_quat(q0, q1, q2, q3, w0, w1, w2, 0.5 * dt)
+    quat_to_matrix(m0, m1, m2, m3, Rm)
+    w0, w1, w2 = _body_omega(Rm, angmom[b], invI[b])
+    q0, q1, q2, q3 = _rotate_quat(q0, q1, q2, q3, w0, w1, w2, dt)
+    quat[b, 0] = q0
+    quat[b, 1] = q1
+    quat[b, 2] = q2
+    quat[b, 3] = q3
+    quat_to_matrix(q0, q1, q2, q3, rot[b])
+    lab_omega(rot[b], angmom[b], invI[b], omg[b])
+    d = 0.0
+    for k in range(3):
+        d += (pos[b, k] - xref[b, k]) ** 2
+    disp2[b] = d
+
+
 @njit(**PARALLEL)
 def kick_drift(pos, vel, angmom, quat, rot, omg, force, torque, invm, invI, dt, xref, disp2):
     """Half kick with the forces of the current step, then a full drift; ``omg`` becomes the
@@ -76,23 +99,7 @@ def kick_drift(pos, vel, angmom, quat, rot, omg, force, torque, invm, invI, dt, 
         for k in range(3):
             vel[b, k] += 0.5 * dt * force[b, k] * invm[b]
             angmom[b, k] += 0.5 * dt * torque[b, k]
-            pos[b, k] += dt * vel[b, k]
-        q0, q1, q2, q3 = quat[b, 0], quat[b, 1], quat[b, 2], quat[b, 3]
-        w0, w1, w2 = _body_omega(rot[b], angmom[b], invI[b])
-        m0, m1, m2, m3 = _rotate_quat(q0, q1, q2, q3, w0, w1, w2, 0.5 * dt)
-        quat_to_matrix(m0, m1, m2, m3, Rm)
-        w0, w1, w2 = _body_omega(Rm, angmom[b], invI[b])
-        q0, q1, q2, q3 = _rotate_quat(q0, q1, q2, q3, w0, w1, w2, dt)
-        quat[b, 0] = q0
-        quat[b, 1] = q1
-        quat[b, 2] = q2
-        quat[b, 3] = q3
-        quat_to_matrix(q0, q1, q2, q3, rot[b])
-        lab_omega(rot[b], angmom[b], invI[b], omg[b])
-        d = 0.0
-        for k in range(3):
-            d += (pos[b, k] - xref[b, k]) ** 2
-        disp2[b] = d
+        _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, disp2, Rm)
 
 
 @njit(**PARALLEL)
@@ -106,45 +113,65 @@ def kick(vel, angmom, rot, omg, force, torque, invm, invI, dt):
         lab_omega(rot[b], angmom[b], invI[b], omg[b])
 
 
+@njit(**JIT)
+def _reduce_body(b, mass, gravity, boff, bent, pf, woff, wpf, force, torque):
+    f0 = mass[b] * gravity[0]
+    f1 = mass[b] * gravity[1]
+    f2 = mass[b] * gravity[2]
+    t0 = t1 = t2 = 0.0
+    for e in range(boff[b], boff[b + 1]):
+        p = bent[e] >> 1
+        if bent[e] & 1 == 0:
+            f0 += pf[p, 0]
+            f1 += pf[p, 1]
+            f2 += pf[p, 2]
+            t0 += pf[p, 3]
+            t1 += pf[p, 4]
+            t2 += pf[p, 5]
+        else:
+            f0 -= pf[p, 0]
+            f1 -= pf[p, 1]
+            f2 -= pf[p, 2]
+            t0 += pf[p, 6]
+            t1 += pf[p, 7]
+            t2 += pf[p, 8]
+    for p in range(woff[b], woff[b + 1]):
+        f0 += wpf[p, 0]
+        f1 += wpf[p, 1]
+        f2 += wpf[p, 2]
+        t0 += wpf[p, 3]
+        t1 += wpf[p, 4]
+        t2 += wpf[p, 5]
+    force[b, 0] = f0
+    force[b, 1] = f1
+    force[b, 2] = f2
+    torque[b, 0] = t0
+    torque[b, 1] = t1
+    torque[b, 2] = t2
+
+
 @njit(**PARALLEL)
 def reduce_forces(mass, gravity, boff, bent, pf, woff, wpf, force, torque):
     """Per-body force and torque: gravity + the pair results of the body's pairs (explicit
     reduction in a fixed order, so results do not depend on thread scheduling)."""
     n = mass.shape[0]
     for b in prange(n):
-        f0 = mass[b] * gravity[0]
-        f1 = mass[b] * gravity[1]
-        f2 = mass[b] * gravity[2]
-        t0 = t1 = t2 = 0.0
-        for e in range(boff[b], boff[b + 1]):
-            p = bent[e] >> 1
-            if bent[e] & 1 == 0:
-                f0 += pf[p, 0]
-                f1 += pf[p, 1]
-                f2 += pf[p, 2]
-                t0 += pf[p, 3]
-                t1 += pf[p, 4]
-                t2 += pf[p, 5]
-            else:
-                f0 -= pf[p, 0]
-                f1 -= pf[p, 1]
-                f2 -= pf[p, 2]
-                t0 += pf[p, 6]
-                t1 += pf[p, 7]
-                t2 += pf[p, 8]
-        for p in range(woff[b], woff[b + 1]):
-            f0 += wpf[p, 0]
-            f1 += wpf[p, 1]
-            f2 += wpf[p, 2]
-            t0 += wpf[p, 3]
-            t1 += wpf[p, 4]
-            t2 += wpf[p, 5]
-        force[b, 0] = f0
-        force[b, 1] = f1
-        force[b, 2] = f2
-        torque[b, 0] = t0
-        torque[b, 1] = t1
-        torque[b, 2] = t2
+        _reduce_body(b, mass, gravity, boff, bent, pf, woff, wpf, force, torque)
+
+
+@njit(**PARALLEL)
+def reduce_kick_drift(mass, gravity, boff, bent, pf, woff, wpf, force, torque,
+                      pos, vel, angmom, quat, rot, omg, invm, invI, dt, xref, disp2):
+    """Fused step boundary: reduce the last forces, kick by a full dt (the second half kick of
+    one step and the first of the next) and drift; one fork-join instead of three."""
+    n = mass.shape[0]
+    for b in prange(n):
+        Rm = np.empty((3, 3))
+        _reduce_body(b, mass, gravity, boff, bent, pf, woff, wpf, force, torque)
+        for k in range(3):
+            vel[b, k] += dt * force[b, k] * invm[b]
+            angmom[b, k] += dt * torque[b, k]
+        _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, disp2, Rm)
 
 
 @njit(**JIT)

@@ -2,11 +2,14 @@
 
 One step (kick-drift-kick velocity Verlet):
 
-1. half kick with the current forces, drift positions and orientations (``kick_drift``);
+1. half kick with the current forces, drift positions and orientations (``kick_drift``; between
+   two steps of one call the second half kick of a step, the first of the next and the drift are
+   one fused loop, ``reduce_kick_drift``, to save fork-joins);
 2. rebuild the Verlet lists if a body moved more than ``skin / 2`` since the last build,
    carrying each pair's sub-contact history into the new list;
-3. contact forces of body pairs and body-wall pairs into per-pair buffers (``prange``);
-4. per-body reduction plus gravity, second half kick;
+3. contact forces of body pairs and body-wall pairs into per-pair buffers (one ``prange``);
+4. per-body reduction plus gravity, second half kick (at the start of the next step, or at the
+   end of the call);
 5. the step's dissipation into the cumulative totals and X segments; swap history buffers.
 """
 
@@ -18,8 +21,14 @@ import numpy as np
 from numba import njit
 
 from ._config import JIT, MAX_SUBCONTACTS
-from ._contact_kernels import NPE, NPF, NSLOT, pair_forces, wall_forces
-from ._integrate_kernels import accumulate_dissipation, kick, kick_drift, reduce_forces
+from ._contact_kernels import NPE, NPF, NSLOT, all_forces, pair_forces, wall_forces
+from ._integrate_kernels import (
+    accumulate_dissipation,
+    kick,
+    kick_drift,
+    reduce_forces,
+    reduce_kick_drift,
+)
 from ._neighbour_kernels import body_pair_index, build_pairs, build_wall_pairs, carry_history
 
 K = MAX_SUBCONTACTS
@@ -56,8 +65,15 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
     wpf = np.zeros((wpairs.shape[0], NPF))
     wpe = np.zeros((wpairs.shape[0], NPE))
     wovf = np.zeros(wpairs.shape[0], dtype=np.bool_)
+    pending = False  # forces of the last step computed but not yet reduced and kicked
     for _ in range(nsteps):
-        kick_drift(pos, vel, angmom, quat, rot, omg, force, torque, invm, invI, dt, xref, disp2)
+        if pending:
+            reduce_kick_drift(mass, gravity, boff, bent, pf, woff, wpf, force, torque,
+                              pos, vel, angmom, quat, rot, omg, invm, invI, dt, xref, disp2)
+        else:
+            kick_drift(pos, vel, angmom, quat, rot, omg, force, torque, invm, invI, dt, xref,
+                       disp2)
+        pending = False
         dmax = 0.0
         vmax = 0.0
         finite = True
@@ -94,12 +110,10 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
             wpe = np.zeros((wpairs.shape[0], NPE))
             wovf = np.zeros(wpairs.shape[0], dtype=np.bool_)
             xref[:] = pos
-        pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm_bb, dt,
-                    feat, slot, cnt, feat2, slot2, cnt2, pf, pe, ovf)
-        wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
-                    prm_bs, dt, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf)
-        reduce_forces(mass, gravity, boff, bent, pf, woff, wpf, force, torque)
-        kick(vel, angmom, rot, omg, force, torque, invm, invI, dt)
+        all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
+                   prm_bb, prm_bs, dt, feat, slot, cnt, feat2, slot2, cnt2, pf, pe, ovf,
+                   wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf)
+        pending = True
         accumulate_dissipation(wpe, 0, diss, seg, seg_x0, seg_w)
         accumulate_dissipation(pe, 2, diss, seg, seg_x0, seg_w)
         for p in range(ovf.shape[0]):
@@ -113,6 +127,9 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
         wslot, wslot2 = wslot2, wslot
         wcnt, wcnt2 = wcnt2, wcnt
         done += 1
+    if pending:
+        reduce_forces(mass, gravity, boff, bent, pf, woff, wpf, force, torque)
+        kick(vel, angmom, rot, omg, force, torque, invm, invI, dt)
     return (done, status, rebuilds, overflow,
             pairs, boff, bent, feat, slot, cnt, feat2, slot2, cnt2,
             wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2)
