@@ -21,6 +21,14 @@ import tempfile
 import time
 
 
+def _children_cpu() -> float:
+    """User + system CPU seconds of the finished child processes (and theirs)."""
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--run", help="an existing run file (default: a synthetic one)")
@@ -29,6 +37,7 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--fields", type=int, default=6)
     args = p.parse_args(argv)
+    ncpu = min(os.cpu_count() or 1, args.workers or os.cpu_count() or 1)
 
     with tempfile.TemporaryDirectory() as tmp:
         if args.run:
@@ -47,8 +56,10 @@ def main(argv=None) -> int:
         if args.workers:
             cmd += ["--workers", str(args.workers)]
         t0 = time.perf_counter()
+        cpu0 = _children_cpu()
         result = subprocess.run(cmd, capture_output=True, text=True)
         elapsed = time.perf_counter() - t0
+        cpu = _children_cpu() - cpu0
         if result.returncode:
             print(result.stderr, file=sys.stderr)
             return result.returncode
@@ -56,6 +67,9 @@ def main(argv=None) -> int:
         print(f"flowpost analyse: {elapsed:.1f} s wall ({os.cpu_count()} CPUs, "
               f"workers {args.workers or 'default'}, {args.fields} field times); "
               f"target <= 300 s: {'met' if elapsed <= 300 else 'NOT met'}")
+        # the machine is shared: CPU time / cores is what an idle machine would take
+        print(f"CPU time of the command and its workers: {cpu:.1f} s (= {cpu / ncpu:.1f} s on "
+              f"{ncpu} idle cores); load average at the end {os.getloadavg()[0]:.1f}")
     return 0
 
 
