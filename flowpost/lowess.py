@@ -66,6 +66,12 @@ def lowess_2d(density, frac: float = 0.01, iterations: int = 0, scale=None) -> x
         Same dims, coordinates and attrs as ``density``; attrs also record ``lowess_frac``,
         ``lowess_iterations`` and ``lowess_scale``.
 
+    Notes
+    -----
+    The cost is about ``frac * n`` operations per grid point near the edges (direct sums); on an
+    evenly spaced grid the points farther than the bandwidth from every edge are fitted at once by
+    FFT. Large ``frac`` on large grids is therefore slow (``frac = 0.05`` on 350 x 200: ~2 s).
+
     Examples
     --------
     >>> import numpy as np, xarray as xr
