@@ -146,7 +146,7 @@ def main():
     seg = np.zeros((1, 4))
     parts = {
         "broad phase (pair list + wall list + CSR), per rebuild": lambda: (
-            build_pairs(s.pos, s.brad, s.skin), body_pair_index(s.pairs, n),
+            build_pairs(s.pos, s.brad, s.skin, s.rot, s.bext), body_pair_index(s.pairs, n),
             build_wall_pairs(s.pos, s.brad, s.skin, wa.wtype, wa.wdata, s.wactive, wa.lo,
                              wa.hi)),
         "narrow phase alone (brick-brick detection)": lambda: _narrow_only(
@@ -161,7 +161,7 @@ def main():
             s.mass, s.gravity, s.boff, s.bent, pf, s.woff, wpf, F_c, T_c),
         "integration (kick-drift + kick)": lambda: (
             kick_drift(pos_c, vel_c, L_c, q_c, R_c, w_c, F_c, T_c, s.invm, s.invI, 0.0,
-                       s.xref, disp2),
+                       s.xref, s.rref, s.bcore, s.bsweep, disp2),
             kick(vel_c, L_c, R_c, w_c, F_c, T_c, s.invm, s.invI, 0.0)),
         "energy accumulation": lambda: (accumulate_dissipation(pe, 2, diss, seg, 0.0, 1.0),
                                         accumulate_dissipation(wpe, 0, diss, seg, 0.0, 1.0)),

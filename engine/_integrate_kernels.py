@@ -67,7 +67,8 @@ def lab_omega(R, L, invI, out):
 
 
 @njit(**JIT)
-def _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, disp2, Rm):
+def _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, rref, bcore, bsweep,
+                disp2, Rm):
     """Drift body b by dt: position, orientation (midpoint rule), half-step lab omega."""
     for k in range(3):
         pos[b, k] += dt * vel[b, k]
@@ -83,23 +84,48 @@ def _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, disp2, Rm):
     quat[b, 3] = q3
     quat_to_matrix(q0, q1, q2, q3, rot[b])
     lab_omega(rot[b], angmom[b], invI[b], omg[b])
-    d = 0.0
-    for k in range(3):
-        d += (pos[b, k] - xref[b, k]) ** 2
-    disp2[b] = d
+    disp2[b] = _moved2(b, pos, rot, xref, rref, bcore, bsweep)
+
+
+@njit(**JIT)
+def _moved2(b, pos, rot, xref, rref, bcore, bsweep):
+    """Squared bound on how far any point of body b moved since (xref, rref): the largest
+    displacement of a core vertex (the maximum of a convex function over the box) plus the
+    sweep radius times the Frobenius norm of the rotation change."""
+    fro = 0.0
+    for r in range(3):
+        for c in range(3):
+            fro += (rot[b, r, c] - rref[b, r, c]) ** 2
+    best = 0.0
+    for k in range(8):
+        s0 = bcore[b, 0] if k & 1 else -bcore[b, 0]
+        s1 = bcore[b, 1] if k & 2 else -bcore[b, 1]
+        s2 = bcore[b, 2] if k & 4 else -bcore[b, 2]
+        m2 = 0.0
+        for r in range(3):
+            d = (pos[b, r] - xref[b, r] + (rot[b, r, 0] - rref[b, r, 0]) * s0
+                 + (rot[b, r, 1] - rref[b, r, 1]) * s1 + (rot[b, r, 2] - rref[b, r, 2]) * s2)
+            m2 += d * d
+        if m2 > best:
+            best = m2
+    d = math.sqrt(best) + bsweep[b] * math.sqrt(fro)
+    return d * d
 
 
 @njit(**PARALLEL)
-def kick_drift(pos, vel, angmom, quat, rot, omg, force, torque, invm, invI, dt, xref, disp2):
+def kick_drift(pos, vel, angmom, quat, rot, omg, force, torque, invm, invI, dt, xref, rref,
+               bcore, bsweep, disp2):
     """Half kick with the forces of the current step, then a full drift; ``omg`` becomes the
-    half-step angular velocity (lab), ``disp2`` the squared displacement since ``xref``."""
+    half-step angular velocity (lab), ``disp2`` the squared bound on the displacement of any
+    point of the body since the pose (``xref``, ``rref``) of the last list build."""
     n = pos.shape[0]
     for b in prange(n):
         Rm = np.empty((3, 3))
         for k in range(3):
             vel[b, k] += 0.5 * dt * force[b, k] * invm[b]
             angmom[b, k] += 0.5 * dt * torque[b, k]
-        _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, disp2, Rm)
+        _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, rref, bcore, bsweep,
+                    disp2, Rm)
 
 
 @njit(**PARALLEL)
@@ -161,7 +187,8 @@ def reduce_forces(mass, gravity, boff, bent, pf, woff, wpf, force, torque):
 
 @njit(**PARALLEL)
 def reduce_kick_drift(mass, gravity, boff, bent, pf, woff, wpf, force, torque,
-                      pos, vel, angmom, quat, rot, omg, invm, invI, dt, xref, disp2):
+                      pos, vel, angmom, quat, rot, omg, invm, invI, dt, xref, rref, bcore,
+                      bsweep, disp2):
     """Fused step boundary: reduce the last forces, kick by a full dt (the second half kick of
     one step and the first of the next) and drift; one fork-join instead of three."""
     n = mass.shape[0]
@@ -171,7 +198,8 @@ def reduce_kick_drift(mass, gravity, boff, bent, pf, woff, wpf, force, torque,
         for k in range(3):
             vel[b, k] += dt * force[b, k] * invm[b]
             angmom[b, k] += dt * torque[b, k]
-        _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, disp2, Rm)
+        _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, rref, bcore, bsweep,
+                    disp2, Rm)
 
 
 @njit(**JIT)

@@ -1,9 +1,11 @@
 """Broad phase (Numba): cell lists, Verlet lists of body pairs and body-wall pairs, and the
 carrying of sub-contact history from one Verlet list to the next.
 
-A Verlet list holds every pair whose bounding spheres come within ``skin`` of each other; it
-stays valid until some body has moved by more than ``skin / 2`` (bounding spheres do not change
-with rotation). Lists are sorted by (i, j) so that history carries over by a merge.
+A Verlet list holds every pair whose boxes (core plus sweep radius), each grown by ``skin / 2``,
+overlap; it stays valid until some point of some body has moved by more than ``skin / 2`` since
+the list was built (the integrator tracks that bound, rotation included). Oriented boxes make the
+list about three times shorter than bounding spheres for flat bricks. Lists are sorted by (i, j)
+so that history carries over by a merge.
 """
 
 from __future__ import annotations
@@ -25,8 +27,47 @@ from ._geometry_kernels import point_triangle
 
 
 @njit(**JIT)
-def build_pairs(pos, brad, skin):
-    """Body pairs (i < j) with ``|x_i - x_j| < brad_i + brad_j + skin``, sorted by (i, j)."""
+def obb_separated(xa, Ra, ea, xb, Rb, eb):
+    """True when two oriented boxes (centres, rotations, half extents) are disjoint: the
+    separating-axis test on the 15 axes of two boxes (Ericson, Real-Time Collision Detection,
+    4.4.1)."""
+    R = np.empty((3, 3))
+    AR = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = Ra[0, i] * Rb[0, j] + Ra[1, i] * Rb[1, j] + Ra[2, i] * Rb[2, j]
+            AR[i, j] = abs(R[i, j]) + 1e-12
+    d0 = xb[0] - xa[0]
+    d1 = xb[1] - xa[1]
+    d2 = xb[2] - xa[2]
+    t = np.empty(3)
+    for i in range(3):
+        t[i] = Ra[0, i] * d0 + Ra[1, i] * d1 + Ra[2, i] * d2
+    for i in range(3):
+        if abs(t[i]) > ea[i] + eb[0] * AR[i, 0] + eb[1] * AR[i, 1] + eb[2] * AR[i, 2]:
+            return True
+    for j in range(3):
+        if (abs(t[0] * R[0, j] + t[1] * R[1, j] + t[2] * R[2, j])
+                > ea[0] * AR[0, j] + ea[1] * AR[1, j] + ea[2] * AR[2, j] + eb[j]):
+            return True
+    for i in range(3):
+        i1 = (i + 1) % 3
+        i2 = (i + 2) % 3
+        for j in range(3):
+            j1 = (j + 1) % 3
+            j2 = (j + 2) % 3
+            ra = ea[i1] * AR[i2, j] + ea[i2] * AR[i1, j]
+            rb = eb[j1] * AR[i, j2] + eb[j2] * AR[i, j1]
+            if abs(t[i2] * R[i1, j] - t[i1] * R[i2, j]) > ra + rb:
+                return True
+    return False
+
+
+@njit(**JIT)
+def build_pairs(pos, brad, skin, rot, bext):
+    """Body pairs (i < j) that may touch before some body moves by ``skin / 2``: bounding
+    spheres within ``skin`` and boxes of half extents ``bext`` (core + sweep radius, per body)
+    grown by ``skin / 2`` overlapping. Sorted by (i, j)."""
     n = pos.shape[0]
     if n < 2:
         return np.empty((0, 2), dtype=np.int64)
@@ -63,6 +104,8 @@ def build_pairs(pos, brad, skin):
     cap = 16 * n
     out = np.empty((cap, 2), dtype=np.int64)
     npairs = 0
+    ea = np.empty(3)
+    eb = np.empty(3)
     for i in range(n):
         for dz in range(-1, 2):
             cz = idx[i, 2] + dz
@@ -88,7 +131,12 @@ def build_pairs(pos, brad, skin):
                         d1 = pos[i, 1] - pos[j, 1]
                         d2 = pos[i, 2] - pos[j, 2]
                         reach = brad[i] + brad[j] + skin
-                        if d0 * d0 + d1 * d1 + d2 * d2 < reach * reach:
+                        if d0 * d0 + d1 * d1 + d2 * d2 >= reach * reach:
+                            continue
+                        for k in range(3):
+                            ea[k] = bext[i, k] + 0.5 * skin
+                            eb[k] = bext[j, k] + 0.5 * skin
+                        if not obb_separated(pos[i], rot[i], ea, pos[j], rot[j], eb):
                             if npairs == cap:
                                 bigger = np.empty((2 * cap, 2), dtype=np.int64)
                                 bigger[:cap] = out

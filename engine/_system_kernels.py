@@ -5,7 +5,7 @@ One step (kick-drift-kick velocity Verlet):
 1. half kick with the current forces, drift positions and orientations (``kick_drift``; between
    two steps of one call the second half kick of a step, the first of the next and the drift are
    one fused loop, ``reduce_kick_drift``, to save fork-joins);
-2. rebuild the Verlet lists if a body moved more than ``skin / 2`` since the last build,
+2. rebuild the Verlet lists if a point of a body moved more than ``skin / 2`` since the last build,
    carrying each pair's sub-contact history into the new list;
 3. contact forces of body pairs and body-wall pairs into per-pair buffers (one ``prange``);
 4. per-body reduction plus gravity, second half kick (at the start of the next step, or at the
@@ -44,9 +44,9 @@ def new_slots(n):
 @njit(**JIT)
 def advance(nsteps, dt, gravity, skin, vmax_step,
             pos, vel, angmom, quat, rot, omg, force, torque, mass, invm, invI,
-            species, half, rad, brad,
+            species, half, rad, brad, bcore, bsweep, bext,
             wtype, wdata, wactive, wlo, whi, prm_bb, prm_bs,
-            xref, disp2, diss, seg, seg_x0, seg_w,
+            xref, rref, disp2, diss, seg, seg_x0, seg_w,
             pairs, boff, bent, feat, slot, cnt, feat2, slot2, cnt2,
             wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2):
     """Run up to ``nsteps`` steps. Returns ``(done, status, rebuilds, overflow, lists...)``.
@@ -69,10 +69,11 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
     for _ in range(nsteps):
         if pending:
             reduce_kick_drift(mass, gravity, boff, bent, pf, woff, wpf, force, torque,
-                              pos, vel, angmom, quat, rot, omg, invm, invI, dt, xref, disp2)
+                              pos, vel, angmom, quat, rot, omg, invm, invI, dt, xref, rref,
+                              bcore, bsweep, disp2)
         else:
             kick_drift(pos, vel, angmom, quat, rot, omg, force, torque, invm, invI, dt, xref,
-                       disp2)
+                       rref, bcore, bsweep, disp2)
         pending = False
         dmax = 0.0
         vmax = 0.0
@@ -90,7 +91,7 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
             break
         if dmax > 0.25 * skin * skin:
             rebuilds += 1
-            npairs = build_pairs(pos, brad, skin)
+            npairs = build_pairs(pos, brad, skin, rot, bext)
             f_, s_, c_ = new_slots(npairs.shape[0])
             carry_history(pairs, feat, slot, cnt, npairs, f_, s_, c_, n)
             pairs = npairs
@@ -110,6 +111,7 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
             wpe = np.zeros((wpairs.shape[0], NPE))
             wovf = np.zeros(wpairs.shape[0], dtype=np.bool_)
             xref[:] = pos
+            rref[:] = rot
         all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
                    prm_bb, prm_bs, dt, feat, slot, cnt, feat2, slot2, cnt2, pf, pe, ovf,
                    wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf)

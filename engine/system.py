@@ -77,7 +77,7 @@ class AdvanceResult:
 
 _LIST_NAMES = ("pairs", "boff", "bent", "feat", "slot", "cnt", "feat2", "slot2", "cnt2",
                "wpairs", "woff", "wfeat", "wslot", "wcnt", "wfeat2", "wslot2", "wcnt2")
-_STATE_NAMES = ("pos", "vel", "angmom", "quat", "rot", "omg", "force", "torque", "xref",
+_STATE_NAMES = ("pos", "vel", "angmom", "quat", "rot", "omg", "force", "torque", "xref", "rref",
                 "diss", "seg", "wactive")
 
 
@@ -132,6 +132,9 @@ class System:
         self.inertia = np.ascontiguousarray(inertia)
         self.invI = 1.0 / self.inertia
         self.brad = np.array([self.shapes[s].bounding_radius for s in species])
+        self.bcore = np.ascontiguousarray(self.half[species]).reshape(n, 3)
+        self.bsweep = np.ascontiguousarray(self.rad[species]).reshape(n)
+        self.bext = self.bcore + self.bsweep[:, None]
         self.vmax_step = 0.5 * min(float(2 * (s.half_extents.min() + s.sweep_radius))
                                    for s in self.shapes) if self.shapes else 1.0
         wa = compile_walls(self.walls)
@@ -162,6 +165,7 @@ class System:
         self.force = np.zeros((n, 3))
         self.torque = np.zeros((n, 3))
         self.xref = self.pos.copy()
+        self.rref = self.rot.copy()
         self.disp2 = np.zeros(n)
         self.diss = np.zeros(4)
         self.seg = np.zeros((nseg, 4))
@@ -184,7 +188,7 @@ class System:
     def _build_lists(self):
         n = len(self.pos)
         wa = self.wall_arrays
-        self.pairs = build_pairs(self.pos, self.brad, self.skin)
+        self.pairs = build_pairs(self.pos, self.brad, self.skin, self.rot, self.bext)
         self.boff, self.bent = body_pair_index(self.pairs, n)
         self.feat, self.slot, self.cnt = sk.new_slots(len(self.pairs))
         self.feat2, self.slot2, self.cnt2 = sk.new_slots(len(self.pairs))
@@ -193,6 +197,7 @@ class System:
         self.wfeat, self.wslot, self.wcnt = sk.new_slots(len(self.wpairs))
         self.wfeat2, self.wslot2, self.wcnt2 = sk.new_slots(len(self.wpairs))
         self.xref[:] = self.pos
+        self.rref[:] = self.rot
 
     def _lists(self):
         return [getattr(self, k) for k in _LIST_NAMES]
@@ -226,9 +231,10 @@ class System:
                 int(nsteps), self.dt, self.gravity, self.skin, self.vmax_step,
                 self.pos, self.vel, self.angmom, self.quat, self.rot, self.omg, self.force,
                 self.torque, self.mass, self.invm, self.invI, self.species, self.half, self.rad,
-                self.brad, wa.wtype, wa.wdata, self.wactive, wa.lo, wa.hi,
+                self.brad, self.bcore, self.bsweep, self.bext, wa.wtype, wa.wdata,
+                self.wactive, wa.lo, wa.hi,
                 self.brick_brick.as_array(), self.brick_substrate.as_array(),
-                self.xref, self.disp2, self.diss, self.seg, self.seg_x0, self.seg_w,
+                self.xref, self.rref, self.disp2, self.diss, self.seg, self.seg_x0, self.seg_w,
                 *self._lists())
         finally:
             numba.set_num_threads(threads)
