@@ -46,7 +46,8 @@ from .system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameter
 from .walls import Plane
 
 __all__ = ["Packing", "drop_column", "settle", "prepare", "release_scenario", "scaled_box",
-           "REFERENCE_BOX", "REFERENCE_COUNT", "default_cache_dir", "write_scenario"]
+           "REFERENCE_BOX", "REFERENCE_COUNT", "default_cache_dir", "write_scenario",
+           "lattice_release_scenario", "undulating_slope"]
 
 #: The paper's box, m: 0.4 (X, along the flow) x 0.2 (Z, lateral) x 0.6 (Y, height).
 REFERENCE_BOX = (0.4, 0.2, 0.6)
@@ -456,3 +457,145 @@ def write_scenario(data: dict, path, header: str = "") -> pathlib.Path:
     text = "\n".join(lines) + ("\n" if lines else "") + dump_toml(data) + "\n"
     path.write_text(text)
     return path
+
+
+def lattice_release_scenario(count: int = REFERENCE_COUNT, box=REFERENCE_BOX, seed: int = 0,
+                             spacing: float = 0.15, tilt_deg: float = 10.0, **kwargs) -> dict:
+    """Like :func:`release_scenario`, with the bricks on the engine's lattice fill of the box
+    instead of a settled packing (``bricks.fill``: a few lines of TOML for any count).
+
+    The lattice stands in for a prepared packing where one is too costly to make or too large
+    to keep as a ``bricks.list``; with the default spacing, 6,300 bricks fill 0.48 m of the
+    0.6 m box, a bulk solid fraction of 0.60 (the paper's packing: 0.59), but in ordered layers.
+
+    Examples
+    --------
+    >>> import engine
+    >>> sc = engine.load_scenario(lattice_release_scenario(60, (0.1, 0.05, 0.3)))
+    >>> sc.bricks.count
+    60
+    """
+    stub = Packing(np.zeros((0, 3)), np.zeros((0, 4)), tuple(float(x) for x in box), seed,
+                   0.0, 0.0)
+    data = release_scenario(stub, **kwargs)
+    floor = next(w for w in data["walls"] if w["name"] == "box_floor")
+    x0, y0, _ = floor["centre"]
+    lx, lz, ly = stub.box
+    eps = 1e-4  # keep the lattice clear of the walls
+    data["bricks"] = {"fill": {"count": int(count), "box_min": [x0 - lx / 2 + eps, y0 + eps,
+                                                                -lz / 2 + eps],
+                               "box_max": [x0 + lx / 2 - eps, y0 + ly - eps, lz / 2 - eps],
+                               "spacing": float(spacing), "tilt_deg": float(tilt_deg),
+                               "seed": int(seed)}}
+    return data
+
+
+def undulating_slope(slope_angle_deg: float = 45.0, amplitude: float = 0.008,
+                     wavelength: float = 0.062, length: float = 1.5, extent_z=(-0.4, 0.4),
+                     clearance: float = 0.001, per_wave: int = 12,
+                     transition_x: float = 0.0) -> dict:
+    """A macro-rough slope (paper Sect. 6, Fig. 11a) as a ``[[walls]]`` mesh table.
+
+    The surface is the mean slope plane raised by ``clearance + amplitude (1 - cos(2 pi u /
+    wavelength))`` along its normal, ``u`` the distance up the slope from the transition line:
+    ridges run across the slope (along Z). Peak to trough is ``2 amplitude``. The mesh lies at
+    least ``clearance`` above the mean plane everywhere, so the scene's smooth slope plane (kept,
+    as the run file's slope angle) is never touched through it.
+
+    Parameters
+    ----------
+    slope_angle_deg : float, degrees
+    amplitude, wavelength, length, clearance : float, m
+        ``length`` is measured along the slope from the transition line (rounded up to whole
+        segments, so that vertices sample the sinusoid at fixed phases).
+    extent_z : (2,) sequence of float, m
+    per_wave : int
+        Segments per wavelength.
+    transition_x : float, m
+
+    Returns
+    -------
+    dict
+        ``{"type": "mesh", "name": "rough_slope", "vertices": [...], "triangles": [...]}``.
+
+    Examples
+    --------
+    >>> w = undulating_slope(length=0.124, per_wave=4)
+    >>> len(w["vertices"]), len(w["triangles"])
+    (18, 16)
+    """
+    theta = math.radians(float(slope_angle_deg))
+    du = wavelength / per_wave
+    n_seg = max(1, int(math.ceil(length / du - 1e-9)))
+    u = du * np.arange(n_seg + 1)
+    off = clearance + amplitude * (1.0 - np.cos(2 * np.pi * u / wavelength))
+    # Point up the slope at distance u, then along the outward normal (sin, cos).
+    x = transition_x - u * math.cos(theta) + off * math.sin(theta)
+    y = u * math.sin(theta) + off * math.cos(theta)
+    verts, tris = [], []
+    for k in range(n_seg + 1):
+        verts.append([float(x[k]), float(y[k]), float(extent_z[0])])
+        verts.append([float(x[k]), float(y[k]), float(extent_z[1])])
+    for k in range(n_seg):
+        a, b, c, d = 2 * k, 2 * k + 1, 2 * k + 2, 2 * k + 3
+        # Counter-clockwise seen from above the slope (normal pointing out of it).
+        tris.append([a, c, b])
+        tris.append([b, c, d])
+    return {"type": "mesh", "name": "rough_slope",
+            "vertices": [[round(v, 9) for v in p] for p in verts], "triangles": tris}
+
+
+def _main(argv=None) -> int:
+    """``python -m engine.preparation OUT.toml ...``: prepare (or reuse) a packing and write a
+    release scenario."""
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m engine.preparation",
+                                 description="Drop and settle bricks in the release box (cached "
+                                             "per seed) and write the release scenario TOML.")
+    ap.add_argument("output", help="scenario file to write")
+    ap.add_argument("--count", type=int, default=600)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--slope", type=float, default=45.0, help="slope angle, degrees")
+    ap.add_argument("--name", default=None)
+    ap.add_argument("--dt", type=float, default=5e-6)
+    ap.add_argument("--t-max", type=float, default=3.0)
+    ap.add_argument("--stop-after", type=float, default=1.0)
+    ap.add_argument("--stop-fraction", type=float, default=1e-4,
+                    help="stop when the kinetic energy is below this fraction of the mass's "
+                         "potential energy above the horizontal plane (after --stop-after)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a key of the written scenario")
+    ap.add_argument("--lattice", action="store_true",
+                    help="use the engine's lattice fill instead of a settled packing")
+    ap.add_argument("--rough", nargs=2, type=float, metavar=("AMPLITUDE", "WAVELENGTH"),
+                    help="replace the smooth slope by an undulating mesh (m)")
+    ap.add_argument("--cache", default=None, help="packing cache folder")
+    ap.add_argument("--header", default="", help="comment text for the top of the file")
+    args = ap.parse_args(argv)
+    shape = brick()
+    box = scaled_box(args.count)
+    height_mass = args.count * shape.mass * 9.81 * 1.6
+    common = dict(slope_angle_deg=args.slope, name=args.name or pathlib.Path(args.output).stem,
+                  dt=args.dt, t_max=args.t_max, stop_after=args.stop_after,
+                  stop_kinetic_energy=float(f"{args.stop_fraction * height_mass:.3g}"))
+    if args.lattice:
+        data = lattice_release_scenario(args.count, box, seed=args.seed, **common)
+    else:
+        packing = prepare(args.count, box, shape, seed=args.seed, cache_dir=args.cache,
+                          progress=True)
+        data = release_scenario(packing, **common)
+    if args.rough:
+        data["walls"].append(undulating_slope(args.slope, amplitude=args.rough[0],
+                                              wavelength=args.rough[1]))
+    if args.set:
+        from .scenario import apply_overrides
+
+        data = apply_overrides(data, args.set)
+    write_scenario(data, args.output, header=args.header.replace("\\n", "\n"))
+    print(f"wrote {args.output}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(_main())

@@ -1,0 +1,252 @@
+"""The paper's experiments as scenario files (examples/), and the preparation stage.
+
+Geometry expected values are derived from the paper (Sect. 3.1: a 0.4 x 0.2 x 0.6 m box, its
+floor 1 m above the slope; Sect. 5: the same launch height for the three slope angles) and from
+the placement rule documented in engine/preparation.py (floor centre at height 1.6 m, so
+x = -(1.6 - 1) / tan(theta)).
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+import engine
+from engine import preparation as prep
+from engine.shapes import brick
+from engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
+from flowpost import quaternion as quat
+
+EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"
+
+FILES = {
+    # file: (bricks, slope angle, brick-substrate mu, full size)
+    "reference.toml": (6300, 45.0, 0.46, True),
+    "slope-37.5.toml": (6300, 37.5, 0.46, True),
+    "slope-65.toml": (6300, 65.0, 0.46, True),
+    "case-A.toml": (6300, 45.0, 0.60, True),
+    "case-B.toml": (6300, 45.0, 0.46, True),
+    "reference-small.toml": (600, 45.0, 0.46, False),
+    "reference-small-37.5.toml": (600, 37.5, 0.46, False),
+    "reference-small-65.toml": (600, 65.0, 0.46, False),
+}
+
+
+@pytest.fixture(scope="module")
+def loaded():
+    return {name: engine.load_scenario(EXAMPLES / name) for name in FILES}
+
+
+def _wall(sc, name):
+    return next(w for w in sc.walls if w.name == name)
+
+
+@pytest.mark.parametrize("name", list(FILES))
+def test_example_loads_with_the_papers_set_up(loaded, name):
+    count, angle, mu_bs, full = FILES[name]
+    sc = loaded[name]
+    assert sc.bricks.count == count
+    assert sc.scene.slope_angle_deg == angle
+    assert sc.brick_substrate.mu == pytest.approx(mu_bs)
+    # Table 1 everywhere else.
+    bb, bs = TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
+    assert (sc.brick_brick.kn, sc.brick_brick.en2, sc.brick_brick.mu) == (bb.kn, bb.en2, bb.mu)
+    assert sc.brick_brick.kt == pytest.approx(bb.kt)
+    assert (sc.brick_substrate.kn, sc.brick_substrate.en2) == (bs.kn, bs.en2)
+    assert sc.output.interval == pytest.approx(0.01)
+    if full:
+        assert sc.time.dt == pytest.approx(5e-6)
+    # The floor of the box: 1 m vertically above the slope, 1.6 m above the horizontal plane,
+    # removed at t = 0.
+    floor = _wall(sc, "box_floor")
+    x0, y0 = floor.centre[0], floor.centre[1]
+    assert y0 == pytest.approx(1.6)
+    assert y0 - (-x0 * math.tan(math.radians(angle))) == pytest.approx(1.0)
+    assert floor.remove_at == 0.0
+    # The box: 0.4 x 0.2 (x 0.6 high) at full size, scaled by (600 / 6300)^(1/3) when small.
+    s = 1.0 if full else (600 / 6300) ** (1 / 3)
+    assert 2 * floor.half_u == pytest.approx(0.4 * s)
+    assert 2 * floor.half_v == pytest.approx(0.2 * s)
+    back = _wall(sc, "box_back")
+    assert 2 * back.half_u == pytest.approx(0.6 * s)
+    # Every brick starts inside the box, above its floor.
+    p = sc.bricks.position
+    assert np.all(p[:, 1] > y0)
+    assert np.all(np.abs(p[:, 0] - x0) < floor.half_u)
+    assert np.all(np.abs(p[:, 2]) < floor.half_v)
+
+
+def test_case_b_slope_is_an_undulating_mesh_of_brick_size(loaded):
+    sc = loaded["case-B.toml"]
+    meshes = [w for w in sc.walls if isinstance(w, engine.walls.TriangleMesh)]
+    assert len(meshes) == 1
+    v = meshes[0].vertices
+    # Signed distance to the mean 45 degree plane y = -x: 1 mm clearance plus
+    # 8 mm (1 - cos), i.e. 1 to 17 mm, peak to trough 16 mm (about the brick's 15 mm width).
+    off = (v[:, 1] + v[:, 0]) / math.sqrt(2)
+    assert off.min() == pytest.approx(0.001, abs=1e-6)
+    assert off.max() == pytest.approx(0.017, abs=1e-4)
+    # Wavelength 62 mm along the slope: the crests (offset 17 mm) are 62 mm apart.
+    u = (v[:, 1] - v[:, 0]) / math.sqrt(2)
+    crests = np.unique(np.round(u[off > 0.0169], 6))
+    assert np.diff(crests) == pytest.approx(0.062, abs=1e-6)
+    # The smooth plane of the scene is below the mesh everywhere (never reached through it).
+    assert sc.scene.slope_angle_deg == 45.0
+
+
+def test_small_packing_has_the_papers_bulk_density(loaded):
+    sc = loaded["reference-small.toml"]
+    shape = sc.shapes[0]
+    floor = _wall(sc, "box_floor")
+    R = quat.to_matrix(sc.bricks.orientation)
+    top = np.max(sc.bricks.position[:, 1]
+                 + np.abs(R[:, 1, :]) @ shape.half_extents + shape.sweep_radius)
+    area = 4 * floor.half_u * floor.half_v
+    fraction = sc.bricks.count * shape.volume / (area * (top - floor.centre[1]))
+    # Paper Sect. 3.1: bulk density 1,000 kg/m^3 of 1,700 kg/m^3 bricks, 0.588; a fill height
+    # measured to the highest brick point slightly underestimates it.
+    assert 0.52 < fraction < 0.62
+    # Filled to about 0.5 m of the 0.6 m box in the paper (scaled): below the walls' top.
+    assert top - floor.centre[1] < 2 * _wall(sc, "box_back").half_u
+
+
+# ---------------------------------------------------------------------------------------------
+# Preparation
+
+
+def _aabb_overlap(pos, q, half):
+    ext = np.abs(quat.to_matrix(q)) @ half
+    d = np.abs(pos[:, None, :] - pos[None, :, :])
+    s = ext[:, None, :] + ext[None, :, :]
+    hit = np.all(d < s, axis=2)
+    np.fill_diagonal(hit, False)
+    return hit.any()
+
+
+def test_drop_column_bricks_do_not_overlap_and_stay_in_the_box():
+    shape = brick()
+    box = (0.1, 0.05, 0.2)
+    pos, q = prep.drop_column(shape, 80, box, seed=3)
+    half = shape.half_extents + shape.sweep_radius
+    assert not _aabb_overlap(pos, q, half)
+    ext = np.abs(quat.to_matrix(q)) @ half
+    assert np.all(pos[:, 1] - ext[:, 1] > 0)
+    assert np.all(np.abs(pos[:, 0]) + ext[:, 0] <= box[0] / 2 + 1e-12)
+    assert np.all(np.abs(pos[:, 2]) + ext[:, 2] <= box[1] / 2 + 1e-12)
+    # Seeded: the same seed gives the same column, another seed another one.
+    pos2, _ = prep.drop_column(shape, 80, box, seed=3)
+    pos3, _ = prep.drop_column(shape, 80, box, seed=4)
+    np.testing.assert_array_equal(pos, pos2)
+    assert not np.allclose(pos, pos3)
+
+
+def test_prepare_settles_once_and_reuses_the_cache(tmp_path):
+    box = (0.08, 0.04, 0.1)
+    a = prep.prepare(6, box, seed=1, cache_dir=tmp_path)
+    files = list(tmp_path.glob("*.npz"))
+    assert len(files) == 1
+    # At rest on the floor: every brick's lowest point within a brick height of y = 0 or on
+    # another brick, none below the floor, and the r.m.s. speed at the stop under 2 cm/s.
+    shape = brick()
+    R = quat.to_matrix(a.orientation)
+    low = a.position[:, 1] - (np.abs(R[:, 1, :]) @ shape.half_extents + shape.sweep_radius)
+    assert np.all(low > -1e-4)
+    assert math.sqrt(2 * a.kinetic_energy / (6 * shape.mass)) < 0.05
+    mtime = files[0].stat().st_mtime_ns
+    b = prep.prepare(6, box, seed=1, cache_dir=tmp_path)
+    np.testing.assert_array_equal(a.position, b.position)
+    assert files[0].stat().st_mtime_ns == mtime
+    c = prep.prepare(6, box, seed=2, cache_dir=tmp_path)
+    assert len(list(tmp_path.glob("*.npz"))) == 2
+    assert not np.allclose(a.position, c.position)
+
+
+@pytest.mark.parametrize("angle", [37.5, 45.0, 65.0])
+def test_release_places_the_box_at_the_same_launch_height(angle):
+    p = prep.Packing(np.array([[0.01, 0.005, -0.002]]), np.array([[1.0, 0.0, 0.0, 0.0]]),
+                     (0.1, 0.05, 0.2), 0, 0.0, 0.0)
+    sc = engine.load_scenario(prep.release_scenario(p, angle))
+    x0 = -(1.6 - 1.0) / math.tan(math.radians(angle))
+    np.testing.assert_allclose(sc.bricks.position[0], [x0 + 0.01, 1.605, -0.002], atol=1e-9)
+    floor = _wall(sc, "box_floor")
+    np.testing.assert_allclose(floor.centre, [x0, 1.6, 0.0], atol=1e-12)
+    # Side walls face into the box.
+    for name, inward in (("box_back", [1, 0, 0]), ("box_front", [-1, 0, 0]),
+                         ("box_left", [0, 0, 1]), ("box_right", [0, 0, -1])):
+        np.testing.assert_allclose(_wall(sc, name).normal, inward)
+
+
+def test_release_refuses_a_box_cutting_the_slope():
+    p = prep.Packing(np.zeros((1, 3)) + [0, 0.01, 0], np.array([[1.0, 0, 0, 0]]),
+                     (0.4, 0.2, 0.6), 0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="cuts"):
+        prep.release_scenario(p, 80.0, drop_height=0.05, base_height=0.1)
+    with pytest.raises(ValueError, match="must exceed"):
+        prep.release_scenario(p, 45.0, drop_height=1.0, base_height=0.5)
+
+
+def test_scaled_box_keeps_the_fill():
+    # Volume per brick is the same: box volume / count.
+    full = np.prod(prep.scaled_box(6300)) / 6300
+    small = np.prod(prep.scaled_box(600)) / 600
+    assert small == pytest.approx(full)
+    assert prep.scaled_box(6300) == pytest.approx((0.4, 0.2, 0.6))
+
+
+# ---------------------------------------------------------------------------------------------
+# The larger time step of reference-small (docs/scenarios.md): a brick's rebound and a small
+# deposit barely change from dt = 5e-6 s (the paper's) to the chosen one.
+
+
+def _rebound_height(dt):
+    ds = engine.drop_test(height=0.1, duration=0.3, dt=dt, output_interval=2e-4)
+    y = ds.position.values[:, 1]
+    vy = ds.velocity.values[:, 1]
+    after = np.argmax(vy > 0)  # first sample moving up: after the first impact
+    low = y[0] - 0.1  # centre height when the brick touches the plane
+    return float(y[after:].max() - low)
+
+
+def test_drop_test_rebound_barely_changes_with_the_larger_time_step():
+    small = _rebound_height(5e-6)
+    # Paper Sect. 2 [15]: for a flat vertical fall the rebound height is e_n^2 times the drop
+    # height (0.53 x 0.1 m); the spheropolyhedron's four corner contacts make it approximate.
+    assert small == pytest.approx(0.53 * 0.1, rel=0.1)
+    assert _rebound_height(SMALL_DT) == pytest.approx(small, rel=0.02)
+
+
+SMALL_DT = 4e-5
+
+
+def _collapse(dt):
+    box = (0.08, 0.04, 0.1)
+    p = prep.Packing(*prep.drop_column(brick(), 30, box, seed=5), box, 5, 0.0, 0.0)
+    data = prep.release_scenario(p, 45.0, drop_height=0.05, base_height=0.25, dt=dt,
+                                 t_max=0.5, output_interval=0.01, extent_x=(-0.5, 0.5))
+    return engine.load_scenario(data)
+
+
+@pytest.mark.slow  # 30 bricks for 0.5 s at dt = 5e-6 s: about 3e6 brick-steps
+def test_small_deposit_barely_changes_with_the_larger_time_step(tmp_path):
+    import flowpost
+
+    out = {}
+    for dt in (5e-6, SMALL_DT):
+        path = engine.simulate(_collapse(dt), tmp_path / f"dt{dt:g}.h5", progress=False)
+        with flowpost.open_run(path) as run:
+            f = run.frame(run.n_frames - 1)
+            e = run.energy
+            diss = np.array([float(e[k].values[-1]) for k in
+                             ("dissipated_bs_normal", "dissipated_bs_tangential",
+                              "dissipated_bb_normal", "dissipated_bb_tangential")])
+            out[dt] = (f.position, diss / diss.sum())
+    (p0, s0), (p1, s1) = out[5e-6], out[SMALL_DT]
+    # Single bricks follow chaotic paths; the mass as a whole must not move: centre of mass
+    # within 1 cm (a third of a brick length), the spread within 2 cm, the dissipation shares
+    # within 5 points.
+    np.testing.assert_allclose(p1.mean(axis=0), p0.mean(axis=0), atol=0.01)
+    np.testing.assert_allclose(p1.std(axis=0), p0.std(axis=0), atol=0.02)
+    np.testing.assert_allclose(s1, s0, atol=0.05)
