@@ -77,15 +77,20 @@ def _insphere(p, a, b, c, d, e):
 
 
 @njit(**JIT)
-def delaunay(pts):
+def delaunay(pts, reach=0.0):
     """Bowyer-Watson Delaunay triangulation of pts (m, 3) inside an enclosing tetrahedron.
+
+    The enclosing tetrahedron's vertices are placed ``big = max(10 size, 2 reach + size)`` from
+    the points' bounding box (size: its largest side), i.e. more than ``2 reach`` from every
+    point. A sphere of radius < reach through points of pts lies within 2 reach of them, so it
+    cannot hold those vertices: every Delaunay tetrahedron of pts with circumradius < reach is
+    in the result. Keeping the vertices near (rather than, say, 100 sizes away) keeps the
+    rounding of the predicates that involve them small.
 
     Returns (p, tets, count, ok): p (m + 4, 3) the enclosing tetrahedron's 4 vertices followed
     by pts (so point k of pts is row k + 4), tets (cap, 4) of which the first ``count`` rows are
     the triangulation's tetrahedra (positively oriented; those with a vertex < 4 touch the
     enclosing tetrahedron), and ok False when the buffers overflowed or a check failed.
-    A Delaunay tetrahedron of pts whose circumsphere lies far inside the enclosing tetrahedron
-    (any small one) is one of these, whatever the enclosing tetrahedron.
     """
     m = pts.shape[0]
     n = m + 4
@@ -96,7 +101,7 @@ def delaunay(pts):
         lo[k] = pts[:, k].min()
         hi[k] = pts[:, k].max()
     size = max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 1e-300)
-    big = 100.0 * size
+    big = max(10.0 * size, 2.0 * reach + size)
     for k in range(3):
         c = 0.5 * (lo[k] + hi[k])
         p[0, k] = c
@@ -146,14 +151,20 @@ def delaunay(pts):
     table_t = np.empty(table_size, dtype=np.int64)
     table_q = np.empty(table_size, dtype=np.int64)
     last = 0
+    rnd = np.uint32(2463534242)
     for v in range(4, n):
-        # --- locate: visibility walk from the last tetrahedron made
+        # --- locate: stochastic visibility walk from the last tetrahedron made (the random first
+        # face breaks the cycles a fixed order can fall into where predicates are near zero)
         t = last
         steps = 0
         while True:
             moved = False
+            rnd ^= rnd << np.uint32(13)
+            rnd ^= rnd >> np.uint32(17)
+            rnd ^= rnd << np.uint32(5)
+            first = np.int64(rnd & np.uint32(3))
             for r in range(4):
-                i = (r + steps) & 3
+                i = (r + first) & 3
                 a, b, c, d = tets[t, 0], tets[t, 1], tets[t, 2], tets[t, 3]
                 if i == 0:
                     o = _orient(p, v, b, c, d)
@@ -339,11 +350,12 @@ def brio_order(pts):
 def alpha_volume(pts, alpha):
     """Volume of the alpha shape of pts (m, 3) (tetrahedra with circumradius < alpha).
 
-    Returns (volume, ok); ok False when the triangulation failed its checks.
+    Returns (volume, ok); ok False when the triangulation failed its checks. ``alpha`` must be
+    finite (the caller uses Qhull otherwise).
     """
     if pts.shape[0] < 4:
         return 0.0, True
-    p, tets, count, ok = delaunay(pts[brio_order(pts)])
+    p, tets, count, ok = delaunay(pts[brio_order(pts)], alpha)
     if not ok:
         return 0.0, False
     vol = 0.0

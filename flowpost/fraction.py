@@ -107,7 +107,9 @@ def solid_fraction(corners, centres, particle_volume, n_neighbors: int = 50, alp
     if method not in ("bowyer-watson", "qhull"):
         raise ValueError(f"method is {method!r}; expected 'bowyer-watson' or 'qhull'")
     nb = neighbourhoods(centres, n_neighbors)
-    if method == "qhull":
+    if method == "qhull" or not np.isfinite(alpha):
+        # alpha = inf is the convex hull, whose large tetrahedra need a true Delaunay
+        # triangulation, not one inside a finite enclosing tetrahedron
         volume = np.array([_qhull_volume(corners[row].reshape(-1, 3), alpha) for row in nb])
     else:
         points, ids = _merged_jittered(corners)

@@ -120,3 +120,28 @@ def test_bowyer_watson_kernel_matches_scipy_delaunay(seed):
     assert ours <= ref and len(ref - ours) < 0.01 * len(ref)
     small = {t for t in ref if naive.circumradius(*pts[list(t)]) < 0.2}
     assert small <= ours
+
+
+def test_gapped_lattice_triangulates_without_falling_back_to_qhull():
+    # a lattice with gaps is all cospherical cells and planar hull faces: the case where the
+    # enclosing tetrahedron's predicates once went astray
+    from flowpost import _fraction_kernels as kern
+    from flowpost.fraction import _merged_jittered
+
+    c = make_packing((5, 5, 5), gap=(0.002, 0.003, 0.001))
+    points, ids = _merged_jittered(c.corners)
+    volume, ok = kern.neighbourhood_volumes(points, ids, neighbourhoods(c.centres, 20), 0.05)
+    assert ok.all()
+    slow = solid_fraction(c.corners, c.centres, c.volume, n_neighbors=20, method="qhull")
+    np.testing.assert_allclose(c.volume[neighbourhoods(c.centres, 20)].sum(axis=1) / volume, slow,
+                               rtol=1e-7)
+
+
+def test_infinite_alpha_uses_the_convex_hull():
+    from scipy.spatial import ConvexHull
+
+    cloud = make_brick_cloud(60, region=((0, 0.1), (0, 0.05), (0, 0.1)), seed=8)
+    s = solid_fraction(cloud.corners, cloud.centres, cloud.volume, n_neighbors=10, alpha=np.inf)
+    nb = neighbourhoods(cloud.centres, 10)
+    hull = np.array([ConvexHull(cloud.corners[row].reshape(-1, 3)).volume for row in nb])
+    np.testing.assert_allclose(s, cloud.volume[nb].sum(axis=1) / hull, rtol=1e-10)
