@@ -71,7 +71,8 @@ def solid_fraction(corners, centres, particle_volume, n_neighbors: int = 50, alp
     method : {"bowyer-watson", "qhull"}
         Triangulation of each neighbourhood: the built-in Numba Bowyer-Watson code, parallel over
         particles (default), or scipy's Qhull, one particle at a time (slower, for checking).
-        A neighbourhood the Numba code cannot triangulate cleanly is redone with Qhull.
+        A neighbourhood the Numba code cannot triangulate cleanly is redone with Qhull, and
+        ``alpha = inf`` (convex hulls) always uses Qhull.
 
     Returns
     -------
