@@ -175,3 +175,17 @@ def test_volume_grows_with_alpha_and_stays_below_the_hull(seed, n):
     assert np.all(np.diff(v) >= -1e-15)
     assert v[-1] == pytest.approx(ConvexHull(pts).volume, rel=1e-9)
     assert np.all(v <= v[-1] * (1 + 1e-12))
+
+
+@pytest.mark.parametrize("alpha", [0.08, 0.2])
+def test_agrees_with_vtk_delaunay3d_alpha(alpha):
+    # an independent implementation of the same convention: VTK keeps tetrahedra whose
+    # circumsphere radius is below its alpha (it also emits lower-dimensional cells: dropped)
+    pv = pytest.importorskip("pyvista")
+    pts = random_cloud(2000, 9)
+    grid = pv.PolyData(pts).delaunay_3d(alpha=alpha, tol=1e-9)
+    tets = grid.extract_cells_by_type(pv.CellType.TETRA)
+    vtk_volume = float(tets.compute_cell_sizes(length=False, area=False).cell_data["Volume"].sum())
+    shape = alpha_shape(pts, alpha)
+    assert tets.n_cells == len(shape.simplices)
+    assert shape.volume == pytest.approx(vtk_volume, rel=1e-7)
