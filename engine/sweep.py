@@ -219,6 +219,9 @@ def _write_index(out_dir: pathlib.Path, index: dict) -> None:
 
 def _plan(spec: RunSpec, previous: dict | None, out_dir: pathlib.Path):
     """'skip', 'resume' or 'start' for one run, given the index entry of the last sweep."""
+    import numpy as np
+
+    from .scenario import load_scenario
     from .simulate import checkpoint_path
 
     out = out_dir / f"{spec.name}.h5"
@@ -226,8 +229,16 @@ def _plan(spec: RunSpec, previous: dict | None, out_dir: pathlib.Path):
             and list(previous.get("overrides", [])) == list(spec.overrides))
     if same and previous.get("status") == "done" and out.exists():
         return "skip"
-    if same and out.exists() and checkpoint_path(out).exists():
-        return "resume"
+    ckpt = checkpoint_path(out)
+    if out.exists() and ckpt.exists():
+        # Resume only a checkpoint of this very scenario (a changed sweep starts afresh).
+        try:
+            with np.load(ckpt) as d:
+                toml = str(d["toml"])
+            if toml == load_scenario(spec.scenario, overrides=spec.overrides).toml:
+                return "resume"
+        except (OSError, ValueError, KeyError):
+            pass
     return "start"
 
 

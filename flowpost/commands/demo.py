@@ -31,7 +31,7 @@ def run_demo(out_dir, scenario=None, overrides=(), progress=None, force=False,
     A run file left in ``out_dir`` by an interrupted demo is resumed from its checkpoint.
     """
     import engine
-    from engine.simulate import checkpoint_path
+    from engine.simulate import checkpoint_path, simulate
     from flowpost.report import write_report
 
     if progress is None:
@@ -48,7 +48,7 @@ def run_demo(out_dir, scenario=None, overrides=(), progress=None, force=False,
     if not done:
         print(f"simulating {sc.name}: {sc.bricks.count} bricks, dt = {sc.time.dt:g} s, up to "
               f"{sc.time.t_max:g} s{' (resumed)' if resume else ''}", file=sys.stderr)
-        engine.simulate(sc, run_path, progress=progress, resume=resume, overwrite=True)
+        simulate(sc, run_path, progress=progress, resume=resume, overwrite=True)
     t1 = time.perf_counter()
     print(f"analysing and reporting {run_path}", file=sys.stderr)
     index = write_report(run_path, out_dir / "report", force=True, progress=progress,

@@ -13,19 +13,19 @@ def default_output(scenario_path) -> pathlib.Path:
 
 def _cmd_simulate(args) -> int:
     import engine
+    from engine.simulate import simulate
 
     scenario = engine.load_scenario(args.scenario, overrides=args.set)
     out = pathlib.Path(args.output) if args.output else default_output(args.scenario)
     if out.exists() and not (args.resume or args.force):
         raise FileExistsError(f"{out} exists; pass --resume to continue it or --force to "
                               "replace it")
-    progress = None if args.progress is None else args.progress
+    progress = args.progress
     if progress is None:
         import sys
 
         progress = sys.stderr.isatty()
-    engine.simulate(scenario, out, progress=progress, resume=args.resume,
-                    overwrite=args.force)
+    simulate(scenario, out, progress=progress, resume=args.resume, overwrite=args.force)
     print(f"wrote {out}")
     return 0
 

@@ -17,6 +17,7 @@ import pytest
 import engine
 from engine import preparation as prep
 from engine.shapes import brick
+from engine.simulate import simulate
 from engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
 from flowpost import quaternion as quat
 
@@ -235,7 +236,7 @@ def test_small_deposit_barely_changes_with_the_larger_time_step(tmp_path):
 
     out = {}
     for dt in (5e-6, SMALL_DT):
-        path = engine.simulate(_collapse(dt), tmp_path / f"dt{dt:g}.h5", progress=False)
+        path = simulate(_collapse(dt), tmp_path / f"dt{dt:g}.h5", progress=False)
         with flowpost.open_run(path) as run:
             f = run.frame(run.n_frames - 1)
             e = run.energy
