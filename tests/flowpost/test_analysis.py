@@ -133,12 +133,15 @@ def test_bad_input(small_run, kwargs, match):
 
 
 def test_symmetry_plane_maps(small_run):
-    ds = analyse(small_run, workers=1, progress=False)  # default: 6 field times -> all 5 frames
-    assert ds.sizes["field_time"] == 5
+    with open_run(small_run) as run:
+        times = run.time[[1, -1]] - 1e-4  # snapped to the nearest frames, 1 and 4
+    ds = analyse(small_run, workers=1, progress=False, field_times=times)
+    assert ds.sizes["field_time"] == 2
+    np.testing.assert_allclose(ds.field_time, times + 1e-4)
     assert ds.speed.dims == ("field_time", "map_y", "map_x")
     with open_run(small_run) as run:
-        for k in range(5):
-            fr = run.frame(k)
+        for k, i in enumerate((1, 4)):
+            fr = run.frame(i)
             kept = evict_isolated(fr.position, 0.03)
             speed = np.linalg.norm(fr.velocity[kept], axis=1)
             m = ds.speed.values[k]
