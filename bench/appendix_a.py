@@ -66,10 +66,22 @@ def main(argv=None) -> None:
         report(f"lowess_2d_350x200_frac{frac}_it{it}",
                best(lambda f=frac, i=it: fp.lowess_2d(surf, frac=f, iterations=i), r))
 
-    # A2: alpha shape of 50,400 corners against scipy's Delaunay alone
-    report("scipy_delaunay_50400", best(lambda: Delaunay(corners, qhull_options=QHULL_OPTIONS), r))
+    # A2: alpha shape of 50,400 corners against scipy's Delaunay alone, measured in turns so that
+    # both see the same load; CPU times too (both are essentially single-threaded)
     fp.alpha_shape(corners[:2000], 0.05)
-    report("alpha_shape_50400", best(lambda: fp.alpha_shape(corners, 0.05), r))
+    wall = {"scipy_delaunay_50400": [], "alpha_shape_50400": []}
+    cpu = {"scipy_delaunay_50400": [], "alpha_shape_50400": []}
+    jobs = {"scipy_delaunay_50400": lambda: Delaunay(corners, qhull_options=QHULL_OPTIONS),
+            "alpha_shape_50400": lambda: fp.alpha_shape(corners, 0.05)}
+    for _ in range(r):
+        for name, job in jobs.items():
+            c0, w0 = time.process_time(), time.perf_counter()
+            job()
+            wall[name].append(time.perf_counter() - w0)
+            cpu[name].append(time.process_time() - c0)
+    for name in jobs:
+        report(name, min(wall[name]))
+        report(name + "_cpu", min(cpu[name]))
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"# peak resident memory so far: {rss:.0f} MB", flush=True)
     alphas = np.array([0.01, 0.02, 0.03, 0.05, 0.1, np.inf])
