@@ -28,7 +28,8 @@ def run_demo(out_dir, scenario=None, overrides=(), progress=None, force=False,
              workers=None) -> pathlib.Path:
     """Simulate, analyse and report; returns the report's ``index.html``.
 
-    A run file left in ``out_dir`` by an interrupted demo is resumed from its checkpoint.
+    A finished run of the same scenario already in ``out_dir`` is reused; one left by an
+    interrupted demo is resumed from its checkpoint.
     """
     import engine
     from engine.simulate import checkpoint_path, simulate
@@ -41,10 +42,10 @@ def run_demo(out_dir, scenario=None, overrides=(), progress=None, force=False,
     scenario = find_scenario() if scenario is None else pathlib.Path(scenario)
     sc = engine.load_scenario(scenario, overrides=list(overrides))
     run_path = out_dir / f"{sc.name}.h5"
-    resume = (not force and run_path.exists() and checkpoint_path(run_path).exists()
-              and _unfinished(run_path, sc))
     t0 = time.perf_counter()
-    done = run_path.exists() and not force and not resume and _finished(run_path, sc)
+    done = not force and run_path.exists() and _finished(run_path, sc)
+    resume = (not force and not done and run_path.exists()
+              and checkpoint_path(run_path).exists() and _unfinished(run_path, sc))
     if not done:
         print(f"simulating {sc.name}: {sc.bricks.count} bricks, dt = {sc.time.dt:g} s, up to "
               f"{sc.time.t_max:g} s{' (resumed)' if resume else ''}", file=sys.stderr)
