@@ -150,3 +150,17 @@ def test_affine_equivariance(seed, a, b):
     base = lowess_2d(d, frac=0.1).values
     moved = lowess_2d(d * a + b, frac=0.1).values
     np.testing.assert_allclose(moved, a * base + b, atol=1e-9 * (1 + abs(a) + abs(b)))
+
+
+@pytest.mark.parametrize("iterations", [0, 2])
+def test_single_frame_is_statsmodels_lowess_including_robustness(iterations):
+    # one frame: distances are |x - x0|, so the fit is 1-D LOWESS with the same frac, and the
+    # bisquare iterations (residuals over 6 median |e|) are statsmodels' `it`
+    rng = np.random.default_rng(12)
+    x = np.sort(rng.uniform(0, 1, 200))
+    y = np.sin(6 * x) + rng.normal(0, 0.2, 200)
+    y[50] += 5.0  # an outlier for the robust iterations to remove
+    d = surface(y[None, :], x, [0.0])
+    ours = lowess_2d(d, frac=0.1, iterations=iterations).values[0]
+    ref = sm_lowess(y, x, frac=0.1, it=iterations, delta=0.0, return_sorted=False)
+    np.testing.assert_allclose(ours, ref, atol=1e-10)
