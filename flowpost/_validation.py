@@ -78,7 +78,8 @@ def as_array(
                 raise ValueError(f"{name} has non-integer values; expected integers")
     elif not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool):
         raise ValueError(f"{name} has dtype {arr.dtype}; expected numbers")
-    arr = np.ascontiguousarray(arr, dtype=dtype)
+    # np.require keeps 0-d arrays 0-d (np.ascontiguousarray would make them (1,))
+    arr = np.require(arr, dtype=dtype, requirements="C")
     if shape is not None:
         ok = arr.ndim == len(shape) and all(
             not isinstance(s, int) or s == n for s, n in zip(shape, arr.shape, strict=False)

@@ -68,3 +68,8 @@ def test_check_same_length():
     assert v.check_same_length(a=np.zeros(3), b=np.zeros((3, 2))) == 3
     with pytest.raises(ValueError, match="a has 3, b has 2"):
         v.check_same_length(a=np.zeros(3), b=np.zeros(2))
+
+
+def test_scalars_stay_scalars():
+    out = v.as_array(2.5, "offset", shape=())
+    assert out.shape == () and out.dtype == np.float64 and float(out) == 2.5
