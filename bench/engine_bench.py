@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import time
 
 import numba
@@ -78,12 +79,14 @@ def _narrow_only(pairs, pos, rot, species, half, rad, counts):
         cc = np.empty((K, 3))
         cn = np.empty((K, 9))
         ch = np.empty((K, 2))
+        M = np.empty((3, 3))
+        AM = np.empty((3, 3))
         for p in range(ci * size, min(P, (ci + 1) * size)):
             i = pairs[p, 0]
             j = pairs[p, 1]
             counts[p] = box_box(pos[i], rot[i], half[species[i]], rad[species[i]], pos[j],
                                 rot[j], half[species[j]], rad[species[j]], vA, vB, hA, hB, cf, cc,
-                                cn, ch)
+                                cn, ch, M, AM)
 
 
 def _best(f, repeat=5):
@@ -110,16 +113,22 @@ def main():
     s.advance(args.warmup)
     print(f"warm-up: {args.warmup} steps in {time.perf_counter() - t:.1f} s (compile included)")
     r0 = s.rebuilds
+    load = os.getloadavg()[0]
     t = time.perf_counter()
+    c = time.process_time()
     res = s.advance(args.steps)
     wall = time.perf_counter() - t
+    cpu = time.process_time() - c
     if res.unstable:
         raise SystemExit("benchmark run unstable")
     vmean = np.linalg.norm(s.vel, axis=1).mean()
     bb, bs = s.n_contacts()
     active = int(np.count_nonzero(s.cnt))
     print(f"bricks {n}, threads {numba.get_num_threads()}, steps {args.steps}, "
-          f"{wall / args.steps * 1e3:.3f} ms/step")
+          f"{wall / args.steps * 1e3:.3f} ms/step wall, {cpu / args.steps * 1e3:.3f} ms/step CPU "
+          f"(all threads); load average {load:.1f} on {os.cpu_count()} cores")
+    print(f"CPU-time rate: {n * args.steps / cpu:.4g} brick-steps per CPU second "
+          "(what one uncontended core would do; spin-waiting threads count as busy)")
     print(f"mean speed {vmean:.3f} m/s; body pairs in the Verlet list {len(s.pairs)}, "
           f"touching {active}; sub-contacts brick-brick {bb}, brick-substrate {bs}; "
           f"rebuilds {s.rebuilds - r0} in {args.steps} steps; overflow {s.overflow}")

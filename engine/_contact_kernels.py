@@ -27,7 +27,7 @@ from ._config import JIT, MAX_SUBCONTACTS, PARALLEL, SEGMENT_BOX_ITERATIONS
 from ._geometry_kernels import (
     clamp,
     point_box,
-    point_box_distance,
+    point_box_distance2,
     point_triangle,
     segment_segment_interior,
 )
@@ -71,18 +71,19 @@ def _add_contact(m, feat, cf, cc, cn, ch, c0, c1, c2, n0, n1, n2, h):
 
 
 @njit(**JIT)
-def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch):
+def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch, M, AM):
     """Sub-contacts between two swept boxes; returns how many were found (may exceed K).
 
     ``vA`` and ``vB`` are (8, 3) scratch arrays (A's vertices in B's frame and B's in A's),
     ``hA`` and ``hB`` (8, 7) scratch for each vertex contact: overlap, lab normal, lab point.
     Contacts (lab frame) go to ``cf`` feature ids, ``cc`` points, ``cn (K, 9)`` normals (B to
     A) followed by an edge-edge contact's secondary normal and point, ``ch (K, 2)`` overlaps and
-    the flag of the secondary (see ``contact_law``).
+    the flag of the secondary (see ``contact_law``). ``M`` and ``AM`` are (3, 3) scratch (no
+    allocation per pair: it would cost more than the separating-axis test).
     """
     rs = rA + rB
+    rs2 = rs * rs
     # M = RB^T RA maps A's body frame to B's; t = RB^T (xA - xB) is A's centre in B's frame.
-    M = np.empty((3, 3))
     for r in range(3):
         for c in range(3):
             M[r, c] = RB[0, r] * RA[0, c] + RB[1, r] * RA[1, c] + RB[2, r] * RA[2, c]
@@ -93,16 +94,34 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch):
     t1 = RB[0, 1] * d0 + RB[1, 1] * d1 + RB[2, 1] * d2
     t2 = RB[0, 2] * d0 + RB[1, 2] * d1 + RB[2, 2] * d2
     t = (t0, t1, t2)
-    # Separating-axis pre-filter on the six face normals of the swept boxes.
+    # Separating-axis pre-filter (15 axes) on the core boxes grown by their sweep radii, which
+    # contain the swept bricks. In B's frame A's axes are the columns of M.
+    for r in range(3):
+        for c in range(3):
+            AM[r, c] = abs(M[r, c]) + 1e-12
+    eA0 = aA[0] + rA
+    eA1 = aA[1] + rA
+    eA2 = aA[2] + rA
+    eB = (aB[0] + rB, aB[1] + rB, aB[2] + rB)
     for k in range(3):
-        ext = abs(M[k, 0]) * aA[0] + abs(M[k, 1]) * aA[1] + abs(M[k, 2]) * aA[2]
-        if abs(t[k]) - ext > aB[k] + rs:
+        if abs(t[k]) > eB[k] + AM[k, 0] * eA0 + AM[k, 1] * eA1 + AM[k, 2] * eA2:
             return 0
+    eAt = (eA0, eA1, eA2)
     for k in range(3):
-        ext = abs(M[0, k]) * aB[0] + abs(M[1, k]) * aB[1] + abs(M[2, k]) * aB[2]
         proj = M[0, k] * t0 + M[1, k] * t1 + M[2, k] * t2
-        if abs(proj) - ext > aA[k] + rs:
+        if abs(proj) > eAt[k] + AM[0, k] * eB[0] + AM[1, k] * eB[1] + AM[2, k] * eB[2]:
             return 0
+    # Axes e_i(B) x m_j(A): |t . (e_i x m_j)| against the boxes' projected radii.
+    for i in range(3):
+        i1 = (i + 1) % 3
+        i2 = (i + 2) % 3
+        for j in range(3):
+            j1 = (j + 1) % 3
+            j2 = (j + 2) % 3
+            rb_ = eB[i1] * AM[i2, j] + eB[i2] * AM[i1, j]
+            ra_ = eAt[j1] * AM[i, j2] + eAt[j2] * AM[i, j1]
+            if abs(t[i2] * M[i1, j] - t[i1] * M[i2, j]) > ra_ + rb_:
+                return 0
     m = 0
     # Vertices of A against the core box of B (in B's frame).
     for k in range(8):
@@ -115,6 +134,11 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch):
         vA[k, 0] = p0
         vA[k, 1] = p1
         vA[k, 2] = p2
+        # Squared distance first: most vertices are out of reach, and the normal (a square
+        # root and three divisions) is only needed for the others.
+        if point_box_distance2(p0, p1, p2, aB[0], aB[1], aB[2]) >= rs2:
+            hA[k, 0] = -1.0
+            continue
         dist, n0, n1, n2, q0, q1, q2 = point_box(p0, p1, p2, aB[0], aB[1], aB[2])
         hA[k, 0] = rs - dist
         if dist < rs:
@@ -144,6 +168,9 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch):
         vB[k, 0] = p0
         vB[k, 1] = p1
         vB[k, 2] = p2
+        if point_box_distance2(p0, p1, p2, aA[0], aA[1], aA[2]) >= rs2:
+            hB[k, 0] = -1.0
+            continue
         dist, n0, n1, n2, q0, q1, q2 = point_box(p0, p1, p2, aA[0], aA[1], aA[2])
         hB[k, 0] = rs - dist
         if dist < rs:
@@ -164,15 +191,15 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch):
             _keep_vertex(hB, k, m - 1, cc, cn)
     # Edge candidates: an edge whose bounding sphere is farther than rs from the other core box
     # cannot touch it.
+    # (Edges 0-3 run along x, 4-7 along y, 8-11 along z: half length a[e // 4].)
     candA = 0
     for e in range(12):
         i0 = _EDGES[e, 0]
         i1 = _EDGES[e, 1]
-        h = 0.5 * math.sqrt((vA[i1, 0] - vA[i0, 0]) ** 2 + (vA[i1, 1] - vA[i0, 1]) ** 2
-                            + (vA[i1, 2] - vA[i0, 2]) ** 2)
-        dist = point_box_distance(0.5 * (vA[i0, 0] + vA[i1, 0]), 0.5 * (vA[i0, 1] + vA[i1, 1]),
-                                  0.5 * (vA[i0, 2] + vA[i1, 2]), aB[0], aB[1], aB[2])
-        if dist < h + rs:
+        reach = aA[e >> 2] + rs
+        d2 = point_box_distance2(0.5 * (vA[i0, 0] + vA[i1, 0]), 0.5 * (vA[i0, 1] + vA[i1, 1]),
+                                 0.5 * (vA[i0, 2] + vA[i1, 2]), aB[0], aB[1], aB[2])
+        if d2 < reach * reach:
             candA |= 1 << e
     if candA == 0:
         return m
@@ -180,22 +207,36 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch):
     for e in range(12):
         i0 = _EDGES[e, 0]
         i1 = _EDGES[e, 1]
-        h = 0.5 * math.sqrt((vB[i1, 0] - vB[i0, 0]) ** 2 + (vB[i1, 1] - vB[i0, 1]) ** 2
-                            + (vB[i1, 2] - vB[i0, 2]) ** 2)
-        dist = point_box_distance(0.5 * (vB[i0, 0] + vB[i1, 0]), 0.5 * (vB[i0, 1] + vB[i1, 1]),
-                                  0.5 * (vB[i0, 2] + vB[i1, 2]), aA[0], aA[1], aA[2])
-        if dist < h + rs:
+        reach = aB[e >> 2] + rs
+        d2 = point_box_distance2(0.5 * (vB[i0, 0] + vB[i1, 0]), 0.5 * (vB[i0, 1] + vB[i1, 1]),
+                                 0.5 * (vB[i0, 2] + vB[i1, 2]), aA[0], aA[1], aA[2])
+        if d2 < reach * reach:
             candB |= 1 << e
     for ea in range(12):
         if not (candA >> ea) & 1:
             continue
         a0 = _EDGES[ea, 0]
         a1 = _EDGES[ea, 1]
+        axa = ea >> 2
+        ma0 = 0.5 * (vA[a0, 0] + vA[a1, 0])
+        ma1 = 0.5 * (vA[a0, 1] + vA[a1, 1])
+        ma2 = 0.5 * (vA[a0, 2] + vA[a1, 2])
         for eb in range(12):
             if not (candB >> eb) & 1:
                 continue
+            axb = eb >> 2
+            # Parallel edges are left to the vertex tests; edges whose bounding spheres are
+            # out of reach cannot touch (both checks are cheaper than the segment test).
+            if abs(M[axb, axa]) > 1.0 - 1e-9:
+                continue
             b0 = _EDGES[eb, 0]
             b1 = _EDGES[eb, 1]
+            g0 = ma0 - 0.5 * (_VSIGN[b0, 0] + _VSIGN[b1, 0]) * aB[0]
+            g1 = ma1 - 0.5 * (_VSIGN[b0, 1] + _VSIGN[b1, 1]) * aB[1]
+            g2 = ma2 - 0.5 * (_VSIGN[b0, 2] + _VSIGN[b1, 2]) * aB[2]
+            reach = aA[axa] + aB[axb] + rs
+            if g0 * g0 + g1 * g1 + g2 * g2 >= reach * reach:
+                continue
             ok, s, tt, dist, n0, n1, n2 = segment_segment_interior(
                 vA[a0, 0], vA[a0, 1], vA[a0, 2], vA[a1, 0], vA[a1, 1], vA[a1, 2],
                 _VSIGN[b0, 0] * aB[0], _VSIGN[b0, 1] * aB[1], _VSIGN[b0, 2] * aB[2],
@@ -617,6 +658,8 @@ def _pair_chunk(lo, hi, pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
     cc = np.empty((K, 3))
     cn = np.empty((K, 9))
     ch = np.empty((K, 2))
+    M = np.empty((3, 3))
+    AM = np.empty((3, 3))
     for p in range(lo, hi):
         i = pairs[p, 0]
         j = pairs[p, 1]
@@ -631,7 +674,7 @@ def _pair_chunk(lo, hi, pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
         m = 0
         if d0 * d0 + d1 * d1 + d2 * d2 < reach * reach:
             m = box_box(pos[i], rot[i], half[si], rad[si], pos[j], rot[j], half[sj],
-                        rad[sj], vA, vB, hA, hB, cf, cc, cn, ch)
+                        rad[sj], vA, vB, hA, hB, cf, cc, cn, ch, M, AM)
         overflow[p] = m > K
         if m == 0 and ocount[p] == 0:
             ncount[p] = 0

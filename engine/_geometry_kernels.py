@@ -65,6 +65,15 @@ def point_box_distance(p0, p1, p2, a0, a1, a2):
 
 
 @njit(**JIT)
+def point_box_distance2(p0, p1, p2, a0, a1, a2):
+    """Squared distance from a point to a solid box (0 inside)."""
+    d0 = max(abs(p0) - a0, 0.0)
+    d1 = max(abs(p1) - a1, 0.0)
+    d2 = max(abs(p2) - a2, 0.0)
+    return d0 * d0 + d1 * d1 + d2 * d2
+
+
+@njit(**JIT)
 def segment_segment_interior(p0, p1, p2, e0, e1, e2, q0, q1, q2, f0, f1, f2):
     """Closest points of two segments when both lie strictly inside their segments.
 

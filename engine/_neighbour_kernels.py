@@ -31,8 +31,12 @@ def obb_separated(xa, Ra, ea, xb, Rb, eb):
     """True when two oriented boxes (centres, rotations, half extents) are disjoint: the
     separating-axis test on the 15 axes of two boxes (Ericson, Real-Time Collision Detection,
     4.4.1)."""
-    R = np.empty((3, 3))
-    AR = np.empty((3, 3))
+    return _obb_separated(xa, Ra, ea, xb, Rb, eb, np.empty((3, 3)), np.empty((3, 3)),
+                          np.empty(3))
+
+
+@njit(**JIT)
+def _obb_separated(xa, Ra, ea, xb, Rb, eb, R, AR, t):
     for i in range(3):
         for j in range(3):
             R[i, j] = Ra[0, i] * Rb[0, j] + Ra[1, i] * Rb[1, j] + Ra[2, i] * Rb[2, j]
@@ -40,7 +44,6 @@ def obb_separated(xa, Ra, ea, xb, Rb, eb):
     d0 = xb[0] - xa[0]
     d1 = xb[1] - xa[1]
     d2 = xb[2] - xa[2]
-    t = np.empty(3)
     for i in range(3):
         t[i] = Ra[0, i] * d0 + Ra[1, i] * d1 + Ra[2, i] * d2
     for i in range(3):
@@ -106,6 +109,9 @@ def build_pairs(pos, brad, skin, rot, bext):
     npairs = 0
     ea = np.empty(3)
     eb = np.empty(3)
+    sR = np.empty((3, 3))
+    sA = np.empty((3, 3))
+    st = np.empty(3)
     for i in range(n):
         for dz in range(-1, 2):
             cz = idx[i, 2] + dz
@@ -136,7 +142,8 @@ def build_pairs(pos, brad, skin, rot, bext):
                         for k in range(3):
                             ea[k] = bext[i, k] + 0.5 * skin
                             eb[k] = bext[j, k] + 0.5 * skin
-                        if not obb_separated(pos[i], rot[i], ea, pos[j], rot[j], eb):
+                        if not _obb_separated(pos[i], rot[i], ea, pos[j], rot[j], eb, sR, sA,
+                                              st):
                             if npairs == cap:
                                 bigger = np.empty((2 * cap, 2), dtype=np.int64)
                                 bigger[:cap] = out
