@@ -4,14 +4,14 @@
 set -e
 cd "$(dirname "$0")"
 P="python -m engine.preparation"
-SMALL="--count 600 --seed 0 --cache packings --dt 4e-5 --t-max 1.5 --stop-after 1.0"
+SMALL="--count 600 --seed 0 --cache packings --dt 2e-5 --t-max 1.5 --stop-after 1.0"
 FULL="--count 6300 --seed 0 --lattice --dt 5e-6 --t-max 3.0 --stop-after 1.0"
 NOTE_SMALL="600 bricks (31 x 15 x 8 mm, 1,700 kg/m^3) dropped at random into a 0.183 x 0.091 x 0.274 m box
 (the paper's 0.4 x 0.2 x 0.6 m box scaled by (600 / 6300)^(1/3), so the fill is the same) and
 settled (engine.preparation, seed 0; bulk solid fraction 0.585, paper 0.588); the box, upright,
 long side along X, is then placed with its floor centre 1 m above the slope and 1.6 m above
 the horizontal plane, and its floor removed at t = 0. Table 1 contact parameters.
-dt = 4e-5 s (the paper: 5e-6 s): tests/engine/test_scenarios.py shows that the drop-test
+dt = 2e-5 s (the paper: 5e-6 s): tests/engine/test_scenarios.py shows that the drop-test
 rebound and a small deposit barely change (docs/scenarios.md).
 Stop: kinetic energy below 1e-4 of the mass's potential energy m g (1.6 m), after t = 1 s, or
 at t = 1.5 s (the mass is on the plane by 1.2 s; a few stray bricks keep rolling).

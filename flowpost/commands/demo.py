@@ -25,7 +25,7 @@ def find_scenario() -> pathlib.Path:
 
 
 def run_demo(out_dir, scenario=None, overrides=(), progress=None, force=False,
-             workers=None) -> pathlib.Path:
+             workers=None, threads=None) -> pathlib.Path:
     """Simulate, analyse and report; returns the report's ``index.html``.
 
     A finished run of the same scenario already in ``out_dir`` is reused; one left by an
@@ -33,6 +33,7 @@ def run_demo(out_dir, scenario=None, overrides=(), progress=None, force=False,
     """
     import engine
     from engine.simulate import checkpoint_path, simulate
+    from flowpost.commands.simulate import set_threads
     from flowpost.report import write_report
 
     if progress is None:
@@ -47,8 +48,10 @@ def run_demo(out_dir, scenario=None, overrides=(), progress=None, force=False,
     resume = (not force and not done and run_path.exists()
               and checkpoint_path(run_path).exists() and _unfinished(run_path, sc))
     if not done:
+        n = set_threads(threads)
         print(f"simulating {sc.name}: {sc.bricks.count} bricks, dt = {sc.time.dt:g} s, up to "
-              f"{sc.time.t_max:g} s{' (resumed)' if resume else ''}", file=sys.stderr)
+              f"{sc.time.t_max:g} s{' (resumed)' if resume else ''}, {n} thread(s)",
+              file=sys.stderr)
         simulate(sc, run_path, progress=progress, resume=resume, overwrite=True)
     t1 = time.perf_counter()
     print(f"analysing and reporting {run_path}", file=sys.stderr)
@@ -92,7 +95,8 @@ def _unfinished(run_path, sc) -> bool:
 
 def _cmd_demo(args) -> int:
     index = run_demo(args.output, scenario=args.scenario, overrides=args.set,
-                     progress=args.progress, force=args.force, workers=args.workers)
+                     progress=args.progress, force=args.force, workers=args.workers,
+                     threads=args.threads)
     print(f"report: {index}")
     return 0
 
@@ -109,6 +113,8 @@ def add_parser(sub) -> None:
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                    help="override a scenario key (repeatable)")
     p.add_argument("--workers", type=int, default=None, help="processes of the analysis")
+    p.add_argument("--threads", type=int, default=None,
+                   help="engine threads (default: the CPUs the load average leaves idle)")
     p.add_argument("--force", action="store_true",
                    help="simulate again even if DIR holds a finished run")
     g = p.add_mutually_exclusive_group()

@@ -11,9 +11,40 @@ def default_output(scenario_path) -> pathlib.Path:
     return pathlib.Path(pathlib.Path(scenario_path).stem + ".h5")
 
 
+def idle_threads() -> int:
+    """CPUs not busy with other work (from the 1-minute load average), at least one.
+
+    The engine's parallel kernels synchronise their threads several times per step; on a
+    machine whose cores are taken by other processes every synchronisation waits for a time
+    slice, and two threads run several times slower than one.
+    """
+    import os
+
+    n = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return n
+    return max(1, min(n, int(n - load + 0.5)))
+
+
+def set_threads(threads) -> int:
+    """Set Numba's thread count (``None``: :func:`idle_threads`); returns it."""
+    import numba
+
+    n = idle_threads() if threads is None else int(threads)
+    if n < 1:
+        raise ValueError(f"--threads is {n}; expected at least 1")
+    n = min(n, numba.config.NUMBA_NUM_THREADS)
+    numba.set_num_threads(n)
+    return n
+
+
 def _cmd_simulate(args) -> int:
     import engine
     from engine.simulate import simulate
+
+    set_threads(args.threads)
 
     scenario = engine.load_scenario(args.scenario, overrides=args.set)
     out = pathlib.Path(args.output) if args.output else default_output(args.scenario)
@@ -45,6 +76,8 @@ def add_parser(sub) -> None:
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                    help="override a scenario key, e.g. --set contact.brick_substrate.mu=0.6 "
                         "(repeatable; values are TOML)")
+    p.add_argument("--threads", type=int, default=None,
+                   help="engine threads (default: the CPUs the load average leaves idle)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--progress", dest="progress", action="store_true", default=None,
                    help="show a progress bar (default: on a terminal)")
