@@ -88,3 +88,34 @@ def test_bad_input_is_refused(noisy):
     broken = noisy[0].drop_vars("velocity")
     with pytest.raises(ValueError, match="no 'velocity'"):
         calibrate([broken])
+
+
+def test_calibrate_command_reads_netcdf_trajectories(tmp_path):
+    import subprocess
+    import sys
+
+    files = []
+    for k, ds in enumerate(_short_impacts()):
+        path = tmp_path / f"impact{k}.nc"
+        ds.to_netcdf(path)
+        files.append(str(path))
+    res = subprocess.run([sys.executable, "-m", "flowpost.cli", "calibrate", *files,
+                          "--contact", "brick_brick", "--initial", "en2=0.3", "--dt", str(DT)],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert "2 trajectories" in res.stdout
+    line = next(x for x in res.stdout.splitlines() if "contact.brick_brick.en2=" in x)
+    assert float(line.split("=")[-1]) == pytest.approx(TRUE["en2"], rel=0.05)
+    bad = subprocess.run([sys.executable, "-m", "flowpost.cli", "calibrate",
+                          str(tmp_path / "none.nc")], capture_output=True, text=True)
+    assert bad.returncode == 2 and "none.nc" in bad.stderr
+
+
+def _short_impacts():
+    out = []
+    for axis, angle, v, w in IMPACTS[:2]:
+        q = quat.from_axis_angle(np.asarray(axis) / np.linalg.norm(axis), angle)
+        out.append(engine.drop_test(height=0.002, orientation=q, velocity=v,
+                                    angular_velocity=w, contact=TRUE, duration=0.012, dt=DT,
+                                    output_interval=1e-3))
+    return out
