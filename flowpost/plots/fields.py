@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 
 from flowpost.plots._style import new_figure, no_data, substrate_profile
 
@@ -35,33 +36,48 @@ def fig_8(results, fig=None):
     gx, gy = results.map_x.values, results.map_y.values
     n = len(times)
     aspect = (gy[-1] - gy[0] + 1e-9) / (gx[-1] - gx[0] + 1e-9)
-    fig = new_figure(fig, (13.0, min(2.0 + n * 4.2 * aspect + 0.4 * n, 22.0)))
-    axes = np.atleast_2d(fig.subplots(n, 3, sharex=True, sharey=True, squeeze=False))
-    for col, (name, scale, label, cmap) in enumerate(_PANELS):
+    # a wide domain: one row per time, one column per field; a tall one: transposed
+    wide = aspect <= 1.0
+    panel_w = 4.0 if wide else float(np.clip(3.2 / aspect, 1.4, 3.2))
+    panel_h = float(np.clip(panel_w * aspect, 1.0, 4.0)) if wide else 3.2
+    n_rows, n_cols = (n, 3) if wide else (3, n)
+    fig = new_figure(fig, (n_cols * panel_w + 2.2, min(n_rows * (panel_h + 0.45) + 1.6, 24.0)))
+    grid = np.atleast_2d(fig.subplots(n_rows, n_cols, sharex=True, sharey=True, squeeze=False))
+
+    def panel(k, field):
+        return grid[k, field] if wide else grid[field, k]
+
+    for field, (name, scale, label, cmap) in enumerate(_PANELS):
         data = results[name].values * scale if name in results else np.full((n, 1, 1), np.nan)
         finite = data[np.isfinite(data)]
-        vmin = 0.0
         vmax = float(np.percentile(finite, 99.5)) if finite.size else 1.0
-        if name == "particle_solid_fraction":
-            vmax = max(vmax, 1e-9)
         mesh = None
-        for row in range(n):
-            ax = axes[row, col]
-            if not np.isfinite(data[row]).any():
+        for k in range(n):
+            ax = panel(k, field)
+            if not np.isfinite(data[k]).any():
                 no_data(ax, "no data")
                 continue
-            mesh = ax.pcolormesh(gx, gy, data[row], shading="nearest", cmap=cmap, vmin=vmin,
+            mesh = ax.pcolormesh(gx, gy, data[k], shading="nearest", cmap=cmap, vmin=0.0,
                                  vmax=vmax or 1.0)
             substrate_profile(ax, results, (gx[0], gx[-1]))
             ax.set_xlim(gx[0], gx[-1])
             ax.set_ylim(gy[0], gy[-1])
             ax.set_aspect("equal")
-            if col == 0:
-                ax.set_ylabel(f"t = {times[row]:.2f} s\nY (m)")
-            if row == n - 1:
+            ax.xaxis.set_major_locator(MaxNLocator(4))
+            first_col = (field == 0) if wide else (k == 0)
+            last_row = (k == n - 1) if wide else (field == 2)
+            if wide and first_col:
+                ax.set_ylabel(f"t = {times[k]:.2f} s\nY (m)")
+            elif first_col:
+                ax.set_ylabel("Y (m)")
+            if not wide and field == 0:
+                ax.set_title(f"t = {times[k]:.2f} s", fontsize=10)
+            if last_row:
                 ax.set_xlabel("X (m)")
-        axes[0, col].set_title(label, fontsize=10)
+        if wide:
+            panel(0, field).set_title(label, fontsize=10)
         if mesh is not None:
-            fig.colorbar(mesh, ax=axes[:, col], label=label, location="bottom", shrink=0.8,
-                         aspect=30)
+            axes = grid[:, field] if wide else grid[field, :]
+            fig.colorbar(mesh, ax=list(axes), label=label, location="bottom" if wide else "right",
+                         shrink=0.8, aspect=30 if wide else 15)
     return fig
