@@ -33,8 +33,8 @@ def fig_9(results, fig=None):
     -------
     matplotlib.figure.Figure
     """
-    fig = new_figure(fig, (12.0, 4.8))
-    a, b = fig.subplots(1, 2, gridspec_kw={"width_ratios": (1.15, 1.0)})
+    fig = new_figure(fig, (14.0, 4.8))
+    a, b = fig.subplots(1, 2, gridspec_kw={"width_ratios": (1.0, 0.9)})
     t = results.time.values
     source = results.attrs.get("energy_source", "none")
     if "potential" not in results and "kinetic_x" not in results:
@@ -56,7 +56,7 @@ def fig_9(results, fig=None):
         note = {"file": "", "recomputed": " (recomputed from velocities; no dissipation "
                                           "recorded)"}.get(source, "")
         a.set_title("(a) energies" + note, fontsize=10, loc="left")
-        a.legend(fontsize=7, loc="center right")
+        a.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         a.set_xlabel("time t (s)")
         a.set_ylabel("energy (J)")
         a.grid(alpha=0.3)
