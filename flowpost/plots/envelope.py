@@ -135,6 +135,7 @@ def fig_A2(results, run=None, frame: int | None = None, fig=None):
     -------
     matplotlib.figure.Figure
     """
+    from matplotlib.ticker import MaxNLocator
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     from flowpost.alpha import alpha_shape
@@ -182,6 +183,8 @@ def fig_A2(results, run=None, frame: int | None = None, fig=None):
         ax.set_ylabel("Z (m)", fontsize=8)
         ax.set_zlabel("Y (m)", fontsize=8)
         ax.tick_params(labelsize=7)
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+            axis.set_major_locator(MaxNLocator(4))
         ax.view_init(elev=25, azim=-60)
         ax.set_title(title, fontsize=10)
     fig.suptitle(f"Envelope of the flow at t = {t:.2f} s ({len(corners)} bricks kept)",
