@@ -84,9 +84,8 @@ def _narrow_only(pairs, pos, rot, species, half, rad, counts):
         for p in range(ci * size, min(P, (ci + 1) * size)):
             i = pairs[p, 0]
             j = pairs[p, 1]
-            counts[p] = box_box(pos[i], rot[i], half[species[i]], rad[species[i]], pos[j],
-                                rot[j], half[species[j]], rad[species[j]], vA, vB, hA, hB, cf, cc,
-                                cn, ch, M, AM)
+            counts[p] = box_box(i, j, pos, rot, species[i], species[j], half, rad, vA, vB, hA,
+                                hB, cf, cc, cn, ch, M, AM)
 
 
 def _best(f, repeat=5):

@@ -70,9 +70,11 @@ def _add_contact(m, feat, cf, cc, cn, ch, c0, c1, c2, n0, n1, n2, h):
     return m + 1
 
 
-@njit(**JIT)
-def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch, M, AM):
-    """Sub-contacts between two swept boxes; returns how many were found (may exceed K).
+@njit(inline="always", **JIT)
+def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M, AM):
+    """Sub-contacts between bodies i (A) and j (B), shapes si and sj; returns how many were
+    found (may exceed K). Bodies are passed as indices into the state arrays, not as views:
+    creating views costs more per pair than the separating-axis test.
 
     ``vA`` and ``vB`` are (8, 3) scratch arrays (A's vertices in B's frame and B's in A's),
     ``hA`` and ``hB`` (8, 7) scratch for each vertex contact: overlap, lab normal, lab point.
@@ -81,53 +83,92 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch, M, A
     the flag of the secondary (see ``contact_law``). ``M`` and ``AM`` are (3, 3) scratch (no
     allocation per pair: it would cost more than the separating-axis test).
     """
+    rA = rad[si]
+    rB = rad[sj]
     rs = rA + rB
     rs2 = rs * rs
     # M = RB^T RA maps A's body frame to B's; t = RB^T (xA - xB) is A's centre in B's frame.
     for r in range(3):
         for c in range(3):
-            M[r, c] = RB[0, r] * RA[0, c] + RB[1, r] * RA[1, c] + RB[2, r] * RA[2, c]
-    d0 = xA[0] - xB[0]
-    d1 = xA[1] - xB[1]
-    d2 = xA[2] - xB[2]
-    t0 = RB[0, 0] * d0 + RB[1, 0] * d1 + RB[2, 0] * d2
-    t1 = RB[0, 1] * d0 + RB[1, 1] * d1 + RB[2, 1] * d2
-    t2 = RB[0, 2] * d0 + RB[1, 2] * d1 + RB[2, 2] * d2
-    t = (t0, t1, t2)
-    # Separating-axis pre-filter (15 axes) on the core boxes grown by their sweep radii, which
-    # contain the swept bricks. In B's frame A's axes are the columns of M.
-    for r in range(3):
-        for c in range(3):
-            AM[r, c] = abs(M[r, c]) + 1e-12
-    eA0 = aA[0] + rA
-    eA1 = aA[1] + rA
-    eA2 = aA[2] + rA
-    eB = (aB[0] + rB, aB[1] + rB, aB[2] + rB)
-    for k in range(3):
-        if abs(t[k]) > eB[k] + AM[k, 0] * eA0 + AM[k, 1] * eA1 + AM[k, 2] * eA2:
-            return 0
-    eAt = (eA0, eA1, eA2)
-    for k in range(3):
-        proj = M[0, k] * t0 + M[1, k] * t1 + M[2, k] * t2
-        if abs(proj) > eAt[k] + AM[0, k] * eB[0] + AM[1, k] * eB[1] + AM[2, k] * eB[2]:
-            return 0
-    # Axes e_i(B) x m_j(A): |t . (e_i x m_j)| against the boxes' projected radii.
-    for i in range(3):
-        i1 = (i + 1) % 3
-        i2 = (i + 2) % 3
-        for j in range(3):
-            j1 = (j + 1) % 3
-            j2 = (j + 2) % 3
-            rb_ = eB[i1] * AM[i2, j] + eB[i2] * AM[i1, j]
-            ra_ = eAt[j1] * AM[i, j2] + eAt[j2] * AM[i, j1]
-            if abs(t[i2] * M[i1, j] - t[i1] * M[i2, j]) > ra_ + rb_:
-                return 0
+            M[r, c] = rot[j, 0, r] * rot[i, 0, c] + rot[j, 1, r] * rot[i, 1, c] + rot[j, 2, r] * rot[i, 2, c]
+    d0 = pos[i, 0] - pos[j, 0]
+    d1 = pos[i, 1] - pos[j, 1]
+    d2 = pos[i, 2] - pos[j, 2]
+    t0 = rot[j, 0, 0] * d0 + rot[j, 1, 0] * d1 + rot[j, 2, 0] * d2
+    t1 = rot[j, 0, 1] * d0 + rot[j, 1, 1] * d1 + rot[j, 2, 1] * d2
+    t2 = rot[j, 0, 2] * d0 + rot[j, 1, 2] * d1 + rot[j, 2, 2] * d2
+    # Separating-axis pre-filter (15 axes, written out: no tuple indexing in the hot path) on
+    # the core boxes grown by their sweep radii, which contain the swept bricks. In B's frame
+    # A's axes are the columns of M; AM = |M| + eps guards near-parallel cross axes.
+    a00 = abs(M[0, 0]) + 1e-12
+    a01 = abs(M[0, 1]) + 1e-12
+    a02 = abs(M[0, 2]) + 1e-12
+    a10 = abs(M[1, 0]) + 1e-12
+    a11 = abs(M[1, 1]) + 1e-12
+    a12 = abs(M[1, 2]) + 1e-12
+    a20 = abs(M[2, 0]) + 1e-12
+    a21 = abs(M[2, 1]) + 1e-12
+    a22 = abs(M[2, 2]) + 1e-12
+    m00 = M[0, 0]
+    m01 = M[0, 1]
+    m02 = M[0, 2]
+    m10 = M[1, 0]
+    m11 = M[1, 1]
+    m12 = M[1, 2]
+    m20 = M[2, 0]
+    m21 = M[2, 1]
+    m22 = M[2, 2]
+    eA0 = half[si, 0] + rA
+    eA1 = half[si, 1] + rA
+    eA2 = half[si, 2] + rA
+    eB0 = half[sj, 0] + rB
+    eB1 = half[sj, 1] + rB
+    eB2 = half[sj, 2] + rB
+    if abs(t0) > eB0 + a00 * eA0 + a01 * eA1 + a02 * eA2:
+        return 0
+    if abs(t1) > eB1 + a10 * eA0 + a11 * eA1 + a12 * eA2:
+        return 0
+    if abs(t2) > eB2 + a20 * eA0 + a21 * eA1 + a22 * eA2:
+        return 0
+    if abs(m00 * t0 + m10 * t1 + m20 * t2) > eA0 + a00 * eB0 + a10 * eB1 + a20 * eB2:
+        return 0
+    if abs(m01 * t0 + m11 * t1 + m21 * t2) > eA1 + a01 * eB0 + a11 * eB1 + a21 * eB2:
+        return 0
+    if abs(m02 * t0 + m12 * t1 + m22 * t2) > eA2 + a02 * eB0 + a12 * eB1 + a22 * eB2:
+        return 0
+    if (abs(t2 * m10 - t1 * m20) > eB1 * a20 + eB2 * a10
+            + eA1 * a02 + eA2 * a01):
+        return 0
+    if (abs(t2 * m11 - t1 * m21) > eB1 * a21 + eB2 * a11
+            + eA2 * a00 + eA0 * a02):
+        return 0
+    if (abs(t2 * m12 - t1 * m22) > eB1 * a22 + eB2 * a12
+            + eA0 * a01 + eA1 * a00):
+        return 0
+    if (abs(t0 * m20 - t2 * m00) > eB2 * a00 + eB0 * a20
+            + eA1 * a12 + eA2 * a11):
+        return 0
+    if (abs(t0 * m21 - t2 * m01) > eB2 * a01 + eB0 * a21
+            + eA2 * a10 + eA0 * a12):
+        return 0
+    if (abs(t0 * m22 - t2 * m02) > eB2 * a02 + eB0 * a22
+            + eA0 * a11 + eA1 * a10):
+        return 0
+    if (abs(t1 * m00 - t0 * m10) > eB0 * a10 + eB1 * a00
+            + eA1 * a22 + eA2 * a21):
+        return 0
+    if (abs(t1 * m01 - t0 * m11) > eB0 * a11 + eB1 * a01
+            + eA2 * a20 + eA0 * a22):
+        return 0
+    if (abs(t1 * m02 - t0 * m12) > eB0 * a12 + eB1 * a02
+            + eA0 * a21 + eA1 * a20):
+        return 0
     m = 0
     # Vertices of A against the core box of B (in B's frame).
     for k in range(8):
-        s0 = _VSIGN[k, 0] * aA[0]
-        s1 = _VSIGN[k, 1] * aA[1]
-        s2 = _VSIGN[k, 2] * aA[2]
+        s0 = _VSIGN[k, 0] * half[si, 0]
+        s1 = _VSIGN[k, 1] * half[si, 1]
+        s2 = _VSIGN[k, 2] * half[si, 2]
         p0 = t0 + M[0, 0] * s0 + M[0, 1] * s1 + M[0, 2] * s2
         p1 = t1 + M[1, 0] * s0 + M[1, 1] * s1 + M[1, 2] * s2
         p2 = t2 + M[2, 0] * s0 + M[2, 1] * s1 + M[2, 2] * s2
@@ -136,10 +177,10 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch, M, A
         vA[k, 2] = p2
         # Squared distance first: most vertices are out of reach, and the normal (a square
         # root and three divisions) is only needed for the others.
-        if point_box_distance2(p0, p1, p2, aB[0], aB[1], aB[2]) >= rs2:
+        if point_box_distance2(p0, p1, p2, half[sj, 0], half[sj, 1], half[sj, 2]) >= rs2:
             hA[k, 0] = -1.0
             continue
-        dist, n0, n1, n2, q0, q1, q2 = point_box(p0, p1, p2, aB[0], aB[1], aB[2])
+        dist, n0, n1, n2, q0, q1, q2 = point_box(p0, p1, p2, half[sj, 0], half[sj, 1], half[sj, 2])
         hA[k, 0] = rs - dist
         if dist < rs:
             off = 0.5 * (rB + dist - rA)
@@ -148,30 +189,30 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch, M, A
             c2 = q2 + n2 * off
             m = _add_contact(
                 m, k, cf, cc, cn, ch,
-                xB[0] + RB[0, 0] * c0 + RB[0, 1] * c1 + RB[0, 2] * c2,
-                xB[1] + RB[1, 0] * c0 + RB[1, 1] * c1 + RB[1, 2] * c2,
-                xB[2] + RB[2, 0] * c0 + RB[2, 1] * c1 + RB[2, 2] * c2,
-                RB[0, 0] * n0 + RB[0, 1] * n1 + RB[0, 2] * n2,
-                RB[1, 0] * n0 + RB[1, 1] * n1 + RB[1, 2] * n2,
-                RB[2, 0] * n0 + RB[2, 1] * n1 + RB[2, 2] * n2,
+                pos[j, 0] + rot[j, 0, 0] * c0 + rot[j, 0, 1] * c1 + rot[j, 0, 2] * c2,
+                pos[j, 1] + rot[j, 1, 0] * c0 + rot[j, 1, 1] * c1 + rot[j, 1, 2] * c2,
+                pos[j, 2] + rot[j, 2, 0] * c0 + rot[j, 2, 1] * c1 + rot[j, 2, 2] * c2,
+                rot[j, 0, 0] * n0 + rot[j, 0, 1] * n1 + rot[j, 0, 2] * n2,
+                rot[j, 1, 0] * n0 + rot[j, 1, 1] * n1 + rot[j, 1, 2] * n2,
+                rot[j, 2, 0] * n0 + rot[j, 2, 1] * n1 + rot[j, 2, 2] * n2,
                 rs - dist,
             )
             _keep_vertex(hA, k, m - 1, cc, cn)
     # Vertices of B against the core box of A (in A's frame): p = M^T (s - t).
     for k in range(8):
-        s0 = _VSIGN[k, 0] * aB[0] - t0
-        s1 = _VSIGN[k, 1] * aB[1] - t1
-        s2 = _VSIGN[k, 2] * aB[2] - t2
+        s0 = _VSIGN[k, 0] * half[sj, 0] - t0
+        s1 = _VSIGN[k, 1] * half[sj, 1] - t1
+        s2 = _VSIGN[k, 2] * half[sj, 2] - t2
         p0 = M[0, 0] * s0 + M[1, 0] * s1 + M[2, 0] * s2
         p1 = M[0, 1] * s0 + M[1, 1] * s1 + M[2, 1] * s2
         p2 = M[0, 2] * s0 + M[1, 2] * s1 + M[2, 2] * s2
         vB[k, 0] = p0
         vB[k, 1] = p1
         vB[k, 2] = p2
-        if point_box_distance2(p0, p1, p2, aA[0], aA[1], aA[2]) >= rs2:
+        if point_box_distance2(p0, p1, p2, half[si, 0], half[si, 1], half[si, 2]) >= rs2:
             hB[k, 0] = -1.0
             continue
-        dist, n0, n1, n2, q0, q1, q2 = point_box(p0, p1, p2, aA[0], aA[1], aA[2])
+        dist, n0, n1, n2, q0, q1, q2 = point_box(p0, p1, p2, half[si, 0], half[si, 1], half[si, 2])
         hB[k, 0] = rs - dist
         if dist < rs:
             off = 0.5 * (rA + dist - rB)
@@ -180,12 +221,12 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch, M, A
             c2 = q2 + n2 * off
             m = _add_contact(
                 m, 8 + k, cf, cc, cn, ch,
-                xA[0] + RA[0, 0] * c0 + RA[0, 1] * c1 + RA[0, 2] * c2,
-                xA[1] + RA[1, 0] * c0 + RA[1, 1] * c1 + RA[1, 2] * c2,
-                xA[2] + RA[2, 0] * c0 + RA[2, 1] * c1 + RA[2, 2] * c2,
-                -(RA[0, 0] * n0 + RA[0, 1] * n1 + RA[0, 2] * n2),
-                -(RA[1, 0] * n0 + RA[1, 1] * n1 + RA[1, 2] * n2),
-                -(RA[2, 0] * n0 + RA[2, 1] * n1 + RA[2, 2] * n2),
+                pos[i, 0] + rot[i, 0, 0] * c0 + rot[i, 0, 1] * c1 + rot[i, 0, 2] * c2,
+                pos[i, 1] + rot[i, 1, 0] * c0 + rot[i, 1, 1] * c1 + rot[i, 1, 2] * c2,
+                pos[i, 2] + rot[i, 2, 0] * c0 + rot[i, 2, 1] * c1 + rot[i, 2, 2] * c2,
+                -(rot[i, 0, 0] * n0 + rot[i, 0, 1] * n1 + rot[i, 0, 2] * n2),
+                -(rot[i, 1, 0] * n0 + rot[i, 1, 1] * n1 + rot[i, 1, 2] * n2),
+                -(rot[i, 2, 0] * n0 + rot[i, 2, 1] * n1 + rot[i, 2, 2] * n2),
                 rs - dist,
             )
             _keep_vertex(hB, k, m - 1, cc, cn)
@@ -196,9 +237,9 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch, M, A
     for e in range(12):
         i0 = _EDGES[e, 0]
         i1 = _EDGES[e, 1]
-        reach = aA[e >> 2] + rs
+        reach = half[si, e >> 2] + rs
         d2 = point_box_distance2(0.5 * (vA[i0, 0] + vA[i1, 0]), 0.5 * (vA[i0, 1] + vA[i1, 1]),
-                                 0.5 * (vA[i0, 2] + vA[i1, 2]), aB[0], aB[1], aB[2])
+                                 0.5 * (vA[i0, 2] + vA[i1, 2]), half[sj, 0], half[sj, 1], half[sj, 2])
         if d2 < reach * reach:
             candA |= 1 << e
     if candA == 0:
@@ -207,9 +248,9 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch, M, A
     for e in range(12):
         i0 = _EDGES[e, 0]
         i1 = _EDGES[e, 1]
-        reach = aB[e >> 2] + rs
+        reach = half[sj, e >> 2] + rs
         d2 = point_box_distance2(0.5 * (vB[i0, 0] + vB[i1, 0]), 0.5 * (vB[i0, 1] + vB[i1, 1]),
-                                 0.5 * (vB[i0, 2] + vB[i1, 2]), aA[0], aA[1], aA[2])
+                                 0.5 * (vB[i0, 2] + vB[i1, 2]), half[si, 0], half[si, 1], half[si, 2])
         if d2 < reach * reach:
             candB |= 1 << e
     for ea in range(12):
@@ -231,16 +272,16 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch, M, A
                 continue
             b0 = _EDGES[eb, 0]
             b1 = _EDGES[eb, 1]
-            g0 = ma0 - 0.5 * (_VSIGN[b0, 0] + _VSIGN[b1, 0]) * aB[0]
-            g1 = ma1 - 0.5 * (_VSIGN[b0, 1] + _VSIGN[b1, 1]) * aB[1]
-            g2 = ma2 - 0.5 * (_VSIGN[b0, 2] + _VSIGN[b1, 2]) * aB[2]
-            reach = aA[axa] + aB[axb] + rs
+            g0 = ma0 - 0.5 * (_VSIGN[b0, 0] + _VSIGN[b1, 0]) * half[sj, 0]
+            g1 = ma1 - 0.5 * (_VSIGN[b0, 1] + _VSIGN[b1, 1]) * half[sj, 1]
+            g2 = ma2 - 0.5 * (_VSIGN[b0, 2] + _VSIGN[b1, 2]) * half[sj, 2]
+            reach = half[si, axa] + half[sj, axb] + rs
             if g0 * g0 + g1 * g1 + g2 * g2 >= reach * reach:
                 continue
             ok, s, tt, dist, n0, n1, n2 = segment_segment_interior(
                 vA[a0, 0], vA[a0, 1], vA[a0, 2], vA[a1, 0], vA[a1, 1], vA[a1, 2],
-                _VSIGN[b0, 0] * aB[0], _VSIGN[b0, 1] * aB[1], _VSIGN[b0, 2] * aB[2],
-                _VSIGN[b1, 0] * aB[0], _VSIGN[b1, 1] * aB[1], _VSIGN[b1, 2] * aB[2])
+                _VSIGN[b0, 0] * half[sj, 0], _VSIGN[b0, 1] * half[sj, 1], _VSIGN[b0, 2] * half[sj, 2],
+                _VSIGN[b1, 0] * half[sj, 0], _VSIGN[b1, 1] * half[sj, 1], _VSIGN[b1, 2] * half[sj, 2])
             if not ok or dist >= rs:
                 continue
             # Overlap less that of the edges' most overlapping end vertex: where the closest
@@ -259,9 +300,9 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch, M, A
             h = rs - dist - hv
             if h <= 0.0:
                 continue
-            q0 = _VSIGN[b0, 0] * aB[0] * (1.0 - tt) + _VSIGN[b1, 0] * aB[0] * tt
-            q1 = _VSIGN[b0, 1] * aB[1] * (1.0 - tt) + _VSIGN[b1, 1] * aB[1] * tt
-            q2 = _VSIGN[b0, 2] * aB[2] * (1.0 - tt) + _VSIGN[b1, 2] * aB[2] * tt
+            q0 = _VSIGN[b0, 0] * half[sj, 0] * (1.0 - tt) + _VSIGN[b1, 0] * half[sj, 0] * tt
+            q1 = _VSIGN[b0, 1] * half[sj, 1] * (1.0 - tt) + _VSIGN[b1, 1] * half[sj, 1] * tt
+            q2 = _VSIGN[b0, 2] * half[sj, 2] * (1.0 - tt) + _VSIGN[b1, 2] * half[sj, 2] * tt
             # The normal must leave B outwards and enter A from outside; otherwise the edges
             # have crossed through each other and the vertex tests own the contact.
             if n0 * q0 + n1 * q1 + n2 * q2 <= 0.0:
@@ -277,12 +318,12 @@ def box_box(xA, RA, aA, rA, xB, RB, aB, rB, vA, vB, hA, hB, cf, cc, cn, ch, M, A
             c2 = q2 + n2 * off
             m = _add_contact(
                 m, 16 + 12 * ea + eb, cf, cc, cn, ch,
-                xB[0] + RB[0, 0] * c0 + RB[0, 1] * c1 + RB[0, 2] * c2,
-                xB[1] + RB[1, 0] * c0 + RB[1, 1] * c1 + RB[1, 2] * c2,
-                xB[2] + RB[2, 0] * c0 + RB[2, 1] * c1 + RB[2, 2] * c2,
-                RB[0, 0] * n0 + RB[0, 1] * n1 + RB[0, 2] * n2,
-                RB[1, 0] * n0 + RB[1, 1] * n1 + RB[1, 2] * n2,
-                RB[2, 0] * n0 + RB[2, 1] * n1 + RB[2, 2] * n2,
+                pos[j, 0] + rot[j, 0, 0] * c0 + rot[j, 0, 1] * c1 + rot[j, 0, 2] * c2,
+                pos[j, 1] + rot[j, 1, 0] * c0 + rot[j, 1, 1] * c1 + rot[j, 1, 2] * c2,
+                pos[j, 2] + rot[j, 2, 0] * c0 + rot[j, 2, 1] * c1 + rot[j, 2, 2] * c2,
+                rot[j, 0, 0] * n0 + rot[j, 0, 1] * n1 + rot[j, 0, 2] * n2,
+                rot[j, 1, 0] * n0 + rot[j, 1, 1] * n1 + rot[j, 1, 2] * n2,
+                rot[j, 2, 0] * n0 + rot[j, 2, 1] * n1 + rot[j, 2, 2] * n2,
                 h,
             )
             if sk_ >= 0 and m <= K:
@@ -663,18 +704,10 @@ def _pair_chunk(lo, hi, pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
     for p in range(lo, hi):
         i = pairs[p, 0]
         j = pairs[p, 1]
-        si = species[i]
-        sj = species[j]
-        d0 = pos[i, 0] - pos[j, 0]
-        d1 = pos[i, 1] - pos[j, 1]
-        d2 = pos[i, 2] - pos[j, 2]
-        reach = (math.sqrt(half[si, 0] ** 2 + half[si, 1] ** 2 + half[si, 2] ** 2)
-                 + math.sqrt(half[sj, 0] ** 2 + half[sj, 1] ** 2 + half[sj, 2] ** 2)
-                 + rad[si] + rad[sj])
-        m = 0
-        if d0 * d0 + d1 * d1 + d2 * d2 < reach * reach:
-            m = box_box(pos[i], rot[i], half[si], rad[si], pos[j], rot[j], half[sj],
-                        rad[sj], vA, vB, hA, hB, cf, cc, cn, ch, M, AM)
+        # The Verlet list is built on oriented boxes, so the separating-axis test of box_box
+        # is the first (and cheapest useful) rejection.
+        m = box_box(i, j, pos, rot, species[i], species[j], half, rad, vA, vB, hA, hB, cf, cc,
+                    cn, ch, M, AM)
         overflow[p] = m > K
         if m == 0 and ocount[p] == 0:
             ncount[p] = 0

@@ -102,9 +102,13 @@ def pair_contacts(shape_a: Shape, position_a, orientation_a, shape_b: Shape, pos
     xa, ra = _pose(position_a, orientation_a, "A")
     xb, rb = _pose(position_b, orientation_b, "B")
     cf, cc, cn, ch = np.empty(K, np.int64), np.empty((K, 3)), np.empty((K, 9)), np.empty((K, 2))
-    m = box_box(xa, ra, shape_a.half_extents, shape_a.sweep_radius, xb, rb, shape_b.half_extents,
-                shape_b.sweep_radius, np.empty((8, 3)), np.empty((8, 3)), np.empty((8, 7)), np.empty((8, 7)),
-                cf, cc, cn, ch, np.empty((3, 3)), np.empty((3, 3)))
+    pos = np.stack([xa, xb])
+    rot = np.ascontiguousarray(np.stack([ra, rb]))
+    half = np.stack([shape_a.half_extents, shape_b.half_extents])
+    rad = np.array([shape_a.sweep_radius, shape_b.sweep_radius])
+    m = box_box(0, 1, pos, rot, 0, 1, half, rad, np.empty((8, 3)), np.empty((8, 3)),
+                np.empty((8, 7)), np.empty((8, 7)), cf, cc, cn, ch, np.empty((3, 3)),
+                np.empty((3, 3)))
     return _result(m, cf, cc, cn, ch)
 
 

@@ -188,7 +188,7 @@ def brick(length: float = 0.031, width: float = 0.015, height: float = 0.008,
     Examples
     --------
     >>> b = brick()
-    >>> [round(x * 1000, 3) for x in b.half_extents]
+    >>> [round(float(x) * 1000, 3) for x in b.half_extents]
     [14.5, 3.0, 6.5]
     >>> round(b.mass * 1000, 3)  # grams: a little less than 1700 * 31 * 15 * 8 mm^3
     6.247
