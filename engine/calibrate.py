@@ -243,23 +243,38 @@ def calibrate(trajectories, initial=None, bounds=None, dt=None, weights=None,
     lo = np.array([math.log(b["kn"][0]), b["en2"][0], math.log(b["kt"][0]), b["mu"][0]])
     hi = np.array([math.log(b["kn"][1]), b["en2"][1], math.log(b["kt"][1]), b["mu"][1]])
 
-    from scipy.optimize import least_squares, minimize
+    import numba
 
     def fun(x):
         return trajectory_residuals(trajectories, _from_x(x), dt=dt, weights=weights)
+
+    # One brick: threads only add synchronisation (and on a busy machine each parallel region
+    # waits for time slices), so the replays run on one thread.
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        sol = _fit(fun, _to_x(p0), lo, hi, max_nfev)
+    finally:
+        numba.set_num_threads(threads)
+    return _result(sol)
+
+
+def _fit(fun, x0, lo, hi, max_nfev):
+    """Grid, Nelder-Mead, least-squares polish; returns the least-squares solution.
+
+    A trajectory depends on the parameters through the timing of rebounds and sliding, so the
+    residuals are far from linear: Gauss-Newton steps from a distant start stall (the linear
+    model mispredicts), while the cost itself is well behaved. Hence a coarse grid over the
+    two dissipation parameters (stiffnesses at their initial values), Nelder-Mead on all four
+    from the best grid point, and a least-squares polish whose Jacobian gives the covariance.
+    """
+    from scipy.optimize import least_squares, minimize
 
     def cost(x):
         if np.any(x < lo) or np.any(x > hi):
             return math.inf
         return 0.5 * float(np.sum(fun(x) ** 2))
 
-    # A trajectory depends on the parameters through the timing of rebounds and sliding, so
-    # the residuals are far from linear: Gauss-Newton steps from a distant start stall (the
-    # linear model mispredicts), while the cost itself is well behaved. Hence three stages:
-    # a coarse grid over the two dissipation parameters (stiffnesses at their initial values),
-    # Nelder-Mead on all four from the best grid point, and a least-squares polish whose
-    # Jacobian gives the covariance.
-    x0 = _to_x(p0)
     best_x, best_c = x0, cost(x0)
     for e in np.linspace(max(lo[1], 0.05), min(hi[1], 0.95), _GRID):
         for m_ in np.linspace(max(lo[3], 0.05), min(hi[3], 1.25), _GRID):
@@ -273,8 +288,11 @@ def calibrate(trajectories, initial=None, bounds=None, dt=None, weights=None,
                   options={"initial_simplex": np.array(simplex), "xatol": 1e-4, "fatol": 1e-2,
                            "maxfev": max_nfev})
     start = nm.x if nm.fun <= best_c else best_x
-    sol = least_squares(fun, np.clip(start, lo, hi), bounds=(lo, hi), diff_step=1e-2,
-                        max_nfev=10, method="trf")
+    return least_squares(fun, np.clip(start, lo, hi), bounds=(lo, hi), diff_step=1e-2,
+                         max_nfev=10, method="trf")
+
+
+def _result(sol) -> CalibrationResult:
     params = _from_x(sol.x)
     m = len(sol.fun)
     jac = sol.jac

@@ -242,6 +242,16 @@ def _plan(spec: RunSpec, previous: dict | None, out_dir: pathlib.Path):
     return "start"
 
 
+def _idle_cpus() -> int:
+    """CPUs the 1-minute load average leaves idle, at least one: on a busy machine the
+    engine's parallel regions wait for time slices, and fewer threads run faster."""
+    n = os.cpu_count() or 1
+    try:
+        return max(1, min(n, int(n - os.getloadavg()[0] + 0.5)))
+    except (AttributeError, OSError):
+        return n
+
+
 def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None = None,
               progress: bool = False, client=None) -> dict:
     """Run every run of a sweep as a Dask task.
@@ -257,6 +267,7 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
         ``out_dir`` and the scenario files at the same paths. Default: a ``LocalCluster``.
     workers : int, optional
         Worker processes of the ``LocalCluster`` (default: one per two CPUs, at least one).
+        Each runs the engine on its share of the idle CPUs (one thread on a remote cluster).
     progress : bool
         Print a line per finished run.
     client : dask.distributed.Client, optional
@@ -309,7 +320,7 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
         owns_client = False
     try:
         nworkers = max(1, len(client.scheduler_info().get("workers", {})) or 1)
-        threads = max(1, (os.cpu_count() or 1) // nworkers) if own_cluster is not None else 1
+        threads = max(1, _idle_cpus() // nworkers) if own_cluster is not None else 1
         futures = [client.submit(_run_one, spec, str(out_dir), resume, threads, pure=False,
                                  key=f"run-{sweep.name}-{spec.name}-{time.time_ns()}")
                    for spec, resume in todo]
