@@ -65,7 +65,8 @@ def report_metrics(ds) -> list[tuple[str, float | int | str | None, str, str]]:
             ("travel_angle_deg", "degree", "phi_CM, travel angle of the centre of mass"),
             ("fahrboeschung_deg", "degree", "phi_ap, fahrboeschung"),
             ("n_deposit", "1", "particles in the deposit")):
-        add(name, _scalar(ds, name), unit, text)
+        value = _scalar(ds, name)
+        add(name, int(value) if name == "n_deposit" and value is not None else value, unit, text)
     ratio = ds.volume_ratio.values
     if np.isfinite(ratio).any():
         k = int(np.nanargmax(ratio))
@@ -241,6 +242,12 @@ def _html(run_path, ds, rows, figures, failures, summary, scenario, how) -> str:
             parts.append(f"<p class='err'><b>{name}</b> could not be drawn: "
                          f"{e(failures[name])}</p>")
     parts.append("<h2>Scenario</h2>")
-    parts.append(f"<pre>{e(scenario) if scenario.strip() else '(the run records none)'}</pre>")
+    if scenario.strip():
+        n_lines = len(scenario.splitlines())
+        parts.append(f"<details{' open' if n_lines <= 200 else ''}><summary>the scenario the run "
+                     f"was made from ({n_lines} lines of TOML)</summary><pre>{e(scenario)}</pre>"
+                     "</details>")
+    else:
+        parts.append("<p>(the run records none)</p>")
     parts.append("</body></html>")
     return "\n".join(parts) + "\n"
