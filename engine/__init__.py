@@ -6,6 +6,7 @@ Public names::
     engine.apply_overrides(scenario_dict, ["contact.brick_substrate.mu=0.6", ...]) -> dict
     engine.simulate(scenario, output, progress=True, resume=False) -> pathlib.Path
     engine.drop_test(...) -> xarray.Dataset
+    engine.calibrate(trajectories, ...) -> CalibrationResult
     engine.shapes.brick(...) -> Shape
 """
 
@@ -13,8 +14,8 @@ from __future__ import annotations
 
 from importlib import import_module
 
-__all__ = ["load_scenario", "apply_overrides", "simulate", "drop_test", "shapes", "walls",
-           "System", "ContactParameters", "ScenarioError", "SimulationError"]
+__all__ = ["load_scenario", "apply_overrides", "simulate", "drop_test", "calibrate", "shapes",
+           "walls", "System", "ContactParameters", "ScenarioError", "SimulationError"]
 
 _LAZY = {
     "load_scenario": "engine.scenario",
@@ -23,6 +24,7 @@ _LAZY = {
     "simulate": "engine.simulate",
     "SimulationError": "engine.simulate",
     "drop_test": "engine.drop",
+    "calibrate": "engine.calibrate",
     "System": "engine.system",
     "ContactParameters": "engine.system",
 }
