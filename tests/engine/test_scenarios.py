@@ -255,7 +255,7 @@ def test_small_deposit_barely_changes_with_the_larger_time_step(tmp_path):
     np.testing.assert_allclose(s1, s0, atol=0.05)
 
 
-@pytest.mark.slow  # five 6,300-brick systems built and stepped 40 times: about a minute
+@pytest.mark.slow  # five 6,300-brick systems built and stepped 40 times: 5-10 s each
 @pytest.mark.parametrize("name", [n for n, v in FILES.items() if v[3]])
 def test_full_size_scenarios_run_for_a_short_duration(tmp_path, name):
     import flowpost
