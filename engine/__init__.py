@@ -17,14 +17,16 @@ from importlib import import_module
 __all__ = ["load_scenario", "apply_overrides", "simulate", "drop_test", "calibrate", "shapes",
            "walls", "System", "ContactParameters", "ScenarioError", "SimulationError"]
 
+# ``simulate`` and ``calibrate`` are both submodules and functions: import the functions now, so
+# that the package attribute is the function even after ``import engine.simulate`` elsewhere.
+from .calibrate import calibrate  # noqa: E402
+from .simulate import SimulationError, simulate  # noqa: E402
+
 _LAZY = {
     "load_scenario": "engine.scenario",
     "apply_overrides": "engine.scenario",
     "ScenarioError": "engine.scenario",
-    "simulate": "engine.simulate",
-    "SimulationError": "engine.simulate",
     "drop_test": "engine.drop",
-    "calibrate": "engine.calibrate",
     "System": "engine.system",
     "ContactParameters": "engine.system",
 }

@@ -1,3 +1,4 @@
+import importlib
 import subprocess
 import sys
 
@@ -5,10 +6,11 @@ import numpy as np
 import pytest
 
 import engine
-import engine.simulate as simulate_mod
 import flowpost
 from engine.scenario import load_scenario
 from engine.simulate import SimulationError, checkpoint_path, simulate
+
+simulate_mod = importlib.import_module("engine.simulate")
 
 DATA = "tests/engine/data/small_collapse.toml"
 
