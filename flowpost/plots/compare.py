@@ -73,6 +73,13 @@ def fig_10(results, fig=None):
     Returns
     -------
     matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> rows = [{"case": c, "slope_angle_deg": 45.0, "runout": 0.8, "width": 0.5,
+    ...          "travel_angle_deg": 30.0, "fahrboeschung_deg": 35.0} for c in ("0", "1")]
+    >>> len(fig_10(rows).axes)
+    4
     """
     fig = new_figure(fig, (11.0, 7.5))
     axes = fig.subplots(2, 2, sharex=True).ravel()

@@ -32,6 +32,17 @@ def fig_9(results, fig=None):
     Returns
     -------
     matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import numpy as np, xarray as xr
+    >>> t = np.linspace(0, 1, 5)
+    >>> ds = xr.Dataset({"potential": ("time", 10 - 10 * t), "kinetic_x": ("time", 5 * t),
+    ...                  "dissipated_bs_tangential": ("time", 5 * t)}, coords={"time": t},
+    ...                 attrs={"energy_source": "file"})
+    >>> fig = fig_9(ds)   # panel (b) says the run has no dissipation per segment
+    >>> len(fig.axes), len(fig.axes[0].lines)
+    (2, 3)
     """
     fig = new_figure(fig, (14.0, 4.8))
     a, b = fig.subplots(1, 2, gridspec_kw={"width_ratios": (1.0, 0.9)})

@@ -120,6 +120,16 @@ def fig_7(results, ax=None):
     Returns
     -------
     matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import numpy as np, xarray as xr
+    >>> t = np.linspace(0, 1.4, 15)
+    >>> v = 0.04 * (1 + 0.9 * np.sin(np.pi * t / 1.4))
+    >>> ds = xr.Dataset({"volume": ("time", v), "volume_ratio": ("time", v / v[0])},
+    ...                 coords={"time": t})
+    >>> len(fig_7(ds).axes)
+    1
     """
     if ax is None:
         fig = new_figure(None, (6.5, 4.0))
