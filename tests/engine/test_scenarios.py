@@ -248,9 +248,12 @@ def test_small_deposit_barely_changes_with_the_larger_time_step(tmp_path):
             out[dt] = (f.position, diss / diss.sum())
     (p0, s0), (p1, s1) = out[5e-6], out[SMALL_DT]
     # Single bricks follow chaotic paths (a few roll away), so compare the mass as a whole:
-    # the centre of mass within 1 cm (a third of a brick length), the median X within 1.5 cm,
-    # the dissipation shares within 5 points. (Measured, seed 5: 0.5 cm, 1.0 cm, 3 points.)
-    np.testing.assert_allclose(p1.mean(axis=0), p0.mean(axis=0), atol=0.01)
+    # the centre of mass along the flow (X) and in height (Y) within 1 cm (a third of a brick
+    # length), the median X within 1.5 cm, the dissipation shares within 5 points. Across the
+    # flow (Z) the set-up is symmetric and the centre of mass is the sum of chaotic lateral
+    # kicks (1.4 cm apart between these two runs, 1 to 2 cm between seeds at one dt), so it is
+    # not compared.
+    np.testing.assert_allclose(p1.mean(axis=0)[:2], p0.mean(axis=0)[:2], atol=0.01)
     assert abs(np.median(p1[:, 0]) - np.median(p0[:, 0])) < 0.015
     np.testing.assert_allclose(s1, s0, atol=0.05)
 
