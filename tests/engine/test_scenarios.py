@@ -251,7 +251,7 @@ def test_small_deposit_barely_changes_with_the_larger_time_step(tmp_path):
     # the centre of mass along the flow (X) and in height (Y) within 1 cm (a third of a brick
     # length), the median X within 1.5 cm, the dissipation shares within 5 points. Across the
     # flow (Z) the set-up is symmetric and the centre of mass is the sum of chaotic lateral
-    # kicks (1.4 cm apart between these two runs, 1 to 2 cm between seeds at one dt), so it is
+    # kicks (1.4 cm apart between these two runs, 1 to 3 cm between seeds at one dt), so it is
     # not compared.
     np.testing.assert_allclose(p1.mean(axis=0)[:2], p0.mean(axis=0)[:2], atol=0.01)
     assert abs(np.median(p1[:, 0]) - np.median(p0[:, 0])) < 0.015
