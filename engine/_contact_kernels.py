@@ -23,14 +23,25 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._config import JIT, MAX_SUBCONTACTS, PARALLEL, SEGMENT_BOX_ITERATIONS
+from ._config import JIT, MAX_SUBCONTACTS, PARALLEL
 from ._geometry_kernels import (
-    clamp,
+    EDGES,
+    VSIGN,
+    WALL_PLANE,
+    WALL_POINT,
+    WALL_RECTANGLE,
+    WALL_SEGMENT,
+    WALL_TRIANGLE,
+    add_contact,
     point_box,
     point_box_distance2,
-    point_triangle,
     segment_segment_interior,
 )
+from ._wall_kernels import box_wall
+
+__all__ = ["WALL_PLANE", "WALL_RECTANGLE", "WALL_TRIANGLE", "WALL_SEGMENT", "WALL_POINT",
+           "box_box", "box_wall", "contact_law", "pair_forces", "wall_forces", "all_forces",
+           "elastic_energy", "K", "NSLOT"]
 
 K = MAX_SUBCONTACTS
 # Slot columns.
@@ -41,34 +52,6 @@ NPF = 9
 # Pair-energy columns: dissipated normal, dissipated tangential, x of the contacts (for segments),
 # and a flag telling whether the pair had any contact activity this step.
 NPE = 4
-
-WALL_PLANE, WALL_RECTANGLE, WALL_TRIANGLE, WALL_SEGMENT, WALL_POINT = 0, 1, 2, 3, 4
-
-_VSIGN = np.array([[(k >> 0) & 1, (k >> 1) & 1, (k >> 2) & 1] for k in range(8)],
-                  dtype=np.float64) * 2.0 - 1.0
-_EDGES = np.array(
-    [[0 + 2 * by + 4 * bz, 1 + 2 * by + 4 * bz] for bz in (0, 1) for by in (0, 1)]
-    + [[bx + 0 + 4 * bz, bx + 2 + 4 * bz] for bz in (0, 1) for bx in (0, 1)]
-    + [[bx + 2 * by, bx + 2 * by + 4] for by in (0, 1) for bx in (0, 1)],
-    dtype=np.int64,
-)
-
-
-@njit(**JIT)
-def _add_contact(m, feat, cf, cc, cn, ch, c0, c1, c2, n0, n1, n2, h):
-    if m >= K:
-        return m + 1
-    cf[m] = feat
-    cc[m, 0] = c0
-    cc[m, 1] = c1
-    cc[m, 2] = c2
-    cn[m, 0] = n0
-    cn[m, 1] = n1
-    cn[m, 2] = n2
-    ch[m, 0] = h
-    ch[m, 1] = 0.0
-    return m + 1
-
 
 @njit(inline="always", **JIT)
 def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M, AM):
@@ -166,9 +149,9 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
     m = 0
     # Vertices of A against the core box of B (in B's frame).
     for k in range(8):
-        s0 = _VSIGN[k, 0] * half[si, 0]
-        s1 = _VSIGN[k, 1] * half[si, 1]
-        s2 = _VSIGN[k, 2] * half[si, 2]
+        s0 = VSIGN[k, 0] * half[si, 0]
+        s1 = VSIGN[k, 1] * half[si, 1]
+        s2 = VSIGN[k, 2] * half[si, 2]
         p0 = t0 + M[0, 0] * s0 + M[0, 1] * s1 + M[0, 2] * s2
         p1 = t1 + M[1, 0] * s0 + M[1, 1] * s1 + M[1, 2] * s2
         p2 = t2 + M[2, 0] * s0 + M[2, 1] * s1 + M[2, 2] * s2
@@ -187,7 +170,7 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
             c0 = q0 + n0 * off
             c1 = q1 + n1 * off
             c2 = q2 + n2 * off
-            m = _add_contact(
+            m = add_contact(
                 m, k, cf, cc, cn, ch,
                 pos[j, 0] + rot[j, 0, 0] * c0 + rot[j, 0, 1] * c1 + rot[j, 0, 2] * c2,
                 pos[j, 1] + rot[j, 1, 0] * c0 + rot[j, 1, 1] * c1 + rot[j, 1, 2] * c2,
@@ -200,9 +183,9 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
             _keep_vertex(hA, k, m - 1, cc, cn)
     # Vertices of B against the core box of A (in A's frame): p = M^T (s - t).
     for k in range(8):
-        s0 = _VSIGN[k, 0] * half[sj, 0] - t0
-        s1 = _VSIGN[k, 1] * half[sj, 1] - t1
-        s2 = _VSIGN[k, 2] * half[sj, 2] - t2
+        s0 = VSIGN[k, 0] * half[sj, 0] - t0
+        s1 = VSIGN[k, 1] * half[sj, 1] - t1
+        s2 = VSIGN[k, 2] * half[sj, 2] - t2
         p0 = M[0, 0] * s0 + M[1, 0] * s1 + M[2, 0] * s2
         p1 = M[0, 1] * s0 + M[1, 1] * s1 + M[2, 1] * s2
         p2 = M[0, 2] * s0 + M[1, 2] * s1 + M[2, 2] * s2
@@ -219,7 +202,7 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
             c0 = q0 + n0 * off
             c1 = q1 + n1 * off
             c2 = q2 + n2 * off
-            m = _add_contact(
+            m = add_contact(
                 m, 8 + k, cf, cc, cn, ch,
                 pos[i, 0] + rot[i, 0, 0] * c0 + rot[i, 0, 1] * c1 + rot[i, 0, 2] * c2,
                 pos[i, 1] + rot[i, 1, 0] * c0 + rot[i, 1, 1] * c1 + rot[i, 1, 2] * c2,
@@ -235,8 +218,8 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
     # (Edges 0-3 run along x, 4-7 along y, 8-11 along z: half length a[e // 4].)
     candA = 0
     for e in range(12):
-        i0 = _EDGES[e, 0]
-        i1 = _EDGES[e, 1]
+        i0 = EDGES[e, 0]
+        i1 = EDGES[e, 1]
         reach = half[si, e >> 2] + rs
         d2 = point_box_distance2(0.5 * (vA[i0, 0] + vA[i1, 0]), 0.5 * (vA[i0, 1] + vA[i1, 1]),
                                  0.5 * (vA[i0, 2] + vA[i1, 2]), half[sj, 0], half[sj, 1], half[sj, 2])
@@ -246,8 +229,8 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
         return m
     candB = 0
     for e in range(12):
-        i0 = _EDGES[e, 0]
-        i1 = _EDGES[e, 1]
+        i0 = EDGES[e, 0]
+        i1 = EDGES[e, 1]
         reach = half[sj, e >> 2] + rs
         d2 = point_box_distance2(0.5 * (vB[i0, 0] + vB[i1, 0]), 0.5 * (vB[i0, 1] + vB[i1, 1]),
                                  0.5 * (vB[i0, 2] + vB[i1, 2]), half[si, 0], half[si, 1], half[si, 2])
@@ -256,8 +239,8 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
     for ea in range(12):
         if not (candA >> ea) & 1:
             continue
-        a0 = _EDGES[ea, 0]
-        a1 = _EDGES[ea, 1]
+        a0 = EDGES[ea, 0]
+        a1 = EDGES[ea, 1]
         axa = ea >> 2
         ma0 = 0.5 * (vA[a0, 0] + vA[a1, 0])
         ma1 = 0.5 * (vA[a0, 1] + vA[a1, 1])
@@ -270,18 +253,18 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
             # out of reach cannot touch (both checks are cheaper than the segment test).
             if abs(M[axb, axa]) > 1.0 - 1e-9:
                 continue
-            b0 = _EDGES[eb, 0]
-            b1 = _EDGES[eb, 1]
-            g0 = ma0 - 0.5 * (_VSIGN[b0, 0] + _VSIGN[b1, 0]) * half[sj, 0]
-            g1 = ma1 - 0.5 * (_VSIGN[b0, 1] + _VSIGN[b1, 1]) * half[sj, 1]
-            g2 = ma2 - 0.5 * (_VSIGN[b0, 2] + _VSIGN[b1, 2]) * half[sj, 2]
+            b0 = EDGES[eb, 0]
+            b1 = EDGES[eb, 1]
+            g0 = ma0 - 0.5 * (VSIGN[b0, 0] + VSIGN[b1, 0]) * half[sj, 0]
+            g1 = ma1 - 0.5 * (VSIGN[b0, 1] + VSIGN[b1, 1]) * half[sj, 1]
+            g2 = ma2 - 0.5 * (VSIGN[b0, 2] + VSIGN[b1, 2]) * half[sj, 2]
             reach = half[si, axa] + half[sj, axb] + rs
             if g0 * g0 + g1 * g1 + g2 * g2 >= reach * reach:
                 continue
             ok, s, tt, dist, n0, n1, n2 = segment_segment_interior(
                 vA[a0, 0], vA[a0, 1], vA[a0, 2], vA[a1, 0], vA[a1, 1], vA[a1, 2],
-                _VSIGN[b0, 0] * half[sj, 0], _VSIGN[b0, 1] * half[sj, 1], _VSIGN[b0, 2] * half[sj, 2],
-                _VSIGN[b1, 0] * half[sj, 0], _VSIGN[b1, 1] * half[sj, 1], _VSIGN[b1, 2] * half[sj, 2])
+                VSIGN[b0, 0] * half[sj, 0], VSIGN[b0, 1] * half[sj, 1], VSIGN[b0, 2] * half[sj, 2],
+                VSIGN[b1, 0] * half[sj, 0], VSIGN[b1, 1] * half[sj, 1], VSIGN[b1, 2] * half[sj, 2])
             if not ok or dist >= rs:
                 continue
             # Overlap less that of the edges' most overlapping end vertex: where the closest
@@ -300,9 +283,9 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
             h = rs - dist - hv
             if h <= 0.0:
                 continue
-            q0 = _VSIGN[b0, 0] * half[sj, 0] * (1.0 - tt) + _VSIGN[b1, 0] * half[sj, 0] * tt
-            q1 = _VSIGN[b0, 1] * half[sj, 1] * (1.0 - tt) + _VSIGN[b1, 1] * half[sj, 1] * tt
-            q2 = _VSIGN[b0, 2] * half[sj, 2] * (1.0 - tt) + _VSIGN[b1, 2] * half[sj, 2] * tt
+            q0 = VSIGN[b0, 0] * half[sj, 0] * (1.0 - tt) + VSIGN[b1, 0] * half[sj, 0] * tt
+            q1 = VSIGN[b0, 1] * half[sj, 1] * (1.0 - tt) + VSIGN[b1, 1] * half[sj, 1] * tt
+            q2 = VSIGN[b0, 2] * half[sj, 2] * (1.0 - tt) + VSIGN[b1, 2] * half[sj, 2] * tt
             # The normal must leave B outwards and enter A from outside; otherwise the edges
             # have crossed through each other and the vertex tests own the contact.
             if n0 * q0 + n1 * q1 + n2 * q2 <= 0.0:
@@ -316,7 +299,7 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
             c0 = q0 + n0 * off
             c1 = q1 + n1 * off
             c2 = q2 + n2 * off
-            m = _add_contact(
+            m = add_contact(
                 m, 16 + 12 * ea + eb, cf, cc, cn, ch,
                 pos[j, 0] + rot[j, 0, 0] * c0 + rot[j, 0, 1] * c1 + rot[j, 0, 2] * c2,
                 pos[j, 1] + rot[j, 1, 0] * c0 + rot[j, 1, 1] * c1 + rot[j, 1, 2] * c2,
@@ -342,138 +325,6 @@ def _keep_vertex(store, k, q, cc, cn):
     for c in range(3):
         store[k, 1 + c] = cn[q, c]
         store[k, 4 + c] = cc[q, c]
-
-
-@njit(**JIT)
-def box_wall(x, R, a, r, wtype, wd, vl, cf, cc, cn, ch):
-    """Sub-contacts between a swept box and one static wall element (zero thickness).
-
-    ``vl`` is an (8, 3) scratch array for the box vertices in the lab frame. Normals point from
-    the wall to the box.
-    """
-    m = 0
-    for k in range(8):
-        s0 = _VSIGN[k, 0] * a[0]
-        s1 = _VSIGN[k, 1] * a[1]
-        s2 = _VSIGN[k, 2] * a[2]
-        vl[k, 0] = x[0] + R[0, 0] * s0 + R[0, 1] * s1 + R[0, 2] * s2
-        vl[k, 1] = x[1] + R[1, 0] * s0 + R[1, 1] * s1 + R[1, 2] * s2
-        vl[k, 2] = x[2] + R[2, 0] * s0 + R[2, 1] * s1 + R[2, 2] * s2
-    if wtype == WALL_PLANE or wtype == WALL_RECTANGLE:
-        n0, n1, n2 = wd[3], wd[4], wd[5]
-        for k in range(8):
-            e0 = vl[k, 0] - wd[0]
-            e1 = vl[k, 1] - wd[1]
-            e2 = vl[k, 2] - wd[2]
-            dist = e0 * n0 + e1 * n1 + e2 * n2
-            if dist >= r:
-                continue
-            if wtype == WALL_RECTANGLE:
-                if abs(e0 * wd[6] + e1 * wd[7] + e2 * wd[8]) > wd[12]:
-                    continue
-                if abs(e0 * wd[9] + e1 * wd[10] + e2 * wd[11]) > wd[13]:
-                    continue
-            h = r - dist
-            off = dist + 0.5 * h
-            m = _add_contact(m, k, cf, cc, cn, ch, vl[k, 0] - n0 * off, vl[k, 1] - n1 * off,
-                             vl[k, 2] - n2 * off, n0, n1, n2, h)
-        return m
-    if wtype == WALL_TRIANGLE:
-        n0, n1, n2 = wd[9], wd[10], wd[11]
-        for k in range(8):
-            region, q0, q1, q2 = point_triangle(vl[k, 0], vl[k, 1], vl[k, 2], wd)
-            if region != 0:
-                continue
-            dist = (vl[k, 0] - q0) * n0 + (vl[k, 1] - q1) * n1 + (vl[k, 2] - q2) * n2
-            if dist >= r or dist <= -r:
-                continue
-            h = r - dist
-            m = _add_contact(m, k, cf, cc, cn, ch, q0 - 0.5 * h * n0, q1 - 0.5 * h * n1,
-                             q2 - 0.5 * h * n2, n0, n1, n2, h)
-        return m
-    if wtype == WALL_SEGMENT:
-        g0, g1, g2 = wd[0], wd[1], wd[2]
-        d0, d1, d2 = wd[3] - g0, wd[4] - g1, wd[5] - g2
-        dd = d0 * d0 + d1 * d1 + d2 * d2
-        for k in range(8):
-            s = ((vl[k, 0] - g0) * d0 + (vl[k, 1] - g1) * d1 + (vl[k, 2] - g2) * d2) / dd
-            if s <= 0.0 or s >= 1.0:
-                continue
-            q0, q1, q2 = g0 + s * d0, g1 + s * d1, g2 + s * d2
-            w0, w1, w2 = vl[k, 0] - q0, vl[k, 1] - q1, vl[k, 2] - q2
-            dist = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-            if dist >= r or dist <= 0.0:
-                continue
-            h = r - dist
-            m = _add_contact(m, k, cf, cc, cn, ch, q0 - 0.5 * h * w0 / dist,
-                             q1 - 0.5 * h * w1 / dist, q2 - 0.5 * h * w2 / dist,
-                             w0 / dist, w1 / dist, w2 / dist, h)
-        for e in range(12):
-            i0 = _EDGES[e, 0]
-            i1 = _EDGES[e, 1]
-            ok, s, tt, dist, n0, n1, n2 = segment_segment_interior(
-                vl[i0, 0], vl[i0, 1], vl[i0, 2], vl[i1, 0], vl[i1, 1], vl[i1, 2],
-                g0, g1, g2, wd[3], wd[4], wd[5])
-            if not ok or dist >= r:
-                continue
-            h = r - dist
-            q0, q1, q2 = g0 + tt * d0, g1 + tt * d1, g2 + tt * d2
-            # The box's edge must lie on the outer side of the mesh edge.
-            if (n0 * (x[0] - q0) + n1 * (x[1] - q1) + n2 * (x[2] - q2)) <= 0.0:
-                continue
-            m = _add_contact(m, 8 + e, cf, cc, cn, ch, q0 - 0.5 * h * n0, q1 - 0.5 * h * n1,
-                             q2 - 0.5 * h * n2, n0, n1, n2, h)
-        # Mesh edge against a face of the core box, by alternating projection in the body frame.
-        b0 = g0 - x[0]
-        b1 = g1 - x[1]
-        b2 = g2 - x[2]
-        pa0 = R[0, 0] * b0 + R[1, 0] * b1 + R[2, 0] * b2
-        pa1 = R[0, 1] * b0 + R[1, 1] * b1 + R[2, 1] * b2
-        pa2 = R[0, 2] * b0 + R[1, 2] * b1 + R[2, 2] * b2
-        e0 = R[0, 0] * d0 + R[1, 0] * d1 + R[2, 0] * d2
-        e1 = R[0, 1] * d0 + R[1, 1] * d1 + R[2, 1] * d2
-        e2 = R[0, 2] * d0 + R[1, 2] * d1 + R[2, 2] * d2
-        s = 0.5
-        p0 = p1 = p2 = q0 = q1 = q2 = 0.0
-        for _ in range(SEGMENT_BOX_ITERATIONS):
-            p0, p1, p2 = pa0 + s * e0, pa1 + s * e1, pa2 + s * e2
-            q0 = clamp(p0, -a[0], a[0])
-            q1 = clamp(p1, -a[1], a[1])
-            q2 = clamp(p2, -a[2], a[2])
-            s = clamp(((q0 - pa0) * e0 + (q1 - pa1) * e1 + (q2 - pa2) * e2) / dd, 0.0, 1.0)
-        p0, p1, p2 = pa0 + s * e0, pa1 + s * e1, pa2 + s * e2
-        q0 = clamp(p0, -a[0], a[0])
-        q1 = clamp(p1, -a[1], a[1])
-        q2 = clamp(p2, -a[2], a[2])
-        on_faces = (abs(q0) >= a[0]) + (abs(q1) >= a[1]) + (abs(q2) >= a[2])
-        w0, w1, w2 = q0 - p0, q1 - p1, q2 - p2
-        dist = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-        if 0.0 < s < 1.0 and on_faces == 1 and 0.0 < dist < r:
-            h = r - dist
-            nb0, nb1, nb2 = w0 / dist, w1 / dist, w2 / dist
-            n0 = R[0, 0] * nb0 + R[0, 1] * nb1 + R[0, 2] * nb2
-            n1 = R[1, 0] * nb0 + R[1, 1] * nb1 + R[1, 2] * nb2
-            n2 = R[2, 0] * nb0 + R[2, 1] * nb1 + R[2, 2] * nb2
-            c0, c1, c2 = g0 + s * d0, g1 + s * d1, g2 + s * d2
-            m = _add_contact(m, 20, cf, cc, cn, ch, c0 - 0.5 * h * n0, c1 - 0.5 * h * n1,
-                             c2 - 0.5 * h * n2, n0, n1, n2, h)
-        return m
-    # WALL_POINT: a mesh vertex against the core box.
-    b0 = wd[0] - x[0]
-    b1 = wd[1] - x[1]
-    b2 = wd[2] - x[2]
-    p0 = R[0, 0] * b0 + R[1, 0] * b1 + R[2, 0] * b2
-    p1 = R[0, 1] * b0 + R[1, 1] * b1 + R[2, 1] * b2
-    p2 = R[0, 2] * b0 + R[1, 2] * b1 + R[2, 2] * b2
-    dist, nb0, nb1, nb2, q0, q1, q2 = point_box(p0, p1, p2, a[0], a[1], a[2])
-    if dist < r:
-        h = r - dist
-        n0 = -(R[0, 0] * nb0 + R[0, 1] * nb1 + R[0, 2] * nb2)
-        n1 = -(R[1, 0] * nb0 + R[1, 1] * nb1 + R[1, 2] * nb2)
-        n2 = -(R[2, 0] * nb0 + R[2, 1] * nb1 + R[2, 2] * nb2)
-        m = _add_contact(m, 21, cf, cc, cn, ch, wd[0] - 0.5 * h * n0, wd[1] - 0.5 * h * n1,
-                         wd[2] - 0.5 * h * n2, n0, n1, n2, h)
-    return m
 
 
 @njit(**JIT)

@@ -1,16 +1,50 @@
 """Closest-point primitives for spheropolyhedron contact (Numba, no user-facing errors).
 
-All functions work on scalars and return tuples so that the narrow phase allocates nothing.
-A box is centred on the origin of its own frame with half extents ``(a0, a1, a2)``.
+The closest-point functions work on scalars and return tuples so that the narrow phase allocates
+nothing. A box is centred on the origin of its own frame with half extents ``(a0, a1, a2)``; its
+vertex ``k = bx + 2 by + 4 bz`` has signs ``VSIGN[k]`` and its edges are ``EDGES`` (4 along x,
+4 along y, 4 along z, as ``engine.shapes``). ``add_contact`` appends a sub-contact to the
+candidate buffers shared by the body-body and body-wall kernels.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
-from ._config import INTERIOR_EPS, JIT, PARALLEL_EPS
+from ._config import INTERIOR_EPS, JIT, MAX_SUBCONTACTS, PARALLEL_EPS
+
+K = MAX_SUBCONTACTS
+
+WALL_PLANE, WALL_RECTANGLE, WALL_TRIANGLE, WALL_SEGMENT, WALL_POINT = 0, 1, 2, 3, 4
+
+VSIGN = np.array([[(k >> 0) & 1, (k >> 1) & 1, (k >> 2) & 1] for k in range(8)],
+                  dtype=np.float64) * 2.0 - 1.0
+EDGES = np.array(
+    [[0 + 2 * by + 4 * bz, 1 + 2 * by + 4 * bz] for bz in (0, 1) for by in (0, 1)]
+    + [[bx + 0 + 4 * bz, bx + 2 + 4 * bz] for bz in (0, 1) for bx in (0, 1)]
+    + [[bx + 2 * by, bx + 2 * by + 4] for by in (0, 1) for bx in (0, 1)],
+    dtype=np.int64,
+)
+
+
+@njit(**JIT)
+def add_contact(m, feat, cf, cc, cn, ch, c0, c1, c2, n0, n1, n2, h):
+    """Store candidate ``m`` (point c, normal n, overlap h) if there is room; return m + 1."""
+    if m >= K:
+        return m + 1
+    cf[m] = feat
+    cc[m, 0] = c0
+    cc[m, 1] = c1
+    cc[m, 2] = c2
+    cn[m, 0] = n0
+    cn[m, 1] = n1
+    cn[m, 2] = n2
+    ch[m, 0] = h
+    ch[m, 1] = 0.0
+    return m + 1
 
 
 @njit(**JIT)
