@@ -258,18 +258,25 @@ def test_small_deposit_barely_changes_with_the_larger_time_step(tmp_path):
     np.testing.assert_allclose(s1, s0, atol=0.05)
 
 
-@pytest.mark.slow  # five 6,300-brick systems built and stepped 40 times: 5-10 s each
-@pytest.mark.parametrize("name", [n for n, v in FILES.items() if v[3]])
-def test_full_size_scenarios_run_for_a_short_duration(tmp_path, name):
+@pytest.mark.slow  # five 6,300-brick and three 600-brick systems built and stepped 40 times
+@pytest.mark.parametrize("name", list(FILES))
+def test_every_scenario_runs_for_a_short_duration(tmp_path, name):
     import flowpost
 
+    count, _, _, full = FILES[name]
     sc = engine.load_scenario(EXAMPLES / name,
                               overrides=["output.interval=1e-4", "time.t_max=2e-4"])
     path = simulate(sc, tmp_path / "run.h5", progress=False)
     with flowpost.open_run(path) as run:
-        assert run.n_frames == 3 and run.n_particles == 6300
+        assert run.n_frames == 3 and run.n_particles == count
         f = run.frame(2)
-    # The floor is gone at t = 0 and the lattice bricks do not touch: every brick falls
-    # freely, and velocity Verlet integrates a constant force exactly: v_y = -g t.
-    np.testing.assert_allclose(f.velocity[:, 1], -9.81 * 2e-4, rtol=1e-9)
-    np.testing.assert_allclose(f.velocity[:, [0, 2]], 0.0, atol=1e-12)
+    g_t = 9.81 * 2e-4
+    if full:
+        # The floor is gone at t = 0 and the lattice bricks do not touch: every brick falls
+        # freely, and velocity Verlet integrates a constant force exactly: v_y = -g t.
+        np.testing.assert_allclose(f.velocity[:, 1], -g_t, rtol=1e-9)
+        np.testing.assert_allclose(f.velocity[:, [0, 2]], 0.0, atol=1e-12)
+    else:
+        # A settled packing: its contacts and the side walls' friction act too, but with the
+        # floor gone the mass as a whole falls, at most as fast as in free fall.
+        assert -1.001 * g_t < f.velocity[:, 1].mean() < -0.5 * g_t
