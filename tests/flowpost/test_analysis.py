@@ -73,8 +73,12 @@ def test_dask_local_cluster_gives_the_serial_result(small_run, serial):
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, Client(cluster) as client:
         on_dask = analyse(small_run, scheduler=client, field_times=[], progress=False)
+        # an address, as `flowpost analyse --scheduler ADDRESS` passes it
+        by_address = analyse(small_run, scheduler=cluster.scheduler_address, field_times=[],
+                             progress=False)
     np.testing.assert_allclose(on_dask.volume, serial.volume)
     np.testing.assert_array_equal(on_dask.n_kept, serial.n_kept)
+    np.testing.assert_allclose(by_address.volume, serial.volume)
 
 
 def test_one_frame_run(tmp_path):
