@@ -71,7 +71,7 @@ def test_dask_local_cluster_gives_the_serial_result(small_run, serial):
     from distributed import Client, LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+                      dashboard_address=":0") as cluster, Client(cluster) as client:
         on_dask = analyse(small_run, scheduler=client, field_times=[], progress=False)
         # an address, as `flowpost analyse --scheduler ADDRESS` passes it
         by_address = analyse(small_run, scheduler=cluster.scheduler_address, field_times=[],
