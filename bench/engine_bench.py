@@ -22,7 +22,14 @@ import numpy as np
 from numba import njit, prange
 
 from engine import _system_kernels as sk
-from engine._contact_kernels import K, box_box, pair_forces, wall_forces
+from engine._contact_kernels import (
+    CB_COLS,
+    SCRATCH_ROWS,
+    K,
+    box_box,
+    pair_forces,
+    wall_forces,
+)
 from engine._integrate_kernels import (
     accumulate_dissipation,
     kick,
@@ -68,24 +75,15 @@ def sliding_block(n_bricks: int, seed: int = 0, gap: float = 0.02, tilt_deg: flo
 @njit(parallel=True, cache=True)
 def _narrow_only(pairs, pos, rot, species, half, rad, counts):
     P = pairs.shape[0]
-    nch = min(P, 512)
-    size = (P + nch - 1) // nch
+    nch = (P + 63) // 64
     for ci in prange(nch):
-        vA = np.empty((8, 3))
-        vB = np.empty((8, 3))
-        hA = np.empty((8, 7))
-        hB = np.empty((8, 7))
+        sc = np.empty((SCRATCH_ROWS, 7))
         cf = np.empty(K, dtype=np.int64)
-        cc = np.empty((K, 3))
-        cn = np.empty((K, 9))
-        ch = np.empty((K, 2))
-        M = np.empty((3, 3))
-        AM = np.empty((3, 3))
-        for p in range(ci * size, min(P, (ci + 1) * size)):
+        cb = np.empty((K, CB_COLS))
+        for p in range(ci * 64, min(P, (ci + 1) * 64)):
             i = pairs[p, 0]
             j = pairs[p, 1]
-            counts[p] = box_box(i, j, pos, rot, species[i], species[j], half, rad, vA, vB, hA,
-                                hB, cf, cc, cn, ch, M, AM)
+            counts[p] = box_box(i, j, pos, rot, species[i], species[j], half, rad, sc, cf, cb)
 
 
 def _best(f, repeat=5):

@@ -25,7 +25,9 @@ from numba import njit, prange
 
 from ._config import JIT, MAX_SUBCONTACTS, PARALLEL
 from ._geometry_kernels import (
+    CB_COLS,
     EDGES,
+    SCRATCH_ROWS,
     VSIGN,
     WALL_PLANE,
     WALL_POINT,
@@ -54,17 +56,17 @@ NPF = 9
 NPE = 4
 
 @njit(inline="always", **JIT)
-def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M, AM):
+def box_box(i, j, pos, rot, si, sj, half, rad, sc, cf, cb):
     """Sub-contacts between bodies i (A) and j (B), shapes si and sj; returns how many were
-    found (may exceed K). Bodies are passed as indices into the state arrays, not as views:
-    creating views costs more per pair than the separating-axis test.
+    found (may exceed K).
 
-    ``vA`` and ``vB`` are (8, 3) scratch arrays (A's vertices in B's frame and B's in A's),
-    ``hA`` and ``hB`` (8, 7) scratch for each vertex contact: overlap, lab normal, lab point.
-    Contacts (lab frame) go to ``cf`` feature ids, ``cc`` points, ``cn (K, 9)`` normals (B to
-    A) followed by an edge-edge contact's secondary normal and point, ``ch (K, 2)`` overlaps and
-    the flag of the secondary (see ``contact_law``). ``M`` and ``AM`` are (3, 3) scratch (no
-    allocation per pair: it would cost more than the separating-axis test).
+    Bodies are passed as indices into the state arrays and all scratch lives in two arrays: a
+    call with many array arguments costs more than the separating-axis test (each array is
+    passed as its seven fields). ``sc (SCRATCH_ROWS, 7)``: rows 0-7 A's vertices in B's frame,
+    8-15 B's vertices in A's frame (columns 0-2), rows 16-31 the vertex contacts of A then B
+    (overlap, lab normal, lab point), rows 32-34 ``M = RB^T RA``. Contacts go to ``cf`` (feature
+    ids) and ``cb (K, CB_COLS)``: point (0-2), normal from B to A (3-5), an edge-edge contact's
+    secondary normal and point (6-11, see ``contact_law``), overlap (12), secondary flag (13).
     """
     rA = rad[si]
     rB = rad[sj]
@@ -73,7 +75,8 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
     # M = RB^T RA maps A's body frame to B's; t = RB^T (xA - xB) is A's centre in B's frame.
     for r in range(3):
         for c in range(3):
-            M[r, c] = rot[j, 0, r] * rot[i, 0, c] + rot[j, 1, r] * rot[i, 1, c] + rot[j, 2, r] * rot[i, 2, c]
+            sc[32 + r, c] = (rot[j, 0, r] * rot[i, 0, c] + rot[j, 1, r] * rot[i, 1, c]
+                             + rot[j, 2, r] * rot[i, 2, c])
     d0 = pos[i, 0] - pos[j, 0]
     d1 = pos[i, 1] - pos[j, 1]
     d2 = pos[i, 2] - pos[j, 2]
@@ -83,24 +86,24 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
     # Separating-axis pre-filter (15 axes, written out: no tuple indexing in the hot path) on
     # the core boxes grown by their sweep radii, which contain the swept bricks. In B's frame
     # A's axes are the columns of M; AM = |M| + eps guards near-parallel cross axes.
-    a00 = abs(M[0, 0]) + 1e-12
-    a01 = abs(M[0, 1]) + 1e-12
-    a02 = abs(M[0, 2]) + 1e-12
-    a10 = abs(M[1, 0]) + 1e-12
-    a11 = abs(M[1, 1]) + 1e-12
-    a12 = abs(M[1, 2]) + 1e-12
-    a20 = abs(M[2, 0]) + 1e-12
-    a21 = abs(M[2, 1]) + 1e-12
-    a22 = abs(M[2, 2]) + 1e-12
-    m00 = M[0, 0]
-    m01 = M[0, 1]
-    m02 = M[0, 2]
-    m10 = M[1, 0]
-    m11 = M[1, 1]
-    m12 = M[1, 2]
-    m20 = M[2, 0]
-    m21 = M[2, 1]
-    m22 = M[2, 2]
+    a00 = abs(sc[32 + 0, 0]) + 1e-12
+    a01 = abs(sc[32 + 0, 1]) + 1e-12
+    a02 = abs(sc[32 + 0, 2]) + 1e-12
+    a10 = abs(sc[32 + 1, 0]) + 1e-12
+    a11 = abs(sc[32 + 1, 1]) + 1e-12
+    a12 = abs(sc[32 + 1, 2]) + 1e-12
+    a20 = abs(sc[32 + 2, 0]) + 1e-12
+    a21 = abs(sc[32 + 2, 1]) + 1e-12
+    a22 = abs(sc[32 + 2, 2]) + 1e-12
+    m00 = sc[32 + 0, 0]
+    m01 = sc[32 + 0, 1]
+    m02 = sc[32 + 0, 2]
+    m10 = sc[32 + 1, 0]
+    m11 = sc[32 + 1, 1]
+    m12 = sc[32 + 1, 2]
+    m20 = sc[32 + 2, 0]
+    m21 = sc[32 + 2, 1]
+    m22 = sc[32 + 2, 2]
     eA0 = half[si, 0] + rA
     eA1 = half[si, 1] + rA
     eA2 = half[si, 2] + rA
@@ -152,26 +155,26 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
         s0 = VSIGN[k, 0] * half[si, 0]
         s1 = VSIGN[k, 1] * half[si, 1]
         s2 = VSIGN[k, 2] * half[si, 2]
-        p0 = t0 + M[0, 0] * s0 + M[0, 1] * s1 + M[0, 2] * s2
-        p1 = t1 + M[1, 0] * s0 + M[1, 1] * s1 + M[1, 2] * s2
-        p2 = t2 + M[2, 0] * s0 + M[2, 1] * s1 + M[2, 2] * s2
-        vA[k, 0] = p0
-        vA[k, 1] = p1
-        vA[k, 2] = p2
+        p0 = t0 + sc[32 + 0, 0] * s0 + sc[32 + 0, 1] * s1 + sc[32 + 0, 2] * s2
+        p1 = t1 + sc[32 + 1, 0] * s0 + sc[32 + 1, 1] * s1 + sc[32 + 1, 2] * s2
+        p2 = t2 + sc[32 + 2, 0] * s0 + sc[32 + 2, 1] * s1 + sc[32 + 2, 2] * s2
+        sc[k, 0] = p0
+        sc[k, 1] = p1
+        sc[k, 2] = p2
         # Squared distance first: most vertices are out of reach, and the normal (a square
         # root and three divisions) is only needed for the others.
         if point_box_distance2(p0, p1, p2, half[sj, 0], half[sj, 1], half[sj, 2]) >= rs2:
-            hA[k, 0] = -1.0
+            sc[16 + k, 0] = -1.0
             continue
         dist, n0, n1, n2, q0, q1, q2 = point_box(p0, p1, p2, half[sj, 0], half[sj, 1], half[sj, 2])
-        hA[k, 0] = rs - dist
+        sc[16 + k, 0] = rs - dist
         if dist < rs:
             off = 0.5 * (rB + dist - rA)
             c0 = q0 + n0 * off
             c1 = q1 + n1 * off
             c2 = q2 + n2 * off
             m = add_contact(
-                m, k, cf, cc, cn, ch,
+                m, k, cf, cb,
                 pos[j, 0] + rot[j, 0, 0] * c0 + rot[j, 0, 1] * c1 + rot[j, 0, 2] * c2,
                 pos[j, 1] + rot[j, 1, 0] * c0 + rot[j, 1, 1] * c1 + rot[j, 1, 2] * c2,
                 pos[j, 2] + rot[j, 2, 0] * c0 + rot[j, 2, 1] * c1 + rot[j, 2, 2] * c2,
@@ -180,30 +183,30 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
                 rot[j, 2, 0] * n0 + rot[j, 2, 1] * n1 + rot[j, 2, 2] * n2,
                 rs - dist,
             )
-            _keep_vertex(hA, k, m - 1, cc, cn)
+            _keep_vertex(sc, 16 + k, m - 1, cb)
     # Vertices of B against the core box of A (in A's frame): p = M^T (s - t).
     for k in range(8):
         s0 = VSIGN[k, 0] * half[sj, 0] - t0
         s1 = VSIGN[k, 1] * half[sj, 1] - t1
         s2 = VSIGN[k, 2] * half[sj, 2] - t2
-        p0 = M[0, 0] * s0 + M[1, 0] * s1 + M[2, 0] * s2
-        p1 = M[0, 1] * s0 + M[1, 1] * s1 + M[2, 1] * s2
-        p2 = M[0, 2] * s0 + M[1, 2] * s1 + M[2, 2] * s2
-        vB[k, 0] = p0
-        vB[k, 1] = p1
-        vB[k, 2] = p2
+        p0 = sc[32 + 0, 0] * s0 + sc[32 + 1, 0] * s1 + sc[32 + 2, 0] * s2
+        p1 = sc[32 + 0, 1] * s0 + sc[32 + 1, 1] * s1 + sc[32 + 2, 1] * s2
+        p2 = sc[32 + 0, 2] * s0 + sc[32 + 1, 2] * s1 + sc[32 + 2, 2] * s2
+        sc[8 + k, 0] = p0
+        sc[8 + k, 1] = p1
+        sc[8 + k, 2] = p2
         if point_box_distance2(p0, p1, p2, half[si, 0], half[si, 1], half[si, 2]) >= rs2:
-            hB[k, 0] = -1.0
+            sc[24 + k, 0] = -1.0
             continue
         dist, n0, n1, n2, q0, q1, q2 = point_box(p0, p1, p2, half[si, 0], half[si, 1], half[si, 2])
-        hB[k, 0] = rs - dist
+        sc[24 + k, 0] = rs - dist
         if dist < rs:
             off = 0.5 * (rA + dist - rB)
             c0 = q0 + n0 * off
             c1 = q1 + n1 * off
             c2 = q2 + n2 * off
             m = add_contact(
-                m, 8 + k, cf, cc, cn, ch,
+                m, 8 + k, cf, cb,
                 pos[i, 0] + rot[i, 0, 0] * c0 + rot[i, 0, 1] * c1 + rot[i, 0, 2] * c2,
                 pos[i, 1] + rot[i, 1, 0] * c0 + rot[i, 1, 1] * c1 + rot[i, 1, 2] * c2,
                 pos[i, 2] + rot[i, 2, 0] * c0 + rot[i, 2, 1] * c1 + rot[i, 2, 2] * c2,
@@ -212,7 +215,7 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
                 -(rot[i, 2, 0] * n0 + rot[i, 2, 1] * n1 + rot[i, 2, 2] * n2),
                 rs - dist,
             )
-            _keep_vertex(hB, k, m - 1, cc, cn)
+            _keep_vertex(sc, 24 + k, m - 1, cb)
     # Edge candidates: an edge whose bounding sphere is farther than rs from the other core box
     # cannot touch it.
     # (Edges 0-3 run along x, 4-7 along y, 8-11 along z: half length a[e // 4].)
@@ -221,8 +224,8 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
         i0 = EDGES[e, 0]
         i1 = EDGES[e, 1]
         reach = half[si, e >> 2] + rs
-        d2 = point_box_distance2(0.5 * (vA[i0, 0] + vA[i1, 0]), 0.5 * (vA[i0, 1] + vA[i1, 1]),
-                                 0.5 * (vA[i0, 2] + vA[i1, 2]), half[sj, 0], half[sj, 1], half[sj, 2])
+        d2 = point_box_distance2(0.5 * (sc[i0, 0] + sc[i1, 0]), 0.5 * (sc[i0, 1] + sc[i1, 1]),
+                                 0.5 * (sc[i0, 2] + sc[i1, 2]), half[sj, 0], half[sj, 1], half[sj, 2])
         if d2 < reach * reach:
             candA |= 1 << e
     if candA == 0:
@@ -232,8 +235,8 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
         i0 = EDGES[e, 0]
         i1 = EDGES[e, 1]
         reach = half[sj, e >> 2] + rs
-        d2 = point_box_distance2(0.5 * (vB[i0, 0] + vB[i1, 0]), 0.5 * (vB[i0, 1] + vB[i1, 1]),
-                                 0.5 * (vB[i0, 2] + vB[i1, 2]), half[si, 0], half[si, 1], half[si, 2])
+        d2 = point_box_distance2(0.5 * (sc[8 + i0, 0] + sc[8 + i1, 0]), 0.5 * (sc[8 + i0, 1] + sc[8 + i1, 1]),
+                                 0.5 * (sc[8 + i0, 2] + sc[8 + i1, 2]), half[si, 0], half[si, 1], half[si, 2])
         if d2 < reach * reach:
             candB |= 1 << e
     for ea in range(12):
@@ -242,16 +245,16 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
         a0 = EDGES[ea, 0]
         a1 = EDGES[ea, 1]
         axa = ea >> 2
-        ma0 = 0.5 * (vA[a0, 0] + vA[a1, 0])
-        ma1 = 0.5 * (vA[a0, 1] + vA[a1, 1])
-        ma2 = 0.5 * (vA[a0, 2] + vA[a1, 2])
+        ma0 = 0.5 * (sc[a0, 0] + sc[a1, 0])
+        ma1 = 0.5 * (sc[a0, 1] + sc[a1, 1])
+        ma2 = 0.5 * (sc[a0, 2] + sc[a1, 2])
         for eb in range(12):
             if not (candB >> eb) & 1:
                 continue
             axb = eb >> 2
             # Parallel edges are left to the vertex tests; edges whose bounding spheres are
             # out of reach cannot touch (both checks are cheaper than the segment test).
-            if abs(M[axb, axa]) > 1.0 - 1e-9:
+            if abs(sc[32 + axb, axa]) > 1.0 - 1e-9:
                 continue
             b0 = EDGES[eb, 0]
             b1 = EDGES[eb, 1]
@@ -262,7 +265,7 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
             if g0 * g0 + g1 * g1 + g2 * g2 >= reach * reach:
                 continue
             ok, s, tt, dist, n0, n1, n2 = segment_segment_interior(
-                vA[a0, 0], vA[a0, 1], vA[a0, 2], vA[a1, 0], vA[a1, 1], vA[a1, 2],
+                sc[a0, 0], sc[a0, 1], sc[a0, 2], sc[a1, 0], sc[a1, 1], sc[a1, 2],
                 VSIGN[b0, 0] * half[sj, 0], VSIGN[b0, 1] * half[sj, 1], VSIGN[b0, 2] * half[sj, 2],
                 VSIGN[b1, 0] * half[sj, 0], VSIGN[b1, 1] * half[sj, 1], VSIGN[b1, 2] * half[sj, 2])
             if not ok or dist >= rs:
@@ -273,13 +276,11 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
             # potential (1/2) kn h^2 of h = h_ee - h_v then also pulls back along the vertex's
             # normal (the secondary force of contact_law), which keeps the law conservative.
             hv = 0.0
-            sec = hA
-            sk_ = -1
-            for cand, arr in ((a0, hA), (a1, hA), (b0, hB), (b1, hB)):
-                if arr[cand, 0] > hv:
-                    hv = arr[cand, 0]
-                    sec = arr
-                    sk_ = cand
+            srow = -1
+            for row in (16 + a0, 16 + a1, 24 + b0, 24 + b1):
+                if sc[row, 0] > hv:
+                    hv = sc[row, 0]
+                    srow = row
             h = rs - dist - hv
             if h <= 0.0:
                 continue
@@ -290,9 +291,9 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
             # have crossed through each other and the vertex tests own the contact.
             if n0 * q0 + n1 * q1 + n2 * q2 <= 0.0:
                 continue
-            pa0 = vA[a0, 0] + s * (vA[a1, 0] - vA[a0, 0]) - t0
-            pa1 = vA[a0, 1] + s * (vA[a1, 1] - vA[a0, 1]) - t1
-            pa2 = vA[a0, 2] + s * (vA[a1, 2] - vA[a0, 2]) - t2
+            pa0 = sc[a0, 0] + s * (sc[a1, 0] - sc[a0, 0]) - t0
+            pa1 = sc[a0, 1] + s * (sc[a1, 1] - sc[a0, 1]) - t1
+            pa2 = sc[a0, 2] + s * (sc[a1, 2] - sc[a0, 2]) - t2
             if n0 * pa0 + n1 * pa1 + n2 * pa2 >= 0.0:
                 continue
             off = 0.5 * (rB + dist - rA)
@@ -300,7 +301,7 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
             c1 = q1 + n1 * off
             c2 = q2 + n2 * off
             m = add_contact(
-                m, 16 + 12 * ea + eb, cf, cc, cn, ch,
+                m, 16 + 12 * ea + eb, cf, cb,
                 pos[j, 0] + rot[j, 0, 0] * c0 + rot[j, 0, 1] * c1 + rot[j, 0, 2] * c2,
                 pos[j, 1] + rot[j, 1, 0] * c0 + rot[j, 1, 1] * c1 + rot[j, 1, 2] * c2,
                 pos[j, 2] + rot[j, 2, 0] * c0 + rot[j, 2, 1] * c1 + rot[j, 2, 2] * c2,
@@ -309,26 +310,26 @@ def box_box(i, j, pos, rot, si, sj, half, rad, vA, vB, hA, hB, cf, cc, cn, ch, M
                 rot[j, 2, 0] * n0 + rot[j, 2, 1] * n1 + rot[j, 2, 2] * n2,
                 h,
             )
-            if sk_ >= 0 and m <= K:
+            if srow >= 0 and m <= K:
                 for c in range(6):
-                    cn[m - 1, 3 + c] = sec[sk_, 1 + c]
-                ch[m - 1, 1] = 1.0
+                    cb[m - 1, 6 + c] = sc[srow, 1 + c]
+                cb[m - 1, 13] = 1.0
     return m
 
 
 @njit(**JIT)
-def _keep_vertex(store, k, q, cc, cn):
-    """Remember vertex k's contact normal and point (slot q) for the edge-edge hand-over."""
+def _keep_vertex(sc, row, q, cb):
+    """Remember a vertex contact's normal and point (candidate q) for the edge-edge hand-over."""
     if q >= K:
-        store[k, 0] = 0.0
+        sc[row, 0] = 0.0
         return
     for c in range(3):
-        store[k, 1 + c] = cn[q, c]
-        store[k, 4 + c] = cc[q, c]
+        sc[row, 1 + c] = cb[q, 3 + c]
+        sc[row, 4 + c] = cb[q, c]
 
 
 @njit(**JIT)
-def contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount,
+def contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
                 xA, vA, wA, xB, vB, wB, prm, dt, pf, pe):
     """Forces of the ``m`` sub-contacts of pair ``p`` (eqs. 1-2) and their energy increments.
 
@@ -354,13 +355,13 @@ def contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount
     matched = 0
     for q in range(m):
         f = cf[q]
-        n0 = cn[q, 0]
-        n1 = cn[q, 1]
-        n2 = cn[q, 2]
-        c0 = cc[q, 0]
-        c1 = cc[q, 1]
-        c2 = cc[q, 2]
-        h = ch[q, 0]
+        n0 = cb[q, 3]
+        n1 = cb[q, 4]
+        n2 = cb[q, 5]
+        c0 = cb[q, 0]
+        c1 = cb[q, 1]
+        c2 = cb[q, 2]
+        h = cb[q, 12]
         found = -1
         for o in range(no):
             if ofeat[p, o] == f:
@@ -434,18 +435,18 @@ def contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount
         Fx = fn * n0 + ft0
         Fy = fn * n1 + ft1
         Fz = fn * n2 + ft2
-        if ch[q, 1] != 0.0:
+        if cb[q, 13] != 0.0:
             # Secondary of an edge-edge contact: -fn along the end vertex's normal, on that
             # vertex contact's line of action (the gradient of -h_v in h = h_ee - h_v).
-            e0 = cn[q, 3]
-            e1 = cn[q, 4]
-            e2 = cn[q, 5]
-            sa0 = cn[q, 6] - xA[0]
-            sa1 = cn[q, 7] - xA[1]
-            sa2 = cn[q, 8] - xA[2]
-            sb0 = cn[q, 6] - xB[0]
-            sb1 = cn[q, 7] - xB[1]
-            sb2 = cn[q, 8] - xB[2]
+            e0 = cb[q, 6]
+            e1 = cb[q, 7]
+            e2 = cb[q, 8]
+            sa0 = cb[q, 9] - xA[0]
+            sa1 = cb[q, 10] - xA[1]
+            sa2 = cb[q, 11] - xA[2]
+            sb0 = cb[q, 9] - xB[0]
+            sb1 = cb[q, 10] - xB[1]
+            sb2 = cb[q, 11] - xB[2]
             ws0 = (vA[0] + wA[1] * sa2 - wA[2] * sa1) - (vB[0] + wB[1] * sb2 - wB[2] * sb1)
             ws1 = (vA[1] + wA[2] * sa0 - wA[0] * sa2) - (vB[1] + wB[2] * sb0 - wB[0] * sb2)
             ws2 = (vA[2] + wA[0] * sa1 - wA[1] * sa0) - (vB[2] + wB[0] * sb1 - wB[1] * sb0)
@@ -463,7 +464,7 @@ def contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount
             TB0 -= sb1 * c2x - sb2 * c1x
             TB1 -= sb2 * c0x - sb0 * c2x
             TB2 -= sb0 * c1x - sb1 * c0x
-        nslot[p, q, S_W] = ch[q, 1]
+        nslot[p, q, S_W] = cb[q, 13]
         F0 += Fx
         F1 += Fy
         F2 += Fz
@@ -542,23 +543,15 @@ def contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount
 def _pair_chunk(lo, hi, pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
                 ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
     """Body pairs ``lo:hi`` (serial; called from the parallel loops)."""
-    vA = np.empty((8, 3))
-    vB = np.empty((8, 3))
-    hA = np.empty((8, 7))
-    hB = np.empty((8, 7))
+    sc = np.empty((SCRATCH_ROWS, 7))
     cf = np.empty(K, dtype=np.int64)
-    cc = np.empty((K, 3))
-    cn = np.empty((K, 9))
-    ch = np.empty((K, 2))
-    M = np.empty((3, 3))
-    AM = np.empty((3, 3))
+    cb = np.empty((K, CB_COLS))
     for p in range(lo, hi):
         i = pairs[p, 0]
         j = pairs[p, 1]
         # The Verlet list is built on oriented boxes, so the separating-axis test of box_box
         # is the first (and cheapest useful) rejection.
-        m = box_box(i, j, pos, rot, species[i], species[j], half, rad, vA, vB, hA, hB, cf, cc,
-                    cn, ch, M, AM)
+        m = box_box(i, j, pos, rot, species[i], species[j], half, rad, sc, cf, cb)
         overflow[p] = m > K
         if m == 0 and ocount[p] == 0:
             ncount[p] = 0
@@ -567,7 +560,7 @@ def _pair_chunk(lo, hi, pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
             for c in range(NPE):
                 pe[p, c] = 0.0
             continue
-        contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount,
+        contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
                     pos[i], vel[i], omg[i], pos[j], vel[j], omg[j], prm, dt, pf, pe)
 
 
@@ -578,17 +571,14 @@ def _wall_chunk(lo, hi, wpairs, pos, vel, omg, rot, species, half, rad, wtype, w
     zero = np.zeros(3)
     vl = np.empty((8, 3))
     cf = np.empty(K, dtype=np.int64)
-    cc = np.empty((K, 3))
-    cn = np.empty((K, 9))
-    ch = np.empty((K, 2))
+    cb = np.empty((K, CB_COLS))
     for p in range(lo, hi):
         b = wpairs[p, 0]
         w = wpairs[p, 1]
         s = species[b]
         m = 0
         if wactive[w]:
-            m = box_wall(pos[b], rot[b], half[s], rad[s], wtype[w], wdata[w], vl,
-                         cf, cc, cn, ch)
+            m = box_wall(pos[b], rot[b], half[s], rad[s], wtype[w], wdata[w], vl, cf, cb)
         overflow[p] = m > K
         if m == 0 and ocount[p] == 0:
             ncount[p] = 0
@@ -597,7 +587,7 @@ def _wall_chunk(lo, hi, wpairs, pos, vel, omg, rot, species, half, rad, wtype, w
             for c in range(NPE):
                 pe[p, c] = 0.0
             continue
-        contact_law(p, m, cf, cc, cn, ch, ofeat, oslot, ocount, nfeat, nslot, ncount,
+        contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
                     pos[b], vel[b], omg[b], pos[b], zero, zero, prm, dt, pf, pe)
 
 

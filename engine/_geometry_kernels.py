@@ -18,6 +18,12 @@ from ._config import INTERIOR_EPS, JIT, MAX_SUBCONTACTS, PARALLEL_EPS
 
 K = MAX_SUBCONTACTS
 
+#: Columns of a sub-contact candidate: point 0-2, normal 3-5, secondary normal 6-8 and point
+#: 9-11 (edge-edge hand-over), overlap 12, secondary flag 13.
+CB_COLS = 14
+#: Rows of the box-box scratch array (see ``box_box``).
+SCRATCH_ROWS = 35
+
 WALL_PLANE, WALL_RECTANGLE, WALL_TRIANGLE, WALL_SEGMENT, WALL_POINT = 0, 1, 2, 3, 4
 
 VSIGN = np.array([[(k >> 0) & 1, (k >> 1) & 1, (k >> 2) & 1] for k in range(8)],
@@ -31,19 +37,19 @@ EDGES = np.array(
 
 
 @njit(**JIT)
-def add_contact(m, feat, cf, cc, cn, ch, c0, c1, c2, n0, n1, n2, h):
+def add_contact(m, feat, cf, cb, c0, c1, c2, n0, n1, n2, h):
     """Store candidate ``m`` (point c, normal n, overlap h) if there is room; return m + 1."""
     if m >= K:
         return m + 1
     cf[m] = feat
-    cc[m, 0] = c0
-    cc[m, 1] = c1
-    cc[m, 2] = c2
-    cn[m, 0] = n0
-    cn[m, 1] = n1
-    cn[m, 2] = n2
-    ch[m, 0] = h
-    ch[m, 1] = 0.0
+    cb[m, 0] = c0
+    cb[m, 1] = c1
+    cb[m, 2] = c2
+    cb[m, 3] = n0
+    cb[m, 4] = n1
+    cb[m, 5] = n2
+    cb[m, 12] = h
+    cb[m, 13] = 0.0
     return m + 1
 
 

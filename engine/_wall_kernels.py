@@ -28,7 +28,7 @@ from ._geometry_kernels import (
 
 
 @njit(**JIT)
-def box_wall(x, R, a, r, wtype, wd, vl, cf, cc, cn, ch):
+def box_wall(x, R, a, r, wtype, wd, vl, cf, cb):
     """Sub-contacts between a swept box and one static wall element (zero thickness).
 
     ``vl`` is an (8, 3) scratch array for the box vertices in the lab frame. Normals point from
@@ -58,7 +58,7 @@ def box_wall(x, R, a, r, wtype, wd, vl, cf, cc, cn, ch):
                     continue
             h = r - dist
             off = dist + 0.5 * h
-            m = add_contact(m, k, cf, cc, cn, ch, vl[k, 0] - n0 * off, vl[k, 1] - n1 * off,
+            m = add_contact(m, k, cf, cb, vl[k, 0] - n0 * off, vl[k, 1] - n1 * off,
                              vl[k, 2] - n2 * off, n0, n1, n2, h)
         return m
     if wtype == WALL_TRIANGLE:
@@ -71,7 +71,7 @@ def box_wall(x, R, a, r, wtype, wd, vl, cf, cc, cn, ch):
             if dist >= r or dist <= -r:
                 continue
             h = r - dist
-            m = add_contact(m, k, cf, cc, cn, ch, q0 - 0.5 * h * n0, q1 - 0.5 * h * n1,
+            m = add_contact(m, k, cf, cb, q0 - 0.5 * h * n0, q1 - 0.5 * h * n1,
                              q2 - 0.5 * h * n2, n0, n1, n2, h)
         return m
     if wtype == WALL_SEGMENT:
@@ -88,7 +88,7 @@ def box_wall(x, R, a, r, wtype, wd, vl, cf, cc, cn, ch):
             if dist >= r or dist <= 0.0:
                 continue
             h = r - dist
-            m = add_contact(m, k, cf, cc, cn, ch, q0 - 0.5 * h * w0 / dist,
+            m = add_contact(m, k, cf, cb, q0 - 0.5 * h * w0 / dist,
                              q1 - 0.5 * h * w1 / dist, q2 - 0.5 * h * w2 / dist,
                              w0 / dist, w1 / dist, w2 / dist, h)
         for e in range(12):
@@ -104,7 +104,7 @@ def box_wall(x, R, a, r, wtype, wd, vl, cf, cc, cn, ch):
             # The box's edge must lie on the outer side of the mesh edge.
             if (n0 * (x[0] - q0) + n1 * (x[1] - q1) + n2 * (x[2] - q2)) <= 0.0:
                 continue
-            m = add_contact(m, 8 + e, cf, cc, cn, ch, q0 - 0.5 * h * n0, q1 - 0.5 * h * n1,
+            m = add_contact(m, 8 + e, cf, cb, q0 - 0.5 * h * n0, q1 - 0.5 * h * n1,
                              q2 - 0.5 * h * n2, n0, n1, n2, h)
         # Mesh edge against a face of the core box, by alternating projection in the body frame.
         b0 = g0 - x[0]
@@ -138,7 +138,7 @@ def box_wall(x, R, a, r, wtype, wd, vl, cf, cc, cn, ch):
             n1 = R[1, 0] * nb0 + R[1, 1] * nb1 + R[1, 2] * nb2
             n2 = R[2, 0] * nb0 + R[2, 1] * nb1 + R[2, 2] * nb2
             c0, c1, c2 = g0 + s * d0, g1 + s * d1, g2 + s * d2
-            m = add_contact(m, 20, cf, cc, cn, ch, c0 - 0.5 * h * n0, c1 - 0.5 * h * n1,
+            m = add_contact(m, 20, cf, cb, c0 - 0.5 * h * n0, c1 - 0.5 * h * n1,
                              c2 - 0.5 * h * n2, n0, n1, n2, h)
         return m
     # WALL_POINT: a mesh vertex against the core box.
@@ -154,6 +154,6 @@ def box_wall(x, R, a, r, wtype, wd, vl, cf, cc, cn, ch):
         n0 = -(R[0, 0] * nb0 + R[0, 1] * nb1 + R[0, 2] * nb2)
         n1 = -(R[1, 0] * nb0 + R[1, 1] * nb1 + R[1, 2] * nb2)
         n2 = -(R[2, 0] * nb0 + R[2, 1] * nb1 + R[2, 2] * nb2)
-        m = add_contact(m, 21, cf, cc, cn, ch, wd[0] - 0.5 * h * n0, wd[1] - 0.5 * h * n1,
+        m = add_contact(m, 21, cf, cb, wd[0] - 0.5 * h * n0, wd[1] - 0.5 * h * n1,
                          wd[2] - 0.5 * h * n2, n0, n1, n2, h)
     return m

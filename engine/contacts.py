@@ -19,7 +19,7 @@ import numpy as np
 from flowpost import quaternion as quat
 from flowpost._validation import as_array
 
-from ._contact_kernels import K, box_box, box_wall
+from ._contact_kernels import CB_COLS, SCRATCH_ROWS, K, box_box, box_wall
 from .shapes import Shape
 from .walls import compile_walls
 
@@ -75,10 +75,10 @@ def _pose(position, orientation, name):
     return x, np.ascontiguousarray(quat.to_matrix(q))
 
 
-def _result(m, cf, cc, cn, ch):
+def _result(m, cf, cb):
     if m > K:
         raise RuntimeError(f"{m} sub-contacts exceed the {K} slots of a pair")
-    return SubContacts(cf[:m].copy(), cc[:m].copy(), cn[:m, :3].copy(), ch[:m, 0].copy())
+    return SubContacts(cf[:m].copy(), cb[:m, 0:3].copy(), cb[:m, 3:6].copy(), cb[:m, 12].copy())
 
 
 def pair_contacts(shape_a: Shape, position_a, orientation_a, shape_b: Shape, position_b,
@@ -101,15 +101,13 @@ def pair_contacts(shape_a: Shape, position_a, orientation_a, shape_b: Shape, pos
     """
     xa, ra = _pose(position_a, orientation_a, "A")
     xb, rb = _pose(position_b, orientation_b, "B")
-    cf, cc, cn, ch = np.empty(K, np.int64), np.empty((K, 3)), np.empty((K, 9)), np.empty((K, 2))
+    cf, cb = np.empty(K, np.int64), np.empty((K, CB_COLS))
     pos = np.stack([xa, xb])
     rot = np.ascontiguousarray(np.stack([ra, rb]))
     half = np.stack([shape_a.half_extents, shape_b.half_extents])
     rad = np.array([shape_a.sweep_radius, shape_b.sweep_radius])
-    m = box_box(0, 1, pos, rot, 0, 1, half, rad, np.empty((8, 3)), np.empty((8, 3)),
-                np.empty((8, 7)), np.empty((8, 7)), cf, cc, cn, ch, np.empty((3, 3)),
-                np.empty((3, 3)))
-    return _result(m, cf, cc, cn, ch)
+    m = box_box(0, 1, pos, rot, 0, 1, half, rad, np.empty((SCRATCH_ROWS, 7)), cf, cb)
+    return _result(m, cf, cb)
 
 
 def wall_contacts(shape: Shape, position, orientation, wall) -> SubContacts:
@@ -128,10 +126,10 @@ def wall_contacts(shape: Shape, position, orientation, wall) -> SubContacts:
     out = [np.empty((0,), np.int64), np.empty((0, 3)), np.empty((0, 3)), np.empty((0,))]
     parts = []
     for w in range(len(wa.wtype)):
-        cf, cc, cn, ch = np.empty(K, np.int64), np.empty((K, 3)), np.empty((K, 9)), np.empty((K, 2))
+        cf, cb = np.empty(K, np.int64), np.empty((K, CB_COLS))
         m = box_wall(x, r, shape.half_extents, shape.sweep_radius, wa.wtype[w], wa.wdata[w],
-                     np.empty((8, 3)), cf, cc, cn, ch)
-        parts.append(_result(m, cf, cc, cn, ch))
+                     np.empty((8, 3)), cf, cb)
+        parts.append(_result(m, cf, cb))
     if parts:
         out = [np.concatenate([getattr(p, f) for p in parts]) for f in SubContacts._fields]
     return SubContacts(*out)
