@@ -12,7 +12,8 @@ does the same in three steps:
    four side walls, Table 1 parameters) with the engine's :class:`engine.system.System`;
 3. :func:`release_scenario` translates the settled packing and its box above the slope and writes
    a complete scenario (a ``bricks.list`` that :func:`engine.load_scenario` reads) whose box floor
-   is removed at ``t = 0``.
+   is removed at ``t = 0``, and with it the side walls (every wall takes the brick-substrate
+   friction in the engine, which would hold the packing in the box).
 
 :func:`prepare` runs steps 1-2 once per (count, box, shape, contact, seed) and keeps the result
 in a cache directory, so that later calls reuse it.
@@ -340,7 +341,8 @@ def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_heigh
                      base_height: float = 1.6, transition_x: float = 0.0, name="reference",
                      shape: Shape | None = None, contact=None, dt=5e-6, t_max=3.0,
                      output_interval=0.01, stop_kinetic_energy=0.0, stop_after=0.0,
-                     extent_x=(-1.5, 1.5), extent_z=None, box_height=None, digits=8) -> dict:
+                     extent_x=(-1.5, 1.5), extent_z=None, box_height=None, digits=8,
+                     remove_side_walls=True) -> dict:
     """A scenario dict: the packing's box placed above the slope, floor removed at t = 0.
 
     Parameters
@@ -366,6 +368,10 @@ def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_heigh
     digits : int
         Decimals kept for positions (m) and quaternions; 8 keeps rounding (10 nm) far below the
         contact overlaps (about 1 um under the bricks' weight).
+    remove_side_walls : bool
+        Remove the four side walls at t = 0 too (default), so the packing falls as a free
+        block. Every wall touches the bricks with the brick-substrate parameters, and with that
+        friction on the side walls a narrow box holds its packing back or jams.
 
     Returns
     -------
@@ -413,13 +419,18 @@ def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_heigh
         d.update(kw)
         return d
 
+    # The side walls go at t = 0 with the floor: the engine gives every wall the
+    # brick-substrate contact, and with the slope's friction on them (0.46, 0.6 in case 8 and
+    # case A) the packing jams in the box (seen with the 600-brick box: case 8 never left it).
+    side = {"remove_at": 0.0} if remove_side_walls else {}
     walls = [
         rect("box_floor", (x0, base_height, 0.0), (0, 1, 0), (1, 0, 0), lx / 2, lz / 2,
              remove_at=0.0),
-        rect("box_back", (x0 - lx / 2, mid, 0.0), (1, 0, 0), (0, 1, 0), ly / 2, lz / 2),
-        rect("box_front", (x0 + lx / 2, mid, 0.0), (-1, 0, 0), (0, 1, 0), ly / 2, lz / 2),
-        rect("box_left", (x0, mid, -lz / 2), (0, 0, 1), (1, 0, 0), lx / 2, ly / 2),
-        rect("box_right", (x0, mid, lz / 2), (0, 0, -1), (1, 0, 0), lx / 2, ly / 2),
+        rect("box_back", (x0 - lx / 2, mid, 0.0), (1, 0, 0), (0, 1, 0), ly / 2, lz / 2, **side),
+        rect("box_front", (x0 + lx / 2, mid, 0.0), (-1, 0, 0), (0, 1, 0), ly / 2, lz / 2,
+             **side),
+        rect("box_left", (x0, mid, -lz / 2), (0, 0, 1), (1, 0, 0), lx / 2, ly / 2, **side),
+        rect("box_right", (x0, mid, lz / 2), (0, 0, -1), (1, 0, 0), lx / 2, ly / 2, **side),
     ]
     ez = extent_z if extent_z is not None else (-3 * lz, 3 * lz)
     o = shape.outer_dimensions

@@ -60,13 +60,16 @@ def test_example_loads_with_the_papers_set_up(loaded, name):
     assert sc.output.interval == pytest.approx(0.01)
     if full:
         assert sc.time.dt == pytest.approx(5e-6)
-    # The floor of the box: 1 m vertically above the slope, 1.6 m above the horizontal plane,
-    # removed at t = 0.
+    # The floor of the box: 1 m vertically above the slope, 1.6 m above the horizontal plane;
+    # the whole box removed at t = 0 (docs/scenarios.md: walls take the brick-substrate
+    # friction, which would hold the packing back).
     floor = _wall(sc, "box_floor")
     x0, y0 = floor.centre[0], floor.centre[1]
     assert y0 == pytest.approx(1.6)
     assert y0 - (-x0 * math.tan(math.radians(angle))) == pytest.approx(1.0)
     assert floor.remove_at == 0.0
+    for wall in ("box_back", "box_front", "box_left", "box_right"):
+        assert _wall(sc, wall).remove_at == 0.0
     # The box: 0.4 x 0.2 (x 0.6 high) at full size, scaled by (600 / 6300)^(1/3) when small.
     s = 1.0 if full else (600 / 6300) ** (1 / 3)
     assert 2 * floor.half_u == pytest.approx(0.4 * s)
