@@ -105,15 +105,20 @@ def _frame_task(path: str, options: dict, i: int, alpha: float, evict_radius: fl
 
     run = _open_cached(path, options)
     fr = run.frame(i)
-    kept = evict_isolated(fr.position, evict_radius)
-    points = run.corners(i) if fr.orientation is not None else fr.position[:, None, :]
+    # particles absent from this frame (another code's dump whose atom count changes) are
+    # neither kept nor evicted: they are not there
+    present = np.ones(run.n_particles, bool) if fr.present is None else fr.present
+    kept = np.zeros(run.n_particles, bool)
+    kept[present] = evict_isolated(fr.position[present], evict_radius)
+    points = run.corners(i) if run.has_corners else fr.position[:, None, :]
     envelope = alpha_shape(points[kept].reshape(-1, 3), alpha)
-    out = {"i": i, "kept": kept, "volume": envelope.volume,
+    out = {"i": i, "kept": kept, "n_present": int(present.sum()), "volume": envelope.volume,
            "n_components": envelope.n_components,
            "particle_volume": float(run.particle_volume[kept].sum())}
     if fr.velocity is not None:
-        out["energy"] = frame_energies(run.mass, run.inertia, fr.position, fr.velocity,
-                                       fr.angular_velocity, fr.orientation)
+        spin = [None if a is None else a[present] for a in (fr.angular_velocity, fr.orientation)]
+        out["energy"] = frame_energies(run.mass[present], run.inertia[present],
+                                       fr.position[present], fr.velocity[present], *spin)
     if surface:
         faces = envelope.boundary_faces
         used, inverse = np.unique(faces, return_inverse=True)
@@ -247,6 +252,7 @@ def _grid(run, frames, evict_radius, spacing):
     lo, hi = np.full(2, np.inf), np.full(2, -np.inf)
     for i in frames:
         c = run.frame(int(i)).position
+        c = c[np.all(np.isfinite(c), axis=1)]          # absent particles of another code's run
         c = c[evict_isolated(c, evict_radius)]
         if len(c):
             lo = np.minimum(lo, c[:, :2].min(axis=0))
@@ -356,7 +362,8 @@ def _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, worker
     kept = np.array([r["kept"] for r in results])                       # (F, N)
     n_kept = kept.sum(axis=1)
     ds["n_kept"] = ("time", n_kept, {"units": "1", "long_name": "particles kept (A1)"})
-    ds["n_evicted"] = ("time", run.n_particles - n_kept,
+    n_present = np.array([r["n_present"] for r in results])
+    ds["n_evicted"] = ("time", n_present - n_kept,
                        {"units": "1", "long_name": "isolated particles evicted (A1)"})
     volume = np.array([r["volume"] for r in results])
     ds["volume"] = ("time", volume, {"units": "m^3",
@@ -421,6 +428,8 @@ def _add_fronts(ds, run, kept, bin_width, threshold):
     x = run.trajectory("position")[:, :, 0]
     if not kept.any():
         return
+    # absent particles (NaN) are never kept; any finite stand-in is masked out by `kept`
+    x = np.where(kept, x, 0.0)
     density = x_density(x, run.time, bin_width=bin_width, kept=kept)
     # the paper's span is not given; 1 % of the (x, t) grid, at least LOWESS's minimum
     frac = min(1.0, max(_LOWESS_FRAC, (MIN_NEIGHBOURS + 1) / density.size))

@@ -273,11 +273,16 @@ def run_deposit_metrics(run, radius: float = 0.03) -> DepositMetrics:
     if run.n_frames < 1:
         raise ValueError(f"{run.path} has no frame; expected at least one for deposit metrics")
     first, last = run.frame(0), run.frame(-1)
-    has_corners = last.orientation is not None
+    # particles of both frames only (another code's dump may gain or lose particles)
+    both = np.ones(run.n_particles, bool)
+    for fr in (first, last):
+        if fr.present is not None:
+            both &= fr.present
+    has_corners = run.has_corners
     scene = run.scene
     return deposit_metrics(
-        last.position, first.position,
-        points=run.corners(-1) if has_corners else None,
-        initial_points=run.corners(0) if has_corners else None,
-        mass=run.mass, radius=radius, transition_x=float(scene.get("transition_x", 0.0)),
+        last.position[both], first.position[both],
+        points=run.corners(-1)[both] if has_corners else None,
+        initial_points=run.corners(0)[both] if has_corners else None,
+        mass=run.weights[both], radius=radius, transition_x=float(scene.get("transition_x", 0.0)),
         slope_angle_deg=scene.get("slope_angle_deg"))

@@ -7,6 +7,7 @@ the same run reuses it. An analysis file of another run is refused (its fingerpr
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import html
 import json
@@ -119,8 +120,9 @@ def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
 
     Parameters
     ----------
-    run_path : path-like
-        The run file.
+    run_path : path-like or Run
+        The run file, or a run already opened (e.g. another code's, with
+        ``flowpost.open_run(path, dt=..., axes=...)``).
     out_dir : path-like, optional
         Folder of the report (default ``<run name>_report`` beside the run). A folder that
         already holds a report is refused unless ``force``.
@@ -146,7 +148,8 @@ def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
     from flowpost.io import open_run
     from flowpost.plots import DPI, FIGURES, NEEDS_RUN
 
-    run_path = pathlib.Path(run_path)
+    given = run_path if hasattr(run_path, "frame") else None   # an open Run (other codes' runs)
+    run_path = pathlib.Path(given.path if given is not None else run_path)
     out_dir = (run_path.with_name(run_path.stem + "_report") if out_dir is None
                else pathlib.Path(out_dir))
     if out_dir.exists() and not out_dir.is_dir():
@@ -157,7 +160,7 @@ def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
                               "overwrite it")
     if progress is None:
         progress = sys.stderr.isatty()
-    with open_run(run_path) as run:
+    with (contextlib.nullcontext(given) if given is not None else open_run(run_path)) as run:
         out_dir.mkdir(parents=True, exist_ok=True)
         ds, how = _resolve_analysis(run, out_dir, analysis, workers, progress, force)
         figures, failures = [], {}

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import pathlib
 
+from flowpost.commands._input import add_input_options, open_input
+
 
 def default_output(run_path) -> pathlib.Path:
     """``<run name>_analysis.nc`` beside the run."""
@@ -13,7 +15,6 @@ def default_output(run_path) -> pathlib.Path:
 
 def _cmd_analyse(args) -> int:
     from flowpost.analysis import analyse, default_field_frames, save_analysis
-    from flowpost.io import open_run
 
     out = pathlib.Path(args.output) if args.output else default_output(args.run)
     if out.suffix not in (".nc", ".h5", ".hdf5"):
@@ -22,7 +23,7 @@ def _cmd_analyse(args) -> int:
         raise FileExistsError(f"{out} exists; pass --force to overwrite it")
     if args.fields < 0:
         raise ValueError(f"--fields is {args.fields}; expected 0 or more field times")
-    with open_run(args.run) as run:
+    with open_input(args) as run:
         frames = default_field_frames(run.n_frames, args.fields) if args.fields else []
         ds = analyse(run, alpha=args.alpha, evict_radius=args.evict_radius,
                      bin_width=args.bin_width, threshold=args.threshold, workers=args.workers,
@@ -40,7 +41,8 @@ def add_parser(sub) -> None:
         description="Compute everything the figures and the report need (Mollon et al. 2012, "
                     "Appendix A) and save it as NetCDF (.nc) or HDF5 (.h5). Frames are processed "
                     "in a process pool, or on a Dask cluster with --scheduler.")
-    p.add_argument("run", metavar="RUN.h5", help="run file (flowpost H5MD profile)")
+    p.add_argument("run", metavar="RUN", help="run file (flowpost H5MD, another code's H5MD, or a "
+                                              "LAMMPS/LIGGGHTS dump)")
     p.add_argument("-o", "--output", metavar="OUT", help="output .nc or .h5 "
                    "(default <run>_analysis.nc beside the run)")
     p.add_argument("--alpha", type=float, default=0.05, help="alpha-shape radius, m (0.05)")
@@ -57,4 +59,5 @@ def add_parser(sub) -> None:
     p.add_argument("--fields", type=int, default=6, metavar="N",
                    help="symmetry-plane maps at N evenly spaced frames (6; 0: none)")
     p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    add_input_options(p)
     p.set_defaults(handler=_cmd_analyse)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from flowpost.commands._input import add_input_options
+from flowpost.commands._input import add_input_options, open_input
 
 
 def _format_size(n: int) -> str:
@@ -68,7 +68,6 @@ def info_text(run) -> str:
 
 
 def _cmd_info(args) -> int:
-    from flowpost.commands._input import open_input
 
     with open_input(args) as run:
         print(info_text(run))

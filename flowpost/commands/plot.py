@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import pathlib
 
+from flowpost.commands._input import add_input_options, open_input
+
 NAMES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "figA1", "figA2")
 
 
@@ -29,7 +31,6 @@ def load_or_analyse(run, analysis_path, workers=None):
 
 
 def _cmd_plot(args) -> int:
-    from flowpost.io import open_run
     from flowpost.plots import DPI, FIGURES, NEEDS_RUN
 
     run_path = pathlib.Path(args.run)
@@ -39,7 +40,7 @@ def _cmd_plot(args) -> int:
         raise FileExistsError(f"{out} exists; pass --force to overwrite it")
     if out.suffix.lower() not in (".png", ".pdf", ".svg", ".jpg"):
         raise ValueError(f"output is {out}; expected .png, .pdf, .svg or .jpg")
-    with open_run(run_path) as run:
+    with open_input(args) as run:
         ds = load_or_analyse(run, args.analysis, args.workers)
         kwargs = {"run": run} if args.name in NEEDS_RUN else {}
         if args.name == "fig5" and args.measured:
@@ -63,4 +64,5 @@ def add_parser(sub) -> None:
                    "(columns x, y, z in m)")
     p.add_argument("--workers", type=int, default=None, help="processes of the analysis")
     p.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
+    add_input_options(p)
     p.set_defaults(handler=_cmd_plot)

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from flowpost.commands._input import add_input_options, open_input
+
 
 def _cmd_report(args) -> int:
     from flowpost.report import write_report
 
-    index = write_report(args.run, args.output, analysis=args.analysis, force=args.force,
-                         progress=None, workers=args.workers, measured=args.measured)
+    with open_input(args) as run:
+        index = write_report(run, args.output, analysis=args.analysis, force=args.force,
+                             progress=None, workers=args.workers, measured=args.measured)
     print(f"report: {index}")
     return 0
 
@@ -25,4 +28,5 @@ def add_parser(sub) -> None:
     p.add_argument("--measured", metavar="CSV", help="measured deposit contour for fig5")
     p.add_argument("--workers", type=int, default=None, help="processes of the analysis")
     p.add_argument("--force", action="store_true", help="overwrite an existing report")
+    add_input_options(p)
     p.set_defaults(handler=_cmd_report)

@@ -209,6 +209,20 @@ class Run:
             out[k, len(p):] = p[0]
         return out, spheres
 
+    @property
+    def has_corners(self) -> bool:
+        """Whether :meth:`corners` can place the particles' vertices: the run has orientations,
+        or every particle is a sphere."""
+        spheres = self._padded_vertices()[1]
+        return self.has("orientation") or bool(np.all(spheres[self.species]))
+
+    @property
+    def weights(self) -> np.ndarray:
+        """(N,) masses for mass-weighted averages, kg; the volumes (uniform density) when the run
+        records no usable mass (another code's run)."""
+        m = np.asarray(self.mass, dtype=np.float64)
+        return m if np.all(np.isfinite(m)) and np.all(m > 0) else self.particle_volume
+
     # -- static data --------------------------------------------------------------------------
 
     @property
