@@ -56,7 +56,8 @@ def add_parser(sub) -> None:
                        description="Draw one figure of Mollon et al. (2012) from a run, using "
                                    "its analysis (--analysis, or <run>_analysis.nc when it "
                                    "matches the run, or a new one).")
-    p.add_argument("run", metavar="RUN.h5", help="run file")
+    p.add_argument("run", metavar="RUN", help="run file (flowpost H5MD, another code's H5MD, or a "
+                                              "LAMMPS/LIGGGHTS dump)")
     p.add_argument("name", choices=NAMES, metavar="NAME", help="one of " + ", ".join(NAMES))
     p.add_argument("-o", "--output", metavar="FILE", help="image (default <run>_<NAME>.png)")
     p.add_argument("--analysis", metavar="FILE", help="analysis of this run (flowpost analyse)")

@@ -20,7 +20,8 @@ def add_parser(sub) -> None:
                        description="Analyse a run (or reuse its analysis), draw every figure as "
                                    "PNG, write metrics.json and metrics.csv, and an index.html "
                                    "showing them with the run's scenario.")
-    p.add_argument("run", metavar="RUN.h5", help="run file")
+    p.add_argument("run", metavar="RUN", help="run file (flowpost H5MD, another code's H5MD, or a "
+                                              "LAMMPS/LIGGGHTS dump)")
     p.add_argument("-o", "--output", metavar="DIR", help="report folder "
                    "(default <run>_report beside the run)")
     p.add_argument("--analysis", metavar="FILE",
