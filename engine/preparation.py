@@ -343,7 +343,7 @@ def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_heigh
                      output_interval=0.01, stop_kinetic_energy=0.0, stop_after=0.0,
                      extent_x=(-1.5, 1.5), extent_z=None, box_height=None, digits=8,
                      remove_side_walls=True) -> dict:
-    """A scenario dict: the packing's box placed above the slope, floor removed at t = 0.
+    """A scenario dict: the packing's box placed above the slope, removed at t = 0.
 
     Parameters
     ----------
