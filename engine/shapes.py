@@ -19,20 +19,16 @@ import numpy as np
 
 from flowpost._validation import as_positive
 
+from ._geometry_kernels import EDGES, VSIGN
+
 __all__ = ["Shape", "brick", "box_vertices", "BOX_EDGES", "BOX_FACES"]
 
 # Vertex k of the core box has coordinates ((2 bx - 1) a_x, (2 by - 1) a_y, (2 bz - 1) a_z)
-# with k = bx + 2 by + 4 bz; the contact kernels rely on this numbering.
-_SIGNS = np.array([[(k >> 0) & 1, (k >> 1) & 1, (k >> 2) & 1] for k in range(8)],
-                  dtype=np.float64) * 2.0 - 1.0
-
+# with k = bx + 2 by + 4 bz; the contact kernels rely on this numbering, so the sign table and
+# the 12 edges (4 along x, 4 along y, 4 along z) are theirs.
+_SIGNS = VSIGN
 #: The 12 edges of the box as vertex pairs: 4 along x, 4 along y, 4 along z.
-BOX_EDGES = np.array(
-    [[0 + 2 * by + 4 * bz, 1 + 2 * by + 4 * bz] for bz in (0, 1) for by in (0, 1)]
-    + [[bx + 0 + 4 * bz, bx + 2 + 4 * bz] for bz in (0, 1) for bx in (0, 1)]
-    + [[bx + 2 * by, bx + 2 * by + 4] for by in (0, 1) for bx in (0, 1)],
-    dtype=np.int64,
-)
+BOX_EDGES = EDGES
 
 #: The 6 faces, counter-clockwise seen from outside: -x, +x, -y, +y, -z, +z.
 BOX_FACES = np.array(
