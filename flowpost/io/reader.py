@@ -15,6 +15,7 @@ import pathlib
 import h5py
 import numpy as np
 
+from flowpost.io.hdf5 import check_stored, hdf5_errors, open_hdf5
 from flowpost.io.run import Frame, Run, parse_axes
 from flowpost.io.schema import (
     ENERGY_NAMES,
@@ -29,38 +30,32 @@ __all__ = ["open_run", "FlowpostRun", "Run", "Frame", "count_frames"]
 
 
 def _open_h5(path) -> h5py.File:
-    """Open read-only; SWMR read mode so that a file still being written (or whose writer was
-    killed, leaving HDF5's consistency flags set) opens too."""
-    path = pathlib.Path(path)
-    if not path.exists():
-        raise RunFileError(path, "", "no such file")
-    if path.is_dir():
-        raise RunFileError(path, "", "is a directory; expected an HDF5 run file")
-    if not h5py.is_hdf5(path):
-        raise RunFileError(path, "", "is not an HDF5 file; expected an HDF5 run file "
-                                     "(H5MD profile, see docs/schema.md)")
-    try:
-        return h5py.File(path, "r", swmr=True)
-    except OSError:
-        try:
-            return h5py.File(path, "r")
-        except OSError as exc:
-            raise RunFileError(path, "", f"cannot be opened by HDF5: {exc}") from None
+    """Open read-only without ever hanging on a damaged file (see :mod:`flowpost.io.hdf5`)."""
+    return open_hdf5(path)
 
 
-def count_frames(f: h5py.File, path) -> int:
+def count_frames(f: h5py.File, path, check: bool = True) -> int:
     """Complete frames in an open run file: the shortest ``time`` (and ``value``) dataset of the
     time-dependent elements (the writer writes ``time`` last in each frame)."""
     lengths = []
+    elements = []
 
     def visit(name, obj):
         if isinstance(obj, h5py.Group) and "time" in obj and "value" in obj:
             lengths.append(min(obj["time"].shape[0], obj["value"].shape[0]))
+            elements.append(obj)
 
-    f.visititems(visit)
+    with hdf5_errors(path, "", "cannot be read"):
+        f.visititems(visit)
     if not lengths:
         raise RunFileError(path, PARTICLE_GROUP, "no time-dependent element (step/time/value)")
-    return min(lengths)
+    n = min(lengths)
+    if check:
+        for g in elements:
+            for key in ("step", "time", "value"):
+                if key in g:
+                    check_stored(path, g[key], n)
+    return n
 
 
 def _require(f, path, where, kind=h5py.Dataset):
@@ -95,7 +90,8 @@ class FlowpostRun(Run):
         self.path = pathlib.Path(path)
         self._file = _file
         try:
-            self._load()
+            with hdf5_errors(self.path, "", "cannot be read"):
+                self._load()
         except BaseException:
             self.close()
             raise
@@ -216,13 +212,16 @@ class FlowpostRun(Run):
         value = self._elements.get(name)
         if value is None:
             return None
-        return np.asarray(value[j], dtype=np.float64)
+        with hdf5_errors(self.path, value.name, f"frame {j} cannot be read"):
+            return np.asarray(value[j], dtype=np.float64)
 
     def trajectory(self, name: str = "position", frames: slice | None = None) -> np.ndarray:
         if self._axes is not None or name not in self._elements:
             return super().trajectory(name, frames)
         start, stop, stride = (slice(None) if frames is None else frames).indices(self.n_frames)
-        return np.asarray(self._elements[name][start:stop:stride], dtype=np.float64)
+        value = self._elements[name]
+        with hdf5_errors(self.path, value.name, f"frames {start}..{stop - 1} cannot be read"):
+            return np.asarray(value[start:stop:stride], dtype=np.float64)
 
     @property
     def energy_names(self) -> list[str]:
@@ -242,9 +241,9 @@ class FlowpostRun(Run):
         g = self._file.get("/observables/energy")
         data = {}
         for name in self.energy_names:
-            v = g[name]["value"]
-            data[name] = ("time", v[: self.n_frames].astype(np.float64),
-                          {"units": _attrs(v).get("unit", "J")})
+            with hdf5_errors(self.path, f"/observables/energy/{name}", "cannot be read"):
+                v = g[name]["value"]
+                data[name] = ("time", v[: self.n_frames].astype(np.float64), {"units": "J"})
         return xr.Dataset(data, coords={"time": ("time", self.time, {"units": "s"})})
 
     @property
@@ -262,9 +261,10 @@ class FlowpostRun(Run):
         g = self._file.get("/observables/dissipation_by_segment")
         if g is None:
             return None
-        a = _attrs(g)
-        edges = np.asarray(a["segment_edges"], dtype=np.float64)
-        value = g["value"][: self.n_frames].astype(np.float64)
+        with hdf5_errors(self.path, g.name, "cannot be read"):
+            a = _attrs(g)
+            edges = np.asarray(a["segment_edges"], dtype=np.float64)
+            value = g["value"][: self.n_frames].astype(np.float64)
         return xr.DataArray(
             value, dims=("time", "x", "mechanism"),
             coords={"time": ("time", self.time, {"units": "s"}),
@@ -280,7 +280,7 @@ class FlowpostRun(Run):
 
 
 def open_run(path, *, axes=None, dt: float | None = None, shape=None, radius: float | None = None,
-             density: float | None = None) -> Run:
+             density: float | None = None, require_time: bool = True) -> Run:
     """Open a run for reading (lazily: frames are read on demand).
 
     The reader is chosen by the file's content, not its name: a flowpost run file
@@ -303,6 +303,10 @@ def open_run(path, *, axes=None, dt: float | None = None, shape=None, radius: fl
         Sphere radius for another code's run that records none.
     density : float, kg/m^3, optional
         Density to compute masses from volumes when another code's run records no mass.
+    require_time : bool
+        Refuse a dump whose times cannot be known (no recorded time, no ``dt``, no log or input
+        script stating the timestep beside it). ``False`` opens it with NaN times and the
+        timesteps alone (``flowpost info`` does this).
 
     Returns
     -------
@@ -332,13 +336,15 @@ def open_run(path, *, axes=None, dt: float | None = None, shape=None, radius: fl
         extras = {k: v for k, v in dict(dt=dt, shape=shape, radius=radius, density=density).items()
                   if v is not None}
         if extras:
-            raise ValueError(f"{path}: {sorted(extras)} apply only to other codes' runs; a "
-                             "flowpost run file records them")
+            options = ", ".join(f"--{k}" for k in sorted(extras))
+            raise RunFileError(path, "", f"{options} apply only to other codes' runs; a flowpost "
+                                         "run file records them: leave them out")
         run = FlowpostRun(path, _open_h5(path))
     elif kind == "h5md":
         run = readers.open_h5md(path, shape=shape, radius=radius, density=density, dt=dt)
     else:
-        run = readers.open_lammps_dump(path, dt=dt, shape=shape, radius=radius, density=density)
+        run = readers.open_lammps_dump(path, dt=dt, shape=shape, radius=radius, density=density,
+                                       require_time=require_time)
     run._axes = m
     # what it takes to open the same run again (worker processes do)
     run.open_options = {k: v for k, v in dict(axes=axes, dt=dt, shape=shape, radius=radius,

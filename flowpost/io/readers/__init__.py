@@ -13,6 +13,7 @@ import pathlib
 
 import numpy as np
 
+from flowpost.io.hdf5 import hdf5_errors, open_hdf5, read_superblock
 from flowpost.io.schema import RunFileError, ShapeRecord
 
 __all__ = ["detect", "open_h5md", "open_lammps_dump", "sphere_shape"]
@@ -22,19 +23,13 @@ _DUMP_MAGIC = (b"ITEM: TIMESTEP", b"ITEM: TIME", b"ITEM: UNITS")
 
 def detect(path) -> str:
     """``"flowpost"``, ``"h5md"`` or ``"lammps"``: the kind of run file at ``path``, by content."""
-    import h5py
-
     path = pathlib.Path(path)
     if not path.exists():
         raise RunFileError(path, "", "no such file")
     if path.is_dir():
         raise RunFileError(path, "", "is a directory; expected a run file")
-    if h5py.is_hdf5(path):
-        try:
-            f = h5py.File(path, "r", swmr=True)
-        except OSError:
-            return "flowpost"          # let the flowpost reader say what is wrong
-        with f:
+    if read_superblock(path) is not None:
+        with open_hdf5(path) as f, hdf5_errors(path, "/", "cannot be read"):
             if "flowpost_schema" in f.attrs:
                 return "flowpost"
             creator = f.get("/h5md/creator")
