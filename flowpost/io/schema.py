@@ -15,12 +15,13 @@ from flowpost._validation import as_array, as_nonnegative, as_positive
 SCHEMA_VERSION = "1.0"
 H5MD_VERSION = (1, 1)
 PARTICLE_GROUP = "/particles/bricks"
+H5MD_UNITS_VERSION = (1, 0)
 TRAJECTORY_ELEMENTS = {
-    # element name -> (trailing shape, unit)
+    # element name -> (trailing shape, unit in the H5MD units module's grammar)
     "position": ((3,), "m"),
     "orientation": ((4,), "1"),
-    "velocity": ((3,), "m/s"),
-    "angular_velocity": ((3,), "rad/s"),
+    "velocity": ((3,), "m s-1"),
+    "angular_velocity": ((3,), "rad s-1"),
 }
 ENERGY_NAMES = (
     "potential",
@@ -41,6 +42,7 @@ CONTACT_KEYS = ("kn", "en2", "kt", "mu")
 __all__ = [
     "SCHEMA_VERSION",
     "H5MD_VERSION",
+    "H5MD_UNITS_VERSION",
     "PARTICLE_GROUP",
     "TRAJECTORY_ELEMENTS",
     "ENERGY_NAMES",

@@ -24,6 +24,7 @@ from flowpost.io.schema import (
     CONTACT_KEYS,
     DISSIPATION_COLUMNS,
     ENERGY_NAMES,
+    H5MD_UNITS_VERSION,
     H5MD_VERSION,
     PARTICLE_GROUP,
     SCHEMA_VERSION,
@@ -37,17 +38,23 @@ _ENERGY_GROUP = "/observables/energy"
 _SEGMENT_GROUP = "/observables/dissipation_by_segment"
 
 
+def _fixed(text: str) -> np.bytes_:
+    """A fixed-length ASCII string attribute value, as H5MD 1.1 requires for names, versions
+    and units (h5py writes a ``str`` as a variable-length UTF-8 string)."""
+    return np.bytes_(str(text).encode("ascii"))
+
+
 def _create_element(group: h5py.Group, name: str, tail: tuple[int, ...], unit: str,
                     dtype=np.float64) -> h5py.Group:
     """A time-dependent H5MD element: ``step``, ``time`` and ``value`` grown one frame per chunk."""
     g = group.create_group(name)
     g.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
     g.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(256,))
-    g["time"].attrs["unit"] = "s"
+    g["time"].attrs["unit"] = _fixed("s")
     chunks = (1, *tail) if tail else (256,)
     v = g.create_dataset("value", shape=(0, *tail), maxshape=(None, *tail), dtype=dtype,
                          chunks=chunks)
-    v.attrs["unit"] = unit
+    v.attrs["unit"] = _fixed(unit)
     return g
 
 
@@ -165,10 +172,13 @@ class RunWriter:
         f.attrs["flowpost_schema"] = SCHEMA_VERSION
         h5md = f.create_group("h5md")
         h5md.attrs["version"] = np.array(H5MD_VERSION, dtype=np.int32)
-        h5md.create_group("author").attrs["name"] = "flowpost user"
+        h5md.create_group("author").attrs["name"] = _fixed("flowpost user")
         c = h5md.create_group("creator")
-        c.attrs["name"] = creator
-        c.attrs["version"] = __version__
+        c.attrs["name"] = _fixed(creator)
+        c.attrs["version"] = _fixed(__version__)
+        units = h5md.create_group("modules").create_group("units")
+        units.attrs["version"] = np.array(H5MD_UNITS_VERSION, dtype=np.int32)
+        units.attrs["system"] = _fixed("SI")
 
         particles = f.create_group(PARTICLE_GROUP)
         box = particles.create_group("box")
@@ -179,14 +189,14 @@ class RunWriter:
             _create_element(particles, name, (n, *tail), unit)
         particles.create_dataset("species", data=species.astype(np.int32))
         m = particles.create_dataset("mass", data=mass)
-        m.attrs["unit"] = "kg"
+        m.attrs["unit"] = _fixed("kg")
 
         params = f.create_group("parameters")
         sg = params.create_group("shapes")
         for k, s in enumerate(shapes):
             g = sg.create_group(str(k))
             g.attrs["name"] = s.name
-            g.create_dataset("vertices", data=s.vertices).attrs["unit"] = "m"
+            g.create_dataset("vertices", data=s.vertices).attrs["unit"] = _fixed("m")
             g.create_dataset("edges", data=s.edges)
             g.create_dataset("faces", data=s.faces)
             g.attrs["sweep_radius"] = s.sweep_radius
@@ -326,11 +336,12 @@ class RunWriter:
         n_frames : int, optional
             Frames to keep (default: all complete frames).
         """
-        from flowpost.io.reader import _open_h5, count_frames
+        from flowpost.io.hdf5 import open_hdf5
+        from flowpost.io.reader import count_frames
 
         path = pathlib.Path(path)
         tmp = path.with_name(path.name + ".reopen-tmp")
-        with _open_h5(path) as src:
+        with open_hdf5(path) as src:
             available = count_frames(src, path)
             keep = available if n_frames is None else as_int(n_frames, "n_frames", minimum=0,
                                                              maximum=available)

@@ -1,6 +1,7 @@
 """Run files: write -> read round trips, the kill test, and the bad-input table."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -76,13 +77,77 @@ def test_h5md_layout(tmp_path):
         assert f.attrs["flowpost_schema"] == "1.0"
         assert "name" in f["h5md/creator"].attrs and "name" in f["h5md/author"].attrs
         pos = f["particles/bricks/position"]
-        assert pos["value"].shape == (3, 5, 3) and pos["value"].attrs["unit"] == "m"
+        assert pos["value"].shape == (3, 5, 3) and pos["value"].attrs["unit"] == b"m"
         assert pos["value"].chunks == (1, 5, 3) and pos["value"].maxshape[0] is None
         assert f["particles/bricks/box"].attrs["dimension"] == 3
-        assert f["particles/bricks/orientation/value"].attrs["unit"] == "1"
-        assert f["observables/energy/potential/value"].attrs["unit"] == "J"
+        assert f["particles/bricks/orientation/value"].attrs["unit"] == b"1"
+        assert f["observables/energy/potential/value"].attrs["unit"] == b"J"
         assert f["parameters/contact/brick_substrate"].attrs["mu"] == 0.46
         assert "toml" in f["parameters/scenario"].attrs
+
+
+def _string_type(node, name):
+    """The HDF5 datatype of attribute ``name`` of ``node`` (low level: h5py would decode it)."""
+    tid = node.attrs.get_id(name).get_type()
+    assert isinstance(tid, h5py.h5t.TypeStringID), f"{node.name}@{name} is not a string"
+    return tid
+
+
+# H5MD units module: space-separated unit symbols, each with an optional integer power
+_UNIT_GRAMMAR = re.compile(r"^(1|[A-Za-z]+(-?[0-9]+)?( [A-Za-z]+(-?[0-9]+)?)*)$")
+
+
+def test_h5md_1_1_conformance_read_from_the_hdf5_types(tmp_path):
+    """H5MD 1.1: author/creator names and the creator version are fixed-length strings; every
+    `unit` is a fixed-length ASCII string in the units module's grammar; /h5md/modules/units has
+    `version` and `system = "SI"`."""
+    path = make_run_file(tmp_path / "run.h5", n_frames=2, n_particles=3)
+    with h5py.File(path, "r") as f:
+        for where, name in [("h5md/author", "name"), ("h5md/creator", "name"),
+                            ("h5md/creator", "version")]:
+            tid = _string_type(f[where], name)
+            assert not tid.is_variable_str(), f"{where}@{name} is variable-length"
+        units = f["h5md/modules/units"]
+        assert list(units.attrs["version"]) == [1, 0]
+        assert units.attrs["version"].dtype.kind == "i"
+        tid = _string_type(units, "system")
+        assert not tid.is_variable_str() and units.attrs["system"] == b"SI"
+        found = {}
+
+        def visit(name, obj):
+            if "unit" in obj.attrs:
+                tid = _string_type(obj, "unit")
+                assert not tid.is_variable_str(), f"{name}@unit is variable-length"
+                assert tid.get_cset() == h5py.h5t.CSET_ASCII, f"{name}@unit is not ASCII"
+                text = obj.attrs["unit"].decode("ascii")
+                assert _UNIT_GRAMMAR.match(text), f"{name}@unit is {text!r}"
+                found[name] = text
+
+        f.visititems(visit)
+    # the grammar's forms, not "m/s" (written by flowpost <= this version, still read below)
+    assert found["particles/bricks/velocity/value"] == "m s-1"
+    assert found["particles/bricks/angular_velocity/value"] == "rad s-1"
+    assert found["particles/bricks/position/time"] == "s"
+    assert found["particles/bricks/mass"] == "kg"
+    assert found["observables/energy/potential/value"] == "J"
+
+
+def test_files_of_the_previous_writer_still_read(tmp_path):
+    """Files written before the conformance fix have variable-length strings and 'm/s' units."""
+    path = make_run_file(tmp_path / "run.h5", n_frames=2, n_particles=3)
+    with open_run(path) as run:
+        expected = run.frame(1).velocity
+    with h5py.File(path, "r+") as f:
+        del f["h5md/modules"]
+        for where, name, text in [("h5md/author", "name", "flowpost user"),
+                                  ("h5md/creator", "name", "flowpost"),
+                                  ("h5md/creator", "version", "0.1"),
+                                  ("particles/bricks/velocity/value", "unit", "m/s"),
+                                  ("particles/bricks/angular_velocity/value", "unit", "rad/s")]:
+            f[where].attrs[name] = text          # a str: variable-length UTF-8, as before
+    with open_run(path) as run:
+        assert run.creator == ("flowpost", "0.1")
+        np.testing.assert_array_equal(run.frame(1).velocity, expected)
 
 
 def test_corners_of_a_brick_turned_90_degrees_about_y(tmp_path):
