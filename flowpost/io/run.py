@@ -92,6 +92,12 @@ class Run:
         Name and version of the program that wrote the file.
     format : str
         ``"flowpost"``, ``"h5md"`` or ``"lammps-dump"``.
+    time_source : str
+        Where the times come from when they were not recorded as times (e.g. ``"timestep x 1e-05
+        s (timestep 1e-05 in log.liggghts)"``); ``""`` when no time is known (``time`` is NaN:
+        only a run opened with ``require_time=False``).
+    units_note : str
+        Which units of the file were converted to SI (``""`` when it was in SI).
     """
 
     format = "flowpost"
@@ -109,6 +115,8 @@ class Run:
     schema_version: str = ""
     h5md_version: tuple = ()
     creator: tuple = ("", "")
+    time_source: str = "recorded"
+    units_note: str = ""
     _axes: np.ndarray | None = None
     open_options: dict = {}
 
@@ -210,6 +218,17 @@ class Run:
         return out, spheres
 
     @property
+    def particles_per_frame(self) -> np.ndarray:
+        """(F,) number of particles present in each frame (0 for an empty frame, e.g. the frame
+        LIGGGHTS writes before its first insertion)."""
+        return np.full(self.n_frames, self.n_particles, dtype=np.int64)
+
+    @property
+    def empty_frames(self) -> np.ndarray:
+        """Indices of the frames with no particle; analyses skip them (NaN rows)."""
+        return np.flatnonzero(self.particles_per_frame == 0)
+
+    @property
     def has_corners(self) -> bool:
         """Whether :meth:`corners` can place the particles' vertices: the run has orientations,
         or every particle is a sphere."""
@@ -288,5 +307,6 @@ class Run:
 
     def __repr__(self):
         span = (f"{self.time[0]:.3g}..{self.time[-1]:.3g}" if self.n_frames else "none")
+        # an empty frame is a frame: it is counted, and analyses skip it
         return (f"<flowpost.Run {self.path.name} ({self.format}): {self.n_frames} frames, "
                 f"{self.n_particles} particles, t = {span} s>")

@@ -4,7 +4,8 @@ Reads what is there: ``/particles/<group>/position`` is required; ``velocity``, 
 (w, x, y, z) and ``angular_velocity`` are used when present, ``species`` and ``mass`` when present
 (as time-independent datasets, or the first frame of an element). ``step`` and ``time`` may be
 datasets (F,) or, as H5MD allows for regular sampling, scalars giving the interval (with an
-optional ``offset`` attribute). Without orientations an analysis has no corners for non-spherical
+optional ``offset`` attribute). ``unit`` attributes (``nm``, ``Å``, ``ps``, ``nm ps-1``, ...; see
+:mod:`flowpost.io.units`) are converted to SI; an element without one is taken as SI. Without orientations an analysis has no corners for non-spherical
 particles; spheres are given a radius (``radius=``) and envelopes then wrap their surfaces.
 """
 
@@ -15,10 +16,11 @@ import pathlib
 import h5py
 import numpy as np
 
-from flowpost.io.reader import _open_h5
+from flowpost.io.hdf5 import check_stored, hdf5_errors, open_hdf5
 from flowpost.io.readers import species_of_spheres
 from flowpost.io.run import Run
 from flowpost.io.schema import TRAJECTORY_ELEMENTS, RunFileError, ShapeRecord
+from flowpost.io.units import si_factor
 
 __all__ = ["H5mdRun"]
 
@@ -31,7 +33,38 @@ def _sampling(node, n_frames, path) -> np.ndarray:
         return offset + np.arange(n_frames) * float(node[()])
     if node.shape[0] < n_frames:
         raise RunFileError(path, node.name, f"has {node.shape[0]} entries; expected {n_frames}")
+    check_stored(path, node, n_frames)
     return node[:n_frames]
+
+
+_QUANTITY = {"position": "length", "velocity": "velocity", "orientation": "dimensionless",
+             "angular_velocity": "angular velocity"}
+
+
+def _unit_text(unit) -> str:
+    if isinstance(unit, np.ndarray):
+        return " ".join(_unit_text(x) for x in unit.ravel())
+    return unit.decode("utf-8", "replace") if isinstance(unit, bytes) else str(unit)
+
+
+def _quantity(node, elements) -> str:
+    for name, v in elements.items():
+        if v == node:
+            return _QUANTITY[name]
+    return "time"
+
+
+def unit_factor(path, node, quantity: str) -> float:
+    """SI factor of ``node``'s ``unit`` attribute (1 when it has none: SI is assumed)."""
+    unit = node.attrs.get("unit")
+    if unit is None:
+        return 1.0
+    unit = _unit_text(unit)
+    try:
+        return si_factor(unit, quantity)
+    except ValueError as exc:
+        raise RunFileError(path, node.name, f"{exc}; expected a unit of {quantity} "
+                                            "(docs/interop.md lists the units read)") from None
 
 
 class H5mdRun(Run):
@@ -42,9 +75,10 @@ class H5mdRun(Run):
     def __init__(self, path, shape: ShapeRecord | None = None, radius: float | None = None,
                  density: float | None = None, dt: float | None = None):
         self.path = pathlib.Path(path)
-        self._file = _open_h5(path)
+        self._file = open_hdf5(path)
         try:
-            self._load(shape, radius, density, dt)
+            with hdf5_errors(self.path, "", "cannot be read"):
+                self._load(shape, radius, density, dt)
         except BaseException:
             self.close()
             raise
@@ -63,6 +97,7 @@ class H5mdRun(Run):
         self.n_frames, self.n_particles = value.shape[:2]
         n = self.n_particles
         self._elements = {}
+        self._scale = {}
         for name, (tail, _u) in TRAJECTORY_ELEMENTS.items():
             if name in g and "value" in g[name]:
                 v = g[name]["value"]
@@ -71,20 +106,36 @@ class H5mdRun(Run):
                                                      f"(F, {n}, {', '.join(map(str, tail))})")
                 self.n_frames = min(self.n_frames, v.shape[0])
                 self._elements[name] = v
+                self._scale[name] = unit_factor(path, v, _QUANTITY[name])
+        for v in self._elements.values():
+            check_stored(path, v, self.n_frames)
         self.step = np.asarray(_sampling(g["position"].get("step"), self.n_frames, path),
                                dtype=np.int64) if "step" in g["position"] else np.arange(self.n_frames)
-        time = _sampling(g["position"].get("time"), self.n_frames, path)
+        node = g["position"].get("time")
+        time = _sampling(node, self.n_frames, path)
         if time is None:
             if dt is None:
-                raise ValueError(f"{path}: {g.name}/position has no time; give dt=... (--dt)")
+                raise RunFileError(path, f"{g.name}/position", "has no time; pass the time step "
+                                                               "(--dt S, or dt=... in Python)")
             time = self.step * float(dt)
         elif dt is not None:
-            raise ValueError(f"{path}: the file records times; dt is not needed")
+            raise RunFileError(path, node.name, "records the times; --dt would replace them: "
+                                                "leave --dt out")
+        else:
+            time = np.asarray(time, dtype=np.float64) * unit_factor(path, node, "time")
         self.time = np.asarray(time, dtype=np.float64)
+        converted = sorted({_unit_text(n.attrs["unit"]) for n in
+                            (*self._elements.values(), node) if n is not None and "unit" in n.attrs
+                            and unit_factor(path, n, _quantity(n, self._elements)) != 1.0})
+        self.units_note = f"{', '.join(converted)} converted to SI" if converted else ""
         if self.n_frames > 1 and np.any(np.diff(self.time) <= 0):
             raise RunFileError(path, f"{g.name}/position/time", "is not strictly increasing")
 
         mass = self._static(g, "mass", np.float64)
+        if mass is not None:
+            node = g["mass"]
+            mass = mass * unit_factor(path, node["value"] if isinstance(node, h5py.Group)
+                                      else node, "mass")
         species = self._static(g, "species", np.int64)
         if shape is not None:
             self.species = np.zeros(n, np.int64)
@@ -92,8 +143,8 @@ class H5mdRun(Run):
             volume = np.full(n, shape.volume)
         else:
             if radius is None:
-                raise ValueError(f"{path}: an H5MD file records no particle size; give the "
-                                 "sphere radius (radius=..., --radius) or a shape")
+                raise RunFileError(path, g.name, "records no particle size; pass the sphere "
+                                                 "radius (--radius M) or a shape (--box L,H,W)")
             volume = np.full(n, 4.0 / 3.0 * np.pi * float(radius) ** 3)
         if mass is None:
             mass = float(density) * volume if density is not None else np.full(n, np.nan)
@@ -129,7 +180,12 @@ class H5mdRun(Run):
 
     def _read_element(self, name: str, j: int):
         v = self._elements.get(name)
-        return None if v is None else np.asarray(v[j], dtype=np.float64)
+        if v is None:
+            return None
+        with hdf5_errors(self.path, v.name, f"frame {j} cannot be read"):
+            out = np.asarray(v[j], dtype=np.float64)
+        scale = self._scale.get(name, 1.0)
+        return out * scale if scale != 1.0 else out
 
     def close(self):
         if getattr(self, "_file", None) is not None:

@@ -39,6 +39,7 @@ import numpy as np
 from flowpost.io.readers import species_of_spheres
 from flowpost.io.run import Run
 from flowpost.io.schema import RunFileError, ShapeRecord
+from flowpost.io.units import lammps_units
 
 __all__ = ["LammpsDumpRun", "index_dump"]
 
@@ -47,7 +48,7 @@ _ORIENTATION_SETS = (("quatw", "quati", "quatj", "quatk"),
                      ("c_orient[1]", "c_orient[2]", "c_orient[3]", "c_orient[4]"))
 _VELOCITY = ("vx", "vy", "vz")
 _OMEGA = ("omegax", "omegay", "omegaz")
-_INDEX_VERSION = 1
+_INDEX_VERSION = 2
 
 
 class _Index:
@@ -72,27 +73,58 @@ def _lines(mm, pos, count, line_no, path):
     return out, pos
 
 
-def _parse_block(mm, start, stop, columns, first_line, path) -> np.ndarray:
-    """Parse the atom lines of one frame into a (n, k) float array, naming the line on error."""
+_RECOGNISED = {"id", "type", "radius", "diameter", "mass", "time",
+               *(c for s in (*_POSITION_SETS, *_ORIENTATION_SETS, _VELOCITY, _OMEGA) for c in s)}
+_SPACE = np.zeros(256, bool)
+_SPACE[list(b" \t\r\n\v\f")] = True
+
+
+def _count_fields(raw: bytes) -> int:
+    """Whitespace-separated fields in ``raw`` (vectorised: a dump frame is megabytes)."""
+    if not raw:
+        return 0
+    space = _SPACE[np.frombuffer(raw, np.uint8)]
+    starts = ~space[1:] & space[:-1]
+    return int(starts.sum()) + int(not space[0])
+
+
+def _parse_block(mm, start, stop, columns, first_line, path, n_rows=None) -> np.ndarray:
+    """Parse the atom lines of one frame into a (n, k) float array, naming the line on error.
+
+    Columns flowpost does not use (e.g. ``element``) are skipped, not parsed; they are NaN in the
+    result. Every row must have as many values as the ATOMS header names columns."""
     import pandas as pd
 
     names = list(columns)
-    try:
-        table = pd.read_csv(io.BytesIO(mm[start:stop]), sep=r"\s+", header=None, names=names,
-                            dtype=np.float64, engine="c")
-        values = table.to_numpy()
-        if not np.isnan(values).any():
-            return values
-    except (ValueError, pd.errors.ParserError):
-        pass
+    k = len(names)
+    raw = mm[start:stop]
+    if n_rows == 0 or not raw.strip():
+        return np.empty((0, k))
+    used = [c for c in names if c in _RECOGNISED]
+    n_fields = _count_fields(raw)
+    if n_rows is None or n_fields == n_rows * k:
+        try:
+            table = pd.read_csv(io.BytesIO(raw), sep=r"\s+", header=None, names=names,
+                                dtype={c: np.float64 for c in used}, engine="c",
+                                index_col=False)
+            values = np.full((len(table), k), np.nan)
+            for c in used:
+                values[:, names.index(c)] = table[c].to_numpy()
+            if not np.isnan(values[:, [names.index(c) for c in used]]).any():
+                return values
+        except (ValueError, pd.errors.ParserError):
+            pass
     # slow path, only to say which line is wrong
-    for k, raw in enumerate(mm[start:stop].splitlines()):
-        fields = raw.split()
-        line = first_line + k
-        if len(fields) != len(names):
-            raise RunFileError(path, f"line {line}", f"has {len(fields)} values; expected "
-                                                     f"{len(names)} ({' '.join(names)})")
+    header = f"the ATOMS header (line {first_line - 1}) names {k}: {' '.join(names)}"
+    for j, raw_line in enumerate(raw.splitlines()):
+        fields = raw_line.split()
+        line = first_line + j
+        if len(fields) != k:
+            raise RunFileError(path, f"line {line}", f"has {len(fields)} values; expected {k} "
+                                                     f"({header}); fix the header or the rows")
         for name, field in zip(names, fields, strict=True):
+            if name not in used:
+                continue
             try:
                 float(field)
             except ValueError:
@@ -109,6 +141,7 @@ def index_dump(path) -> _Index:
     box = []
     ids = []
     triclinic = False
+    units = ""
     with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
         pos, line_no, size = 0, 1, len(mm)
         while pos < size:
@@ -125,7 +158,11 @@ def index_dump(path) -> _Index:
                                        f"is {item[:40]!r}; expected an 'ITEM:' header")
                 key = item[5:].strip()
                 if key == "UNITS":
-                    _, pos = _lines(mm, pos, 1, line_no, path)
+                    (value,), pos = _lines(mm, pos, 1, line_no, path)
+                    if units and value != units:
+                        raise RunFileError(path, f"line {line_no}", f"units are {value!r}; the "
+                                                                    f"first frame's are {units!r}")
+                    units = value
                     line_no += 1
                 elif key == "TIME":
                     (value,), pos = _lines(mm, pos, 1, line_no, path)
@@ -172,8 +209,10 @@ def index_dump(path) -> _Index:
                 raise RunFileError(path, f"line {line_no}", f"frame at timestep {step} has {got} atom "
                                                             f"lines; expected {n} (truncated frame?)")
             # parse every value once here, so a malformed line is reported when the file is opened
-            block = _parse_block(mm, start, stop, columns, line_no, path)
-            ids.append(block[:, columns.index("id")].astype(np.int64))
+            block = _parse_block(mm, start, stop, columns, line_no, path, n_rows=n)
+            frame_ids = block[:, columns.index("id")].astype(np.int64)
+            _check_unique(frame_ids, step, line_no, path)
+            ids.append(frame_ids)
             offsets.append(frame_start)
             atom_start.append(start)
             atom_stop.append(stop)
@@ -187,12 +226,29 @@ def index_dump(path) -> _Index:
     if columns is None:
         raise RunFileError(path, "line 1", "holds no frame; expected 'ITEM: TIMESTEP'")
     all_ids = np.unique(np.concatenate(ids))
+    if not len(all_ids):
+        raise RunFileError(path, "line 1", f"all {len(ids)} frames have 0 atoms; expected "
+                                           "particles in at least one frame")
     return _Index(version=_INDEX_VERSION, columns=np.array(columns), offsets=np.array(offsets),
                   atom_start=np.array(atom_start), atom_stop=np.array(atom_stop),
                   n_atoms=np.array(n_atoms), timestep=np.array(timestep, dtype=np.int64),
                   time=np.array(times, dtype=np.float64), first_line=np.array(first_line),
                   box=np.array(box, dtype=np.float64), ids=all_ids,
-                  triclinic=np.array(triclinic))
+                  triclinic=np.array(triclinic), units=np.array(units))
+
+
+def _check_unique(ids, step, first_line, path):
+    """Refuse a frame with an atom id twice: which row is the particle cannot be told."""
+    if len(ids) < 2:
+        return
+    order = np.argsort(ids, kind="stable")
+    same = np.flatnonzero(ids[order][1:] == ids[order][:-1])
+    if len(same):
+        a, b = order[same[0]], order[same[0] + 1]
+        raise RunFileError(path, f"line {first_line + b}",
+                           f"atom id {ids[b]} appears twice in the frame at timestep {step} "
+                           f"(lines {first_line + a} and {first_line + b}); expected unique ids "
+                           "(a dump of overlapping groups, or two dumps joined?)")
 
 
 def _number(text, kind, path, line_no):
@@ -233,13 +289,47 @@ def _cached_index(path) -> _Index:
     return index
 
 
+def script_settings(dump_path) -> dict:
+    """``timestep`` and ``units`` stated by a LAMMPS/LIGGGHTS log or input script beside a dump.
+
+    Looks, in this order, at ``log.lammps``, ``log.liggghts``, ``in.*`` and ``*.in`` in the dump's
+    folder and returns the settings of the first file that states a timestep (and its units, if
+    stated): ``{"file": Path, "timestep": float | None, "units": str | None}``, or ``{}``. A file
+    that sets two different timesteps (or a timestep through a variable) gives no timestep:
+    which one applies to the dump cannot be told.
+    """
+    folder = pathlib.Path(dump_path).parent
+    candidates = [folder / "log.lammps", folder / "log.liggghts",
+                  *sorted(folder.glob("in.*")), *sorted(folder.glob("*.in"))]
+    for candidate in candidates:
+        if not candidate.is_file() or candidate.stat().st_size > 50_000_000:
+            continue
+        steps, units, unclear = set(), set(), False
+        with open(candidate, errors="replace") as fh:
+            for line in fh:
+                words = line.split("#", 1)[0].split()
+                if len(words) >= 2 and words[0] == "timestep":
+                    try:
+                        steps.add(float(words[1]))
+                    except ValueError:
+                        unclear = True
+                elif len(words) >= 2 and words[0] == "units":
+                    units.add(words[1])
+        if steps or unclear:
+            return {"file": candidate,
+                    "timestep": steps.pop() if len(steps) == 1 and not unclear else None,
+                    "units": units.pop() if len(units) == 1 else None}
+    return {}
+
+
 class LammpsDumpRun(Run):
     """A LAMMPS/LIGGGHTS ``dump custom`` file; see the module docstring and :class:`Run`."""
 
     format = "lammps-dump"
 
     def __init__(self, path, dt: float | None = None, shape: ShapeRecord | None = None,
-                 radius: float | None = None, density: float | None = None):
+                 radius: float | None = None, density: float | None = None,
+                 require_time: bool = True):
         self.path = pathlib.Path(path)
         self._dump = idx = _cached_index(self.path)
         self.columns = tuple(str(c) for c in idx.columns)
@@ -248,7 +338,17 @@ class LammpsDumpRun(Run):
         self.ids = idx.ids
         self.n_particles = len(self.ids)
         self.step = idx.timestep
-        self.time = self._times(dt)
+        self._script = script_settings(self.path) if dt is None else {}
+        self._set_units()
+        self._scale = np.ones(len(cols))
+        for c, factor in (("radius", self.units.length), ("diameter", self.units.length),
+                          ("mass", self.units.mass), ("time", self.units.time),
+                          *((c, self.units.length) for s in _POSITION_SETS for c in s),
+                          *((c, self.units.velocity) for c in _VELOCITY),
+                          *((c, self.units.angular_velocity) for c in _OMEGA)):
+            if c in cols:
+                self._scale[cols.index(c)] = factor
+        self.time = self._times(dt, require_time)
         if self.n_frames > 1 and np.any(np.diff(self.time) <= 0):
             raise RunFileError(self.path, "", "frame times are not strictly increasing")
         self._pos_cols, self._scaled = next(
@@ -272,20 +372,60 @@ class LammpsDumpRun(Run):
         self.schema_version = "lammps dump"
         self.creator = ("LAMMPS/LIGGGHTS dump", "")
 
-    def _times(self, dt):
+    def _set_units(self):
+        """The unit style: the dump's ``ITEM: UNITS``, else the script's ``units``, else SI."""
+        stated = str(self._dump.units) if "units" in self._dump.__dict__ else ""
+        where, source = "ITEM: UNITS", "the dump's ITEM: UNITS"
+        if not stated and self._script.get("units"):
+            stated, where = self._script["units"], ""
+            source = f"'units' in {self._script['file'].name}"
+        if not stated:
+            self.units, self.units_note = lammps_units("si"), ""
+            return
+        try:
+            self.units = lammps_units(stated)
+        except ValueError as exc:
+            raise RunFileError(self._script["file"] if not where else self.path, where,
+                               str(exc)) from None
+        self.units_note = ("" if self.units.style == "si" else
+                           f"LAMMPS units {self.units.style} (from {source}), converted to SI")
+
+    def _times(self, dt, require_time):
         idx = self._dump
+        recorded = None
+        if np.all(np.isfinite(idx.time)):
+            recorded, what = idx.time * self.units.time, "ITEM: TIME"
+        elif "time" in self.columns:
+            c = self.columns.index("time")
+            t = [self._block(j) for j in range(self.n_frames)]
+            if all(len(b) for b in t):
+                recorded, what = np.array([b[0, c] for b in t]) * self.units.time, "time column"
         if dt is not None:
             dt = float(dt)
+            if recorded is not None:
+                raise RunFileError(self.path, "", f"records its times ({what}); --dt would "
+                                                  "replace them: leave --dt out")
             if not dt > 0:
-                raise ValueError(f"dt is {dt}; expected a time step > 0 in s")
+                raise ValueError(f"--dt is {dt}; expected a time step > 0 in s")
+            self.time_source = f"timestep x --dt {dt:g} s"
             return idx.timestep * dt
-        if np.all(np.isfinite(idx.time)):
-            return idx.time.copy()
-        if "time" in self.columns:
-            c = self.columns.index("time")
-            return np.array([self._block(j)[0, c] for j in range(self.n_frames)])
-        raise ValueError(f"{self.path}: the dump has no time (no 'ITEM: TIME', no 'time' column); "
-                         "give the time step (dt=..., or --dt on the command line)")
+        if recorded is not None:
+            self.time_source = what
+            return recorded
+        step = self._script.get("timestep")
+        if step is not None:
+            seconds = step * self.units.time
+            self.time_source = f"timestep x {seconds:g} s (timestep {step:g} in " \
+                               f"{self._script['file'].name})"
+            return idx.timestep * seconds
+        self.time_source = ""
+        if not require_time:
+            return np.full(self.n_frames, np.nan)
+        beside = (f"; {self._script['file'].name} sets the timestep through a variable or more "
+                  "than once" if self._script else "")
+        raise RunFileError(self.path, "", "has no time (no 'ITEM: TIME', no 'time' column, no "
+                                          "log.lammps or input script stating 'timestep' beside "
+                                          f"it{beside}); pass the time step: --dt S")
 
     def _static(self, shape, radius, density):
         """Species, shapes and masses from the first frame each particle appears in."""
@@ -317,8 +457,9 @@ class LammpsDumpRun(Run):
         else:
             if np.all(np.isnan(rad)):
                 if radius is None:
-                    raise ValueError(f"{self.path}: the dump has no radius or diameter column; "
-                                     "give the particle radius (radius=..., --radius) or a shape")
+                    raise RunFileError(self.path, f"line {self._dump.first_line[0] - 1}",
+                                       "the ATOMS header has no radius or diameter column; pass "
+                                       "the particle radius (--radius M) or a shape (--box L,H,W)")
                 rad[:] = float(radius)
             volume = 4.0 / 3.0 * np.pi * rad**3
         if np.all(np.isnan(mass)) and density is not None:
@@ -333,7 +474,7 @@ class LammpsDumpRun(Run):
         idx = self._dump
         with open(self.path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
             return _parse_block(mm, int(idx.atom_start[j]), int(idx.atom_stop[j]), self.columns,
-                                int(idx.first_line[j]), self.path)
+                                int(idx.first_line[j]), self.path, n_rows=int(idx.n_atoms[j]))
 
     def _atoms(self, j: int):
         """Frame ``j``'s rows sorted by id, and each row's particle index."""
@@ -348,6 +489,8 @@ class LammpsDumpRun(Run):
             for axis, c in enumerate(self._pos_cols):
                 lo, hi = box[axis]
                 block[:, c] = lo + block[:, c] * (hi - lo)
+        if np.any(self._scale != 1.0):
+            block = block * self._scale
         self._cache = (j, (block, where))
         return block, where
 
@@ -362,6 +505,10 @@ class LammpsDumpRun(Run):
         out = np.full((self.n_particles, len(cols)), np.nan)
         out[where] = block[:, cols]
         return out
+
+    @property
+    def particles_per_frame(self) -> np.ndarray:
+        return np.asarray(self._dump.n_atoms, dtype=np.int64)
 
     def _present(self, j: int):
         if self._dump.n_atoms[j] == self.n_particles:
