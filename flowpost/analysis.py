@@ -109,6 +109,10 @@ def _frame_task(path: str, options: dict, i: int, alpha: float, evict_radius: fl
     # neither kept nor evicted: they are not there
     present = np.ones(run.n_particles, bool) if fr.present is None else fr.present
     kept = np.zeros(run.n_particles, bool)
+    if not present.any():
+        # an empty frame (LIGGGHTS writes one before its first insertion): a NaN row
+        return {"i": i, "kept": kept, "n_present": 0, "volume": np.nan, "n_components": 0,
+                "particle_volume": np.nan, "empty": True}
     kept[present] = evict_isolated(fr.position[present], evict_radius)
     points = run.corners(i) if run.has_corners else fr.position[:, None, :]
     envelope = alpha_shape(points[kept].reshape(-1, 3), alpha)
@@ -347,7 +351,16 @@ def _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, worker
     if run.n_frames < 1:
         raise ValueError(f"{run.path} has no complete frame; expected at least one")
     n_frames = run.n_frames
+    empty = run.empty_frames
+    if len(empty) == n_frames:
+        raise ValueError(f"{run.path}: every frame is empty (no particles); nothing to analyse")
+    mass = np.asarray(run.mass, dtype=np.float64)
+    if run.has("velocity") and not np.all(np.isfinite(mass)) and not len(run.energy.data_vars):
+        raise ValueError(f"{run.path}: records no mass for {int((~np.isfinite(mass)).sum())} of "
+                         f"{len(mass)} particles, and the energies need masses; pass the "
+                         "particles' density, --density KG/M3")
     fields_at = _field_frames(run, field_times)
+    fields_at = fields_at[~np.isin(fields_at, empty)]
     grid = _grid(run, fields_at, evict_radius, spacing) if len(fields_at) else None
     path = str(pathlib.Path(run.path).resolve())
     options = dict(getattr(run, "open_options", {}) or {})
@@ -368,7 +381,7 @@ def _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, worker
     volume = np.array([r["volume"] for r in results])
     ds["volume"] = ("time", volume, {"units": "m^3",
                                      "long_name": f"alpha envelope volume (alpha = {alpha} m)"})
-    v0 = volume[0]
+    v0 = volume[np.isfinite(volume)][0]      # the first non-empty frame
     ds["volume_ratio"] = ("time", volume / v0 if v0 > 0 else np.full(n_frames, np.nan),
                           {"units": "1", "long_name": "V/V0"})
     pv = np.array([r["particle_volume"] for r in results])
@@ -430,20 +443,33 @@ def _add_fronts(ds, run, kept, bin_width, threshold):
         return
     # absent particles (NaN) are never kept; any finite stand-in is masked out by `kept`
     x = np.where(kept, x, 0.0)
-    density = x_density(x, run.time, bin_width=bin_width, kept=kept)
+    # empty frames are left out of the density and its smoothing, and get NaN rows
+    full = run.particles_per_frame > 0
+    density = x_density(x[full], run.time[full], bin_width=bin_width, kept=kept[full])
+    if density.size < MIN_NEIGHBOURS + 1:
+        raise ValueError(f"{run.path}: the x-density has {density.sizes['time']} frames x "
+                         f"{density.sizes['x']} segments of {bin_width} m, fewer than the "
+                         f"{MIN_NEIGHBOURS + 1} points its LOWESS smoothing needs; use a smaller "
+                         "--bin-width (or a run with more frames)")
     # the paper's span is not given; 1 % of the (x, t) grid, at least LOWESS's minimum
     frac = min(1.0, max(_LOWESS_FRAC, (MIN_NEIGHBOURS + 1) / density.size))
     smooth = lowess_2d(density, frac=frac)
     front = track_front(smooth, threshold=threshold)
+
+    def rows(values):
+        out = np.full((len(full), *values.shape[1:]), np.nan)
+        out[full] = values
+        return out
+
     ds.coords["x"] = ("x", density.x.values)
-    ds["x_density"] = (("time", "x"), density.values,
+    ds["x_density"] = (("time", "x"), rows(density.values),
                        {"units": "1", "long_name": "kept particles per x segment"})
-    ds["x_density_smooth"] = (("time", "x"), smooth.values,
+    ds["x_density_smooth"] = (("time", "x"), rows(smooth.values),
                               {"units": "1", "long_name": "LOWESS-smoothed x-density",
                                "lowess_frac": frac})
     ds["x"].attrs.update(units="m", long_name="segment centre")
     for name in ("x_min", "x_max", "v_tail", "v_front"):
-        ds[name] = ("time", front[name].values, dict(front[name].attrs))
+        ds[name] = ("time", rows(front[name].values), dict(front[name].attrs))
 
 
 def _energy(run, results) -> xr.Dataset:
@@ -453,10 +479,12 @@ def _energy(run, results) -> xr.Dataset:
     if len(file_energy.data_vars):
         file_energy.attrs["energy_source"] = "file"
         return with_budget(file_energy)
-    rows = [r.get("energy") for r in results]
+    rows = [r.get("energy") for r in results if not r.get("empty")]
     if any(r is None for r in rows):
         return xr.Dataset(coords={"time": run.time}, attrs={"energy_source": "none"})
-    data = {k: ("time", np.array([r[k] for r in rows]), {"units": "J"}) for k in rows[0]}
+    nan = dict.fromkeys(rows[0], np.nan)     # an empty frame's row
+    rows = [nan if r.get("empty") else r["energy"] for r in results]
+    data = {k: ("time", np.array([r[k] for r in rows]), {"units": "J"}) for k in nan}
     ds = xr.Dataset(data, coords={"time": ("time", run.time, {"units": "s"})},
                     attrs={"energy_source": "recomputed"})
     return with_budget(ds)

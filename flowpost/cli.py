@@ -7,12 +7,15 @@ about a second.
 
 Errors: bad input (a missing or malformed file, a wrong value) prints one line on stderr and exits
 with status 2; any other failure prints one line and exits with 1. ``--debug`` shows the traceback.
+Output to a pipe that closes early (``flowpost info RUN | head -1``) ends quietly with status 0.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -71,7 +74,15 @@ def main(argv=None) -> int:
         parser.print_help()
         return EXIT_BAD_INPUT
     try:
-        return int(args.handler(args) or 0)
+        status = int(args.handler(args) or 0)
+        sys.stdout.flush()          # inside the try: a closed pipe is reported here, not at exit
+        return status
+    except BrokenPipeError:
+        # the reader of our output went away (`flowpost info RUN | head`): not an error
+        with contextlib.suppress(OSError):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         print("flowpost: interrupted", file=sys.stderr)
         return 130

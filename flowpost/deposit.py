@@ -272,7 +272,12 @@ def run_deposit_metrics(run, radius: float = 0.03) -> DepositMetrics:
     """
     if run.n_frames < 1:
         raise ValueError(f"{run.path} has no frame; expected at least one for deposit metrics")
-    first, last = run.frame(0), run.frame(-1)
+    # the release is the first frame with particles (LIGGGHTS writes an empty one before insertion)
+    filled = np.flatnonzero(run.particles_per_frame > 0)
+    if not len(filled):
+        raise ValueError(f"{run.path}: every frame is empty; expected particles for deposit metrics")
+    k0 = int(filled[0])
+    first, last = run.frame(k0), run.frame(-1)
     # particles of both frames only (another code's dump may gain or lose particles)
     both = np.ones(run.n_particles, bool)
     for fr in (first, last):
@@ -283,6 +288,6 @@ def run_deposit_metrics(run, radius: float = 0.03) -> DepositMetrics:
     return deposit_metrics(
         last.position[both], first.position[both],
         points=run.corners(-1)[both] if has_corners else None,
-        initial_points=run.corners(0)[both] if has_corners else None,
+        initial_points=run.corners(k0)[both] if has_corners else None,
         mass=run.weights[both], radius=radius, transition_x=float(scene.get("transition_x", 0.0)),
         slope_angle_deg=scene.get("slope_angle_deg"))

@@ -148,7 +148,18 @@ def export_vtk(run, directory, alpha: float = 0.05, frames=None, solid_fraction:
         bricks, envelopes = [], []
         bar = tqdm(frames, desc="export", unit="frame", disable=not progress if progress is not None
                    else None)
+        counts = run.particles_per_frame
         for j in bar:
+            if counts[j] == 0:
+                # an empty frame (before a LIGGGHTS insertion) stays a frame: nothing to show
+                for kind, entries in (("bricks", bricks), ("envelope", envelopes)):
+                    name = f"{kind}_{j:05d}.vtp"
+                    empty = pv.PolyData()
+                    if kind == "envelope":
+                        empty.field_data["volume"] = [0.0]
+                    empty.save(out / name)
+                    entries.append((float(run.time[j]), name))
+                continue
             sf = None
             if solid_fraction:
                 from flowpost.fraction import solid_fraction as _sf

@@ -7,7 +7,9 @@ def add_input_options(p) -> None:
     """Add ``--dt``, ``--axes``, ``--radius``, ``--box`` and ``--density`` to a subparser."""
     g = p.add_argument_group("reading another code's output (LAMMPS/LIGGGHTS dump, H5MD)")
     g.add_argument("--dt", type=float, metavar="S",
-                   help="time step of a dump without time information, s (time = timestep x dt)")
+                   help="time step, s (time = timestep x dt), for a dump that records no time "
+                        "and has no log.lammps/log.liggghts or input script stating it; refused "
+                        "where the file records its times")
     g.add_argument("--axes", metavar="FLOW,UP,LATERAL",
                    help="which input axis is the flow direction, which points up (against "
                         "gravity) and which is lateral, signed: e.g. 'x,z,y' (gravity along -z)")
@@ -20,8 +22,9 @@ def add_input_options(p) -> None:
                    help="density to derive masses when the file records none, kg/m^3")
 
 
-def open_input(args, path=None):
-    """Open ``args.run`` (or ``path``) with the options of :func:`add_input_options`."""
+def open_input(args, path=None, require_time: bool = True):
+    """Open ``args.run`` (or ``path``) with the options of :func:`add_input_options`
+    (``require_time``: see :func:`flowpost.io.open_run`)."""
     from flowpost.io import box_shape, open_run
 
     shape = None
@@ -34,4 +37,5 @@ def open_input(args, path=None):
         shape = box_shape(length, height, width, density=getattr(args, "density", None) or 1700.0)
     return open_run(path if path is not None else args.run, axes=getattr(args, "axes", None),
                     dt=getattr(args, "dt", None), radius=getattr(args, "radius", None),
-                    shape=shape, density=getattr(args, "density", None))
+                    shape=shape, density=getattr(args, "density", None),
+                    require_time=require_time)

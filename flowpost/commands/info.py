@@ -17,6 +17,49 @@ def _g(x: float) -> str:
     return f"{x:.4g}"
 
 
+def _frames_text(run) -> list[tuple[str, str]]:
+    """The ``frames`` row (and a ``time`` note, and the empty frames) of the summary."""
+    import numpy as np
+
+    rows = []
+    if not run.n_frames:
+        return [("frames", "0")]
+    steps = f"steps {run.step[0]} .. {run.step[-1]}"
+    if not np.all(np.isfinite(run.time)):
+        ds = np.diff(run.step)
+        every = (f" every {ds[0]}" if len(ds) and np.all(ds == ds[0]) else
+                 f" every {ds.min()} .. {ds.max()}" if len(ds) else "")
+        rows.append(("frames", f"{run.n_frames} ({steps}{every}; time not recorded: pass the "
+                               "time step, --dt S)"))
+    else:
+        dt = np.diff(run.time)
+        every = ""
+        if len(dt):
+            lo, hi = float(dt.min()), float(dt.max())
+            every = (f", every {_g(float(np.median(dt)))} s" if hi - lo <= 1e-6 * hi else
+                     f", every {_g(lo)} .. {_g(hi)} s (intervals vary)")
+        rows.append(("frames", f"{run.n_frames} (t = {_g(run.time[0])} .. {_g(run.time[-1])} s"
+                               f"{every}; {steps})"))
+    if run.time_source and run.time_source != "recorded":
+        rows.append(("time", f"from {run.time_source}"))
+    empty = run.empty_frames
+    if len(empty):
+        listed = ", ".join(str(i) for i in empty[:8]) + (" ..." if len(empty) > 8 else "")
+        rows.append(("empty", f"{len(empty)} frame{'s' if len(empty) > 1 else ''} with no "
+                              f"particles ({listed}); analyses skip them"))
+    return rows
+
+
+def _schema_text(run) -> str:
+    h5md = ".".join(map(str, run.h5md_version)) or "?"
+    creator = " ".join(x for x in run.creator if x) or "unknown"
+    if run.format == "flowpost":
+        return f"flowpost {run.schema_version}, H5MD {h5md}, written by {creator}"
+    if run.format == "h5md":
+        return f"H5MD {h5md} from another code (not a flowpost run file), written by {creator}"
+    return f"LAMMPS/LIGGGHTS text dump, columns {' '.join(getattr(run, 'columns', ()))}"
+
+
 def info_text(run) -> str:
     """The summary ``flowpost info`` prints for an open :class:`flowpost.io.Run`."""
     import numpy as np
@@ -27,18 +70,21 @@ def info_text(run) -> str:
         lines.append(f"{key:<12}{text}")
 
     row("file", f"{run.path} ({_format_size(run.file_size)})")
-    h5md = ".".join(map(str, run.h5md_version)) or "?"
-    creator = " ".join(x for x in run.creator if x) or "unknown"
-    row("schema", f"flowpost {run.schema_version}, H5MD {h5md}, written by {creator}")
-    if run.n_frames:
-        dt = np.diff(run.time)
-        every = f", every {_g(float(np.median(dt)))} s" if len(dt) else ""
-        row("frames", f"{run.n_frames} (t = {_g(run.time[0])} .. {_g(run.time[-1])} s{every}; "
-                      f"steps {run.step[0]} .. {run.step[-1]})")
-    else:
-        row("frames", "0")
+    row("schema", _schema_text(run))
+    if run.units_note:
+        row("units", run.units_note)
+    for key, text in _frames_text(run):
+        row(key, text)
     counts = np.bincount(run.species, minlength=len(run.shapes))
-    row("particles", f"{run.n_particles} (total mass {_g(float(run.mass.sum()))} kg)")
+    mass = np.asarray(run.mass, dtype=np.float64)
+    if np.all(np.isfinite(mass)):
+        total = f"total mass {_g(float(mass.sum()))} kg"
+    elif np.any(np.isfinite(mass)):
+        total = (f"mass of {int(np.isfinite(mass).sum())} recorded, total "
+                 f"{_g(float(np.nansum(mass)))} kg")
+    else:
+        total = "mass not recorded: pass --density KG/M3 for masses and energies"
+    row("particles", f"{run.n_particles} ({total})")
     for k, s in enumerate(run.shapes):
         n_faces = int(np.count_nonzero((s.faces >= 0).any(axis=1))) if s.faces.size else 0
         row("shape" if k == 0 else "", f"{k} {s.name!r} x{counts[k]}: {len(s.vertices)} vertices, "
@@ -69,7 +115,7 @@ def info_text(run) -> str:
 
 def _cmd_info(args) -> int:
 
-    with open_input(args) as run:
+    with open_input(args, require_time=False) as run:
         print(info_text(run))
     return 0
 
