@@ -45,8 +45,9 @@ def _frames_text(run) -> list[tuple[str, str]]:
     empty = run.empty_frames
     if len(empty):
         listed = ", ".join(str(i) for i in empty[:8]) + (" ..." if len(empty) > 8 else "")
-        rows.append(("empty", f"{len(empty)} frame{'s' if len(empty) > 1 else ''} with no "
-                              f"particles ({listed}); analyses skip them"))
+        many = len(empty) > 1
+        rows.append(("empty", f"{len(empty)} frame{'s' if many else ''} with no particles "
+                              f"({listed}); analyses skip {'them' if many else 'it'}"))
     return rows
 
 

@@ -45,6 +45,7 @@ class Superblock(NamedTuple):
     flags: int             # file consistency flags
     base_address: int
     end_address: int       # the end-of-file address: the file's size as HDF5 recorded it
+    size_of_lengths: int = 8
 
     @property
     def swmr_write(self) -> bool:
@@ -88,28 +89,29 @@ def _parse_superblock(path, offset, head) -> Superblock:
         # sizeof lengths, reserved, leaf K (2), internal K (2), flags (4)
         if len(head) < 16:
             raise cut()
-        size_o = head[5]
+        size_o, size_l = head[5], head[6]
         flags = struct.unpack_from("<I", head, 12)[0]
         pos = 16 + (4 if version == 1 else 0)
     elif version in (2, 3):
         if len(head) < 4:
             raise cut()
-        size_o = head[1]
+        size_o, size_l = head[1], head[2]
         flags = head[3]
         pos = 4
     else:
         raise RunFileError(path, "", f"the HDF5 superblock version is {version}; expected 0..3 "
                                      "(the file is damaged, or written by an unknown HDF5)")
-    if size_o not in (2, 4, 8):
-        raise RunFileError(path, "", f"the HDF5 superblock gives {size_o}-byte addresses; "
-                                     "expected 2, 4 or 8 (the file is damaged)")
+    if size_o not in (2, 4, 8) or size_l not in (2, 4, 8):
+        raise RunFileError(path, "", f"the HDF5 superblock gives {size_o}-byte addresses and "
+                                     f"{size_l}-byte lengths; expected 2, 4 or 8 (the file is "
+                                     "damaged)")
     fmt = {2: "<H", 4: "<I", 8: "<Q"}[size_o]
     # base address, then (v0/1) free-space address or (v2/3) extension address, then end of file
     if len(head) < pos + 3 * size_o:
         raise cut()
     base = struct.unpack_from(fmt, head, pos)[0]
     end = struct.unpack_from(fmt, head, pos + 2 * size_o)[0]
-    return Superblock(version, offset, flags, base, end)
+    return Superblock(version, offset, flags, base, end, size_l)
 
 
 def _set_read_attempts(fapl, attempts: int) -> bool:
@@ -165,7 +167,56 @@ def check_hdf5_file(path) -> Superblock:
         recorded = sb.offset + sb.base_address + sb.end_address
         raise RunFileError(path, "", f"is truncated: HDF5 recorded {recorded} bytes but the file "
                                      f"has {size}; copy the file again")
+    check_global_heaps(path, sb.size_of_lengths)
     return sb
+
+
+_GCOL = b"GCOL\x01\x00\x00\x00"
+
+
+def check_global_heaps(path, size_of_lengths: int = 8) -> None:
+    """Walk every global heap collection of the file (where HDF5 keeps variable-length strings)
+    as HDF5 does, and refuse one that would send HDF5 into an endless loop.
+
+    Global heaps carry no checksum, and HDF5 (up to at least 2.0) loops forever on a collection
+    whose object sizes do not add up (an object of size 0 that does not advance the walk). The
+    collections are found by their signature and version (8 bytes)."""
+    import mmap
+
+    fmt = {2: "<H", 4: "<I", 8: "<Q"}[size_of_lengths]
+    header = 8 + size_of_lengths              # signature, version, reserved, collection size
+    object_header = 8 + size_of_lengths       # index, refcount, reserved, size
+    with open(path, "rb") as fh:
+        if fh.seek(0, 2) == 0:
+            return
+        with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+            at = mm.find(_GCOL)
+            while at >= 0:
+                _check_collection(path, mm, at, fmt, header, object_header, size_of_lengths)
+                at = mm.find(_GCOL, at + 1)
+
+
+def _check_collection(path, mm, at, fmt, header, object_header, size_l):
+    def bad(why):
+        return RunFileError(path, "", f"its global heap at byte {at} is damaged ({why}); HDF5 "
+                                      "cannot read the file's variable-length strings")
+
+    if at + header > len(mm):
+        raise bad("cut short")
+    size = struct.unpack_from(fmt, mm, at + 8)[0]
+    end = at + size
+    if size < header or end > len(mm):
+        raise bad(f"it claims {size} bytes")
+    p = at + header
+    while p < end:
+        if p + object_header > end:       # too small for an object: free space (as HDF5 does)
+            break
+        index = struct.unpack_from("<H", mm, p)[0]
+        length = struct.unpack_from(fmt, mm, p + 8)[0]
+        step = object_header + ((length + 7) & ~7) if index > 0 else length
+        if step <= 0 or p + step > end:
+            raise bad(f"object {index} at byte {p} has size {length}")
+        p += step
 
 
 def open_hdf5(path):

@@ -136,7 +136,8 @@ def _parse_block(mm, start, stop, columns, first_line, path, n_rows=None) -> np.
 def index_dump(path) -> _Index:
     """Index a dump file: one pass, never holding more than one frame's bytes."""
     path = pathlib.Path(path)
-    offsets, atom_start, atom_stop, n_atoms, timestep, times, first_line = ([] for _ in range(7))
+    offsets, atom_start, atom_stop, n_atoms, timestep, times, first_line, frame_lines = (
+        [] for _ in range(8))
     columns = None
     box = []
     ids = []
@@ -178,8 +179,7 @@ def index_dump(path) -> _Index:
                     line_no += 1
                 elif key.startswith("BOX BOUNDS"):
                     bounds, pos = _lines(mm, pos, 3, line_no, path)
-                    frame_box = [[_number(v, float, path, line_no + k) for v in b.split()[:2]]
-                                 for k, b in enumerate(bounds)]
+                    frame_box = [_bounds(b, path, line_no + k) for k, b in enumerate(bounds)]
                     triclinic = triclinic or "xy" in key.split()
                     line_no += 3
                 elif key.startswith("ATOMS"):
@@ -220,6 +220,7 @@ def index_dump(path) -> _Index:
             timestep.append(step)
             times.append(time)
             first_line.append(line_no)
+            frame_lines.append(frame_line)
             box.append(frame_box)
             line_no += n
             pos = stop
@@ -233,6 +234,7 @@ def index_dump(path) -> _Index:
                   atom_start=np.array(atom_start), atom_stop=np.array(atom_stop),
                   n_atoms=np.array(n_atoms), timestep=np.array(timestep, dtype=np.int64),
                   time=np.array(times, dtype=np.float64), first_line=np.array(first_line),
+                  frame_line=np.array(frame_lines),
                   box=np.array(box, dtype=np.float64), ids=all_ids,
                   triclinic=np.array(triclinic), units=np.array(units))
 
@@ -249,6 +251,15 @@ def _check_unique(ids, step, first_line, path):
                            f"atom id {ids[b]} appears twice in the frame at timestep {step} "
                            f"(lines {first_line + a} and {first_line + b}); expected unique ids "
                            "(a dump of overlapping groups, or two dumps joined?)")
+
+
+def _bounds(text, path, line_no):
+    """``lo hi`` (or ``lo hi tilt``) of one BOX BOUNDS line, m in the dump's units."""
+    words = text.split()
+    if len(words) not in (2, 3):
+        raise RunFileError(path, f"line {line_no}", f"is {text!r}; expected the box bounds "
+                                                    "'lo hi' (or 'lo hi tilt')")
+    return [_number(w, float, path, line_no) for w in words[:2]]
 
 
 def _number(text, kind, path, line_no):
@@ -349,8 +360,14 @@ class LammpsDumpRun(Run):
             if c in cols:
                 self._scale[cols.index(c)] = factor
         self.time = self._times(dt, require_time)
-        if self.n_frames > 1 and np.any(np.diff(self.time) <= 0):
-            raise RunFileError(self.path, "", "frame times are not strictly increasing")
+        back = np.flatnonzero(np.diff(self.time) <= 0)
+        if len(back):
+            j = int(back[0]) + 1
+            raise RunFileError(self.path, f"line {idx.frame_line[j]}",
+                               f"the frame at timestep {self.step[j]} has time {self.time[j]:g} s, "
+                               f"not after the previous frame's {self.time[j - 1]:g} s (timestep "
+                               f"{self.step[j - 1]}); expected increasing times (two dumps "
+                               "joined, or a restart that went back?)")
         self._pos_cols, self._scaled = next(
             ([cols.index(c) for c in s], s[0] == "xs")
             for s in _POSITION_SETS if all(c in cols for c in s))
