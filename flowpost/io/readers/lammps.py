@@ -100,17 +100,18 @@ def _parse_block(mm, start, stop, columns, first_line, path, n_rows=None) -> np.
     raw = mm[start:stop]
     if n_rows == 0 or not raw.strip():
         return np.empty((0, k))
-    used = [c for c in names if c in _RECOGNISED]
+    # by position: a header may name a column twice (LIGGGHTS' examples dump "type type")
+    used = [j for j, c in enumerate(names) if c in _RECOGNISED]
     n_fields = _count_fields(raw)
     if n_rows is None or n_fields == n_rows * k:
         try:
-            table = pd.read_csv(io.BytesIO(raw), sep=r"\s+", header=None, names=names,
-                                dtype={c: np.float64 for c in used}, engine="c",
+            table = pd.read_csv(io.BytesIO(raw), sep=r"\s+", header=None, names=range(k),
+                                dtype=dict.fromkeys(used, np.float64), engine="c",
                                 index_col=False)
             values = np.full((len(table), k), np.nan)
-            for c in used:
-                values[:, names.index(c)] = table[c].to_numpy()
-            if not np.isnan(values[:, [names.index(c) for c in used]]).any():
+            for j in used:
+                values[:, j] = table[j].to_numpy()
+            if not np.isnan(values[:, used]).any():
                 return values
         except (ValueError, pd.errors.ParserError):
             pass
@@ -122,8 +123,8 @@ def _parse_block(mm, start, stop, columns, first_line, path, n_rows=None) -> np.
         if len(fields) != k:
             raise RunFileError(path, f"line {line}", f"has {len(fields)} values; expected {k} "
                                                      f"({header}); fix the header or the rows")
-        for name, field in zip(names, fields, strict=True):
-            if name not in used:
+        for j, (name, field) in enumerate(zip(names, fields, strict=True)):
+            if j not in used:
                 continue
             try:
                 float(field)
