@@ -9,7 +9,6 @@ import sys
 
 import h5py
 import numpy as np
-import pytest
 
 from flowpost.data import make_run_file
 from tests.flowpost.test_readers import write_dump

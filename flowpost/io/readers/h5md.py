@@ -5,8 +5,9 @@ Reads what is there: ``/particles/<group>/position`` is required; ``velocity``, 
 (as time-independent datasets, or the first frame of an element). ``step`` and ``time`` may be
 datasets (F,) or, as H5MD allows for regular sampling, scalars giving the interval (with an
 optional ``offset`` attribute). ``unit`` attributes (``nm``, ``Å``, ``ps``, ``nm ps-1``, ...; see
-:mod:`flowpost.io.units`) are converted to SI; an element without one is taken as SI. Without orientations an analysis has no corners for non-spherical
-particles; spheres are given a radius (``radius=``) and envelopes then wrap their surfaces.
+:mod:`flowpost.io.units`) are converted to SI; an element without one is taken as SI. Without
+orientations an analysis has no corners for non-spherical particles; spheres are given a radius
+(``radius=``) and envelopes then wrap their surfaces.
 """
 
 from __future__ import annotations
