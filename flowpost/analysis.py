@@ -26,7 +26,7 @@ import xarray as xr
 from flowpost._validation import as_int, as_positive
 
 __all__ = ["analyse", "run_fingerprint", "check_matches", "save_analysis", "load_analysis",
-           "default_field_frames", "FIELD_SPACING"]
+           "default_field_frames", "from_first_particles", "FIELD_SPACING"]
 
 FIELD_SPACING = 0.01
 """Grid spacing of the symmetry-plane maps, m."""
@@ -505,6 +505,24 @@ def _add_fields(ds, results, fields_at, time, grid):
 
 
 # -- files --------------------------------------------------------------------------------------
+
+
+def from_first_particles(ds: xr.Dataset) -> xr.Dataset:
+    """The analysis from its first frame with particles on: figures start there (a LIGGGHTS
+    run's first frames, before insertion, are empty and have NaN rows).
+
+    Examples
+    --------
+    >>> ds = xr.Dataset({"volume": ("time", [np.nan, 1.0, 2.0])}, coords={"time": [0, 1, 2]})
+    >>> from_first_particles(ds).time.values.tolist()
+    [1, 2]
+    """
+    if "volume" not in ds or "time" not in ds.volume.dims:
+        return ds
+    filled = np.flatnonzero(np.isfinite(ds.volume.values))
+    if not len(filled) or filled[0] == 0:
+        return ds
+    return ds.isel(time=slice(int(filled[0]), None))
 
 
 def save_analysis(ds: xr.Dataset, path, force: bool = False) -> pathlib.Path:

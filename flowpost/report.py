@@ -163,6 +163,9 @@ def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
     with (contextlib.nullcontext(given) if given is not None else open_run(run_path)) as run:
         out_dir.mkdir(parents=True, exist_ok=True)
         ds, how = _resolve_analysis(run, out_dir, analysis, workers, progress, force)
+        from flowpost.analysis import from_first_particles
+
+        ds = from_first_particles(ds)          # figures start at the first frame with particles
         figures, failures = [], {}
         names = list(FIGURES)
         if progress:

@@ -40,8 +40,10 @@ def _cmd_plot(args) -> int:
         raise FileExistsError(f"{out} exists; pass --force to overwrite it")
     if out.suffix.lower() not in (".png", ".pdf", ".svg", ".jpg"):
         raise ValueError(f"output is {out}; expected .png, .pdf, .svg or .jpg")
+    from flowpost.analysis import from_first_particles
+
     with open_input(args) as run:
-        ds = load_or_analyse(run, args.analysis, args.workers)
+        ds = from_first_particles(load_or_analyse(run, args.analysis, args.workers))
         kwargs = {"run": run} if args.name in NEEDS_RUN else {}
         if args.name == "fig5" and args.measured:
             kwargs["measured"] = args.measured

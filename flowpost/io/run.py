@@ -6,7 +6,6 @@ a reader subclass fills in the metadata and implements ``_read_element(name, j)`
 
 from __future__ import annotations
 
-import contextlib
 import pathlib
 import tomllib
 from typing import NamedTuple
@@ -302,8 +301,10 @@ class Run:
         self.close()
 
     def __del__(self):
-        with contextlib.suppress(Exception):
+        try:   # not contextlib: at interpreter exit, module globals may already be None
             self.close()
+        except Exception:
+            pass
 
     def __repr__(self):
         span = (f"{self.time[0]:.3g}..{self.time[-1]:.3g}" if self.n_frames else "none")

@@ -114,7 +114,8 @@ def fig_4(results, run=None, frames=None, fig=None):
                 frames = np.unique(np.abs(run.time[None, :] - ft[:, None]).argmin(axis=1))
             else:
                 frames = default_field_frames(run.n_frames)
-        frames = [int(f) for f in frames][:6]
+        # empty frames (before a LIGGGHTS insertion) have nothing to show
+        frames = [int(f) for f in frames if run.particles_per_frame[int(f)] > 0][:6]
         vmax = 0.0
         for i in frames:
             v = run.frame(i).velocity

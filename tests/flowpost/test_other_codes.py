@@ -11,7 +11,7 @@ import sys
 import h5py
 import numpy as np
 
-from flowpost.analysis import analyse
+from flowpost.analysis import analyse, from_first_particles
 from flowpost.io import open_run
 
 CORPUS = pathlib.Path(__file__).parents[1] / "data" / "other-codes"
@@ -67,8 +67,17 @@ def test_liggghts_chute(tmp_path):
     m = 2500 * 4 / 3 * np.pi * 0.002**3
     np.testing.assert_allclose(ds.kinetic_x.values[1:], 27 * 0.5 * m * 0.25, rtol=1e-9)
     assert np.isnan(ds.kinetic_x.values[0]) and np.isnan(ds.volume.values[0])
-    # the lattice moves rigidly: its envelope keeps its volume
+    # alpha 0.05 m >> the cloud: the envelope is the convex hull of each sphere's six axis points,
+    # the Minkowski sum of the lattice's cube (a = 10 mm) and an octahedron (r = 2 mm):
+    # a^3 + 6 a^2 r + 6 a r^2 + 4/3 r^3 (cube, faces pushed out, edges, corners)
+    a, r = 0.01, 0.002
+    np.testing.assert_allclose(ds.volume.values[1:], a**3 + 6 * a**2 * r + 6 * a * r**2
+                               + 4 / 3 * r**3, rtol=1e-9)
+    # the lattice moves rigidly: its envelope keeps its volume, V0 from the first full frame
     np.testing.assert_allclose(ds.volume_ratio.values[1:], 1.0, rtol=1e-9)
+    # figures start at the first frame with particles
+    trimmed = from_first_particles(ds)
+    np.testing.assert_allclose(trimmed.time.values, [0.01, 0.02, 0.03])
 
 
 def test_lammps_units_real(tmp_path):
