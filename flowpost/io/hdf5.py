@@ -30,7 +30,7 @@ from flowpost.io.schema import RunFileError
 __all__ = ["SWMR_READ_ATTEMPTS", "Superblock", "hdf5_errors", "open_hdf5", "read_superblock"]
 
 SIGNATURE = b"\x89HDF\r\n\x1a\n"
-SWMR_READ_ATTEMPTS = 8
+SWMR_READ_ATTEMPTS = 16
 # superblock v3 file consistency flags (HDF5 file format spec, "Superblock Version 3")
 _FLAG_WRITE = 0x01
 _FLAG_SWMR_WRITE = 0x04
