@@ -29,11 +29,6 @@ from flowpost.io.schema import (
 __all__ = ["open_run", "FlowpostRun", "Run", "Frame", "count_frames"]
 
 
-def _open_h5(path) -> h5py.File:
-    """Open read-only without ever hanging on a damaged file (see :mod:`flowpost.io.hdf5`)."""
-    return open_hdf5(path)
-
-
 def count_frames(f: h5py.File, path, check: bool = True) -> int:
     """Complete frames in an open run file: the shortest ``time`` (and ``value``) dataset of the
     time-dependent elements (the writer writes ``time`` last in each frame)."""
@@ -339,7 +334,7 @@ def open_run(path, *, axes=None, dt: float | None = None, shape=None, radius: fl
             options = ", ".join(f"--{k}" for k in sorted(extras))
             raise RunFileError(path, "", f"{options} apply only to other codes' runs; a flowpost "
                                          "run file records them: leave them out")
-        run = FlowpostRun(path, _open_h5(path))
+        run = FlowpostRun(path, open_hdf5(path))
     elif kind == "h5md":
         run = readers.open_h5md(path, shape=shape, radius=radius, density=density, dt=dt)
     else:
