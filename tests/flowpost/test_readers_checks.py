@@ -374,3 +374,20 @@ def test_global_heap_that_would_loop_hdf5_forever_is_refused(tmp_path):
     assert time.monotonic() - t0 < 20
     assert f"global heap at byte {at} is damaged (object 0 at byte {nxt} has size 0)" in r.stdout
     assert str(bad) in r.stdout
+
+
+@pytest.mark.parametrize("option, value", [("radius", -1.0), ("density", 0.0)])
+def test_a_bad_option_is_named_not_blamed_on_the_file(tmp_path, option, value):
+    path = tmp_path / "other.h5"
+    _h5md(path, {})
+    kw = {"radius": 1e-9, option: value}
+    with pytest.raises(ValueError, match=f"--{option} is {value}; expected a value > 0") as err:
+        open_run(path, **kw)
+    assert "damaged" not in str(err.value)
+
+
+def test_a_bad_option_on_a_dump_is_named(tmp_path):
+    path = tmp_path / "d.dump"
+    path.write_text(_frame(0, ["1 1 0.1 0.2 0.3 0.01"], columns="id type x y z mass"))
+    with pytest.raises(ValueError, match="--radius is -0.5; expected a value > 0 in m"):
+        open_run(path, dt=1.0, radius=-0.5)

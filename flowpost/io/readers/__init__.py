@@ -16,7 +16,7 @@ import numpy as np
 from flowpost.io.hdf5 import hdf5_errors, open_hdf5, read_superblock
 from flowpost.io.schema import RunFileError, ShapeRecord
 
-__all__ = ["detect", "open_h5md", "open_lammps_dump", "sphere_shape"]
+__all__ = ["check_options", "detect", "open_h5md", "open_lammps_dump", "sphere_shape"]
 
 _DUMP_MAGIC = (b"ITEM: TIMESTEP", b"ITEM: TIME", b"ITEM: UNITS")
 
@@ -45,6 +45,15 @@ def detect(path) -> str:
     raise RunFileError(path, "", "is neither an HDF5 run file nor a LAMMPS/LIGGGHTS text dump; "
                                  "expected a flowpost or H5MD file (docs/schema.md) or a "
                                  "'dump custom' file starting with 'ITEM: TIMESTEP'")
+
+
+def check_options(**options) -> None:
+    """Refuse a non-positive ``radius`` (m), ``density`` (kg/m^3) or ``dt`` (s), naming the
+    command-line option."""
+    units = {"radius": "m", "density": "kg/m^3", "dt": "s"}
+    for name, value in options.items():
+        if value is not None and not float(value) > 0:
+            raise ValueError(f"--{name} is {value}; expected a value > 0 in {units[name]}")
 
 
 def sphere_shape(radius: float, mass: float, name: str = "sphere") -> ShapeRecord:

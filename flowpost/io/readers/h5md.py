@@ -18,7 +18,7 @@ import h5py
 import numpy as np
 
 from flowpost.io.hdf5 import check_stored, hdf5_errors, open_hdf5
-from flowpost.io.readers import species_of_spheres
+from flowpost.io.readers import check_options, species_of_spheres
 from flowpost.io.run import Run
 from flowpost.io.schema import TRAJECTORY_ELEMENTS, RunFileError, ShapeRecord
 from flowpost.io.units import si_factor
@@ -76,6 +76,8 @@ class H5mdRun(Run):
     def __init__(self, path, shape: ShapeRecord | None = None, radius: float | None = None,
                  density: float | None = None, dt: float | None = None):
         self.path = pathlib.Path(path)
+        # options first: an error inside the file's reading below is the file's
+        check_options(radius=radius, density=density, dt=dt)
         self._file = open_hdf5(path)
         try:
             with hdf5_errors(self.path, "", "cannot be read"):

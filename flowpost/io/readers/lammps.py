@@ -36,7 +36,7 @@ import pathlib
 
 import numpy as np
 
-from flowpost.io.readers import species_of_spheres
+from flowpost.io.readers import check_options, species_of_spheres
 from flowpost.io.run import Run
 from flowpost.io.schema import RunFileError, ShapeRecord
 from flowpost.io.units import lammps_units
@@ -343,6 +343,7 @@ class LammpsDumpRun(Run):
                  radius: float | None = None, density: float | None = None,
                  require_time: bool = True):
         self.path = pathlib.Path(path)
+        check_options(radius=radius, density=density, dt=dt)
         self._dump = idx = _cached_index(self.path)
         self.columns = tuple(str(c) for c in idx.columns)
         cols = self.columns
