@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._config import JIT, MAX_SUBCONTACTS, PARALLEL
+from ._config import EN2, JIT, KN, KT, MAX_SUBCONTACTS, PARALLEL
 from ._geometry_kernels import (
     CB_COLS,
     EDGES,
@@ -43,7 +43,7 @@ from ._wall_kernels import box_wall
 
 __all__ = ["WALL_PLANE", "WALL_RECTANGLE", "WALL_TRIANGLE", "WALL_SEGMENT", "WALL_POINT",
            "box_box", "box_wall", "contact_law", "pair_forces", "wall_forces", "all_forces",
-           "elastic_energy", "K", "NSLOT"]
+           "elastic_energy", "wall_elastic_energy", "K", "NSLOT"]
 
 K = MAX_SUBCONTACTS
 # Slot columns.
@@ -566,8 +566,9 @@ def _pair_chunk(lo, hi, pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
 
 @njit(**JIT)
 def _wall_chunk(lo, hi, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
-                prm, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
-    """Body-wall pairs ``lo:hi`` (the wall is B, static)."""
+                wclass, prm_w, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
+    """Body-wall pairs ``lo:hi`` (the wall is B, static); element ``w`` touches with the
+    contact class ``prm_w[wclass[w]]``."""
     zero = np.zeros(3)
     vl = np.empty((8, 3))
     cf = np.empty(K, dtype=np.int64)
@@ -588,7 +589,7 @@ def _wall_chunk(lo, hi, wpairs, pos, vel, omg, rot, species, half, rad, wtype, w
                 pe[p, c] = 0.0
             continue
         contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
-                    pos[b], vel[b], omg[b], pos[b], zero, zero, prm, dt, pf, pe)
+                    pos[b], vel[b], omg[b], pos[b], zero, zero, prm_w[wclass[w]], dt, pf, pe)
 
 
 #: Pairs per parallel work item (small enough to balance two threads, large enough that the
@@ -609,20 +610,20 @@ def pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
 
 
 @njit(**PARALLEL)
-def wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive, prm, dt,
-                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
+def wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive, wclass,
+                prm_w, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
     """Contact forces of every body-wall pair (prange over chunks)."""
     P = wpairs.shape[0]
     nch = (P + CHUNK - 1) // CHUNK
     for ci in prange(nch):
         _wall_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), wpairs, pos, vel, omg, rot, species,
-                    half, rad, wtype, wdata, wactive, prm, dt, ofeat, oslot, ocount, nfeat,
-                    nslot, ncount, pf, pe, overflow)
+                    half, rad, wtype, wdata, wactive, wclass, prm_w, dt, ofeat, oslot, ocount,
+                    nfeat, nslot, ncount, pf, pe, overflow)
 
 
 @njit(**PARALLEL)
 def all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
-               prm_bb, prm_bs, dt,
+               wclass, prm_bb, prm_w, dt,
                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow,
                wofeat, woslot, wocount, wnfeat, wnslot, wncount, wpf, wpe, woverflow):
     """Body pairs and body-wall pairs in one parallel loop (one fork-join per step)."""
@@ -638,22 +639,35 @@ def all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wda
         else:
             c = ci - ncp
             _wall_chunk(c * CHUNK, min(W, (c + 1) * CHUNK), wpairs, pos, vel, omg, rot,
-                        species, half, rad, wtype, wdata, wactive, prm_bs, dt, wofeat, woslot,
-                        wocount, wnfeat, wnslot, wncount, wpf, wpe, woverflow)
+                        species, half, rad, wtype, wdata, wactive, wclass, prm_w, dt, wofeat,
+                        woslot, wocount, wnfeat, wnslot, wncount, wpf, wpe, woverflow)
+
+
+@njit(**JIT)
+def _slot_elastic(slot, p, q, prm):
+    h = slot[p, q, S_H]
+    t0 = slot[p, q, S_FT]
+    t1 = slot[p, q, S_FT + 1]
+    t2 = slot[p, q, S_FT + 2]
+    return 0.5 * prm[EN2] * prm[KN] * h * h + 0.5 * (t0 * t0 + t1 * t1 + t2 * t2) / prm[KT]
 
 
 @njit(**JIT)
 def elastic_energy(count, slot, prm):
     """Stored elastic energy, J: en2 kn h^2 / 2 (recoverable on unloading) + |f_t|^2 / (2 kt)."""
-    kn = prm[0]
-    en2 = prm[1]
-    kt = prm[2]
     e = 0.0
     for p in range(count.shape[0]):
         for q in range(count[p]):
-            h = slot[p, q, S_H]
-            t0 = slot[p, q, S_FT]
-            t1 = slot[p, q, S_FT + 1]
-            t2 = slot[p, q, S_FT + 2]
-            e += 0.5 * en2 * kn * h * h + 0.5 * (t0 * t0 + t1 * t1 + t2 * t2) / kt
+            e += _slot_elastic(slot, p, q, prm)
+    return e
+
+
+@njit(**JIT)
+def wall_elastic_energy(count, slot, wpairs, wclass, prm_w):
+    """Stored elastic energy of body-wall sub-contacts per wall contact class, (C,) J."""
+    e = np.zeros(prm_w.shape[0])
+    for p in range(count.shape[0]):
+        c = wclass[wpairs[p, 1]]
+        for q in range(count[p]):
+            e[c] += _slot_elastic(slot, p, q, prm_w[c])
     return e

@@ -203,23 +203,47 @@ def reduce_kick_drift(mass, gravity, boff, bent, pf, woff, wpf, force, torque,
 
 
 @njit(**JIT)
+def _add_dissipation(pe, p, column, diss, seg, x0, width):
+    diss[column] += pe[p, 0]
+    diss[column + 1] += pe[p, 1]
+    ns = seg.shape[0]
+    if ns > 0:
+        k = int(math.floor((pe[p, 2] - x0) / width))
+        if k < 0:
+            k = 0
+        elif k >= ns:
+            k = ns - 1
+        seg[k, column] += pe[p, 0]
+        seg[k, column + 1] += pe[p, 1]
+
+
+@njit(**JIT)
 def accumulate_dissipation(pe, column, diss, seg, x0, width):
     """Add a step's per-pair dissipation to the cumulative totals and the X segments.
 
     ``column`` is 0 for brick-substrate pairs (columns bs_normal, bs_tangential) and 2 for
     brick-brick pairs. Contacts outside the segment range go to the first or last segment.
     """
-    ns = seg.shape[0]
     for p in range(pe.shape[0]):
         if pe[p, 3] == 0.0:
             continue
-        diss[column] += pe[p, 0]
-        diss[column + 1] += pe[p, 1]
-        if ns > 0:
-            k = int(math.floor((pe[p, 2] - x0) / width))
-            if k < 0:
-                k = 0
-            elif k >= ns:
-                k = ns - 1
-            seg[k, column] += pe[p, 0]
-            seg[k, column + 1] += pe[p, 1]
+        _add_dissipation(pe, p, column, diss, seg, x0, width)
+
+
+@njit(**JIT)
+def accumulate_wall_dissipation(wpe, wpairs, wclass, diss, seg, x0, width):
+    """Body-wall pairs' dissipation, booked by the element's contact class.
+
+    Class 0 (brick_substrate) goes to columns 0-1 of the totals and of the X segments (the
+    paper's Fig. 9b); class ``c >= 1`` (a wall class of its own, such as the release box) to
+    columns ``4 + 2 (c - 1)`` and ``+ 1`` of the totals only: it is not substrate dissipation.
+    """
+    no_seg = seg[:0]
+    for p in range(wpe.shape[0]):
+        if wpe[p, 3] == 0.0:
+            continue
+        c = wclass[wpairs[p, 1]]
+        if c == 0:
+            _add_dissipation(wpe, p, 0, diss, seg, x0, width)
+        else:
+            _add_dissipation(wpe, p, 4 + 2 * (c - 1), diss, no_seg, x0, width)

@@ -24,6 +24,7 @@ from ._config import JIT, MAX_SUBCONTACTS
 from ._contact_kernels import NPE, NPF, NSLOT, all_forces, pair_forces, wall_forces
 from ._integrate_kernels import (
     accumulate_dissipation,
+    accumulate_wall_dissipation,
     kick,
     kick_drift,
     reduce_forces,
@@ -45,11 +46,14 @@ def new_slots(n):
 def advance(nsteps, dt, gravity, skin, vmax_step,
             pos, vel, angmom, quat, rot, omg, force, torque, mass, invm, invI,
             species, half, rad, brad, bcore, bsweep, bext,
-            wtype, wdata, wactive, wlo, whi, prm_bb, prm_bs,
+            wtype, wdata, wactive, wclass, wlo, whi, prm_bb, prm_w,
             xref, rref, disp2, diss, seg, seg_x0, seg_w,
             pairs, boff, bent, feat, slot, cnt, feat2, slot2, cnt2,
             wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2):
     """Run up to ``nsteps`` steps. Returns ``(done, status, rebuilds, overflow, lists...)``.
+
+    Wall element ``w`` touches with the contact class ``prm_w[wclass[w]]`` (class 0:
+    brick_substrate); ``diss`` has 4 columns plus 2 per further wall class.
 
     status 0: all steps done; 2: a body moved more than ``vmax_step`` in one step or a
     non-finite value appeared (the state is that of the offending step).
@@ -113,10 +117,10 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
             xref[:] = pos
             rref[:] = rot
         all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
-                   prm_bb, prm_bs, dt, feat, slot, cnt, feat2, slot2, cnt2, pf, pe, ovf,
+                   wclass, prm_bb, prm_w, dt, feat, slot, cnt, feat2, slot2, cnt2, pf, pe, ovf,
                    wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf)
         pending = True
-        accumulate_dissipation(wpe, 0, diss, seg, seg_x0, seg_w)
+        accumulate_wall_dissipation(wpe, wpairs, wclass, diss, seg, seg_x0, seg_w)
         accumulate_dissipation(pe, 2, diss, seg, seg_x0, seg_w)
         for p in range(ovf.shape[0]):
             overflow += ovf[p]
@@ -139,7 +143,7 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
 
 @njit(**JIT)
 def initial_forces(gravity, pos, vel, omg, rot, force, torque, mass, species, half, rad,
-                   wtype, wdata, wactive, prm_bb, prm_bs,
+                   wtype, wdata, wactive, wclass, prm_bb, prm_w,
                    pairs, boff, bent, feat, slot, cnt, feat2, slot2, cnt2,
                    wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2):
     """Forces at the initial state (dt = 0: no increments, only overlaps present at start)."""
@@ -151,6 +155,6 @@ def initial_forces(gravity, pos, vel, omg, rot, force, torque, mass, species, ha
     wovf = np.zeros(wpairs.shape[0], dtype=np.bool_)
     pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm_bb, 0.0,
                 feat, slot, cnt, feat2, slot2, cnt2, pf, pe, ovf)
-    wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
-                prm_bs, 0.0, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf)
+    wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive, wclass,
+                prm_w, 0.0, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf)
     reduce_forces(mass, gravity, boff, bent, pf, woff, wpf, force, torque)

@@ -33,6 +33,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import pathlib
 from dataclasses import dataclass
 
@@ -44,11 +45,12 @@ from flowpost._validation import as_int, as_positive
 from .scenario import dump_toml
 from .shapes import Shape, brick
 from .system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters, System
-from .walls import Plane
+from .walls import Plane, Rectangle
 
 __all__ = ["Packing", "drop_column", "settle", "prepare", "release_scenario", "scaled_box",
            "REFERENCE_BOX", "REFERENCE_COUNT", "default_cache_dir", "write_scenario",
-           "lattice_release_scenario", "undulating_slope"]
+           "lattice_release_scenario", "undulating_slope", "box_walls", "settle_state",
+           "prepare_state", "state_release_scenario", "BOX_CONTACT", "BOX_WALLS"]
 
 #: The paper's box, m: 0.4 (X, along the flow) x 0.2 (Z, lateral) x 0.6 (Y, height).
 REFERENCE_BOX = (0.4, 0.2, 0.6)
@@ -60,6 +62,14 @@ _GAP = 0.0005
 SETTLE_MU = 0.05
 #: Random (x, z) tried per brick in the column; the lowest resting place wins.
 _TRIES = 32
+#: The release box's walls (``[contact.box]``): Table 1's brick-substrate stiffnesses and
+#: restitution with a smooth wall's friction. The paper does not describe its box; 0.2 is a
+#: smooth (varnished or acrylic) wall, low enough that the walls hold back neither the
+#: settling nor the release, which removes only the floor.
+BOX_CONTACT = ContactParameters(kn=TABLE1_BRICK_SUBSTRATE.kn, en2=TABLE1_BRICK_SUBSTRATE.en2,
+                                kt=TABLE1_BRICK_SUBSTRATE.kt, mu=0.2)
+#: Names of the box's walls in a state file: floor, then the sides at -X, +X, -Z, +Z.
+BOX_WALLS = ("box_floor", "box_back", "box_front", "box_left", "box_right")
 
 
 @dataclass(frozen=True)
@@ -337,6 +347,113 @@ def prepare(count: int, box=None, shape: Shape | None = None, seed: int = 0,
     return packing
 
 
+def box_walls(box, contact: str = "box"):
+    """The closed box of a packing as rectangles: floor centre at the origin, floor normal +Y,
+    length along X, width along Z, walls ``box[2]`` high (names :data:`BOX_WALLS`)."""
+    lx, lz, ly = (float(x) for x in box)
+    mid = ly / 2
+    kw = {"contact": contact}
+    return [Rectangle([0, 0, 0], [0, 1, 0], [1, 0, 0], lx / 2, lz / 2, name=BOX_WALLS[0], **kw),
+            Rectangle([-lx / 2, mid, 0], [1, 0, 0], [0, 1, 0], mid, lz / 2, name=BOX_WALLS[1],
+                      **kw),
+            Rectangle([lx / 2, mid, 0], [-1, 0, 0], [0, 1, 0], mid, lz / 2, name=BOX_WALLS[2],
+                      **kw),
+            Rectangle([0, mid, -lz / 2], [0, 0, 1], [1, 0, 0], lx / 2, mid, name=BOX_WALLS[3],
+                      **kw),
+            Rectangle([0, mid, lz / 2], [0, 0, -1], [1, 0, 0], lx / 2, mid, name=BOX_WALLS[4],
+                      **kw)]
+
+
+def settle_state(packing: Packing, shape: Shape | None = None, brick_brick=TABLE1_BRICK_BRICK,
+                 box_contact=BOX_CONTACT, dt=4e-5, t_min=0.1, t_max=1.0, rest_speed=1e-3,
+                 check_every=0.01, progress=False) -> System:
+    """The second settling stage: a packing brought to rest at the avalanche's friction.
+
+    The bricks of ``packing`` (settled at :data:`SETTLE_MU`) start at rest in their closed box
+    (:func:`box_walls`, contact class ``box``) with Table 1's brick-brick contact, as a tapped
+    laboratory packing is left to stand, and the system runs until the r.m.s. brick speed is
+    below ``rest_speed`` after ``t_min`` (or to ``t_max``). The returned system carries the
+    settled contact history; :func:`engine.state.save_state` writes it.
+
+    Parameters
+    ----------
+    packing : Packing
+    shape : Shape, optional
+    brick_brick, box_contact : ContactParameters
+    dt, t_min, t_max, check_every : float, s
+    rest_speed : float, m/s
+    progress : bool
+
+    Returns
+    -------
+    System
+    """
+    shape = brick() if shape is None else shape
+    n = packing.count
+    system = System([shape], np.zeros(n, dtype=np.int64), packing.position, packing.orientation,
+                    np.zeros((n, 3)), np.zeros((n, 3)), box_walls(packing.box), brick_brick,
+                    TABLE1_BRICK_SUBSTRATE, dt, wall_contacts={"box": box_contact})
+    _run_to_rest(system, n * shape.mass, t_min, t_max, rest_speed, check_every, progress,
+                 f"resting {n} bricks")
+    return system
+
+
+def _run_to_rest(system, mass, t_min, t_max, rest_speed, check_every, progress, label):
+    per = max(1, int(round(check_every / system.dt)))
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=t_max, unit="s", desc=label,
+                   bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}{postfix}]")
+    try:
+        while system.time < t_max - 0.5 * system.dt:
+            res = system.advance(per)
+            if res.unstable:
+                raise RuntimeError(f"settling became unstable at t = {system.time:.4g} s; "
+                                   f"try a smaller dt than {system.dt}")
+            e = system.energy()
+            v_rms = math.sqrt(2 * (e["kinetic_x"] + e["kinetic_y"] + e["kinetic_z"]) / mass)
+            if bar is not None:
+                bar.update(per * system.dt)
+                bar.set_postfix_str(f"v_rms {v_rms:.3g} m/s")
+            if system.time >= t_min and v_rms < rest_speed:
+                break
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def prepare_state(count: int, path, box=None, shape: Shape | None = None, seed: int = 0,
+                  cache_dir=None, progress: bool = False, command: str = "") -> pathlib.Path:
+    """Make a settled packing's state file: :func:`prepare` (random drop, settling at
+    :data:`SETTLE_MU`; cached), then :func:`settle_state` (at rest with Table 1's brick-brick
+    contact and the box's), written by :func:`engine.state.save_state` with its facts in
+    ``meta`` (count, seed, box, bulk solid fraction, both settling times, command).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    from .state import save_state
+
+    shape = brick() if shape is None else shape
+    box = scaled_box(count) if box is None else tuple(float(x) for x in box)
+    packing = prepare(count, box, shape, seed=seed, cache_dir=cache_dir, progress=progress)
+    system = settle_state(packing, shape, progress=progress)
+    rested = Packing(system.pos.copy(), quat.normalise(system.quat), box, seed,
+                     packing.settle_time + system.time, 0.0)
+    meta = {"count": int(count), "seed": int(seed), "box": [float(x) for x in box],
+            "settle_mu": SETTLE_MU, "settle_time_low_friction": packing.settle_time,
+            "settle_time_at_rest": float(system.time),
+            "bulk_solid_fraction": rested.bulk_solid_fraction(shape),
+            "fill_height": rested.fill_height(shape),
+            "mean_speed": float(np.linalg.norm(system.vel, axis=1).mean()),
+            "command": command}
+    return save_state(system, path, meta=meta)
+
+
 def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_height: float = 1.0,
                      base_height: float = 1.6, transition_x: float = 0.0, name="reference",
                      shape: Shape | None = None, contact=None, dt=5e-6, t_max=3.0,
@@ -501,6 +618,51 @@ def lattice_release_scenario(count: int = REFERENCE_COUNT, box=REFERENCE_BOX, se
     return data
 
 
+def state_release_scenario(state_file, box, relative_to=None, stop_fraction=1e-3,
+                           stop_hold=0.05, box_contact=BOX_CONTACT, **kwargs) -> dict:
+    """Like :func:`release_scenario`, with the bricks continuing a state file
+    (``[bricks.state]``): the state and its closed box are placed as one rigid body, translated
+    so that the floor centre is where :func:`release_scenario` puts it, and only the floor is
+    removed at t = 0, as in the paper ("its lower face removed at t = 0"). The box's walls
+    keep their own contact class (``[contact.box]``, :data:`BOX_CONTACT`).
+
+    Parameters
+    ----------
+    state_file : str or pathlib.Path
+        Written as given, or relative to ``relative_to`` (the scenario's folder) when given.
+    box : (3,) sequence of float, m
+        The state's box (its ``meta["box"]``): length (X), width (Z), height (Y).
+    stop_fraction, stop_hold : float
+        The stop rule: kinetic energy below ``stop_fraction`` of its peak for ``stop_hold`` s
+        (after ``stop_after``).
+    box_contact : ContactParameters
+    **kwargs
+        As :func:`release_scenario` (slope, heights, contact, time and output keys).
+
+    Examples
+    --------
+    >>> d = state_release_scenario("packings/state.npz", (0.1, 0.05, 0.2), slope_angle_deg=45.0)
+    >>> d["bricks"]["state"]["translate"], d["bricks"]["state"]["remove_at"]
+    ([-0.6, 1.6, 0.0], {'box_floor': 0.0})
+    """
+    stub = Packing(np.zeros((0, 3)), np.zeros((0, 4)), tuple(float(x) for x in box), 0, 0.0, 0.0)
+    data = release_scenario(stub, **kwargs)
+    floor = next(w for w in data["walls"] if w["name"] == "box_floor")
+    data["walls"] = [w for w in data["walls"] if not w["name"].startswith("box_")]
+    f = pathlib.Path(state_file)
+    if relative_to is not None:
+        f = pathlib.Path(os.path.relpath(f, relative_to))
+    data["bricks"] = {"state": {"file": f.as_posix(),
+                                "translate": [round(float(c), 12) for c in floor["centre"]],
+                                "remove_at": {"box_floor": 0.0}}}
+    data["contact"]["box"] = {"kn": box_contact.kn, "en2": box_contact.en2,
+                              "kt_kn": box_contact.kt / box_contact.kn, "mu": box_contact.mu}
+    data["time"]["stop_fraction"] = float(stop_fraction)
+    data["time"]["stop_hold"] = float(stop_hold)
+    data["time"].pop("stop_kinetic_energy", None)
+    return data
+
+
 def undulating_slope(slope_angle_deg: float = 45.0, amplitude: float = 0.008,
                      wavelength: float = 0.062, length: float = 1.5, extent_z=(-0.4, 0.4),
                      clearance: float = 0.001, per_wave: int = 12,
@@ -557,13 +719,16 @@ def undulating_slope(slope_angle_deg: float = 45.0, amplitude: float = 0.008,
 
 
 def _main(argv=None) -> int:
-    """``python -m engine.preparation OUT.toml ...``: prepare (or reuse) a packing and write a
-    release scenario."""
+    """``python -m engine.preparation OUT.toml ...``: prepare (or reuse) a packing state and
+    write a release scenario."""
     import argparse
+    import shlex
+    import sys
 
     ap = argparse.ArgumentParser(prog="python -m engine.preparation",
-                                 description="Drop and settle bricks in the release box (cached "
-                                             "per seed) and write the release scenario TOML.")
+                                 description="Drop and settle bricks in the release box, keep "
+                                             "the settled state (with its contact history) in a "
+                                             "state file, and write the release scenario TOML.")
     ap.add_argument("output", help="scenario file to write")
     ap.add_argument("--count", type=int, default=600)
     ap.add_argument("--seed", type=int, default=0)
@@ -571,31 +736,42 @@ def _main(argv=None) -> int:
     ap.add_argument("--name", default=None)
     ap.add_argument("--dt", type=float, default=5e-6)
     ap.add_argument("--t-max", type=float, default=3.0)
-    ap.add_argument("--stop-after", type=float, default=1.0)
-    ap.add_argument("--stop-fraction", type=float, default=1e-4,
-                    help="stop when the kinetic energy is below this fraction of the mass's "
-                         "potential energy above the horizontal plane (after --stop-after)")
+    ap.add_argument("--stop-after", type=float, default=1.0, help="earliest stop, s")
+    ap.add_argument("--stop-fraction", type=float, default=1e-3,
+                    help="stop when the kinetic energy stays below this fraction of its peak ...")
+    ap.add_argument("--stop-hold", type=float, default=0.05, help="... for this long, s")
+    ap.add_argument("--state", default=None, metavar="STATE.npz",
+                    help="the packing's state file: made (random drop, settling, rest) unless "
+                         "it exists; the scenario names it relative to its own folder")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a key of the written scenario")
     ap.add_argument("--lattice", action="store_true",
                     help="use the engine's lattice fill instead of a settled packing")
     ap.add_argument("--rough", nargs=2, type=float, metavar=("AMPLITUDE", "WAVELENGTH"),
                     help="replace the smooth slope by an undulating mesh (m)")
-    ap.add_argument("--cache", default=None, help="packing cache folder")
+    ap.add_argument("--cache", default=None, help="cache folder of the low-friction packings")
     ap.add_argument("--header", default="", help="comment text for the top of the file")
     args = ap.parse_args(argv)
+    if args.lattice == (args.state is not None):
+        ap.error("give exactly one of --state STATE.npz and --lattice")
     shape = brick()
     box = scaled_box(args.count)
-    height_mass = args.count * shape.mass * 9.81 * 1.6
     common = dict(slope_angle_deg=args.slope, name=args.name or pathlib.Path(args.output).stem,
-                  dt=args.dt, t_max=args.t_max, stop_after=args.stop_after,
-                  stop_kinetic_energy=float(f"{args.stop_fraction * height_mass:.3g}"))
+                  dt=args.dt, t_max=args.t_max, stop_after=args.stop_after)
     if args.lattice:
         data = lattice_release_scenario(args.count, box, seed=args.seed, **common)
+        data["time"].pop("stop_kinetic_energy", None)
+        data["time"].update(stop_fraction=args.stop_fraction, stop_hold=args.stop_hold)
     else:
-        packing = prepare(args.count, box, shape, seed=args.seed, cache_dir=args.cache,
-                          progress=True)
-        data = release_scenario(packing, **common)
+        state = pathlib.Path(args.state)
+        if not state.exists():
+            command = "python -m engine.preparation " + " ".join(
+                shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
+            prepare_state(args.count, state, box, shape, seed=args.seed, cache_dir=args.cache,
+                          progress=True, command=command)
+        data = state_release_scenario(state, box, relative_to=pathlib.Path(args.output).parent,
+                                      stop_fraction=args.stop_fraction,
+                                      stop_hold=args.stop_hold, **common)
     if args.rough:
         data["walls"].append(undulating_slope(args.slope, amplitude=args.rough[0],
                                               wavelength=args.rough[1]))

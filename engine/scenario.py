@@ -12,7 +12,7 @@ from __future__ import annotations
 import copy
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -53,10 +53,16 @@ class Bricks:
 
 @dataclass(frozen=True)
 class TimeSpec:
+    """``[time]``: step and end, s; the stop rules (docs/engine.md): the kinetic energy below
+    ``stop_kinetic_energy`` J, or below ``stop_fraction`` of its peak for ``stop_hold`` s, either
+    only after ``stop_after`` s."""
+
     dt: float
     t_max: float
     stop_kinetic_energy: float
     stop_after: float
+    stop_fraction: float = 0.0
+    stop_hold: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -86,6 +92,10 @@ class SceneSpec:
 
 @dataclass(frozen=True)
 class Scenario:
+    """A validated scenario. ``wall_contacts`` holds the wall classes besides brick_substrate
+    (``[contact.<name>]``); ``state`` the placed :class:`engine.state.State` the bricks start
+    from (``[bricks.state]``), whose walls are part of ``walls``, or None."""
+
     name: str
     shapes: tuple[Shape, ...]
     bricks: Bricks
@@ -97,6 +107,8 @@ class Scenario:
     output: OutputSpec
     toml: str
     data: dict
+    wall_contacts: dict = field(default_factory=dict)
+    state: object = None
 
 
 # ---------------------------------------------------------------------------------------------
@@ -199,10 +211,17 @@ _STATE_KEYS = ("position", "orientation", "velocity", "angular_velocity", "shape
 _FILL_KEYS = ("count", "box_min", "box_max", "spacing", "tilt_deg", "seed", "velocity", "shape")
 
 
-def _bricks(data, names, shapes):
-    raw = _table(data.get("bricks", None) or {}, "bricks", ("list", "fill"))
-    if ("list" in raw) == ("fill" in raw):
-        raise ScenarioError("bricks needs exactly one of bricks.list or bricks.fill")
+_STATE_TABLE_KEYS = ("file", "translate", "rotate_axis", "rotate_deg", "remove_at")
+
+
+def _bricks(data, names, shapes, base):
+    """The bricks, and the placed state they come from (or None)."""
+    raw = _table(data.get("bricks", None) or {}, "bricks", ("list", "fill", "state"))
+    if sum(k in raw for k in ("list", "fill", "state")) != 1:
+        raise ScenarioError("bricks needs exactly one of bricks.list, bricks.fill or "
+                            "bricks.state")
+    if "state" in raw:
+        return _state(raw["state"], base)
     if "list" in raw:
         items = raw["list"]
         if not isinstance(items, list) or not items:
@@ -220,9 +239,44 @@ def _bricks(data, names, shapes):
             v.append(_vec(it, "velocity", path, default=(0, 0, 0)))
             w.append(_vec(it, "angular_velocity", path, default=(0, 0, 0)))
         return Bricks(np.array(sp, dtype=np.int64), np.array(pos), np.array(q), np.array(v),
-                      np.array(w))
+                      np.array(w)), None
     f = _table(raw["fill"], "bricks.fill", _FILL_KEYS, required=("count", "box_min", "box_max"))
-    return _fill(f, names, shapes)
+    return _fill(f, names, shapes), None
+
+
+def _state(raw, base):
+    """``bricks.state``: a state file (``"file.npz"`` or a table with ``file`` and the
+    placement ``translate`` m, ``rotate_axis``, ``rotate_deg`` degrees, rotation first), and
+    ``remove_at``, a table of removal times (s) of the state's walls by name."""
+    from .state import StateError, read_state, rotation_about
+
+    path = "bricks.state"
+    if isinstance(raw, str):
+        raw = {"file": raw}
+    _table(raw, path, _STATE_TABLE_KEYS, required=("file",))
+    file = Path(_str(raw, "file", path, ""))
+    if not file.is_absolute():
+        file = Path(base) / file
+    try:
+        state = read_state(file)
+    except StateError as exc:
+        raise ScenarioError(f"{path}.file: {exc}") from None
+    R = rotation_about(_vec(raw, "rotate_axis", path, default=(0, 1, 0)),
+                       _num(raw, "rotate_deg", path, default=0.0))
+    state = state.placed(R, _vec(raw, "translate", path, default=(0, 0, 0)))
+    removal = _table(raw.get("remove_at", {}), f"{path}.remove_at",
+                     [w["name"] for w in state.walls])
+    for name in removal:
+        _num(removal, name, f"{path}.remove_at", low=0.0)
+    walls = []
+    for w in state.walls:
+        w = dict(w)
+        if w["name"] in removal:
+            w["remove_at"] = float(removal[w["name"]])
+        walls.append(w)
+    bricks = Bricks(state.species.astype(np.int64), state.position, state.orientation,
+                    state.velocity, state.angular_velocity)
+    return bricks, (state, walls)
 
 
 def _shape_index(d, path, names):
@@ -291,10 +345,18 @@ _CONTACT_KEYS = ("kn", "en2", "kt", "kt_kn", "mu")
 
 
 def _contact(data):
-    raw = _table(data.get("contact", {}), "contact", ("brick_brick", "brick_substrate"))
+    """brick_brick, brick_substrate and the further wall classes ``[contact.<name>]`` (keys
+    not given take the scenario's brick_substrate values)."""
+    raw = data.get("contact", {})
+    _table(raw, "contact", set(raw) | {"brick_brick", "brick_substrate"})
     out = {}
-    for cls, dflt in (("brick_brick", TABLE1_BRICK_BRICK),
-                      ("brick_substrate", TABLE1_BRICK_SUBSTRATE)):
+    extra = [k for k in raw if k not in ("brick_brick", "brick_substrate")]
+    for cls in ("brick_brick", "brick_substrate", *extra):
+        dflt = {"brick_brick": TABLE1_BRICK_BRICK}.get(cls, out.get("brick_substrate",
+                                                                    TABLE1_BRICK_SUBSTRATE))
+        if not cls.isidentifier():
+            raise ScenarioError(f"contact.{cls}: a class name must be a word of letters, digits "
+                                "and underscores")
         path = f"contact.{cls}"
         c = _table(raw.get(cls, {}), path, _CONTACT_KEYS)
         kn = _num(c, "kn", path, default=dflt.kn, low=0.0, low_open=True)
@@ -307,7 +369,7 @@ def _contact(data):
             kt = _num(c, "kt", path, default=dflt.kt / dflt.kn * kn, low=0.0, low_open=True)
         mu = _num(c, "mu", path, default=dflt.mu, low=0.0)
         out[cls] = ContactParameters(kn=kn, en2=en2, kt=kt, mu=mu)
-    return out["brick_brick"], out["brick_substrate"]
+    return out["brick_brick"], out["brick_substrate"], {k: out[k] for k in extra}
 
 
 def _scene(data):
@@ -325,65 +387,80 @@ def _scene(data):
     return SceneSpec(angle, x0, ex, ez)
 
 
+_WALL_COMMON = ("type", "name", "remove_at", "contact")
 _WALL_KEYS = {
-    "plane": ("type", "name", "point", "normal", "remove_at"),
-    "rectangle": ("type", "name", "centre", "normal", "u", "half_u", "half_v", "remove_at"),
-    "mesh": ("type", "name", "vertices", "triangles", "remove_at"),
+    "plane": _WALL_COMMON + ("point", "normal"),
+    "rectangle": _WALL_COMMON + ("centre", "normal", "u", "half_u", "half_v"),
+    "mesh": _WALL_COMMON + ("vertices", "triangles"),
 }
 
 
-def _walls(data, scene):
+def _wall(w, path, default_name, classes):
+    """One ``[[walls]]`` table (or a state's wall table) -> Plane, Rectangle or TriangleMesh."""
+    if not isinstance(w, dict):
+        raise ScenarioError(f"{path} is not a table")
+    kind = _str(w, "type", path, "")
+    if kind not in _WALL_KEYS:
+        raise ScenarioError(f"{path}.type is {kind!r}; expected one of {', '.join(_WALL_KEYS)}")
+    _table(w, path, _WALL_KEYS[kind])
+    name = _str(w, "name", path, default_name)
+    remove_at = _num(w, "remove_at", path, default=math.inf, low=0.0) \
+        if "remove_at" in w else math.inf
+    contact = _str(w, "contact", path, "brick_substrate")
+    if contact not in classes:
+        raise ScenarioError(f"{path}.contact is {contact!r}; expected one of "
+                            f"{', '.join(classes)} (add a [contact.{contact}] table)")
+    kw = {"name": name, "remove_at": remove_at, "contact": contact}
+    try:
+        if kind == "plane":
+            return Plane(_vec(w, "point", path), _vec(w, "normal", path), **kw)
+        if kind == "rectangle":
+            return Rectangle(_vec(w, "centre", path), _vec(w, "normal", path), _vec(w, "u", path),
+                             _num(w, "half_u", path, low=0.0, low_open=True),
+                             _num(w, "half_v", path, low=0.0, low_open=True), **kw)
+        for key in ("vertices", "triangles"):
+            if key not in w:
+                raise ScenarioError(f"scenario key {path}.{key} is missing")
+        return TriangleMesh(np.asarray(w["vertices"], dtype=np.float64),
+                            np.asarray(w["triangles"]), **kw)
+    except ScenarioError:
+        raise
+    except (ValueError, TypeError) as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
+
+
+def _walls(data, scene, classes, state_walls=()):
     raw = data.get("walls", [])
     if not isinstance(raw, list):
         raise ScenarioError("walls is not an array of tables; write [[walls]] entries")
     walls = list(slope_and_plane(scene.slope_angle_deg, scene.transition_x)) \
         if scene.slope_angle_deg is not None else []
     for k, w in enumerate(raw):
-        path = f"walls[{k}]"
-        if not isinstance(w, dict):
-            raise ScenarioError(f"{path} is not a table")
-        kind = _str(w, "type", path, "")
-        if kind not in _WALL_KEYS:
-            raise ScenarioError(f"{path}.type is {kind!r}; expected one of "
-                                f"{', '.join(_WALL_KEYS)}")
-        _table(w, path, _WALL_KEYS[kind])
-        name = _str(w, "name", path, f"{kind}{k}")
-        remove_at = _num(w, "remove_at", path, default=math.inf, low=0.0) \
-            if "remove_at" in w else math.inf
-        try:
-            if kind == "plane":
-                walls.append(Plane(_vec(w, "point", path), _vec(w, "normal", path), name=name,
-                                   remove_at=remove_at))
-            elif kind == "rectangle":
-                walls.append(Rectangle(_vec(w, "centre", path), _vec(w, "normal", path),
-                                       _vec(w, "u", path),
-                                       _num(w, "half_u", path, low=0.0, low_open=True),
-                                       _num(w, "half_v", path, low=0.0, low_open=True),
-                                       name=name, remove_at=remove_at))
-            else:
-                for key in ("vertices", "triangles"):
-                    if key not in w:
-                        raise ScenarioError(f"scenario key {path}.{key} is missing")
-                walls.append(TriangleMesh(np.asarray(w["vertices"], dtype=np.float64),
-                                          np.asarray(w["triangles"]), name=name,
-                                          remove_at=remove_at))
-        except ScenarioError:
-            raise
-        except (ValueError, TypeError) as exc:
-            raise ScenarioError(f"{path}: {exc}") from None
+        kind = w.get("type", "") if isinstance(w, dict) else ""
+        walls.append(_wall(w, f"walls[{k}]", f"{kind}{k}", classes))
+    for w in state_walls:
+        walls.append(_wall(w, f"bricks.state wall {w.get('name')!r}", "", classes))
+    names = [w.name for w in walls]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ScenarioError(f"walls named {', '.join(dup)} appear more than once (the state's "
+                            "walls count too); expected unique names")
     return tuple(walls)
 
 
 def _time(data):
     path = "time"
-    t = _table(data.get("time", {}), path, ("dt", "t_max", "stop_kinetic_energy", "stop_after"))
+    t = _table(data.get("time", {}), path, ("dt", "t_max", "stop_kinetic_energy", "stop_after",
+                                            "stop_fraction", "stop_hold"))
     dt = _num(t, "dt", path, default=5e-6, low=0.0, low_open=True)
     t_max = _num(t, "t_max", path, default=2.0, low=0.0, low_open=True)
     ek = _num(t, "stop_kinetic_energy", path, default=0.0, low=0.0)
     after = _num(t, "stop_after", path, default=0.0, low=0.0)
+    fraction = _num(t, "stop_fraction", path, default=0.0, low=0.0, high=1.0, high_open=True)
+    hold = _num(t, "stop_hold", path, default=0.0, low=0.0)
     if dt > t_max:
         raise ScenarioError(f"time.dt is {dt}; expected below time.t_max ({t_max})")
-    return TimeSpec(dt, t_max, ek, after)
+    return TimeSpec(dt, t_max, ek, after, fraction, hold)
 
 
 def _output(data, dt):
@@ -480,7 +557,7 @@ def load_scenario(source, overrides=None) -> Scenario:
     (1, 1e-05, 0.46)
     """
     if isinstance(source, dict):
-        data, name = source, "scenario"
+        data, name, base = source, "scenario", Path.cwd()
     else:
         p = Path(source)
         try:
@@ -491,21 +568,22 @@ def load_scenario(source, overrides=None) -> Scenario:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"{p} is not valid TOML: {exc}") from None
-        name = p.stem
+        name, base = p.stem, p.parent
     data = apply_overrides(data, overrides)
     _table(data, "", ("name", "shapes", "bricks", "contact", "scene", "walls", "time",
                       "output"))
     name = _str(data, "name", "", name) if "name" in data else name
     names, shapes = _shapes(data)
-    bricks = _bricks(data, names, shapes)
-    bb, bs = _contact(data)
+    bricks, placed = _bricks(data, names, shapes, base)
+    bb, bs, extra = _contact(data)
     scene = _scene(data)
-    walls = _walls(data, scene)
+    state, state_walls = placed if placed is not None else (None, ())
+    walls = _walls(data, scene, ("brick_substrate", *extra), state_walls)
     tspec = _time(data)
     ospec = _output(data, tspec.dt)
     return Scenario(name=name, shapes=tuple(shapes), bricks=bricks, brick_brick=bb,
                     brick_substrate=bs, scene=scene, walls=walls, time=tspec, output=ospec,
-                    toml=dump_toml(data), data=data)
+                    toml=dump_toml(data), data=data, wall_contacts=extra, state=state)
 
 
 # ---------------------------------------------------------------------------------------------

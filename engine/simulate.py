@@ -3,8 +3,9 @@
 ``simulate(scenario, output)`` builds a :class:`engine.system.System` from the scenario, writes a
 frame every ``output.interval`` through :class:`flowpost.io.RunWriter`, saves a checkpoint (state,
 Verlet lists and contact history) every ``output.checkpoint_every`` frames next to the output,
-and stops at ``time.t_max`` or when the kinetic energy falls below ``time.stop_kinetic_energy``
-after ``time.stop_after``. ``resume=True`` continues from the last checkpoint exactly as the
+and stops at ``time.t_max`` or by the stop rule (:class:`StopRule`: the kinetic energy below
+``time.stop_kinetic_energy``, or below ``time.stop_fraction`` of its peak for ``time.stop_hold``,
+after ``time.stop_after``). ``resume=True`` continues from the last checkpoint exactly as the
 uninterrupted run would (same kernels, same lists, same history: bit-identical state).
 
 A step that moves a body by more than half its smallest size, a non-finite value, or a total
@@ -25,7 +26,7 @@ from .scenario import Scenario, load_scenario
 from .system import System
 from .walls import TriangleMesh
 
-__all__ = ["simulate", "build_system", "SimulationError", "checkpoint_path"]
+__all__ = ["simulate", "build_system", "SimulationError", "checkpoint_path", "StopRule"]
 
 #: Relative rise of the total energy (fraction of the energy scale) taken as an instability.
 ENERGY_RISE_TOLERANCE = 0.01
@@ -42,12 +43,19 @@ def checkpoint_path(output) -> pathlib.Path:
 
 
 def build_system(scenario: Scenario) -> System:
-    """The :class:`System` at t = 0 for a scenario."""
+    """The :class:`System` at t = 0 for a scenario (continuing its state file, if any)."""
+    common = dict(skin=scenario.output.skin, segment_edges=scenario.output.segment_edges,
+                  wall_contacts=scenario.wall_contacts)
+    if scenario.state is not None:
+        from .state import system_from_state
+
+        return system_from_state(scenario.state, list(scenario.shapes), list(scenario.walls),
+                                 scenario.brick_brick, scenario.brick_substrate,
+                                 scenario.time.dt, **common)
     b = scenario.bricks
     return System(list(scenario.shapes), b.species, b.position, b.orientation, b.velocity,
                   b.angular_velocity, list(scenario.walls), scenario.brick_brick,
-                  scenario.brick_substrate, scenario.time.dt, skin=scenario.output.skin,
-                  segment_edges=scenario.output.segment_edges)
+                  scenario.brick_substrate, scenario.time.dt, **common)
 
 
 def _substrate_mesh(scenario: Scenario):
@@ -91,9 +99,10 @@ def _parameters(scenario: Scenario) -> dict:
     gate = [w.remove_at for w in scenario.walls if math.isfinite(w.remove_at)]
     if gate:
         scene["release_time"] = float(min(gate))
-    return {"contact": {"brick_brick": scenario.brick_brick.as_dict(),
-                        "brick_substrate": scenario.brick_substrate.as_dict()},
-            "scene": scene}
+    contact = {"brick_brick": scenario.brick_brick.as_dict(),
+               "brick_substrate": scenario.brick_substrate.as_dict()}
+    contact.update({k: v.as_dict() for k, v in scenario.wall_contacts.items()})
+    return {"contact": contact, "scene": scene}
 
 
 def _energy_scale(system: System, e0: float) -> float:
@@ -102,11 +111,37 @@ def _energy_scale(system: System, e0: float) -> float:
     return max(abs(e0), abs(moving), 1e-12)
 
 
-def _save_checkpoint(path: pathlib.Path, system: System, frames: int, e0: float, toml: str):
+def _save_checkpoint(path: pathlib.Path, system: System, frames: int, e0: float, toml: str,
+                     stop: StopRule):
     tmp = path.with_name(path.name + ".tmp.npz")
     np.savez(tmp, frames=np.int64(frames), e0=np.float64(e0), toml=np.array(toml),
-             **system.state_dict())
+             stop_rule=np.array([stop.peak, stop.below_since]), **system.state_dict())
     os.replace(tmp, path)
+
+
+class StopRule:
+    """The end of motion (docs/engine.md): after ``stop_after`` s, the kinetic energy (all
+    terms) below ``stop_kinetic_energy`` J, or below ``stop_fraction`` of its peak so far for
+    ``stop_hold`` s, at the frames."""
+
+    def __init__(self, spec):
+        self.spec = spec
+        self.peak = 0.0
+        self.below_since = math.nan
+
+    def __call__(self, t: float, ek: float) -> bool:
+        s = self.spec
+        self.peak = max(self.peak, ek)
+        if t < s.stop_after - 1e-12:
+            return False
+        if s.stop_kinetic_energy > 0 and ek < s.stop_kinetic_energy:
+            return True
+        if s.stop_fraction > 0 and self.peak > 0 and ek < s.stop_fraction * self.peak:
+            if math.isnan(self.below_since):
+                self.below_since = t
+            return t - self.below_since >= s.stop_hold - 1e-12
+        self.below_since = math.nan
+        return False
 
 
 def simulate(scenario, output, progress: bool = True, resume: bool = False,
@@ -160,6 +195,7 @@ def simulate(scenario, output, progress: bool = True, resume: bool = False,
                               f"of time.dt ({dt} s)")
     n_frames_max = int(math.floor(scenario.time.t_max / scenario.output.interval + 1e-9))
     system = build_system(scenario)
+    stop = StopRule(scenario.time)
     if resume:
         if not ckpt.exists() or not output.exists():
             raise SimulationError(f"cannot resume {output}: no checkpoint {ckpt.name} beside it")
@@ -170,6 +206,8 @@ def simulate(scenario, output, progress: bool = True, resume: bool = False,
             system.load_state(d)
             frames = int(d["frames"])
             e0 = float(d["e0"])
+            if "stop_rule" in d:
+                stop.peak, stop.below_since = (float(x) for x in d["stop_rule"])
         writer = RunWriter.reopen(output, n_frames=frames)
     else:
         if output.exists() and not overwrite:
@@ -180,7 +218,7 @@ def simulate(scenario, output, progress: bool = True, resume: bool = False,
         writer = RunWriter(output, shapes=shapes, species=system.species, mass=system.mass,
                            parameters=_parameters(scenario), scenario_toml=scenario.toml,
                            segment_edges=scenario.output.segment_edges, overwrite=True,
-                           creator="engine")
+                           creator="engine", energy_names=system.energy_names)
         e0 = system.total_energy()
         _write_frame(writer, system)
         frames = 1
@@ -221,11 +259,11 @@ def simulate(scenario, output, progress: bool = True, resume: bool = False,
                 elapsed = max(_time.perf_counter() - t_wall, 1e-9)
                 bar.set_postfix_str(f"{n * (system.step - steps0) / elapsed:.3g} brick-steps/s")
                 bar.update(scenario.output.interval)
-            if (frames - 1) % scenario.output.checkpoint_every == 0:
-                _save_checkpoint(ckpt, system, frames, e0, scenario.toml)
             ek = sum(v for k, v in system.energy().items() if k.startswith("kinetic"))
-            if (scenario.time.stop_kinetic_energy > 0 and system.time >= scenario.time.stop_after
-                    and ek < scenario.time.stop_kinetic_energy):
+            done = stop(system.time, ek)
+            if (frames - 1) % scenario.output.checkpoint_every == 0:
+                _save_checkpoint(ckpt, system, frames, e0, scenario.toml, stop)
+            if done:
                 break
     finally:
         writer.close()

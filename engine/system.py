@@ -20,12 +20,12 @@ from flowpost._validation import as_array, as_positive, as_quaternions, check_sa
 
 from . import _system_kernels as sk
 from ._config import DEFAULT_SKIN, GRAVITY
-from ._contact_kernels import NSLOT, elastic_energy
+from ._contact_kernels import NSLOT, elastic_energy, wall_elastic_energy
 from ._integrate_kernels import lab_omega, quat_to_matrix
-from ._neighbour_kernels import body_pair_index, build_pairs, build_wall_pairs
+from ._neighbour_kernels import body_pair_index, build_pairs, build_wall_pairs, carry_history
 from .walls import compile_walls
 
-__all__ = ["ContactParameters", "System", "AdvanceResult", "ENERGY_KEYS"]
+__all__ = ["ContactParameters", "System", "AdvanceResult", "ENERGY_KEYS", "class_abbreviation"]
 
 #: Systems with fewer bricks than this advance on one thread.
 SERIAL_BELOW = 256
@@ -67,6 +67,17 @@ TABLE1_BRICK_SUBSTRATE = ContactParameters(kn=1e5, en2=0.53, kt=0.42e5, mu=0.46)
 TABLE1_BRICK_BRICK = ContactParameters(kn=1e5, en2=0.13, kt=0.27e5, mu=0.86)
 
 
+def class_abbreviation(name: str) -> str:
+    """The contact class's part of its energy names: ``bb``, ``bs`` or the class name.
+
+    Examples
+    --------
+    >>> class_abbreviation("brick_substrate"), class_abbreviation("box")
+    ('bs', 'box')
+    """
+    return {"brick_brick": "bb", "brick_substrate": "bs"}.get(name, name)
+
+
 @dataclass(frozen=True)
 class AdvanceResult:
     steps: int
@@ -94,17 +105,21 @@ class System:
         Unit quaternions (w, x, y, z), body -> lab.
     velocity, angular_velocity : (N, 3) array_like of float, m/s and rad/s (lab)
     walls : sequence of Plane, Rectangle or TriangleMesh
+        Each touches the bricks with the contact class its ``contact`` names.
     brick_brick, brick_substrate : ContactParameters
     dt : float, s
     skin : float, m
         Verlet skin (lists rebuilt when a body has moved ``skin / 2``).
     segment_edges : (S + 1,) array_like of float, m, optional
         Equal-width X segments for the dissipation map (Fig. 9b).
+    wall_contacts : mapping of str to ContactParameters, optional
+        Wall contact classes besides ``brick_substrate`` (e.g. ``{"box": ...}``); their
+        dissipation is booked as ``dissipated_<name>_normal`` / ``_tangential``.
     """
 
     def __init__(self, shapes, species, position, orientation, velocity, angular_velocity,
                  walls, brick_brick, brick_substrate, dt, skin=DEFAULT_SKIN,
-                 segment_edges=None, gravity=GRAVITY):
+                 segment_edges=None, gravity=GRAVITY, wall_contacts=None):
         pos = as_array(position, "position", shape=(None, 3))
         n = len(pos)
         q = as_quaternions(orientation, "orientation")
@@ -122,6 +137,12 @@ class System:
         self.gravity = np.asarray(gravity, dtype=np.float64)
         self.brick_brick = brick_brick
         self.brick_substrate = brick_substrate
+        self.wall_contacts = dict(wall_contacts or {})
+        for name in self.wall_contacts:
+            if name in ("brick_brick", "brick_substrate"):
+                raise ValueError(f"wall_contacts names {name!r}; expected classes besides "
+                                 "brick_brick and brick_substrate")
+        self.wall_classes = ("brick_substrate", *self.wall_contacts)
         self.walls = list(walls)
         self.species = species
         self.half = np.array([s.half_extents for s in self.shapes], dtype=np.float64)
@@ -139,6 +160,15 @@ class System:
                                    for s in self.shapes) if self.shapes else 1.0
         wa = compile_walls(self.walls)
         self.wall_arrays = wa
+        wall_class = []
+        for k, wl in enumerate(self.walls):
+            c = getattr(wl, "contact", "brick_substrate")
+            if c not in self.wall_classes:
+                raise ValueError(f"walls[{k}] ({getattr(wl, 'name', '')}) has contact {c!r}; "
+                                 f"expected one of {', '.join(self.wall_classes)}")
+            wall_class.append(self.wall_classes.index(c))
+        self.wclass = np.asarray(wall_class, dtype=np.int64)[wa.owner] if len(wa.owner) \
+            else np.zeros(0, dtype=np.int64)
         self.remove_at = np.array([getattr(wl, "remove_at", math.inf) for wl in self.walls])
         if segment_edges is None:
             self.seg_x0, self.seg_w, nseg = 0.0, 1.0, 0
@@ -167,7 +197,7 @@ class System:
         self.xref = self.pos.copy()
         self.rref = self.rot.copy()
         self.disp2 = np.zeros(n)
-        self.diss = np.zeros(4)
+        self.diss = np.zeros(2 + 2 * len(self.wall_classes))
         self.seg = np.zeros((nseg, 4))
         self.wactive = np.ones(len(wa.wtype), dtype=np.bool_)
         self.step = 0
@@ -179,8 +209,8 @@ class System:
         lists = self._lists()
         sk.initial_forces(self.gravity, self.pos, self.vel, self.omg, self.rot, self.force,
                           self.torque, self.mass, self.species, self.half, self.rad,
-                          wa.wtype, wa.wdata, self.wactive, self.brick_brick.as_array(),
-                          self.brick_substrate.as_array(), *lists)
+                          wa.wtype, wa.wdata, self.wactive, self.wclass,
+                          self.brick_brick.as_array(), self.wall_parameters(), *lists)
         self._swap()
         self.diss[:] = 0.0
 
@@ -201,6 +231,47 @@ class System:
 
     def _lists(self):
         return [getattr(self, k) for k in _LIST_NAMES]
+
+    def rebuild_lists(self):
+        """Rebuild the Verlet lists now from the current positions, carrying the contact
+        history (what a step does when a body has moved ``skin / 2``)."""
+        old = (self.pairs, self.feat, self.slot, self.cnt, self.wpairs, self.wfeat, self.wslot,
+               self.wcnt)
+        self._build_lists()
+        self._carry(*old)
+
+    def restore_history(self, pairs, feat, slot, cnt, wpairs, wfeat, wslot, wcnt):
+        """Rebuild the lists and fill them with a saved contact history.
+
+        ``pairs (P, 2)`` / ``wpairs (Q, 2)`` (body, kernel element) sorted, with their
+        ``feat``, ``slot`` and ``cnt`` rows. The wall list is built with every wall present, so
+        that the contacts of a wall removed at this instant stay in it and are closed by the
+        next step (their stored energy booked as dissipation), as a removal during a run is.
+        """
+        self.wactive[:] = True
+        self._build_lists()
+        self._carry(pairs, feat, slot, cnt, wpairs, wfeat, wslot, wcnt)
+        self._apply_wall_removal()
+
+    def _carry(self, pairs, feat, slot, cnt, wpairs, wfeat, wslot, wcnt):
+        """History of sorted body pairs and body-element pairs into the current lists."""
+        carry_history(pairs, feat, slot, cnt, self.pairs, self.feat, self.slot, self.cnt,
+                      len(self.pos))
+        carry_history(wpairs, wfeat, wslot, wcnt, self.wpairs, self.wfeat, self.wslot,
+                      self.wcnt, len(self.wall_arrays.wtype))
+        self.disp2[:] = 0.0
+
+    def wall_parameters(self) -> np.ndarray:
+        """(C, 4) parameters of the wall contact classes, in the order of ``wall_classes``."""
+        rows = [self.brick_substrate] + [self.wall_contacts[k] for k in self.wall_classes[1:]]
+        return np.ascontiguousarray([c.as_array() for c in rows])
+
+    @property
+    def energy_names(self) -> tuple:
+        """Names of :meth:`energy`: DESIGN.md's ten, then two per further wall class."""
+        extra = tuple(f"dissipated_{c}_{m}" for c in self.wall_classes[1:]
+                      for m in ("normal", "tangential"))
+        return ENERGY_KEYS + extra
 
     def _swap(self):
         for a in ("feat", "slot", "cnt", "wfeat", "wslot", "wcnt"):
@@ -232,8 +303,8 @@ class System:
                 self.pos, self.vel, self.angmom, self.quat, self.rot, self.omg, self.force,
                 self.torque, self.mass, self.invm, self.invI, self.species, self.half, self.rad,
                 self.brad, self.bcore, self.bsweep, self.bext, wa.wtype, wa.wdata,
-                self.wactive, wa.lo, wa.hi,
-                self.brick_brick.as_array(), self.brick_substrate.as_array(),
+                self.wactive, self.wclass, wa.lo, wa.hi,
+                self.brick_brick.as_array(), self.wall_parameters(),
                 self.xref, self.rref, self.disp2, self.diss, self.seg, self.seg_x0, self.seg_w,
                 *self._lists())
         finally:
@@ -252,7 +323,7 @@ class System:
 
     # -- observables -------------------------------------------------------------------------
     def energy(self) -> dict:
-        """Energies, J (names of ``flowpost.io.ENERGY_NAMES``); potential relative to y = 0."""
+        """Energies, J (the names of :attr:`energy_names`); potential relative to y = 0."""
         m = self.mass
         v = self.vel
         e = {
@@ -262,13 +333,16 @@ class System:
             "kinetic_z": float(0.5 * np.sum(m * v[:, 2] ** 2)),
             "kinetic_rotation": float(0.5 * np.sum(self.omg * self.angmom)),
             "elastic": float(elastic_energy(self.cnt, self.slot, self.brick_brick.as_array())
-                             + elastic_energy(self.wcnt, self.wslot,
-                                              self.brick_substrate.as_array())),
+                             + wall_elastic_energy(self.wcnt, self.wslot, self.wpairs,
+                                                   self.wclass, self.wall_parameters()).sum()),
             "dissipated_bs_normal": float(self.diss[0]),
             "dissipated_bs_tangential": float(self.diss[1]),
             "dissipated_bb_normal": float(self.diss[2]),
             "dissipated_bb_tangential": float(self.diss[3]),
         }
+        for k, c in enumerate(self.wall_classes[1:]):
+            e[f"dissipated_{c}_normal"] = float(self.diss[4 + 2 * k])
+            e[f"dissipated_{c}_tangential"] = float(self.diss[5 + 2 * k])
         return e
 
     def total_energy(self) -> float:

@@ -1,5 +1,8 @@
 """Static walls: half-space planes, rectangles and triangulated surfaces.
 
+Each wall names the contact class bricks touch it with (``contact``, default
+``brick_substrate``); the energy budget books each class's dissipation under its own names.
+
 Walls have no thickness and no sweep radius: a brick touches a wall when its swept surface (the
 core box grown by the sweep radius) reaches it. Planes and rectangles are one-sided: bricks live
 on the side the normal points to. A triangulated surface is split into its faces, its unique
@@ -30,7 +33,7 @@ from ._contact_kernels import (
 )
 
 __all__ = ["Plane", "Rectangle", "TriangleMesh", "slope_and_plane", "compile_walls",
-           "WallArrays"]
+           "WallArrays", "wall_table", "moved_table"]
 
 _NDATA = 15
 
@@ -54,12 +57,16 @@ class Plane:
     name : str
     remove_at : float, s
         Simulation time at which the wall disappears (``inf``: never).
+    contact : str
+        The contact class bricks touch it with (``brick_substrate``, or a class of the
+        scenario's ``[contact.<name>]`` tables such as ``box``).
     """
 
     point: np.ndarray
     normal: np.ndarray
     name: str = "plane"
     remove_at: float = math.inf
+    contact: str = "brick_substrate"
 
     def __post_init__(self):
         object.__setattr__(self, "point", as_array(self.point, "point", shape=(3,)))
@@ -85,6 +92,7 @@ class Rectangle:
     half_v: float
     name: str = "rectangle"
     remove_at: float = math.inf
+    contact: str = "brick_substrate"
 
     def __post_init__(self):
         object.__setattr__(self, "centre", as_array(self.centre, "centre", shape=(3,)))
@@ -118,6 +126,7 @@ class TriangleMesh:
     triangles: np.ndarray
     name: str = "mesh"
     remove_at: float = math.inf
+    contact: str = "brick_substrate"
     _edges: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -213,3 +222,44 @@ def compile_walls(walls) -> WallArrays:
     return WallArrays(np.array(types, dtype=np.int64), np.ascontiguousarray(data),
                       np.ascontiguousarray(lo), np.ascontiguousarray(hi),
                       np.array(owner, dtype=np.int64))
+
+
+def wall_table(wall) -> dict:
+    """A wall as its scenario ``[[walls]]`` table (what :func:`engine.load_scenario` reads).
+
+    Examples
+    --------
+    >>> wall_table(Plane([0, 0, 0], [0, 1, 0], name="floor", contact="box"))["normal"]
+    [0.0, 1.0, 0.0]
+    """
+    d = {"name": wall.name, "contact": wall.contact}
+    if math.isfinite(wall.remove_at):
+        d["remove_at"] = float(wall.remove_at)
+    if isinstance(wall, Plane):
+        d.update(type="plane", point=wall.point.tolist(), normal=wall.normal.tolist())
+    elif isinstance(wall, Rectangle):
+        d.update(type="rectangle", centre=wall.centre.tolist(), normal=wall.normal.tolist(),
+                 u=wall.u.tolist(), half_u=float(wall.half_u), half_v=float(wall.half_v))
+    elif isinstance(wall, TriangleMesh):
+        d.update(type="mesh", vertices=wall.vertices.tolist(),
+                 triangles=wall.triangles.tolist())
+    else:
+        raise ValueError(f"wall is a {type(wall).__name__}; expected Plane, Rectangle or "
+                         "TriangleMesh")
+    return d
+
+
+def moved_table(table: dict, rotation, translation) -> dict:
+    """A wall table moved as a rigid body: ``x -> R x + t`` (directions rotated only)."""
+    R = np.asarray(rotation, dtype=np.float64)
+    t = np.asarray(translation, dtype=np.float64)
+    out = dict(table)
+    for key in ("point", "centre"):
+        if key in out:
+            out[key] = (R @ np.asarray(out[key], dtype=np.float64) + t).tolist()
+    for key in ("normal", "u"):
+        if key in out:
+            out[key] = (R @ np.asarray(out[key], dtype=np.float64)).tolist()
+    if "vertices" in out:
+        out["vertices"] = (np.asarray(out["vertices"], dtype=np.float64) @ R.T + t).tolist()
+    return out

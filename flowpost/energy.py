@@ -18,8 +18,8 @@ import xarray as xr
 from flowpost._validation import as_array, check_same_length
 from flowpost.quaternion import conjugate, rotate
 
-__all__ = ["GRAVITY", "KINETIC_NAMES", "DISSIPATION_NAMES", "frame_energies", "energy_series",
-           "with_budget", "balance_residual", "dissipation_shares", "segment_dissipation"]
+__all__ = ["GRAVITY", "KINETIC_NAMES", "DISSIPATION_NAMES", "dissipation_names",
+           "frame_energies", "energy_series", "with_budget", "balance_residual", "dissipation_shares", "segment_dissipation"]
 
 GRAVITY = 9.81
 """Gravity, m/s^2, along -Y (DESIGN.md §3)."""
@@ -146,7 +146,7 @@ def with_budget(energy: xr.Dataset) -> xr.Dataset:
     if kin:
         out["kinetic"] = sum(out[k].fillna(0.0) for k in kin)
         out["kinetic"].attrs.update(units="J", long_name="total kinetic energy")
-    dis = [k for k in DISSIPATION_NAMES if k in out]
+    dis = dissipation_names(out)
     if dis:
         out["dissipated"] = sum(out[k] for k in dis)
         out["dissipated"].attrs.update(units="J", long_name="total dissipated energy")
@@ -158,6 +158,24 @@ def with_budget(energy: xr.Dataset) -> xr.Dataset:
         out["residual"] = total - total.isel(time=0)
         out["residual"].attrs.update(units="J", long_name="energy balance residual E(t) - E(0)")
     return out
+
+
+def dissipation_names(energy) -> list[str]:
+    """The cumulative dissipation series of a dataset: the paper's four (:data:`DISSIPATION_NAMES`)
+    that are present, then those of any further contact class (``dissipated_<class>_normal`` /
+    ``_tangential``, e.g. a release box's walls), in the dataset's order.
+
+    Examples
+    --------
+    >>> ds = xr.Dataset({"dissipated_box_normal": ("time", [0.0]),
+    ...                  "dissipated_bb_normal": ("time", [0.0]), "potential": ("time", [1.0])})
+    >>> dissipation_names(ds)
+    ['dissipated_bb_normal', 'dissipated_box_normal']
+    """
+    paper = [k for k in DISSIPATION_NAMES if k in energy]
+    extra = [str(k) for k in energy.data_vars if str(k).startswith("dissipated_")
+             and str(k).endswith(("_normal", "_tangential")) and k not in DISSIPATION_NAMES]
+    return paper + extra
 
 
 def balance_residual(energy: xr.Dataset) -> float:
@@ -197,7 +215,9 @@ def dissipation_shares(energy: xr.Dataset) -> dict:
         Keys ``bs_tangential``, ``bs_normal``, ``bb_tangential``, ``bb_normal`` (each mechanism),
         ``brick_substrate``, ``brick_brick`` (each class), ``friction``, ``normal_damping``, and
         ``dissipated`` (the total, J); shares are fractions of the total dissipated between the
-        first and last frames. Empty when the dataset has no dissipation.
+        first and last frames. A further wall class ``c`` (``dissipated_c_normal``, e.g. the
+        release box) adds ``c_normal``, ``c_tangential`` and ``c``, and counts in the total.
+        Empty when the dataset has no dissipation.
 
     Examples
     --------
@@ -206,7 +226,7 @@ def dissipation_shares(energy: xr.Dataset) -> dict:
     >>> s["bs_tangential"], s["brick_brick"], s["friction"]
     (0.6, 0.2, 0.75)
     """
-    names = [k for k in DISSIPATION_NAMES if k in energy]
+    names = dissipation_names(energy)
     if not names or energy.sizes.get("time", 0) == 0:
         return {}
     final = {k[len("dissipated_"):]: float(energy[k].isel(time=-1) - energy[k].isel(time=0))
@@ -216,8 +236,11 @@ def dissipation_shares(energy: xr.Dataset) -> dict:
     if total <= 0:
         return out
     out.update({k: v / total for k, v in final.items()})
-    out["brick_substrate"] = sum(v for k, v in final.items() if k.startswith("bs_")) / total
-    out["brick_brick"] = sum(v for k, v in final.items() if k.startswith("bb_")) / total
+    for cls in dict.fromkeys(k.rsplit("_", 1)[0] for k in final):
+        label = _CLASS.get(cls, cls)
+        out[label] = sum(v for k, v in final.items() if k.rsplit("_", 1)[0] == cls) / total
+    out.setdefault("brick_substrate", 0.0)
+    out.setdefault("brick_brick", 0.0)
     out["friction"] = sum(v for k, v in final.items() if k.endswith("tangential")) / total
     out["normal_damping"] = sum(v for k, v in final.items() if k.endswith("normal")) / total
     return out
