@@ -52,6 +52,10 @@ def box_wall(x, R, a, r, wtype, wd, vl, cf, cb):
             if dist >= r:
                 continue
             if wtype == WALL_RECTANGLE:
+                # A rectangle has no thickness: like a triangle it holds a vertex within r of
+                # its front face, never one behind it (a brick that came round its rim).
+                if dist <= -r:
+                    continue
                 if abs(e0 * wd[6] + e1 * wd[7] + e2 * wd[8]) > wd[12]:
                     continue
                 if abs(e0 * wd[9] + e1 * wd[10] + e2 * wd[11]) > wd[13]:

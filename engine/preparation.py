@@ -10,10 +10,14 @@ does the same in three steps:
    overlaps);
 2. :func:`settle` lets them fall and come to rest under gravity inside the closed box (floor and
    four side walls, Table 1 parameters) with the engine's :class:`engine.system.System`;
-3. :func:`release_scenario` translates the settled packing and its box above the slope and writes
-   a complete scenario (a ``bricks.list`` that :func:`engine.load_scenario` reads) whose box floor
-   is removed at ``t = 0``, and with it the side walls (every wall takes the brick-substrate
-   friction in the engine, which would hold the packing in the box).
+3. :func:`settle_state` brings the packing to rest at Table 1's brick-brick contact in its closed
+   box (the box's walls have a contact class of their own, ``box``: :data:`BOX_CONTACT`), and
+   :func:`prepare_state` saves it with its contact history in a state file
+   (:mod:`engine.state`);
+4. :func:`state_release_scenario` writes a complete scenario that places the state and its box
+   above the slope (``[bricks.state]``) and removes the box's floor at ``t = 0``, only the floor,
+   as the paper. (:func:`release_scenario` does the same from positions alone, without the
+   history.)
 
 :func:`prepare` runs steps 1-2 once per (count, box, shape, contact, seed) and keeps the result
 in a cache directory, so that later calls reuse it.
@@ -459,7 +463,7 @@ def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_heigh
                      shape: Shape | None = None, contact=None, dt=5e-6, t_max=3.0,
                      output_interval=0.01, stop_kinetic_energy=0.0, stop_after=0.0,
                      extent_x=(-1.5, 1.5), extent_z=None, box_height=None, digits=8,
-                     remove_side_walls=True) -> dict:
+                     remove_side_walls=False, box_contact=BOX_CONTACT) -> dict:
     """A scenario dict: the packing's box placed above the slope, removed at t = 0.
 
     Parameters
@@ -486,9 +490,10 @@ def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_heigh
         Decimals kept for positions (m) and quaternions; 8 keeps rounding (10 nm) far below the
         contact overlaps (about 1 um under the bricks' weight).
     remove_side_walls : bool
-        Remove the four side walls at t = 0 too (default), so the packing falls as a free
-        block. Every wall touches the bricks with the brick-substrate parameters, and with that
-        friction on the side walls a narrow box holds its packing back or jams.
+        Remove the four side walls at t = 0 too (default False: the paper removes only the
+        floor).
+    box_contact : ContactParameters
+        The box walls' contact class ``box`` (:data:`BOX_CONTACT`).
 
     Returns
     -------
@@ -536,13 +541,13 @@ def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_heigh
         d.update(kw)
         return d
 
-    # The side walls go at t = 0 with the floor: the engine gives every wall the
-    # brick-substrate contact, and with the slope's friction on them (0.46, 0.6 in case 8 and
-    # case A) the packing jams in the box (seen with the 600-brick box: case 8 never left it).
-    side = {"remove_at": 0.0} if remove_side_walls else {}
+    # The box's walls touch the bricks with their own class: with the slope's friction on them
+    # (0.46, 0.6 in case 8 and case A) the packing jammed in its box (the 600-brick box of
+    # case 8 never emptied).
+    side = {"remove_at": 0.0, "contact": "box"} if remove_side_walls else {"contact": "box"}
     walls = [
         rect("box_floor", (x0, base_height, 0.0), (0, 1, 0), (1, 0, 0), lx / 2, lz / 2,
-             remove_at=0.0),
+             remove_at=0.0, contact="box"),
         rect("box_back", (x0 - lx / 2, mid, 0.0), (1, 0, 0), (0, 1, 0), ly / 2, lz / 2, **side),
         rect("box_front", (x0 + lx / 2, mid, 0.0), (-1, 0, 0), (0, 1, 0), ly / 2, lz / 2,
              **side),
@@ -575,6 +580,10 @@ def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_heigh
                    "segment_range": [float(extent_x[0]), float(extent_x[1])]},
         "bricks": {"list": bl},
     }
+    data["contact"] = dict(data["contact"])
+    data["contact"].setdefault("box", {"kn": box_contact.kn, "en2": box_contact.en2,
+                                       "kt_kn": box_contact.kt / box_contact.kn,
+                                       "mu": box_contact.mu})
     return data
 
 
@@ -646,17 +655,16 @@ def state_release_scenario(state_file, box, relative_to=None, stop_fraction=1e-3
     ([-0.6, 1.6, 0.0], {'box_floor': 0.0})
     """
     stub = Packing(np.zeros((0, 3)), np.zeros((0, 4)), tuple(float(x) for x in box), 0, 0.0, 0.0)
-    data = release_scenario(stub, **kwargs)
+    data = release_scenario(stub, box_contact=box_contact, **kwargs)
     floor = next(w for w in data["walls"] if w["name"] == "box_floor")
-    data["walls"] = [w for w in data["walls"] if not w["name"].startswith("box_")]
+    # The box's walls come with the state (placed with it).
+    data["walls"] = [w for w in data["walls"] if w["name"] not in BOX_WALLS]
     f = pathlib.Path(state_file)
     if relative_to is not None:
         f = pathlib.Path(os.path.relpath(f, relative_to))
     data["bricks"] = {"state": {"file": f.as_posix(),
                                 "translate": [round(float(c), 12) for c in floor["centre"]],
                                 "remove_at": {"box_floor": 0.0}}}
-    data["contact"]["box"] = {"kn": box_contact.kn, "en2": box_contact.en2,
-                              "kt_kn": box_contact.kt / box_contact.kn, "mu": box_contact.mu}
     data["time"]["stop_fraction"] = float(stop_fraction)
     data["time"]["stop_hold"] = float(stop_hold)
     data["time"].pop("stop_kinetic_energy", None)

@@ -579,6 +579,11 @@ def load_scenario(source, overrides=None) -> Scenario:
     scene = _scene(data)
     state, state_walls = placed if placed is not None else (None, ())
     walls = _walls(data, scene, ("brick_substrate", *extra), state_walls)
+    unused = sorted(set(extra) - {w.contact for w in walls})
+    if unused:
+        raise ScenarioError(f"contact.{unused[0]} is a class no wall names (contact = "
+                            f"\"{unused[0]}\"); expected brick_brick, brick_substrate or a wall's "
+                            "class (a misspelt name?)")
     tspec = _time(data)
     ospec = _output(data, tspec.dt)
     return Scenario(name=name, shapes=tuple(shapes), bricks=bricks, brick_brick=bb,

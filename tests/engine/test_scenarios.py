@@ -61,15 +61,24 @@ def test_example_loads_with_the_papers_set_up(loaded, name):
     if full:
         assert sc.time.dt == pytest.approx(5e-6)
     # The floor of the box: 1 m vertically above the slope, 1.6 m above the horizontal plane;
-    # the whole box removed at t = 0 (docs/scenarios.md: walls take the brick-substrate
-    # friction, which would hold the packing back).
+    # only the floor is removed at t = 0, as in the paper ("its lower face removed"); the box's
+    # walls touch the bricks with their own class (docs/scenarios.md: Table 1's brick-substrate
+    # stiffness and restitution, a smooth wall's mu = 0.2).
     floor = _wall(sc, "box_floor")
     x0, y0 = floor.centre[0], floor.centre[1]
     assert y0 == pytest.approx(1.6)
     assert y0 - (-x0 * math.tan(math.radians(angle))) == pytest.approx(1.0)
     assert floor.remove_at == 0.0
+    for wall in ("box_floor", "box_back", "box_front", "box_left", "box_right"):
+        assert _wall(sc, wall).contact == "box"
     for wall in ("box_back", "box_front", "box_left", "box_right"):
-        assert _wall(sc, wall).remove_at == 0.0
+        assert math.isinf(_wall(sc, wall).remove_at)
+    assert sc.wall_contacts["box"] == engine.system.ContactParameters(bs.kn, bs.en2, bs.kt, 0.2)
+    # A settled random packing with its contact history, not a lattice.
+    assert sc.state is not None and sc.state.n_bricks == count
+    assert len(sc.state.pairs) > count  # several touching neighbours per brick
+    # The stop rule of the paper's kind: kinetic energy a small fraction of its peak.
+    assert sc.time.stop_fraction == pytest.approx(1e-3) and sc.time.stop_hold > 0
     # The box: 0.4 x 0.2 (x 0.6 high) at full size, scaled by (600 / 6300)^(1/3) when small.
     s = 1.0 if full else (600 / 6300) ** (1 / 3)
     assert 2 * floor.half_u == pytest.approx(0.4 * s)
@@ -268,7 +277,7 @@ def test_small_deposit_barely_changes_with_the_larger_time_step(tmp_path):
 def test_every_scenario_runs_for_a_short_duration(tmp_path, name):
     import flowpost
 
-    count, _, _, full = FILES[name]
+    count = FILES[name][0]
     sc = engine.load_scenario(EXAMPLES / name,
                               overrides=["output.interval=1e-4", "time.t_max=2e-4"])
     path = simulate(sc, tmp_path / "run.h5", progress=False)
@@ -276,12 +285,6 @@ def test_every_scenario_runs_for_a_short_duration(tmp_path, name):
         assert run.n_frames == 3 and run.n_particles == count
         f = run.frame(2)
     g_t = 9.81 * 2e-4
-    if full:
-        # The floor is gone at t = 0 and the lattice bricks do not touch: every brick falls
-        # freely, and velocity Verlet integrates a constant force exactly: v_y = -g t.
-        np.testing.assert_allclose(f.velocity[:, 1], -g_t, rtol=1e-9)
-        np.testing.assert_allclose(f.velocity[:, [0, 2]], 0.0, atol=1e-12)
-    else:
-        # A settled packing: its contacts and the side walls' friction act too, but with the
-        # floor gone the mass as a whole falls, at most as fast as in free fall.
-        assert -1.001 * g_t < f.velocity[:, 1].mean() < -0.5 * g_t
+    # A settled packing: its contacts and the side walls' friction act too, but with the
+    # floor gone the mass as a whole falls, at most as fast as in free fall.
+    assert -1.001 * g_t < f.velocity[:, 1].mean() < -0.5 * g_t
