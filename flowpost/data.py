@@ -16,7 +16,8 @@ from flowpost.io.schema import DISSIPATION_COLUMNS, ENERGY_NAMES, box_shape
 from flowpost.quaternion import from_axis_angle, multiply, normalise, rotate
 
 __all__ = ["BrickCloud", "MovingFront", "BRICK_SIZE", "DENSITY", "make_brick_cloud",
-           "make_packing", "make_moving_front", "make_run_file", "brick_corners"]
+           "make_packing", "make_moving_front", "make_run_file", "make_sphere_run",
+           "brick_corners"]
 
 BRICK_SIZE = (0.031, 0.008, 0.015)
 """Outer size of the paper's brick along body x, y, z (length, height, width), m."""
@@ -273,6 +274,105 @@ def make_run_file(path, n_frames: int = 20, n_particles: int = 200, seed: int = 
             writer.append_frame(i, t, pos, q, vel, omega,
                                 energy=energies if energy else None,
                                 dissipation_by_segment=seg_cum if energy else None)
+    return path
+
+
+def make_sphere_run(path, n_frames: int = 16, n_particles: int = 400, radius: float = 0.005,
+                    n_removed: int = 40, seed: int = 0, dt: float = 0.05,
+                    slope_angle_deg: float = 45.0, overwrite: bool = False):
+    """Write another code's sphere run as an H5MD file (the layout of LAMMPS ``dump h5md``, with
+    masses and angular velocities), in which some particles leave the domain mid-run.
+
+    Spheres of one radius start in a block on a slope (X < 0, surface y = -x tan(theta)) and slide
+    down it onto the horizontal plane (X >= 0): each keeps its height ``h`` above the substrate,
+    ``y = max(-x tan(theta), 0) + h``, and moves along +X at a speed that decays linearly to
+    zero at the last frame (``x = x0 + v0 (t - t^2 / (2 T))``), rolling about -Z
+    (``omega_z = -v_x / radius``). ``n_removed`` of them, chosen at random, leave the domain at
+    the middle frame: from then on their rows are NaN, as a code writes absent particles. The file
+    records no particle size and no scene: open it with ``open_run(path, radius=radius)``
+    (``--radius``).
+
+    Parameters
+    ----------
+    path : path-like
+    n_frames, n_particles : int
+    radius : float, m
+        Radius of every sphere.
+    n_removed : int
+        Particles that leave at frame ``n_frames // 2`` (0 <= n_removed < n_particles).
+    seed : int
+    dt : float, s, between frames.
+    slope_angle_deg : float, degree
+    overwrite : bool
+
+    Returns
+    -------
+    pathlib.Path
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> from flowpost.io import open_run
+    >>> p = make_sphere_run(os.path.join(tempfile.mkdtemp(), "s.h5"), n_frames=4,
+    ...                     n_particles=10, n_removed=3)
+    >>> with open_run(p, radius=0.005) as run:
+    ...     run.frame(0).present is None, int(run.frame(-1).present.sum())
+    (True, 7)
+    """
+    import pathlib
+
+    import h5py
+
+    n_frames = as_int(n_frames, "n_frames", minimum=1)
+    n_particles = as_int(n_particles, "n_particles", minimum=1)
+    radius = as_positive(radius, "radius")
+    n_removed = as_int(n_removed, "n_removed", minimum=0)
+    if n_removed >= n_particles:
+        raise ValueError(f"n_removed is {n_removed}; expected fewer than n_particles "
+                         f"({n_particles})")
+    dt = as_positive(dt, "dt")
+    as_nonnegative(seed, "seed")
+    path = pathlib.Path(path)
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{path} exists; pass overwrite=True to replace it")
+    rng = np.random.default_rng(seed)
+    tan = math.tan(math.radians(slope_angle_deg))
+    x0 = -0.35 + 0.2 * rng.random(n_particles)
+    z = (rng.random(n_particles) - 0.5) * 0.2
+    h = radius + 0.06 * rng.random(n_particles)
+    v0 = 1.0 + rng.random(n_particles)                   # m/s along X
+    removed = rng.choice(n_particles, n_removed, replace=False)
+    t_end = max(dt * (n_frames - 1), dt)
+    time = np.arange(n_frames) * dt
+    pos = np.empty((n_frames, n_particles, 3))
+    vel = np.zeros((n_frames, n_particles, 3))
+    for i, t in enumerate(time):
+        x = x0 + v0 * (t - t * t / (2 * t_end))
+        vx = v0 * (1.0 - t / t_end)
+        on_slope = x < 0.0
+        pos[i] = np.column_stack([x, np.where(on_slope, -x * tan, 0.0) + h, z])
+        vel[i, :, 0] = vx
+        vel[i, :, 1] = np.where(on_slope, -vx * tan, 0.0)
+    omega = np.zeros_like(vel)
+    omega[..., 2] = -vel[..., 0] / radius
+    gone = slice(n_frames // 2, None)
+    for a in (pos, vel, omega):
+        a[gone, removed] = np.nan
+    mass = np.full(n_particles, DENSITY * 4.0 / 3.0 * math.pi * radius**3)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with h5py.File(path, "w") as f:
+        f.create_group("h5md").attrs["version"] = [1, 1]
+        f["h5md"].create_group("creator").attrs["name"] = "flowpost.data.make_sphere_run"
+        g = f.create_group("particles/all")
+        g.create_group("box").attrs["dimension"] = 3
+        for name, value, unit in (("position", pos, "m"), ("velocity", vel, "m s-1"),
+                                  ("angular_velocity", omega, "rad s-1")):
+            e = g.create_group(name)
+            e["value"] = value
+            e["value"].attrs["unit"] = unit
+            e["step"] = np.arange(n_frames)
+            e["time"] = time
+        g["mass"] = mass
     return path
 
 

@@ -24,7 +24,8 @@ _AXIS = {"x": 0, "y": 1, "z": 2}
 class Frame(NamedTuple):
     """One output frame. Arrays are (N, 3) except ``orientation`` (N, 4); ``None`` where the run
     has no such element. ``present`` is ``None`` when every particle is in the frame, else an (N,)
-    bool mask (particles absent from this frame have NaN values)."""
+    bool mask (particles absent from this frame have NaN values; a particle whose position is
+    not finite is absent)."""
 
     time: float
     position: np.ndarray
@@ -160,8 +161,14 @@ class Run:
     def frame(self, i: int) -> Frame:
         """Frame ``i`` (negative counts from the end)."""
         j = self._index(i)
-        return Frame(float(self.time[j]), *(self._read(k, j) for k in TRAJECTORY_ELEMENTS),
-                     self._present(j))
+        values = [self._read(k, j) for k in TRAJECTORY_ELEMENTS]
+        present = self._present(j)
+        if present is None:
+            # a code that writes absent particles as NaN rows (an H5MD file whose particle
+            # count changes): a particle without a finite position is not in the frame
+            finite = np.all(np.isfinite(values[0]), axis=1)
+            present = None if finite.all() else finite
+        return Frame(float(self.time[j]), *values, present)
 
     def trajectory(self, name: str = "position", frames: slice | None = None) -> np.ndarray:
         """(F', N, k) values of one element over a slice of frames (default all)."""
