@@ -7,7 +7,8 @@ import numpy as np
 
 from flowpost.plots._style import new_figure, no_data, plan_views, substrate_profile, to_scale
 
-__all__ = ["fig_6", "fig_A2", "particle_polygons", "open_results_run"]
+__all__ = ["fig_6", "fig_A2", "particle_polygons", "sphere_radius", "present_particles",
+           "open_results_run"]
 
 
 def open_results_run(results, run=None):
@@ -30,8 +31,45 @@ def open_results_run(results, run=None):
     return opened, True
 
 
+def sphere_radius(run) -> np.ndarray:
+    """(N,) radius of each particle that is a sphere (a shape of one vertex swept by a radius),
+    m; NaN for the others (polyhedra)."""
+    radius = np.array([float(s.sweep_radius) if len(s.vertices) == 1 and s.sweep_radius > 0
+                       else np.nan for s in run.shapes])
+    return radius[run.species]
+
+
+def present_particles(frame, n: int) -> np.ndarray:
+    """(N,) bool: the particles in ``frame`` (another code's run may lose or gain particles,
+    whose rows are then NaN)."""
+    return np.ones(n, bool) if frame.present is None else np.asarray(frame.present, bool)
+
+
+def _face_table(shape) -> np.ndarray:
+    """(Fc, K) vertex indices of a shape's faces, padded with -1: the recorded faces, else the
+    convex hull of its vertices (a polyhedron stored without faces); empty for a sphere."""
+    faces = np.asarray(shape.faces, dtype=np.int64)
+    if faces.size or len(shape.vertices) < 4:
+        return faces.reshape(-1, faces.shape[-1] if faces.ndim == 2 else 3)
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        return ConvexHull(shape.vertices).simplices.astype(np.int64)
+    except QhullError:  # flat or degenerate vertices: nothing to draw as faces
+        return np.zeros((0, 3), np.int64)
+
+
 def particle_polygons(run, i: int, which=None) -> tuple[np.ndarray, np.ndarray]:
-    """Faces of the particles at frame ``i`` as polygons in the lab frame.
+    """Faces of the polyhedral particles at frame ``i`` as polygons in the lab frame (spheres
+    have none: draw them from :func:`sphere_radius`).
+
+    Parameters
+    ----------
+    run : flowpost.io.Run
+    i : int
+        Frame index.
+    which : (M,) array_like of int, optional
+        Particles to draw (default all).
 
     Returns
     -------
@@ -40,25 +78,58 @@ def particle_polygons(run, i: int, which=None) -> tuple[np.ndarray, np.ndarray]:
     owner : (P,) ndarray of int
         Index of the particle each face belongs to.
     """
-    corners = run.corners(i)
     n = run.n_particles
-    which = np.arange(n) if which is None else np.asarray(which)
+    which = np.arange(n) if which is None else np.asarray(which, dtype=np.int64)
+    tables = [_face_table(shape) for shape in run.shapes]
+    if not len(which) or not any(len(t) and np.any(run.species[which] == k)
+                                 for k, t in enumerate(tables)):
+        return np.zeros((0, 3, 3)), np.zeros(0, dtype=np.int64)
+    corners = run.corners(i)
     polys, owner = [], []
-    for k, shape in enumerate(run.shapes):
+    for k, faces in enumerate(tables):
         mine = which[run.species[which] == k]
-        faces = np.asarray(shape.faces, dtype=np.int64)
         if not len(mine) or faces.size == 0:
             continue
         filled = np.where(faces >= 0, faces, faces[np.arange(len(faces)),
                                                    (faces >= 0).sum(axis=1) - 1][:, None])
         polys.append(corners[mine][:, filled].reshape(-1, filled.shape[1], 3))
         owner.append(np.repeat(mine, len(filled)))
-    if not polys:
-        return np.zeros((0, 3, 3)), np.zeros(0, dtype=np.int64)
     k = max(p.shape[1] for p in polys)
     polys = [np.concatenate([p, np.repeat(p[:, -1:], k - p.shape[1], axis=1)], axis=1)
              for p in polys]
     return np.concatenate(polys), np.concatenate(owner)
+
+
+def _sphere_quads(centres, radius, n_lon: int = 8, n_lat: int = 4):
+    """Latitude-longitude spheres for a 3-D plot: ``(quads, shade)``, (M * n_lon * n_lat, 4, 3)
+    quadrilaterals around each centre ((M, 3) m) of each radius ((M,) m) (the polar ones are
+    triangles: a repeated vertex), and a Lambert brightness in [0.4, 1] of each, lit from above
+    and ahead."""
+    lon = np.linspace(0.0, 2 * np.pi, n_lon + 1)
+    lat = np.linspace(-np.pi / 2, np.pi / 2, n_lat + 1)
+    lo, la = np.meshgrid(lon, lat, indexing="ij")
+    # the unit sphere with its poles on the vertical Y axis
+    unit = np.stack([np.cos(la) * np.cos(lo), np.sin(la), np.cos(la) * np.sin(lo)], -1)
+    quads = np.stack([unit[:-1, :-1], unit[1:, :-1], unit[1:, 1:], unit[:-1, 1:]], axis=2)
+    quads = quads.reshape(-1, 4, 3)
+    normal = quads.mean(axis=1)
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    light = np.array([0.3, 0.8, 0.5]) / np.linalg.norm([0.3, 0.8, 0.5])
+    shade = 0.4 + 0.6 * np.clip(normal @ light, 0.0, 1.0)
+    out = centres[:, None, None, :] + radius[:, None, None, None] * quads
+    return out.reshape(-1, 4, 3), np.tile(shade, len(centres))
+
+
+def particle_nouns(run, which) -> tuple[str, str]:
+    """What to call the particles ``which`` ((M,) int) in a title, and their envelope points:
+    ``("bricks", "corners of the bricks")`` for polyhedra, ``("spheres", ...)`` for spheres,
+    ``("particles", ...)`` for a mix."""
+    sphere = np.isfinite(sphere_radius(run)[np.asarray(which, dtype=np.int64)])
+    if len(sphere) and sphere.all():
+        return "spheres", "points of the spheres (centre +- radius along X, Y, Z)"
+    if sphere.any():
+        return "particles", "corners of the particles"
+    return "bricks", "corners of the bricks"
 
 
 def _projected(ax, points, faces, i, j, depth_axis, colour_values, norm, cmap, reverse=False):
@@ -118,8 +189,13 @@ def fig_6(results, fig=None):
 
 
 def fig_A2(results, run=None, frame: int | None = None, fig=None):
-    """Fig. A2: the steps of the envelope at one frame: (a) the bricks, (b) the cloud of their
-    corners, (c) the convex hull (alpha = inf), (d) the alpha envelope.
+    """Fig. A2: the steps of the envelope at one frame: (a) the particles kept by the eviction
+    (bricks as polyhedra, spheres as spheres), (b) the cloud of their corners (a sphere's six
+    points, centre +- radius along the axes), (c) the convex hull (alpha = inf), (d) the alpha
+    envelope.
+
+    Particles absent from the frame (another code's run that loses particles) are neither kept
+    nor evicted, as in :func:`flowpost.analyse`.
 
     Parameters
     ----------
@@ -135,6 +211,7 @@ def fig_A2(results, run=None, frame: int | None = None, fig=None):
     -------
     matplotlib.figure.Figure
     """
+    from matplotlib.colors import to_rgb
     from matplotlib.ticker import MaxNLocator
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -145,28 +222,55 @@ def fig_A2(results, run=None, frame: int | None = None, fig=None):
     try:
         i = run.n_frames - 1 if frame is None else int(frame)
         fr = run.frame(i)
-        kept = evict_isolated(fr.position, float(results.attrs.get("evict_radius", 0.03)))
-        corners = run.corners(i)[kept]
-        polys, _ = particle_polygons(run, i, np.flatnonzero(kept))
+        # as the analysis does: absent particles are neither kept nor evicted
+        present = present_particles(fr, run.n_particles)
+        kept = np.zeros(run.n_particles, bool)
+        if present.any():
+            kept[present] = evict_isolated(fr.position[present],
+                                           float(results.attrs.get("evict_radius", 0.03)))
+        which = np.flatnonzero(kept)
+        points = run.corners(i) if run.has_corners else fr.position[:, None, :]
+        cloud = points[kept].reshape(-1, 3)
+        radius = sphere_radius(run)
+        # spheres, and polyhedra whose orientation the run lacks, are drawn as spheres (of the
+        # same volume for the latter)
+        as_sphere = np.isfinite(radius) | (not run.has_corners)
+        radius = np.where(np.isfinite(radius), radius,
+                          np.cbrt(3.0 * run.particle_volume / (4.0 * np.pi)))
+        polys = (particle_polygons(run, i, which[~as_sphere[which]])[0] if run.has_corners
+                 else np.zeros((0, 3, 3)))
+        balls = which[as_sphere[which]]
+        quads, shade = _sphere_quads(fr.position[balls], radius[balls])
+        noun, points_noun = particle_nouns(run, which)
         t = fr.time
     finally:
         if opened:
             run.close()
-    cloud = corners.reshape(-1, 3)
     alpha = float(results.attrs.get("alpha", 0.05))
+    fig = new_figure(fig, (12.0, 9.0))
+    if len(cloud) < 4:
+        for k in range(4):
+            no_data(fig.add_subplot(2, 2, k + 1), f"{len(which)} particles kept at t = {t:.2f} s:"
+                                                  "\nno envelope")
+        return fig
     hull = alpha_shape(cloud, np.inf)
     env = alpha_shape(cloud, alpha)
-    fig = new_figure(fig, (12.0, 9.0))
     lo, hi = cloud.min(axis=0), cloud.max(axis=0)
-    titles = ("(a) bricks", "(b) corners of the bricks", "(c) convex hull (alpha = inf), "
-              f"{hull.volume * 1e3:.3g} L", f"(d) alpha envelope (alpha = {alpha:g} m), "
-              f"{env.volume * 1e3:.3g} L")
+    titles = (f"(a) {noun}", f"(b) {points_noun}",
+              f"(c) convex hull (alpha = inf), {hull.volume * 1e3:.3g} L",
+              f"(d) alpha envelope (alpha = {alpha:g} m), {env.volume * 1e3:.3g} L")
+    base = np.array(to_rgb("#d98c5f"))
     for k, title in enumerate(titles):
         ax = fig.add_subplot(2, 2, k + 1, projection="3d")
         # plot (X, Z, Y) so that the vertical Y is matplotlib's up axis
         if k == 0:
-            ax.add_collection3d(Poly3DCollection(polys[..., [0, 2, 1]], facecolor="#d98c5f",
-                                                 edgecolor="k", linewidths=0.1))
+            if len(polys):
+                ax.add_collection3d(Poly3DCollection(polys[..., [0, 2, 1]], facecolor=base,
+                                                     edgecolor="k", linewidths=0.1))
+            if len(quads):
+                ax.add_collection3d(Poly3DCollection(quads[..., [0, 2, 1]],
+                                                     facecolors=shade[:, None] * base,
+                                                     edgecolor="none"))
         elif k == 1:
             ax.scatter(cloud[:, 0], cloud[:, 2], cloud[:, 1], s=0.3, color="#1f4e79",
                        depthshade=False)
@@ -187,6 +291,7 @@ def fig_A2(results, run=None, frame: int | None = None, fig=None):
             axis.set_major_locator(MaxNLocator(4))
         ax.view_init(elev=25, azim=-60)
         ax.set_title(title, fontsize=10)
-    fig.suptitle(f"Envelope of the flow at t = {t:.2f} s ({len(corners)} bricks kept)",
+    gone = "" if present.all() else f"; {int((~present).sum())} absent from this frame"
+    fig.suptitle(f"Envelope of the flow at t = {t:.2f} s ({len(which)} {noun} kept{gone})",
                  fontsize=11)
     return fig

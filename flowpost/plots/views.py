@@ -1,5 +1,5 @@
 """Fig. 4: perspective views of the flow at several times, rendered with PyVista off screen:
-bricks as oriented polyhedra coloured by speed, the substrate in grey."""
+bricks as oriented polyhedra and spheres as spheres, coloured by speed, the substrate in grey."""
 
 from __future__ import annotations
 
@@ -10,20 +10,44 @@ from flowpost.plots._style import new_figure
 __all__ = ["fig_4", "render_frame"]
 
 
-def _particle_mesh(run, i: int):
+def _particle_meshes(run, i: int) -> list:
+    """PyVista meshes of the particles present at frame ``i``, each with ``speed`` (m/s) data:
+    polyhedra as their faces, spheres as sphere glyphs scaled by their radius. Polyhedra whose
+    orientation the run lacks are drawn as spheres of the same volume."""
     import pyvista as pv
 
-    from flowpost.plots.envelope import particle_polygons
+    from flowpost.plots.envelope import particle_polygons, present_particles, sphere_radius
 
-    polys, owner = particle_polygons(run, i)
     fr = run.frame(i)
+    present = present_particles(fr, run.n_particles)
     speed = (np.linalg.norm(fr.velocity, axis=1) if fr.velocity is not None
              else np.zeros(run.n_particles))
-    k = polys.shape[1]
-    faces = np.hstack([np.full((len(polys), 1), k), np.arange(len(polys) * k).reshape(-1, k)])
-    mesh = pv.PolyData(polys.reshape(-1, 3), faces=faces.ravel())
-    mesh.cell_data["speed"] = speed[owner]
-    return mesh
+    speed = np.where(np.isfinite(speed), speed, 0.0)
+    radius = sphere_radius(run)
+    as_sphere = np.isfinite(radius) | (not run.has_corners)
+    radius = np.where(np.isfinite(radius), radius,
+                      np.cbrt(3.0 * run.particle_volume / (4.0 * np.pi)))
+    meshes = []
+    polyhedra = np.flatnonzero(present & ~as_sphere)
+    if len(polyhedra):
+        polys, owner = particle_polygons(run, i, polyhedra)
+        if len(polys):
+            k = polys.shape[1]
+            faces = np.hstack([np.full((len(polys), 1), k),
+                               np.arange(len(polys) * k).reshape(-1, k)])
+            mesh = pv.PolyData(polys.reshape(-1, 3), faces=faces.ravel())
+            mesh.cell_data["speed"] = speed[owner]
+            meshes.append(mesh)
+    balls = np.flatnonzero(present & as_sphere)
+    if len(balls):
+        centres = pv.PolyData(fr.position[balls])
+        centres.point_data["radius"] = radius[balls]
+        centres.point_data["speed"] = speed[balls]
+        unit = pv.Sphere(radius=1.0, theta_resolution=16, phi_resolution=10)
+        glyphs = centres.glyph(geom=unit, scale="radius", orient=False)
+        glyphs.set_active_scalars("speed")
+        meshes.append(glyphs)
+    return meshes
 
 
 def _substrate_mesh(run):
@@ -49,8 +73,9 @@ def _quiet_vtk():
 
 
 def render_frame(run, i: int, clim, window_size=(900, 600), camera=None) -> np.ndarray:
-    """(H, W, 3) uint8 image of frame ``i``: the bricks coloured by speed (m/s) over the
-    substrate, seen from the side and above, behind the release."""
+    """(H, W, 3) uint8 image of frame ``i``: the particles present coloured by speed (m/s)
+    (bricks as polyhedra, spheres as spheres) over the substrate, seen from the side and above,
+    behind the release."""
     import pyvista as pv
 
     pv.OFF_SCREEN = True
@@ -61,8 +86,9 @@ def render_frame(run, i: int, clim, window_size=(900, 600), camera=None) -> np.n
         sub = _substrate_mesh(run)
         if sub is not None:
             plotter.add_mesh(sub, color="#c8c8c8", opacity=1.0, show_edges=False)
-        plotter.add_mesh(_particle_mesh(run, i), scalars="speed", cmap="viridis", clim=clim,
-                         show_scalar_bar=False, lighting=True)
+        for mesh in _particle_meshes(run, i):
+            plotter.add_mesh(mesh, scalars="speed", cmap="viridis", clim=clim,
+                             show_scalar_bar=False, lighting=True)
         if camera is not None:
             plotter.camera_position = camera
         return np.asarray(plotter.screenshot(return_img=True))
@@ -76,7 +102,11 @@ def _camera(run, frames):
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for i in frames:
         p = run.frame(int(i)).position
-        lo, hi = np.minimum(lo, p.min(axis=0)), np.maximum(hi, p.max(axis=0))
+        p = p[np.all(np.isfinite(p), axis=1)]         # absent particles are NaN rows
+        if len(p):
+            lo, hi = np.minimum(lo, p.min(axis=0)), np.maximum(hi, p.max(axis=0))
+    if not np.all(np.isfinite(lo)):                   # no particle in any of the frames
+        lo, hi = np.full(3, -0.5), np.full(3, 0.5)
     centre = (lo + hi) / 2
     size = float(np.max(hi - lo)) + 0.2
     eye = centre + size * np.array([0.45, 0.75, 1.3])
@@ -85,7 +115,9 @@ def _camera(run, frames):
 
 def fig_4(results, run=None, frames=None, fig=None):
     """Fig. 4: perspective views of the flow at several times (default the analysis' field
-    times, at most 6), bricks coloured by speed.
+    times, at most 6), the particles present coloured by speed: polyhedra (bricks) as their
+    faces, spheres as spheres of their radius (and polyhedra of a run without orientations as
+    spheres of their volume).
 
     Parameters
     ----------
@@ -119,7 +151,10 @@ def fig_4(results, run=None, frames=None, fig=None):
         for i in frames:
             v = run.frame(i).velocity
             if v is not None:
-                vmax = max(vmax, float(np.percentile(np.linalg.norm(v, axis=1), 99)))
+                speed = np.linalg.norm(v, axis=1)
+                speed = speed[np.isfinite(speed)]     # absent particles are NaN rows
+                if len(speed):
+                    vmax = max(vmax, float(np.percentile(speed, 99)))
         clim = (0.0, vmax or 1.0)
         camera = _camera(run, frames)
         images = [(run.time[i], render_frame(run, i, clim, camera=camera)) for i in frames]
@@ -138,5 +173,5 @@ def fig_4(results, run=None, frames=None, fig=None):
         ax.set_axis_off()
     norm = mpl.colors.Normalize(*clim)
     fig.colorbar(mpl.cm.ScalarMappable(norm, mpl.colormaps["viridis"]), ax=list(axes),
-                 label="brick speed (m/s)", shrink=0.7)
+                 label="particle speed (m/s)", shrink=0.7)
     return fig
