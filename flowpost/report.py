@@ -11,18 +11,20 @@ import contextlib
 import csv
 import html
 import json
+import logging
 import math
 import pathlib
 import sys
-import traceback
 
 import numpy as np
 
-__all__ = ["write_report", "report_metrics", "ANALYSIS_NAME"]
+__all__ = ["write_report", "report_metrics", "MissingFiguresError", "ANALYSIS_NAME"]
+
+logger = logging.getLogger(__name__)
 
 ANALYSIS_NAME = "analysis.nc"
 _CAPTIONS = {
-    "fig4": "Perspective views of the flow, bricks coloured by speed (Fig. 4).",
+    "fig4": "Perspective views of the flow, particles coloured by speed (Fig. 4).",
     "fig5": "(a) Top and side views of the deposit; (b) front velocity against front position "
             "on the horizontal plane (Fig. 5).",
     "fig6": "Top and side views of the deposit's alpha envelope, coloured by altitude (Fig. 6).",
@@ -32,8 +34,36 @@ _CAPTIONS = {
     "fig9": "(a) Energies over time; (b) cumulative dissipation per X segment (Fig. 9).",
     "figA1": "x-density: one frame, the raw (X, t) surface, the smoothed one with X_min(t) and "
              "X_max(t) (Fig. A1).",
-    "figA2": "Steps of the envelope: bricks, corners, convex hull, alpha envelope (Fig. A2).",
+    "figA2": "Steps of the envelope: particles, their corners, convex hull, alpha envelope "
+             "(Fig. A2).",
 }
+
+
+class MissingFiguresError(RuntimeError):
+    """Figures of a report could not be drawn. The report was written without them; its page
+    and ``metrics.json`` (``missing_figures``) say why.
+
+    Attributes
+    ----------
+    index : pathlib.Path
+        The report's ``index.html``.
+    failures : dict of str to str
+        Figure name -> why it could not be drawn.
+    """
+
+    def __init__(self, index, failures):
+        self.index = pathlib.Path(index)
+        self.failures = dict(failures)
+        why = "; ".join(f"{name}: {reason}" for name, reason in self.failures.items())
+        super().__init__(f"{len(self.failures)} figure(s) could not be drawn ({why}); the report "
+                         f"{self.index} was written without them (pass --allow-missing, "
+                         "allow_missing=True, to accept that)")
+
+
+def _reason(exc: BaseException) -> str:
+    """One line saying why a figure failed."""
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text.splitlines()[0]}" if text else type(exc).__name__
 
 
 def _scalar(ds, name):
@@ -115,8 +145,13 @@ def _resolve_analysis(run, out_dir, analysis, workers, progress, force):
 
 def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
                  progress: bool | None = None, workers: int | None = None,
-                 measured=None) -> pathlib.Path:
+                 measured=None, allow_missing: bool = False) -> pathlib.Path:
     """Write the report of a run and return the path of its ``index.html``.
+
+    A figure that cannot be drawn does not stop the report: the page says why in its place, the
+    reason is logged (a warning of this module's logger) and, unless ``allow_missing``,
+    :class:`MissingFiguresError` is raised once everything else is written. A figure whose data
+    the run lacks (e.g. energies) is drawn with panels that say so and is not a failure.
 
     Parameters
     ----------
@@ -138,11 +173,18 @@ def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
         Processes of the analysis.
     measured : path-like, optional
         A measured deposit contour for Fig. 5 (CSV, see :func:`flowpost.plots.kinematics.read_contour_csv`).
+    allow_missing : bool
+        Return normally when figures could not be drawn (they are still logged and listed).
 
     Returns
     -------
     pathlib.Path
         ``out_dir/index.html``.
+
+    Raises
+    ------
+    MissingFiguresError
+        When figures could not be drawn and not ``allow_missing`` (after the report is written).
     """
     from flowpost.commands.info import info_text
     from flowpost.io import open_run
@@ -178,24 +220,26 @@ def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
                 fig.savefig(out_dir / f"{name}.png", dpi=DPI)
                 figures.append(name)
             except Exception as exc:  # one broken figure must not lose the report
-                failures[name] = f"{type(exc).__name__}: {exc}"
-                print(f"flowpost report: {name} failed: {failures[name]}", file=sys.stderr)
-                if progress:
-                    traceback.print_exc()
+                failures[name] = _reason(exc)
+                logger.warning("%s could not be drawn: %s", name, failures[name],
+                               exc_info=logger.isEnabledFor(logging.DEBUG))
         summary = info_text(run)
         scenario = run.scenario
     rows = report_metrics(ds)
-    _write_metrics(out_dir, rows, ds)
+    _write_metrics(out_dir, rows, ds, failures)
     index.write_text(_html(run_path, ds, rows, figures, failures, summary, scenario, how))
+    if failures and not allow_missing:
+        raise MissingFiguresError(index, failures)
     return index
 
 
-def _write_metrics(out_dir, rows, ds):
+def _write_metrics(out_dir, rows, ds, failures):
     meta = {k: ds.attrs.get(k) for k in ("run_path", "run_hash", "alpha", "evict_radius",
                                          "bin_width", "threshold")}
     data = {"run": {k: (v.item() if hasattr(v, "item") else v) for k, v in meta.items()},
             "metrics": {name: {"value": value, "unit": unit, "description": text}
-                        for name, value, unit, text in rows}}
+                        for name, value, unit, text in rows},
+            "missing_figures": dict(failures)}
     (out_dir / "metrics.json").write_text(json.dumps(data, indent=2) + "\n")
     with open(out_dir / "metrics.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -237,6 +281,9 @@ def _html(run_path, ds, rows, figures, failures, summary, scenario, how) -> str:
         parts.append(f"<tr><td>{e(name)}</td><td>{e(_fmt(value))}</td><td>{e(unit)}</td>"
                      f"<td>{e(text)}</td></tr>")
     parts.append("</table><h2>Figures</h2>")
+    if failures:
+        parts.append(f"<p class='err'>{len(failures)} figure(s) could not be drawn: "
+                     f"{e(', '.join(failures))} (the reason is in each one's place below).</p>")
     for name in _CAPTIONS:
         if name in figures:
             parts.append(f"<figure><img src='{name}.png' alt='{name}'><figcaption><b>{name}</b>: "

@@ -2,15 +2,38 @@
 
 from __future__ import annotations
 
+import logging
+import sys
+
 from flowpost.commands._input import add_input_options, open_input
+
+
+class _StderrLines(logging.StreamHandler):
+    """The command's voice for the report's log: one line per record on stderr."""
+
+
+def _speak_warnings(debug: bool) -> None:
+    """Say the report's warnings (a figure that could not be drawn) on stderr, one line each;
+    with ``--debug`` their tracebacks too."""
+    log = logging.getLogger("flowpost.report")
+    handler = next((h for h in log.handlers if isinstance(h, _StderrLines)), None)
+    if handler is None:
+        handler = _StderrLines()
+        handler.setFormatter(logging.Formatter("flowpost report: %(message)s"))
+        log.addHandler(handler)
+        log.propagate = False
+    handler.setStream(sys.stderr)
+    log.setLevel(logging.DEBUG if debug else logging.WARNING)
 
 
 def _cmd_report(args) -> int:
     from flowpost.report import write_report
 
+    _speak_warnings(getattr(args, "debug", False))
     with open_input(args) as run:
         index = write_report(run, args.output, analysis=args.analysis, force=args.force,
-                             progress=None, workers=args.workers, measured=args.measured)
+                             progress=None, workers=args.workers, measured=args.measured,
+                             allow_missing=args.allow_missing)
     print(f"report: {index}")
     return 0
 
@@ -19,7 +42,9 @@ def add_parser(sub) -> None:
     p = sub.add_parser("report", help="write a run's report (figures, metrics, index.html)",
                        description="Analyse a run (or reuse its analysis), draw every figure as "
                                    "PNG, write metrics.json and metrics.csv, and an index.html "
-                                   "showing them with the run's scenario.")
+                                   "showing them with the run's scenario. A figure that cannot "
+                                   "be drawn is named with its reason on stderr and in the "
+                                   "page, and the exit status is 1 unless --allow-missing.")
     p.add_argument("run", metavar="RUN", help="run file (flowpost H5MD, another code's H5MD, or a "
                                               "LAMMPS/LIGGGHTS dump)")
     p.add_argument("-o", "--output", metavar="DIR", help="report folder "
@@ -29,5 +54,8 @@ def add_parser(sub) -> None:
     p.add_argument("--measured", metavar="CSV", help="measured deposit contour for fig5")
     p.add_argument("--workers", type=int, default=None, help="processes of the analysis")
     p.add_argument("--force", action="store_true", help="overwrite an existing report")
+    p.add_argument("--allow-missing", action="store_true",
+                   help="exit with status 0 even when figures could not be drawn (they are "
+                        "still named on stderr and in the report)")
     add_input_options(p)
     p.set_defaults(handler=_cmd_report)
