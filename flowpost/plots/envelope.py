@@ -120,7 +120,7 @@ def _sphere_quads(centres, radius, n_lon: int = 8, n_lat: int = 4):
     return out.reshape(-1, 4, 3), np.tile(shade, len(centres))
 
 
-def particle_nouns(run, which) -> tuple[str, str]:
+def _particle_nouns(run, which) -> tuple[str, str]:
     """What to call the particles ``which`` ((M,) int) in a title, and their envelope points:
     ``("bricks", "corners of the bricks")`` for polyhedra, ``("spheres", ...)`` for spheres,
     ``("particles", ...)`` for a mix."""
@@ -241,7 +241,7 @@ def fig_A2(results, run=None, frame: int | None = None, fig=None):
                  else np.zeros((0, 3, 3)))
         balls = which[as_sphere[which]]
         quads, shade = _sphere_quads(fr.position[balls], radius[balls])
-        noun, points_noun = particle_nouns(run, which)
+        noun, points_noun = _particle_nouns(run, which)
         t = fr.time
     finally:
         if opened:
