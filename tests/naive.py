@@ -32,11 +32,11 @@ def x_density(x_by_frame, edges, kept=None):
     return np.array(rows, dtype=float)
 
 
-def lowess_2d(u, v, y, q, robust=None):
+def lowess_2d(u, v, y, q, robust=None, h=None):
     """Local linear fit at every point of the grid (v[j], u[i]) by direct weighted least squares.
 
-    The q nearest points (all distances sorted) set the bandwidth; tricube weights; the fitted
-    plane's value at the target is returned.
+    The q nearest points (all distances sorted) set the bandwidth, or (q None) the bandwidth is
+    the fixed ``h``; tricube weights; the fitted plane's value at the target is returned.
     """
     uu, vv = np.meshgrid(u, v)
     pu, pv, py = uu.ravel(), vv.ravel(), y.ravel()
@@ -44,8 +44,8 @@ def lowess_2d(u, v, y, q, robust=None):
     out = np.empty_like(py)
     for k in range(len(py)):
         d = np.hypot(pu - pu[k], pv - pv[k])
-        h = np.sort(d)[q - 1]
-        w = np.where(d < h, (1 - (d / h) ** 3) ** 3, 0.0) * rw
+        hk = np.sort(d)[q - 1] if q is not None else h
+        w = np.where(d < hk, (1 - (d / hk) ** 3) ** 3, 0.0) * rw
         a = np.column_stack([np.ones_like(pu), pu - pu[k], pv - pv[k]])
         sw = np.sqrt(w)
         beta = np.linalg.lstsq(a * sw[:, None], py * sw, rcond=None)[0]
@@ -186,3 +186,16 @@ def interpolate(points, simplices, values, query, tol=1e-12):
         out[hit] = np.tensordot(bary[hit], values[s], axes=1)
         done |= hit
     return out
+
+
+def window_crossings(frames, width, threshold):
+    """Per frame: the smallest x with >= threshold particles in [x, x + width) and the largest x
+    with >= threshold in (x - width, x], by counting around every particle."""
+    x_min, x_max = [], []
+    for x in frames:
+        x = np.asarray(x, dtype=float)
+        ahead = [p for p in x if np.sum((x >= p) & (x < p + width)) >= threshold]
+        behind = [p for p in x if np.sum((x > p - width) & (x <= p)) >= threshold]
+        x_min.append(min(ahead) if ahead else np.nan)
+        x_max.append(max(behind) if behind else np.nan)
+    return np.array(x_min), np.array(x_max)

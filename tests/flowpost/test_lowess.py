@@ -164,3 +164,58 @@ def test_single_frame_is_statsmodels_lowess_including_robustness(iterations):
     ours = lowess_2d(d, frac=0.1, iterations=iterations).values[0]
     ref = sm_lowess(y, x, frac=0.1, it=iterations, delta=0.0, return_sorted=False)
     np.testing.assert_allclose(ours, ref, atol=1e-10)
+
+
+def test_fixed_bandwidth_matches_the_twin_on_even_and_uneven_grids():
+    # even 60 x 40 grid: most points are fitted by FFT, the rest directly
+    d = noisy(nx=60, nt=40, seed=5)
+    x, t = d.x.values, d.time.values
+    dx, dt = 4.0 * (x[1] - x[0]), 3.5 * (t[1] - t[0])
+    want = naive.lowess_2d((x - x[0]) / dx, (t - t[0]) / dt, d.values, None, h=1.0)
+    np.testing.assert_allclose(lowess_2d(d, bandwidth=(dx, dt)).values, want, atol=1e-10)
+    rng = np.random.default_rng(4)
+    tu = np.sort(rng.uniform(0, 2, 25))
+    du = surface(rng.normal(size=(25, 60)), x, tu)
+    want = naive.lowess_2d((x - x[0]) / 0.08, (tu - tu[0]) / 0.25, du.values, None, h=1.0)
+    np.testing.assert_allclose(lowess_2d(du, bandwidth=(0.08, 0.25)).values, want, atol=1e-10)
+
+
+def test_fixed_bandwidth_reproduces_a_plane_and_records_itself():
+    x, t = np.linspace(0.0, 3.5, 70), np.linspace(0.0, 2.0, 40)
+    plane = 4.0 + 2.5 * x[None, :] - 7.0 * t[:, None]
+    out = lowess_2d(surface(plane, x, t), bandwidth=(0.2, 0.1), iterations=2)
+    np.testing.assert_allclose(out.values, plane, atol=1e-11)
+    assert out.attrs["lowess_bandwidth"] == [0.2, 0.1] and "lowess_frac" not in out.attrs
+
+
+def test_default_is_three_segments_by_three_frames_whatever_the_extent():
+    # a bump far from the edges, then the same bump on a domain three times longer: with a fixed
+    # neighbourhood the smoothed bump is identical (a fraction of the grid would not be)
+    rng = np.random.default_rng(8)
+    x = 0.005 + 0.01 * np.arange(100)
+    t = 0.01 * np.arange(30)
+    y = np.zeros((30, 100))
+    y[5:25, 30:70] = rng.poisson(20, (20, 40))
+    d = surface(y, x, t)
+    d.attrs["bin_width"] = 0.01
+    longer = surface(np.hstack([y, np.zeros((30, 200))]), 0.005 + 0.01 * np.arange(300), t)
+    longer.attrs["bin_width"] = 0.01
+    short, long_ = lowess_2d(d), lowess_2d(longer)
+    np.testing.assert_allclose(short.attrs["lowess_bandwidth"], [0.03, 0.03])
+    np.testing.assert_allclose(long_.values[:, :100], short.values, atol=1e-10)
+    np.testing.assert_allclose(lowess_2d(d, bandwidth=(0.03, 0.03)).values, short.values,
+                               atol=1e-10)
+
+
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [
+        (dict(bandwidth=(0.1, 0.0)), "bandwidth"),
+        (dict(bandwidth=0.1), "bandwidth"),
+        (dict(bandwidth=(0.1, 0.1), frac=0.1), "one of them"),
+        (dict(scale=(1.0, 1.0)), "scale"),
+    ],
+)
+def test_bad_bandwidth_names_the_argument(kwargs, word):
+    with pytest.raises(ValueError, match=word):
+        lowess_2d(noisy(), **kwargs)
