@@ -73,3 +73,37 @@ def test_run_file_without_energy(tmp_path):
     path = make_run_file(tmp_path / "r.h5", n_frames=2, n_particles=3, energy=False)
     with open_run(path) as run:
         assert run.energy_names == [] and run.dissipation_by_segment is None
+
+
+def test_moving_front_accelerates_on_the_slope_and_stops_on_the_plane():
+    # front: from rest at X = -1.8 m at 7 m/s^2, X = 0 at t1 = sqrt(2 * 1.8 / 7) with
+    # v1 = 7 t1; then -4.5 m/s^2 until it stops at X = v1^2 / 9 m
+    m = make_moving_front(n_particles=200, n_frames=251, dt=0.01, x_tail0=-2.2, x_front0=-1.8,
+                          v_tail=0.0, v_front=0.0, accel=(4.0, 7.0), decel=4.5, n_stray=30,
+                          stray_spread=0.3, seed=3)
+    t1 = np.sqrt(2 * 1.8 / 7.0)
+    v1 = 7.0 * t1
+    on_slope = m.time < t1
+    np.testing.assert_allclose(m.front[on_slope], -1.8 + 3.5 * m.time[on_slope] ** 2)
+    np.testing.assert_allclose(m.front_speed[on_slope], 7.0 * m.time[on_slope])
+    s = m.time[~on_slope] - t1
+    moving = s < v1 / 4.5
+    np.testing.assert_allclose(m.front[~on_slope][moving], v1 * s[moving] - 2.25 * s[moving] ** 2)
+    np.testing.assert_allclose(m.front[-1], v1**2 / 9.0)
+    assert m.front_speed[-1] == 0.0 and abs(m.front_speed.max() - 5.0) < 0.05
+    # strays: ahead of the front, within the spread, at most 2 in any 1 cm of x
+    strays = m.x[:, 200:] - m.front[:, None]
+    assert np.all((strays > 0) & (strays <= 0.3))
+    # one stray in each 1 cm interval: the k-th and (k+2)-th are more than 1 cm apart
+    ahead = np.sort(strays[0])
+    assert np.all(ahead[2:] - ahead[:-2] > 0.01 - 1e-12)
+
+
+def test_moving_front_refuses_a_tail_that_overtakes():
+    with pytest.raises(ValueError, match="tail reaches the front"):
+        make_moving_front(x_tail0=-0.6, x_front0=-0.2, v_tail=0.0, v_front=0.0,
+                          accel=(20.0, 1.0), n_frames=100)
+    with pytest.raises(ValueError, match="accel"):
+        make_moving_front(accel=(-1.0, 0.0))
+    with pytest.raises(ValueError, match="stray_spread"):
+        make_moving_front(n_stray=3)
