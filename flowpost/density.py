@@ -18,7 +18,7 @@ from flowpost._validation import as_array, as_positive
 __all__ = ["x_density", "bin_edges"]
 
 
-def _frames(x_by_frame, name: str, dtype) -> list[np.ndarray]:
+def as_frames(x_by_frame, name: str, dtype) -> list[np.ndarray]:
     """List of 1-D arrays, one per frame, from a (F, N) array or a list of 1-D arrays."""
     if isinstance(x_by_frame, np.ndarray) and x_by_frame.dtype != object:
         arr = as_array(x_by_frame, name, shape=(None, None), dtype=dtype)
@@ -89,13 +89,13 @@ def x_density(x_by_frame, time, bin_width: float = 0.01, x_range=None, kept=None
     >>> d.x.values
     array([0.005, 0.015])
     """
-    frames = _frames(x_by_frame, "x_by_frame", np.float64)
+    frames = as_frames(x_by_frame, "x_by_frame", np.float64)
     time = as_array(time, "time", shape=(None,))
     if len(time) != len(frames):
         raise ValueError(f"time has {len(time)} values; expected {len(frames)} (one per frame)")
     bin_width = as_positive(bin_width, "bin_width")
     if kept is not None:
-        masks = _frames(kept, "kept", bool)
+        masks = as_frames(kept, "kept", bool)
         if len(masks) != len(frames):
             raise ValueError(f"kept has {len(masks)} frames; expected {len(frames)}")
         for i, (x, m) in enumerate(zip(frames, masks, strict=True)):
