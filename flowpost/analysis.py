@@ -31,7 +31,6 @@ __all__ = ["analyse", "run_fingerprint", "check_matches", "save_analysis", "load
 FIELD_SPACING = 0.01
 """Grid spacing of the symmetry-plane maps, m."""
 _FIELD_NAMES = ("speed", "angular_speed", "particle_solid_fraction")
-_LOWESS_FRAC = 0.01
 _FIELD_NEIGHBOURS = 50
 
 
@@ -268,7 +267,7 @@ def _grid(run, frames, evict_radius, spacing):
 def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: float = 0.01,
             threshold: float = 5.0, field_times=None, workers: int | None = None,
             scheduler=None, progress: bool | None = None,
-            field_spacing: float = FIELD_SPACING) -> xr.Dataset:
+            field_spacing: float = FIELD_SPACING, smooth=None) -> xr.Dataset:
     """Analyse a run: envelope volume, fronts, energies, fields and deposit metrics.
 
     Parameters
@@ -296,6 +295,11 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
         Show a progress bar (default: when stderr is a terminal).
     field_spacing : float, m
         Grid spacing of the maps.
+    smooth : (float, float), optional
+        ``(dx, dt)`` in m and s: half-widths of the LOWESS neighbourhood of the x-density
+        surface (:func:`flowpost.lowess_2d`); ``dt`` is also the half-width of the time smoothing
+        of X_min(t) and X_max(t) (:func:`flowpost.front.particle_front`). Default: 3 segments
+        and 3 frame intervals (docs/algorithms.md says why).
 
     Returns
     -------
@@ -325,6 +329,10 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
     if not math.isfinite(threshold):
         raise ValueError(f"threshold is {threshold}; expected a finite number of particles")
     field_spacing = as_positive(field_spacing, "field_spacing")
+    if smooth is not None:
+        if np.ndim(smooth) != 1 or len(smooth) != 2:
+            raise ValueError(f"smooth is {smooth!r}; expected (dx, dt) in m and s")
+        smooth = (as_positive(smooth[0], "smooth[0] (dx)"), as_positive(smooth[1], "smooth[1] (dt)"))
     if workers is None:
         workers = os.cpu_count() or 1
     workers = as_int(workers, "workers", minimum=1)
@@ -333,13 +341,13 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
     if isinstance(run, str | os.PathLike):
         with open_run(run) as opened:
             return _analyse(opened, alpha, evict_radius, bin_width, threshold, field_times,
-                            workers, scheduler, progress, field_spacing)
+                            workers, scheduler, progress, field_spacing, smooth)
     return _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, workers,
-                    scheduler, progress, field_spacing)
+                    scheduler, progress, field_spacing, smooth)
 
 
 def _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, workers, scheduler,
-             progress, spacing) -> xr.Dataset:
+             progress, spacing, smooth=None) -> xr.Dataset:
     from flowpost import __version__
     from flowpost.deposit import METRIC_UNITS, run_deposit_metrics
     from flowpost.energy import dissipation_shares, segment_dissipation
@@ -379,7 +387,7 @@ def _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, worker
     ds["n_components"] = ("time", np.array([r["n_components"] for r in results]),
                           {"units": "1", "long_name": "connected regions of the envelope"})
 
-    _add_fronts(ds, run, kept, bin_width, threshold)
+    _add_fronts(ds, run, kept, bin_width, threshold, smooth)
     energy = _energy(run, results)
     for name, var in energy.data_vars.items():
         ds[name] = ("time", var.values, dict(var.attrs))
@@ -419,11 +427,11 @@ def _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, worker
     return ds
 
 
-def _add_fronts(ds, run, kept, bin_width, threshold):
+def _add_fronts(ds, run, kept, bin_width, threshold, smooth):
     """x-density of the kept centres, its LOWESS smoothing and the tail and front (A1)."""
     from flowpost.density import x_density
-    from flowpost.front import track_front
-    from flowpost.lowess import MIN_NEIGHBOURS, lowess_2d
+    from flowpost.front import particle_front
+    from flowpost.lowess import default_bandwidth, lowess_2d
 
     x = run.trajectory("position")[:, :, 0]
     if not kept.any():
@@ -431,19 +439,22 @@ def _add_fronts(ds, run, kept, bin_width, threshold):
     # absent particles (NaN) are never kept; any finite stand-in is masked out by `kept`
     x = np.where(kept, x, 0.0)
     density = x_density(x, run.time, bin_width=bin_width, kept=kept)
-    # the paper's span is not given; 1 % of the (x, t) grid, at least LOWESS's minimum
-    frac = min(1.0, max(_LOWESS_FRAC, (MIN_NEIGHBOURS + 1) / density.size))
-    smooth = lowess_2d(density, frac=frac)
-    front = track_front(smooth, threshold=threshold)
+    dx, dt = default_bandwidth(density) if smooth is None else smooth
+    smooth = lowess_2d(density, bandwidth=(dx, dt))
+    # the front and tail from the particles, not from the smoothed surface, whose threshold
+    # crossing runs ahead of a step-like front by about half its neighbourhood (issue 14)
+    front = particle_front(x, run.time, threshold=threshold, width=bin_width, kept=kept,
+                           smooth_bandwidth=dt)
     ds.coords["x"] = ("x", density.x.values)
     ds["x_density"] = (("time", "x"), density.values,
                        {"units": "1", "long_name": "kept particles per x segment"})
     ds["x_density_smooth"] = (("time", "x"), smooth.values,
                               {"units": "1", "long_name": "LOWESS-smoothed x-density",
-                               "lowess_frac": frac})
+                               "lowess_bandwidth": [dx, dt]})
     ds["x"].attrs.update(units="m", long_name="segment centre")
-    for name in ("x_min", "x_max", "v_tail", "v_front"):
+    for name in ("x_min", "x_max", "v_tail", "v_front", "x_min_raw", "x_max_raw"):
         ds[name] = ("time", front[name].values, dict(front[name].attrs))
+    ds.attrs.update(smooth_dx=dx, smooth_dt=dt)
 
 
 def _energy(run, results) -> xr.Dataset:

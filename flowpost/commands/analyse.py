@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import pathlib
 
 from flowpost.commands._input import add_input_options, open_input
@@ -13,6 +14,29 @@ def default_output(run_path) -> pathlib.Path:
     return run_path.with_name(run_path.stem + "_analysis.nc")
 
 
+def parse_smooth(text: str | None) -> tuple[float, float] | None:
+    """``"DX,DT"`` (m, s) -> ``(dx, dt)``; None stays None.
+
+    Examples
+    --------
+    >>> parse_smooth("0.03,0.02")
+    (0.03, 0.02)
+    """
+    if text is None:
+        return None
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        dx, dt = (float(p) for p in parts)
+    except ValueError:
+        raise ValueError(f"--smooth is {text!r}; expected DX,DT in m and s, e.g. 0.03,0.03"
+                         ) from None
+    if not (dx > 0 and dt > 0 and math.isfinite(dx) and math.isfinite(dt)):
+        raise ValueError(f"--smooth is {text!r}; expected DX,DT both > 0 (m, s)")
+    return dx, dt
+
+
 def _cmd_analyse(args) -> int:
     from flowpost.analysis import analyse, default_field_frames, save_analysis
 
@@ -21,13 +45,14 @@ def _cmd_analyse(args) -> int:
         raise ValueError(f"output is {out}; expected a .nc or .h5 file")
     if out.exists() and not args.force:
         raise FileExistsError(f"{out} exists; pass --force to overwrite it")
+    smooth = parse_smooth(args.smooth)
     if args.fields < 0:
         raise ValueError(f"--fields is {args.fields}; expected 0 or more field times")
     with open_input(args) as run:
         frames = default_field_frames(run.n_frames, args.fields) if args.fields else []
         ds = analyse(run, alpha=args.alpha, evict_radius=args.evict_radius,
                      bin_width=args.bin_width, threshold=args.threshold, workers=args.workers,
-                     scheduler=args.scheduler, progress=None,
+                     scheduler=args.scheduler, progress=None, smooth=smooth,
                      field_times=run.time[frames] if len(frames) else [])
     save_analysis(ds, out, force=args.force)
     print(f"wrote {out}: {ds.sizes['time']} frames, runout {float(ds.runout):.3f} m, "
@@ -51,6 +76,9 @@ def add_parser(sub) -> None:
     p.add_argument("--threshold", type=float, default=5.0,
                    help="x-density threshold of the front, particles per segment (5)")
     p.add_argument("--bin-width", type=float, default=0.01, help="x-density segment, m (0.01)")
+    p.add_argument("--smooth", metavar="DX,DT", default=None,
+                   help="LOWESS half-widths of the x-density surface, m and s; DT also smooths "
+                        "the front and tail over time (default: 3 segments, 3 frame intervals)")
     p.add_argument("--workers", type=int, default=None,
                    help="processes (default: one per CPU; 1: no pool)")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,

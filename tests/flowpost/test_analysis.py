@@ -61,6 +61,31 @@ def test_per_frame_quantities(small_run, serial):
     assert ds.attrs["run_n_particles"] == 150
 
 
+def test_front_never_leads_the_front_most_kept_particle(small_run, serial):
+    # X_max(t) comes from the kept particles (a sliding segment) smoothed over +-3 frames: it
+    # may not run ahead of the foremost kept centre by more than one segment (issue 14)
+    with open_run(small_run) as run:
+        last = np.array([run.frame(i).position[evict_isolated(run.frame(i).position, 0.03), 0]
+                         .max() for i in range(run.n_frames)])
+        first = np.array([run.frame(i).position[evict_isolated(run.frame(i).position, 0.03), 0]
+                          .min() for i in range(run.n_frames)])
+    assert np.all(serial.x_max.values <= last + 0.01)
+    assert np.all(serial.x_min.values >= first - 0.01)
+    # the default smoothing: 3 segments and 3 frame intervals, recorded for the report
+    assert serial.attrs["smooth_dx"] == pytest.approx(0.03)
+    assert serial.attrs["smooth_dt"] == pytest.approx(0.03)
+    assert list(serial.x_density_smooth.attrs["lowess_bandwidth"]) == pytest.approx([0.03, 0.03])
+
+
+def test_smooth_sets_both_bandwidths(small_run, serial):
+    ds = analyse(small_run, workers=1, field_times=[], progress=False, smooth=(0.05, 0.02))
+    assert (ds.attrs["smooth_dx"], ds.attrs["smooth_dt"]) == (0.05, 0.02)
+    # the raw crossings do not depend on the smoothing
+    np.testing.assert_array_equal(ds.x_max_raw, serial.x_max_raw)
+    with pytest.raises(ValueError, match="smooth"):
+        analyse(small_run, workers=1, field_times=[], progress=False, smooth=(0.05, 0.0))
+
+
 def test_pool_gives_the_serial_result(small_run, serial):
     pooled = analyse(small_run, workers=2, field_times=[], progress=False)
     for name in ("n_kept", "volume", "solid_fraction", "x_density", "x_max"):

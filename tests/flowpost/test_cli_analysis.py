@@ -67,6 +67,8 @@ def test_analyse_plot_report_compare(workdir):
     (("analyse", "missing.h5"), "no such file"),
     (("analyse", "run.h5", "-o", "out.txt"), ".nc or .h5"),
     (("analyse", "run.h5", "--alpha", "-1", "-o", "x.nc"), "alpha"),
+    (("analyse", "run.h5", "--smooth", "0.03", "-o", "x.nc"), "--smooth"),
+    (("analyse", "run.h5", "--smooth", "0.03,-1", "-o", "x.nc"), "--smooth"),
     (("plot", "run.h5", "fig7", "-o", "p.txt"), "expected .png"),
     (("compare", "missing.h5", "-o", "c2.png"), "no such file"),
 ])
