@@ -192,7 +192,8 @@ def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
 
 def _write_metrics(out_dir, rows, ds):
     meta = {k: ds.attrs.get(k) for k in ("run_path", "run_hash", "alpha", "evict_radius",
-                                         "bin_width", "threshold")}
+                                         "bin_width", "threshold", "smooth_dx",
+                                         "smooth_dt")}
     data = {"run": {k: (v.item() if hasattr(v, "item") else v) for k, v in meta.items()},
             "metrics": {name: {"value": value, "unit": unit, "description": text}
                         for name, value, unit, text in rows}}
@@ -202,6 +203,16 @@ def _write_metrics(out_dir, rows, ds):
         w.writerow(["name", "value", "unit", "description"])
         for name, value, unit, text in rows:
             w.writerow([name, "" if value is None else value, unit, text])
+
+
+def _smoothing_text(ds) -> str:
+    """The smoothing of the x-density and of the fronts, as the analysis recorded it."""
+    dx, dt = ds.attrs.get("smooth_dx"), ds.attrs.get("smooth_dt")
+    if dx is None or dt is None:
+        return ""
+    return (f"; x-density smoothed by LOWESS over +-{_fmt(float(dx))} m and "
+            f"+-{_fmt(float(dt))} s; X_min(t) and X_max(t) from the kept particles (a sliding "
+            f"segment), smoothed over +-{_fmt(float(dt))} s")
 
 
 def _fmt(value) -> str:
@@ -226,6 +237,7 @@ def _html(run_path, ds, rows, figures, failures, summary, scenario, how) -> str:
         f"<p>Analysis {e(how)} with alpha = {e(_fmt(ds.attrs.get('alpha')))} m, eviction "
         f"radius {e(_fmt(ds.attrs.get('evict_radius')))} m, x-density segments of "
         f"{e(_fmt(ds.attrs.get('bin_width')))} m, threshold {e(_fmt(ds.attrs.get('threshold')))}"
+        f"{e(_smoothing_text(ds))}"
         f" (Mollon et al. 2012, Appendix A). Files: <a href='metrics.json'>metrics.json</a>, "
         f"<a href='metrics.csv'>metrics.csv</a>, <a href='{ANALYSIS_NAME}'>{ANALYSIS_NAME}</a>."
         "</p>",

@@ -163,7 +163,8 @@ def fig_7(results, ax=None):
 
 def fig_A1(results, fig=None, time=None):
     """Fig. A1: (a) the x-density at one time with the threshold, (b) the raw x-density in
-    (X, t), (c) the smoothed one with the threshold contour and X_min(t), X_max(t).
+    (X, t), (c) the smoothed one with the threshold contour (red), X_min(t) and X_max(t) (white)
+    and their unsmoothed per-frame values (orange dots).
 
     Parameters
     ----------
@@ -212,7 +213,15 @@ def fig_A1(results, fig=None, time=None):
     c = axes[2]
     if len(t) > 1 and np.nanmax(s.values) > thr:
         c.contour(x, t, s.values, levels=[thr], colors="r", linewidths=0.8)
+    if "x_max_raw" in results:
+        # the per-frame values beside the smoothed curves show what the time smoothing did
+        c.plot(results.x_min_raw, t, ".", color="#f39c12", ms=2.5, label="per frame")
+        c.plot(results.x_max_raw, t, ".", color="#f39c12", ms=2.5)
     c.plot(results.x_min, t, "w-", lw=1.6, label="X_min (tail)")
     c.plot(results.x_max, t, "w--", lw=1.6, label="X_max (front)")
+    bw = results.x_density_smooth.attrs.get("lowess_bandwidth")
+    if bw is not None and len(bw) == 2:
+        c.set_title(f"(c) smoothed (+-{float(bw[0]):.3g} m, +-{float(bw[1]):.3g} s), "
+                    "X_min(t), X_max(t)", fontsize=10, loc="left")
     c.legend(fontsize=8, loc="upper left", facecolor="0.3", labelcolor="w")
     return fig
