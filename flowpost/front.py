@@ -291,9 +291,9 @@ def particle_front(x_by_frame, time, threshold: float = 5.0, width: float = 0.01
     --------
     >>> import numpy as np
     >>> t = np.linspace(0.0, 1.0, 11)
-    >>> x = 0.2 * t[:, None] + np.linspace(0.0, 0.5, 200)[None, :]
+    >>> x = 0.2 * t[:, None] + np.linspace(0.0, 0.5, 500)[None, :]    # 10 per 1 cm segment
     >>> fr = particle_front(x, t, smooth_bandwidth=0.3)
-    >>> float(fr.x_max[-1]), round(float(fr.v_front.mean()), 9)
+    >>> round(float(fr.x_max[-1]), 9), round(float(fr.v_front.mean()), 9)
     (0.7, 0.2)
     """
     time = as_array(time, "time", shape=(None,))
