@@ -195,7 +195,7 @@ def simulate(scenario, output, progress: bool = True, resume: bool = False,
                               f"of time.dt ({dt} s)")
     n_frames_max = int(math.floor(scenario.time.t_max / scenario.output.interval + 1e-9))
     system = build_system(scenario)
-    stop = StopRule(scenario.time)
+    stop_rule = StopRule(scenario.time)
     if resume:
         if not ckpt.exists() or not output.exists():
             raise SimulationError(f"cannot resume {output}: no checkpoint {ckpt.name} beside it")
@@ -207,7 +207,7 @@ def simulate(scenario, output, progress: bool = True, resume: bool = False,
             frames = int(d["frames"])
             e0 = float(d["e0"])
             if "stop_rule" in d:
-                stop.peak, stop.below_since = (float(x) for x in d["stop_rule"])
+                stop_rule.peak, stop_rule.below_since = (float(x) for x in d["stop_rule"])
         writer = RunWriter.reopen(output, n_frames=frames)
     else:
         if output.exists() and not overwrite:
@@ -260,9 +260,9 @@ def simulate(scenario, output, progress: bool = True, resume: bool = False,
                 bar.set_postfix_str(f"{n * (system.step - steps0) / elapsed:.3g} brick-steps/s")
                 bar.update(scenario.output.interval)
             ek = sum(v for k, v in system.energy().items() if k.startswith("kinetic"))
-            done = stop(system.time, ek)
+            done = stop_rule(system.time, ek)
             if (frames - 1) % scenario.output.checkpoint_every == 0:
-                _save_checkpoint(ckpt, system, frames, e0, scenario.toml, stop)
+                _save_checkpoint(ckpt, system, frames, e0, scenario.toml, stop_rule)
             if done:
                 break
     finally:

@@ -198,3 +198,25 @@ def test_case_a_packing_leaves_its_box_with_only_the_floor_removed():
     assert np.mean(s.pos[:, 1] < floor_y) > 0.97
     e = s.energy()
     assert e["dissipated_box_tangential"] > 0
+
+
+def test_simulate_ends_at_the_stop_rule(tmp_path):
+    # One brick dropped flat 2 cm onto a plane: it bounces, slides and comes to rest long
+    # before t_max, so the stop rule (kinetic energy below 1e-3 of its peak for 0.02 s) ends
+    # the run early; the peak is the impact speed's, sqrt(2 g 0.02) = 0.63 m/s.
+    import flowpost
+
+    sc = engine.load_scenario({"bricks": {"list": [{"position": [0.0, 0.024, 0.0],
+                                                    "velocity": [0.2, 0.0, 0.0]}]},
+                               "walls": [{"type": "plane", "point": [0, 0, 0],
+                                          "normal": [0, 1, 0]}],
+                               "time": {"dt": 2e-5, "t_max": 2.0, "stop_fraction": 1e-3,
+                                        "stop_hold": 0.02, "stop_after": 0.05},
+                               "output": {"interval": 0.01}})
+    path = engine.simulate(sc, tmp_path / "drop.h5", progress=False)
+    with flowpost.open_run(path) as run:
+        t_end = float(run.time[-1])
+        ek = run.energy
+        kin = sum(ek[k] for k in ("kinetic_x", "kinetic_y", "kinetic_z", "kinetic_rotation"))
+    assert 0.07 <= t_end < 1.0
+    assert float(kin[-1]) < 1e-3 * float(kin.max())
