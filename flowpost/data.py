@@ -16,7 +16,8 @@ from flowpost.io.schema import DISSIPATION_COLUMNS, ENERGY_NAMES, box_shape
 from flowpost.quaternion import from_axis_angle, multiply, normalise, rotate
 
 __all__ = ["BrickCloud", "MovingFront", "BRICK_SIZE", "DENSITY", "make_brick_cloud",
-           "make_packing", "make_moving_front", "make_run_file", "brick_corners"]
+           "make_packing", "make_moving_front", "make_run_file", "make_sphere_run",
+           "brick_corners"]
 
 BRICK_SIZE = (0.031, 0.008, 0.015)
 """Outer size of the paper's brick along body x, y, z (length, height, width), m."""
@@ -40,14 +41,16 @@ class BrickCloud(NamedTuple):
 
 
 class MovingFront(NamedTuple):
-    """Particle x positions over time between a tail and a front moving at constant speeds."""
+    """Particle x positions over time between a tail and a front of known motion."""
 
     time: np.ndarray     # (F,) s
-    x: np.ndarray        # (F, N) m
+    x: np.ndarray        # (F, N + n_stray) m: the mass's particles, then the strays
     tail: np.ndarray     # (F,) m, exact tail position
     front: np.ndarray    # (F,) m, exact front position
-    v_tail: float        # m/s
-    v_front: float       # m/s
+    v_tail: float        # m/s, initial tail speed (the speed, when there is no acceleration)
+    v_front: float       # m/s, initial front speed
+    tail_speed: np.ndarray | None = None    # (F,) m/s, exact tail velocity
+    front_speed: np.ndarray | None = None   # (F,) m/s, exact front velocity
 
 
 def brick_corners(centres, orientation, size=BRICK_SIZE) -> np.ndarray:
@@ -134,34 +137,120 @@ def make_packing(counts=(4, 10, 8), size=BRICK_SIZE, gap=(0.0, 0.0, 0.0),
     return BrickCloud(centres, q, brick_corners(centres, q, size), volume, tuple(size))
 
 
+def _end_motion(time, x0, v0, accel, decel):
+    """Position and velocity of a point that starts at ``x0`` (m) with speed ``v0`` (m/s),
+    accelerates at ``accel`` (m/s^2) while X < 0 (the slope) and decelerates at ``decel``
+    (m/s^2) once X >= 0 (the plane) until it stops (``decel = 0``: it keeps its speed)."""
+    if x0 >= 0.0:
+        t1 = 0.0
+    else:
+        # root of x0 + v0 t + accel t^2 / 2 = 0 in the form that stays finite when accel = 0
+        root = math.sqrt(v0 * v0 - 2.0 * accel * x0)
+        t1 = -2.0 * x0 / (v0 + root) if v0 + root > 0.0 else math.inf
+    on_slope = time < t1
+    s1 = np.where(on_slope, time, 0.0)
+    x = x0 + v0 * s1 + 0.5 * accel * s1 * s1
+    v = v0 + accel * s1
+    if math.isfinite(t1):
+        v1 = v0 + accel * t1
+        s = time - t1
+        if decel > 0.0:
+            s = np.minimum(s, max(v1, 0.0) / decel)
+        x = np.where(on_slope, x, v1 * s - 0.5 * decel * s * s)
+        v = np.where(on_slope, v, v1 - decel * s)
+    return x, v
+
+
 def make_moving_front(n_particles: int = 3000, n_frames: int = 60, dt: float = 0.02,
                       x_tail0: float = -0.6, x_front0: float = -0.2, v_tail: float = 0.5,
-                      v_front: float = 1.5, seed: int = 0) -> MovingFront:
-    """A 1-D mass whose tail and front move at constant, known speeds.
+                      v_front: float = 1.5, seed: int = 0, accel=0.0, decel=0.0,
+                      n_stray: int = 0, stray_spread: float = 0.0) -> MovingFront:
+    """A 1-D mass whose tail and front move with known speeds, and stray particles ahead of it.
 
     Each particle keeps a random fraction ``u`` in [0, 1] of the mass's length:
-    ``x = tail(t) + u (front(t) - tail(t))`` with ``tail(t) = x_tail0 + v_tail t`` and
-    ``front(t) = x_front0 + v_front t``. The x-density is uniform between tail and front and zero
-    outside, so a threshold well below its level is crossed at the tail and the front.
+    ``x = tail(t) + u (front(t) - tail(t))``. Without acceleration, ``tail(t) = x_tail0 +
+    v_tail t`` and ``front(t) = x_front0 + v_front t``. With ``accel`` and ``decel`` each end
+    follows the paper's kinematics: it accelerates on the slope (X < 0) and decelerates on the
+    plane (X >= 0) until it stops. The x-density is uniform between tail and front, about
+    ``n_particles * w / (front - tail)`` per segment of width w, and zero outside but for the
+    strays, so a threshold well below that level is crossed exactly at the tail and the front.
+
+    Parameters
+    ----------
+    n_particles, n_frames : int
+        Particles of the mass; frames.
+    dt : float, s
+        Frame interval.
+    x_tail0, x_front0 : float, m
+        Initial tail and front.
+    v_tail, v_front : float, m/s
+        Initial tail and front speeds.
+    seed : int
+    accel : float or (float, float), m/s^2
+        Acceleration of (tail, front) while on the slope (X < 0), >= 0.
+    decel : float or (float, float), m/s^2
+        Deceleration of (tail, front) on the plane (X >= 0) until rest, >= 0.
+    n_stray : int
+        Stray particles ahead of the front, moving with it.
+    stray_spread : float, m
+        The strays are spread over ``(front, front + stray_spread]``, one in each of
+        ``n_stray`` equal intervals at a random place, so that no segment of width w holds
+        more than ``floor(w n_stray / stray_spread) + 1`` of them: they stay below a threshold
+        above that and never form a front of their own.
+
+    Returns
+    -------
+    MovingFront
+        ``time``, ``x`` (mass, then strays), the exact ``tail`` and ``front`` and their
+        velocities ``tail_speed`` and ``front_speed``.
 
     Examples
     --------
     >>> m = make_moving_front(n_particles=100, n_frames=3, dt=0.1)
     >>> bool(np.all(m.x >= m.tail[:, None] - 1e-12)), m.front[-1].round(6)
     (True, np.float64(0.1))
+    >>> m = make_moving_front(n_frames=200, dt=0.01, x_tail0=-2.2, x_front0=-1.8, v_tail=0.0,
+    ...                       v_front=0.0, accel=(4.0, 7.0), decel=4.5, n_stray=30,
+    ...                       stray_spread=0.3)
+    >>> round(float(m.front_speed.max()), 1), m.x.shape
+    (5.0, (200, 3030))
     """
     n_particles = as_int(n_particles, "n_particles", minimum=1)
     n_frames = as_int(n_frames, "n_frames", minimum=1)
     dt = as_positive(dt, "dt")
-    if x_front0 <= x_tail0 or v_front < v_tail:
+    n_stray = as_int(n_stray, "n_stray", minimum=0)
+    stray_spread = as_nonnegative(stray_spread, "stray_spread")
+    if n_stray and stray_spread == 0.0:
+        raise ValueError(f"stray_spread is 0 with n_stray = {n_stray}; expected a spread > 0 m")
+    a_tail, a_front = _per_end(accel, "accel")
+    d_tail, d_front = _per_end(decel, "decel")
+    steady = a_tail == a_front == d_tail == d_front == 0.0
+    if x_front0 <= x_tail0 or (steady and v_front < v_tail):
         raise ValueError("expected x_front0 > x_tail0 and v_front >= v_tail (the mass spreads)")
     rng = np.random.default_rng(seed)
     u = rng.random(n_particles)
     time = np.arange(n_frames) * dt
-    tail = x_tail0 + v_tail * time
-    front = x_front0 + v_front * time
+    tail, tail_speed = _end_motion(time, float(x_tail0), float(v_tail), a_tail, d_tail)
+    front, front_speed = _end_motion(time, float(x_front0), float(v_front), a_front, d_front)
+    if np.any(front <= tail):
+        k = int(np.argmax(front <= tail))
+        raise ValueError(f"the tail reaches the front at t = {time[k]:.4g} s; expected "
+                         "parameters that keep the tail behind the front (a slower tail)")
     x = tail[:, None] + u[None, :] * (front - tail)[:, None]
-    return MovingFront(time, x, tail, front, float(v_tail), float(v_front))
+    if n_stray:
+        ahead = stray_spread * (np.arange(n_stray) + 1.0 - rng.random(n_stray)) / n_stray
+        x = np.hstack([x, front[:, None] + ahead[None, :]])
+    return MovingFront(time, x, tail, front, float(v_tail), float(v_front), tail_speed,
+                       front_speed)
+
+
+def _per_end(value, name: str) -> tuple[float, float]:
+    """(tail, front) from a scalar or a pair, both >= 0."""
+    pair = np.broadcast_to(np.asarray(value, dtype=float), (2,)) if np.ndim(value) == 0 \
+        else np.asarray(value, dtype=float)
+    if pair.shape != (2,):
+        raise ValueError(f"{name} is {value!r}; expected a number or (tail, front) in m/s^2")
+    return (as_nonnegative(pair[0], f"{name}[0]"), as_nonnegative(pair[1], f"{name}[1]"))
 
 
 def _scene(slope_angle_deg: float = 45.0) -> dict:
@@ -273,6 +362,105 @@ def make_run_file(path, n_frames: int = 20, n_particles: int = 200, seed: int = 
             writer.append_frame(i, t, pos, q, vel, omega,
                                 energy=energies if energy else None,
                                 dissipation_by_segment=seg_cum if energy else None)
+    return path
+
+
+def make_sphere_run(path, n_frames: int = 16, n_particles: int = 400, radius: float = 0.005,
+                    n_removed: int = 40, seed: int = 0, dt: float = 0.05,
+                    slope_angle_deg: float = 45.0, overwrite: bool = False):
+    """Write another code's sphere run as an H5MD file (the layout of LAMMPS ``dump h5md``, with
+    masses and angular velocities), in which some particles leave the domain mid-run.
+
+    Spheres of one radius start in a block on a slope (X < 0, surface y = -x tan(theta)) and slide
+    down it onto the horizontal plane (X >= 0): each keeps its height ``h`` above the substrate,
+    ``y = max(-x tan(theta), 0) + h``, and moves along +X at a speed that decays linearly to
+    zero at the last frame (``x = x0 + v0 (t - t^2 / (2 T))``), rolling about -Z
+    (``omega_z = -v_x / radius``). ``n_removed`` of them, chosen at random, leave the domain at
+    the middle frame: from then on their rows are NaN, as a code writes absent particles. The file
+    records no particle size and no scene: open it with ``open_run(path, radius=radius)``
+    (``--radius``).
+
+    Parameters
+    ----------
+    path : path-like
+    n_frames, n_particles : int
+    radius : float, m
+        Radius of every sphere.
+    n_removed : int
+        Particles that leave at frame ``n_frames // 2`` (0 <= n_removed < n_particles).
+    seed : int
+    dt : float, s, between frames.
+    slope_angle_deg : float, degree
+    overwrite : bool
+
+    Returns
+    -------
+    pathlib.Path
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> from flowpost.io import open_run
+    >>> p = make_sphere_run(os.path.join(tempfile.mkdtemp(), "s.h5"), n_frames=4,
+    ...                     n_particles=10, n_removed=3)
+    >>> with open_run(p, radius=0.005) as run:
+    ...     run.frame(0).present is None, int(run.frame(-1).present.sum())
+    (True, 7)
+    """
+    import pathlib
+
+    import h5py
+
+    n_frames = as_int(n_frames, "n_frames", minimum=1)
+    n_particles = as_int(n_particles, "n_particles", minimum=1)
+    radius = as_positive(radius, "radius")
+    n_removed = as_int(n_removed, "n_removed", minimum=0)
+    if n_removed >= n_particles:
+        raise ValueError(f"n_removed is {n_removed}; expected fewer than n_particles "
+                         f"({n_particles})")
+    dt = as_positive(dt, "dt")
+    as_nonnegative(seed, "seed")
+    path = pathlib.Path(path)
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{path} exists; pass overwrite=True to replace it")
+    rng = np.random.default_rng(seed)
+    tan = math.tan(math.radians(slope_angle_deg))
+    x0 = -0.35 + 0.2 * rng.random(n_particles)
+    z = (rng.random(n_particles) - 0.5) * 0.2
+    h = radius + 0.06 * rng.random(n_particles)
+    v0 = 1.0 + rng.random(n_particles)                   # m/s along X
+    removed = rng.choice(n_particles, n_removed, replace=False)
+    t_end = max(dt * (n_frames - 1), dt)
+    time = np.arange(n_frames) * dt
+    pos = np.empty((n_frames, n_particles, 3))
+    vel = np.zeros((n_frames, n_particles, 3))
+    for i, t in enumerate(time):
+        x = x0 + v0 * (t - t * t / (2 * t_end))
+        vx = v0 * (1.0 - t / t_end)
+        on_slope = x < 0.0
+        pos[i] = np.column_stack([x, np.where(on_slope, -x * tan, 0.0) + h, z])
+        vel[i, :, 0] = vx
+        vel[i, :, 1] = np.where(on_slope, -vx * tan, 0.0)
+    omega = np.zeros_like(vel)
+    omega[..., 2] = -vel[..., 0] / radius
+    gone = slice(n_frames // 2, None)
+    for a in (pos, vel, omega):
+        a[gone, removed] = np.nan
+    mass = np.full(n_particles, DENSITY * 4.0 / 3.0 * math.pi * radius**3)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with h5py.File(path, "w") as f:
+        f.create_group("h5md").attrs["version"] = [1, 1]
+        f["h5md"].create_group("creator").attrs["name"] = "flowpost.data.make_sphere_run"
+        g = f.create_group("particles/all")
+        g.create_group("box").attrs["dimension"] = 3
+        for name, value, unit in (("position", pos, "m"), ("velocity", vel, "m s-1"),
+                                  ("angular_velocity", omega, "rad s-1")):
+            e = g.create_group(name)
+            e["value"] = value
+            e["value"].attrs["unit"] = unit
+            e["step"] = np.arange(n_frames)
+            e["time"] = time
+        g["mass"] = mass
     return path
 
 

@@ -23,7 +23,8 @@ _AXIS = {"x": 0, "y": 1, "z": 2}
 class Frame(NamedTuple):
     """One output frame. Arrays are (N, 3) except ``orientation`` (N, 4); ``None`` where the run
     has no such element. ``present`` is ``None`` when every particle is in the frame, else an (N,)
-    bool mask (particles absent from this frame have NaN values)."""
+    bool mask (particles absent from this frame have NaN values; a particle whose position is
+    not finite is absent)."""
 
     time: float
     position: np.ndarray
@@ -167,8 +168,14 @@ class Run:
     def frame(self, i: int) -> Frame:
         """Frame ``i`` (negative counts from the end)."""
         j = self._index(i)
-        return Frame(float(self.time[j]), *(self._read(k, j) for k in TRAJECTORY_ELEMENTS),
-                     self._present(j))
+        values = [self._read(k, j) for k in TRAJECTORY_ELEMENTS]
+        present = self._present(j)
+        if present is None:
+            # a code that writes absent particles as NaN rows (an H5MD file whose particle
+            # count changes): a particle without a finite position is not in the frame
+            finite = np.all(np.isfinite(values[0]), axis=1)
+            present = None if finite.all() else finite
+        return Frame(float(self.time[j]), *values, present)
 
     def trajectory(self, name: str = "position", frames: slice | None = None) -> np.ndarray:
         """(F', N, k) values of one element over a slice of frames (default all)."""
@@ -308,6 +315,5 @@ class Run:
 
     def __repr__(self):
         span = (f"{self.time[0]:.3g}..{self.time[-1]:.3g}" if self.n_frames else "none")
-        # an empty frame is a frame: it is counted, and analyses skip it
         return (f"<flowpost.Run {self.path.name} ({self.format}): {self.n_frames} frames, "
                 f"{self.n_particles} particles, t = {span} s>")

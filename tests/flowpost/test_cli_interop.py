@@ -128,12 +128,14 @@ def test_analyse_without_masses_asks_for_density(tmp_path):
                     "pass the particles' density, --density KG/M3")
 
 
-def test_too_coarse_a_grid_names_bin_width(tmp_path):
+def test_a_coarse_grid_is_analysed_without_internal_messages(tmp_path):
+    """A grid of one x segment used to end in LOWESS's "frac is 1.0 ..." (an option the command
+    line does not have); the fixed-neighbourhood smoothing analyses it."""
     path = make_run_file(tmp_path / "run.h5", n_frames=2, n_particles=20)
     r = _run("analyse", path, "-o", tmp_path / "out.nc", "--workers", "1", "--bin-width", "50",
              "--fields", "0")
-    _one_line_error(r, str(path), "use a smaller --bin-width")
-    assert "frac" not in r.stderr
+    assert r.returncode == 0, r.stderr
+    assert "frac" not in r.stderr and r.stdout.startswith(f"wrote {tmp_path / 'out.nc'}")
 
 
 def test_liggghts_empty_first_frame_through_analyse_and_export(tmp_path):
