@@ -35,8 +35,8 @@ import numpy as np
 
 from flowpost import quaternion as quat
 
-from ._contact_kernels import NSLOT, S_C, S_FT, S_N
 from ._config import MAX_SUBCONTACTS
+from ._contact_kernels import NSLOT, S_C, S_FT, S_N
 from .system import System
 from .walls import compile_walls, moved_table, wall_table
 

@@ -19,7 +19,8 @@ from flowpost._validation import as_array, check_same_length
 from flowpost.quaternion import conjugate, rotate
 
 __all__ = ["GRAVITY", "KINETIC_NAMES", "DISSIPATION_NAMES", "dissipation_names",
-           "frame_energies", "energy_series", "with_budget", "balance_residual", "dissipation_shares", "segment_dissipation"]
+           "frame_energies", "energy_series", "with_budget", "balance_residual",
+           "dissipation_shares", "segment_dissipation"]
 
 GRAVITY = 9.81
 """Gravity, m/s^2, along -Y (DESIGN.md §3)."""

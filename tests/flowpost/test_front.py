@@ -144,7 +144,7 @@ def test_window_crossings_match_the_explicit_count():
     frames = [np.sort(rng.normal(0.0, 0.05, n)) for n in (40, 3, 200)]
     kept = [rng.random(len(f)) < 0.9 for f in frames]
     got = window_crossings(frames, width=0.01, threshold=5, kept=kept)
-    want = naive.window_crossings([f[k] for f, k in zip(frames, kept)], 0.01, 5)
+    want = naive.window_crossings([f[k] for f, k in zip(frames, kept, strict=True)], 0.01, 5)
     np.testing.assert_allclose(got[0], want[0])
     np.testing.assert_allclose(got[1], want[1])
     assert np.isnan(got[1][1])          # 3 particles never make 5 in a segment
