@@ -32,6 +32,7 @@ from engine._contact_kernels import (
 )
 from engine._integrate_kernels import (
     accumulate_dissipation,
+    accumulate_wall_dissipation,
     kick,
     kick_drift,
     reduce_forces,
@@ -132,7 +133,7 @@ def main():
     # Time split: each kernel alone on the current state (history buffers are scratch copies).
     wa = s.wall_arrays
     bbp = s.brick_brick.as_array()
-    bsp = s.brick_substrate.as_array()
+    wprm = s.wall_parameters()
     P = len(s.pairs)
     pf = np.zeros((P, 9))
     pe = np.zeros((P, 4))
@@ -162,15 +163,17 @@ def main():
             s.feat, s.slot, s.cnt, f2, s2, c2, pf, pe, ovf),
         "brick-substrate detection + contact law": lambda: wall_forces(
             s.wpairs, s.pos, s.vel, s.omg, s.rot, s.species, s.half, s.rad, wa.wtype, wa.wdata,
-            s.wactive, bsp, s.dt, s.wfeat, s.wslot, s.wcnt, wf2, ws2, wc2, wpf, wpe, wovf),
+            s.wactive, s.wclass, wprm, s.dt, s.wfeat, s.wslot, s.wcnt, wf2, ws2, wc2, wpf, wpe,
+            wovf),
         "reduction per body + gravity": lambda: reduce_forces(
             s.mass, s.gravity, s.boff, s.bent, pf, s.woff, wpf, F_c, T_c),
         "integration (kick-drift + kick)": lambda: (
             kick_drift(pos_c, vel_c, L_c, q_c, R_c, w_c, F_c, T_c, s.invm, s.invI, 0.0,
                        s.xref, s.rref, s.bcore, s.bsweep, disp2),
             kick(vel_c, L_c, R_c, w_c, F_c, T_c, s.invm, s.invI, 0.0)),
-        "energy accumulation": lambda: (accumulate_dissipation(pe, 2, diss, seg, 0.0, 1.0),
-                                        accumulate_dissipation(wpe, 0, diss, seg, 0.0, 1.0)),
+        "energy accumulation": lambda: (
+            accumulate_dissipation(pe, 2, diss, seg, 0.0, 1.0),
+            accumulate_wall_dissipation(wpe, s.wpairs, s.wclass, diss, seg, 0.0, 1.0)),
     }
     per_step = wall / args.steps
     rebuild_every = args.steps / max(s.rebuilds - r0, 1)

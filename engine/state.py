@@ -131,7 +131,10 @@ class State:
         if t.shape != (3,) or not np.all(np.isfinite(t)):
             raise ValueError(f"translation is {t.tolist()}; expected three finite numbers (m)")
         qR = quat.from_matrix(R)
-        vec = lambda a: np.ascontiguousarray(a @ R.T)  # noqa: E731
+
+        def vec(a):
+            return np.ascontiguousarray(a @ R.T)
+
         return replace(
             self,
             position=vec(self.position) + t,
@@ -315,11 +318,11 @@ def system_from_state(state: State, shapes, walls, brick_brick, brick_substrate,
     system = System(shapes, state.species, state.position, state.orientation, state.velocity,
                     state.angular_velocity, walls, brick_brick, brick_substrate, dt,
                     wall_contacts=wall_contacts, **kwargs)
-    for name in ("vel", "angmom", "omg", "rot", "force", "torque"):
-        src = {"vel": "velocity", "angmom": "angular_momentum", "omg": "angular_velocity",
-               "rot": "rotation", "force": "force", "torque": "torque"}[name]
+    # The saved dynamic state exactly (the constructor derives some of it from the velocities).
+    for name, src in (("vel", "velocity"), ("angmom", "angular_momentum"),
+                      ("omg", "angular_velocity"), ("rot", "rotation"), ("quat", "orientation"),
+                      ("force", "force"), ("torque", "torque")):
         getattr(system, name)[:] = getattr(state, src)
-    system.quat[:] = state.orientation
     # Wall history: state wall index -> this system's element index, by wall name.
     names = [getattr(w, "name", "") for w in system.walls]
     first = _element_offsets(system.walls)
