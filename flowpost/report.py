@@ -114,6 +114,14 @@ def report_metrics(ds) -> list[tuple[str, float | int | str | None, str, str]]:
                       ("bb_tangential", "brick-brick friction"),
                       ("bb_normal", "brick-brick normal damping")):
         add(f"share_{key}", _scalar(ds, f"share_{key}"), "1", f"share of dissipation: {text}")
+    paper = {"share_bs_tangential", "share_bs_normal", "share_bb_tangential", "share_bb_normal"}
+    for name in ds.data_vars:
+        # A further wall class's shares (e.g. the release box's walls, class "box").
+        if (str(name).startswith("share_") and str(name).endswith(("_normal", "_tangential"))
+                and name not in paper):
+            cls, mech = str(name)[len("share_"):].rsplit("_", 1)
+            text = "friction" if mech == "tangential" else "normal damping"
+            add(str(name), _scalar(ds, name), "1", f"share of dissipation: {cls} walls, {text}")
     add("dissipated_final", _scalar(ds, "dissipated_final"), "J", "energy dissipated in all")
     if "potential" in ds:
         add("energy_residual", balance_residual(ds), "1",
