@@ -66,6 +66,20 @@ def parse_axes(axes) -> np.ndarray | None:
     return None if np.array_equal(m, np.eye(3)) else m
 
 
+def _outer_box(vertices: np.ndarray, sweep_radius: float) -> np.ndarray:
+    """The outer box corners of a box core swept by ``sweep_radius``: each vertex moved by the
+    radius away from the centre along every body axis. Vertices that are not the 8 corners of a
+    centred, axis-aligned box (or no sweep) are returned unchanged."""
+    v = np.asarray(vertices, dtype=np.float64)
+    if sweep_radius <= 0 or v.shape != (8, 3):
+        return v
+    half = np.abs(v).max(axis=0)
+    signs = np.sign(v)
+    is_box = (np.all(half > 0) and np.allclose(np.abs(v), half, rtol=1e-9, atol=0.0)
+              and len({tuple(r) for r in signs.astype(int)}) == 8)
+    return v + sweep_radius * signs if is_box else v
+
+
 class Run:
     """A simulation's output, read on demand: the interface every analysis uses.
 
@@ -184,17 +198,35 @@ class Run:
             out[k] = self._read(name, j)
         return out
 
-    def corners(self, i: int) -> np.ndarray:
-        """(N, V, 3) vertices of each particle's shape in the lab frame at frame ``i``, m.
+    def corners(self, i: int, outer: bool = True) -> np.ndarray:
+        """(N, V, 3) corners of each particle in the lab frame at frame ``i``, m.
 
-        Each species' body-frame vertices are rotated by the particle's orientation and moved to
-        its centre. A sphere (a shape of one vertex swept by its radius) gives the six points of
-        its surface on the axes, centre +- radius along X, Y and Z, so that envelopes wrap the
-        spheres rather than their centres. Species with fewer vertices than the largest repeat
-        their first vertex (which changes no hull). Spheres need no orientation.
+        Each species' body-frame points are rotated by the particle's orientation and moved to
+        its centre. For a spheropolyhedron brick (a box core swept by a sphere of radius r) the
+        points are, by default, the eight corners of its *outer* box, core half extents + r along
+        each body axis: "the eight corners of each of the bricks" (paper, A2), the box that the
+        brick's faces lie on (its rounded edges lie inside it, at most r (sqrt(3) - 1) from the
+        corner). ``outer=False`` gives the core box's vertices instead (r inside the faces). A
+        sharp polyhedron (r = 0) gives its vertices either way, and so does a swept core that is
+        not an axis-aligned box (its outer corners are not defined). A sphere (a shape of one
+        vertex swept by its radius) gives the six points of its surface on the axes, centre +-
+        radius along X, Y and Z, so that envelopes wrap the spheres rather than their centres.
+        Species with fewer points than the largest repeat their first point (which changes no
+        hull). Spheres need no orientation.
+
+        Parameters
+        ----------
+        i : int
+            Frame index (negative counts from the end).
+        outer : bool
+            Outer box corners of swept boxes (True, default) or their core vertices (False).
+
+        Returns
+        -------
+        (N, V, 3) ndarray of float, m
         """
         fr = self.frame(i)
-        verts, spheres = self._padded_vertices()
+        verts, spheres = self._padded_vertices(outer=bool(outer))
         body = verts[self.species]                       # (N, V, 3)
         if fr.orientation is None or np.all(spheres):
             if not np.all(spheres[self.species]):
@@ -204,11 +236,12 @@ class Run:
             return fr.position[:, None, :] + body
         return fr.position[:, None, :] + rotate(fr.orientation[:, None, :], body)
 
-    def _padded_vertices(self) -> tuple[np.ndarray, np.ndarray]:
+    def _padded_vertices(self, outer: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """(K, Vmax, 3) body-frame points per species, and which species are spheres."""
         spheres = np.array([len(s.vertices) == 1 and s.sweep_radius > 0 for s in self.shapes])
         points = [np.vstack([np.eye(3), -np.eye(3)]) * s.sweep_radius + s.vertices[0] if sph
-                  else s.vertices for s, sph in zip(self.shapes, spheres, strict=True)]
+                  else _outer_box(s.vertices, s.sweep_radius) if outer else s.vertices
+                  for s, sph in zip(self.shapes, spheres, strict=True)]
         vmax = max(len(p) for p in points)
         out = np.empty((len(self.shapes), vmax, 3))
         for k, p in enumerate(points):
