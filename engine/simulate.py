@@ -82,6 +82,25 @@ def _substrate_mesh(scenario: Scenario):
             np.asarray(tris, dtype=np.int64).reshape(-1, 3))
 
 
+def _nominal_volume(scenario: Scenario):
+    """``(volume m^3, how)``: the bulk volume of the released material, or None when unknown.
+
+    From a packing state whose ``meta`` records its ``bulk_solid_fraction``: the bricks' volume
+    divided by it (the volume the settled packing fills in its box: the paper's 40 L of bricks at
+    1,000 / 1,700 kg/m^3). From a ``bricks.fill``: the fill box's volume.
+    """
+    state = scenario.state
+    phi = (state.meta or {}).get("bulk_solid_fraction") if state is not None else None
+    if isinstance(phi, int | float) and 0.0 < phi <= 1.0:
+        solid = float(sum(scenario.shapes[int(k)].volume for k in scenario.bricks.species))
+        return solid / float(phi), "packing: particle volume / bulk solid fraction of the state"
+    fill = scenario.data.get("bricks", {}).get("fill")
+    if fill:
+        size = np.asarray(fill["box_max"], float) - np.asarray(fill["box_min"], float)
+        return float(np.prod(size)), "release box: the bricks.fill box"
+    return None
+
+
 def _parameters(scenario: Scenario) -> dict:
     verts, tris = _substrate_mesh(scenario)
     sc = scenario.scene
@@ -96,6 +115,9 @@ def _parameters(scenario: Scenario) -> dict:
     if fill:
         scene["release_box_min"] = np.asarray(fill["box_min"], dtype=np.float64)
         scene["release_box_max"] = np.asarray(fill["box_max"], dtype=np.float64)
+    nominal = _nominal_volume(scenario)
+    if nominal is not None:
+        scene["nominal_volume"], scene["nominal_volume_source"] = nominal
     gate = [w.remove_at for w in scenario.walls if math.isfinite(w.remove_at)]
     if gate:
         scene["release_time"] = float(min(gate))

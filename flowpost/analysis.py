@@ -26,7 +26,7 @@ import xarray as xr
 from flowpost._validation import as_int, as_positive
 
 __all__ = ["analyse", "run_fingerprint", "check_matches", "save_analysis", "load_analysis",
-           "default_field_frames", "FIELD_SPACING"]
+           "default_field_frames", "nominal_volume", "FIELD_SPACING"]
 
 FIELD_SPACING = 0.01
 """Grid spacing of the symmetry-plane maps, m."""
@@ -76,6 +76,42 @@ def check_matches(analysis: xr.Dataset, run) -> None:
                 f"the analysis was computed from another run ({theirs['run_path']}: {key} "
                 f"{theirs[key]!r}, expected {mine[key]!r} for {run.path}); rerun flowpost analyse "
                 "or pass --force")
+
+
+def nominal_volume(run) -> tuple[float, str] | None:
+    """The nominal volume of the released material and where it comes from, or None.
+
+    The run's ``/parameters/scene`` attribute ``nominal_volume`` (m^3; the engine writes the
+    packing's bulk volume, particle volume / its bulk solid fraction, or the fill box's volume),
+    else the volume of the release box ``release_box_min`` .. ``release_box_max`` when the scene
+    records one; None when it records neither (another code's run). This is the paper's
+    "forty liters of small clay bricks" (Sect. 3.1), where V0 (the first frame's envelope, Fig. 7)
+    is what the envelope method measures of it.
+
+    Returns
+    -------
+    (float, str) or None
+        Volume, m^3, and a few words naming its source.
+
+    Examples
+    --------
+    >>> class R: scene = {"release_box_min": [0, 0, 0], "release_box_max": [0.4, 0.2, 0.6]}
+    >>> v, how = nominal_volume(R())
+    >>> round(v * 1e3, 6), how
+    (48.0, 'release box of the scene')
+    """
+    scene = getattr(run, "scene", None) or {}
+    value = scene.get("nominal_volume")
+    if value is not None:
+        value = float(np.asarray(value))
+        if math.isfinite(value) and value > 0:
+            return value, str(scene.get("nominal_volume_source", "nominal_volume of the scene"))
+    lo, hi = scene.get("release_box_min"), scene.get("release_box_max")
+    if lo is not None and hi is not None:
+        size = np.asarray(hi, dtype=np.float64) - np.asarray(lo, dtype=np.float64)
+        if size.shape == (3,) and np.all(np.isfinite(size)) and np.all(size > 0):
+            return float(np.prod(size)), "release box of the scene"
+    return None
 
 
 # -- per-frame work (runs in worker processes) ---------------------------------------------------
@@ -379,6 +415,12 @@ def _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, worker
     v0 = volume[0]
     ds["volume_ratio"] = ("time", volume / v0 if v0 > 0 else np.full(n_frames, np.nan),
                           {"units": "1", "long_name": "V/V0"})
+    nominal = nominal_volume(run)
+    if nominal is not None:
+        ds["volume_nominal"] = ((), nominal[0], {"units": "m^3", "source": nominal[1],
+                                                 "long_name": "nominal volume of the release"})
+        ds["volume_ratio_nominal"] = ("time", volume / nominal[0],
+                                      {"units": "1", "long_name": "V / nominal volume"})
     pv = np.array([r["particle_volume"] for r in results])
     with np.errstate(divide="ignore", invalid="ignore"):
         phi = np.where(volume > 0, pv / volume, np.nan)

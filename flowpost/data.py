@@ -265,7 +265,8 @@ def _scene(slope_angle_deg: float = 45.0) -> dict:
 
 
 def make_run_file(path, n_frames: int = 20, n_particles: int = 200, seed: int = 0,
-                  dt: float = 0.01, overwrite: bool = False, energy: bool = True):
+                  dt: float = 0.01, overwrite: bool = False, energy: bool = True,
+                  nominal_volume: float | None = None):
     """Write a schema-valid synthetic run file through :class:`flowpost.io.RunWriter`.
 
     Bricks start in a 0.2 x 0.1 x 0.2 m block centred on (-0.3, 0.4, 0) and move along +X with
@@ -284,6 +285,8 @@ def make_run_file(path, n_frames: int = 20, n_particles: int = 200, seed: int = 
     overwrite : bool
     energy : bool
         Write ``/observables/energy`` and the segment dissipation (False: a file without energies).
+    nominal_volume : float, m^3, optional
+        Record this nominal release volume in ``/parameters/scene`` (as the engine does).
 
     Returns
     -------
@@ -325,6 +328,9 @@ def make_run_file(path, n_frames: int = 20, n_particles: int = 200, seed: int = 
                     "brick_substrate": {"kn": 1e5, "en2": 0.53, "kt": 0.42e5, "mu": 0.46}},
         "scene": _scene(),
     }
+    if nominal_volume is not None:
+        parameters["scene"]["nominal_volume"] = as_positive(nominal_volume, "nominal_volume")
+        parameters["scene"]["nominal_volume_source"] = "given to make_run_file"
     path = pathlib.Path(path)
     writer = RunWriter(path, [shape], np.zeros(n_particles, np.int64), mass, parameters,
                        scenario, segment_edges=edges if energy else None,
