@@ -20,8 +20,8 @@ EXIT_BAD_INPUT = 2
 EXIT_FAILURE = 1
 
 
-_ORDER = ["info", "analyse", "plot", "report", "compare", "export", "simulate", "sweep",
-          "calibrate", "demo"]
+_ORDER = ["info", "analyse", "plot", "report", "validate", "compare", "export", "simulate",
+          "sweep", "calibrate", "demo"]
 
 
 class UsageError(ValueError):

@@ -18,7 +18,9 @@ import sys
 
 import numpy as np
 
-__all__ = ["write_report", "report_metrics", "MissingFiguresError", "ANALYSIS_NAME"]
+__all__ = ["write_report", "report_metrics", "MissingFiguresError", "ANALYSIS_NAME",
+           "front_arrival_time", "stop_time", "share_away_from_break", "STOP_FRACTION",
+           "AWAY_FROM_BREAK"]
 
 logger = logging.getLogger(__name__)
 
@@ -73,6 +75,88 @@ def _scalar(ds, name):
     return v if math.isfinite(v) else None
 
 
+STOP_FRACTION = 0.01
+"""Motion has stopped once the kinetic energy stays below this fraction of its peak."""
+AWAY_FROM_BREAK = 0.2
+"""Segments centred farther than this from the break in slope are "away" from it, m (the
+paper's first stage on the horizontal plane ends at X = 0.2 m, Sect. 3.3 [24])."""
+_KINETIC = ("kinetic_x", "kinetic_y", "kinetic_z", "kinetic_rotation")
+
+
+def front_arrival_time(ds) -> float:
+    """When the front X_max(t) first reaches the break in slope ``attrs["transition_x"]``, s,
+    interpolated linearly between the frames around the crossing; the first frame's time when it
+    starts there, NaN when it never gets there.
+
+    Examples
+    --------
+    >>> import xarray as xr
+    >>> ds = xr.Dataset({"x_max": ("time", [-0.3, -0.1, 0.1])}, coords={"time": [0.5, 0.6, 0.7]})
+    >>> round(front_arrival_time(ds), 12)
+    0.65
+    """
+    t, x = ds.time.values, ds.x_max.values - float(ds.attrs.get("transition_x", 0.0))
+    reached = np.flatnonzero(np.isfinite(x) & (x >= 0))
+    if not len(reached):
+        return math.nan
+    k = int(reached[0])
+    if k == 0 or not np.isfinite(x[k - 1]):
+        return float(t[k])
+    return float(t[k - 1] + (t[k] - t[k - 1]) * (0 - x[k - 1]) / (x[k] - x[k - 1]))
+
+
+def stop_time(ds, fraction: float = STOP_FRACTION) -> float:
+    """When motion stops: the first time after the kinetic energy's peak from which the total
+    kinetic energy (translation and rotation) stays below ``fraction`` of that peak to the last
+    frame, s; NaN when it does not (the run ends in motion) or there is no kinetic energy.
+
+    Examples
+    --------
+    >>> import xarray as xr
+    >>> e = [0.0, 10.0, 4.0, 0.05, 0.2, 0.01]
+    >>> ds = xr.Dataset({k: ("time", e if k == "kinetic_x" else [0.0] * 6) for k in _KINETIC},
+    ...                 coords={"time": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]})
+    >>> stop_time(ds)   # 0.05 at 0.3 s is below 1 % of 10 J, but 0.2 J at 0.4 s is not
+    0.5
+    """
+    t = ds.time.values
+    e = sum(np.asarray(ds[k].values, dtype=np.float64) for k in _KINETIC)
+    if not np.isfinite(e).any() or np.nanmax(e) <= 0:
+        return math.nan
+    peak = int(np.nanargmax(e))
+    above = np.flatnonzero(~(e[peak:] < fraction * e[peak]))      # NaN counts as moving
+    last = peak + int(above[-1])
+    return float(t[last + 1]) if last + 1 < len(t) else math.nan
+
+
+def share_away_from_break(ds, distance: float = AWAY_FROM_BREAK) -> float | None:
+    """Brick-substrate friction's share of the dissipation summed over the X segments whose
+    centres lie farther than ``distance`` (m) from the break in slope (Fig. 9b; the paper:
+    "around 90 %"); None without the dissipation per segment or without dissipation there.
+
+    Examples
+    --------
+    >>> import xarray as xr
+    >>> seg = xr.DataArray([[9.0, 1.0, 0, 0], [1.0, 9.0, 0, 0], [3.0, 1.0, 0, 0]],
+    ...                    dims=("segment", "mechanism"), coords={"segment": [-0.55, 0.05, 0.45],
+    ...                    "mechanism": ["bs_tangential", "bb_tangential", "bs_normal", "bb_normal"]})
+    >>> share_away_from_break(xr.Dataset({"segment_dissipation": seg}))   # (9 + 3) / (10 + 4)
+    0.8571428571428571
+    """
+    if "segment_dissipation" not in ds:
+        return None
+    seg = ds.segment_dissipation
+    away = np.abs(seg.segment.values - float(ds.attrs.get("transition_x", 0.0))) > distance
+    mechs = [str(m) for m in seg.mechanism.values]
+    if "bs_tangential" not in mechs or not away.any():
+        return None
+    values = np.asarray(seg.values, dtype=np.float64)[away]
+    total = float(values.sum())
+    if not total > 0:
+        return None
+    return float(values[:, mechs.index("bs_tangential")].sum() / total)
+
+
 def report_metrics(ds) -> list[tuple[str, float | int | str | None, str, str]]:
     """The report's table rows: ``(name, value, unit, description)`` (None: not available)."""
     from flowpost.energy import balance_residual
@@ -105,16 +189,45 @@ def report_metrics(ds) -> list[tuple[str, float | int | str | None, str, str]]:
         add("volume_ratio_max", float(ratio[k]), "1", "largest V/V0")
         add("volume_ratio_max_time", float(ds.time[k]), "s", "time of the largest V/V0")
         add("volume_ratio_final", float(ratio[-1]), "1", "V/V0 at the last frame")
+    add("volume_final", float(ds.volume[-1]), "m^3", "envelope volume at the last frame")
+    if "volume_ratio_nominal" in ds:
+        nominal = ds.volume_ratio_nominal.values
+        source = ds.volume_nominal.attrs.get("source", "")
+        add("volume_nominal", float(ds.volume_nominal), "m^3",
+            f"Vn, nominal volume of the release ({source})")
+        if np.isfinite(nominal).any():
+            add("volume_ratio_nominal_max", float(np.nanmax(nominal)), "1", "largest V/Vn")
+            add("volume_ratio_nominal_final", float(nominal[-1]), "1", "V/Vn at the last frame")
+    xt = float(ds.attrs.get("transition_x", 0.0))
+    if "x_max" in ds:
+        add("front_arrival_time", front_arrival_time(ds), "s",
+            "when the front X_max reaches the break in slope (interpolated between frames)")
+        add("front_final_x", float(ds.x_max[-1]) - xt, "m",
+            "front X_max at the last frame, from the break in slope")
     if "v_front" in ds and np.isfinite(ds.v_front.values).any():
         add("front_velocity_max", float(np.nanmax(ds.v_front.values)), "m/s",
             "largest front velocity")
+    if all(k in ds for k in _KINETIC):
+        add("stop_time", stop_time(ds), "s",
+            f"from when the kinetic energy stays below {STOP_FRACTION:g} of its peak")
     add("n_evicted_final", int(ds.n_evicted[-1]), "1", "isolated particles at the last frame")
     for key, text in (("bs_tangential", "brick-substrate friction"),
                       ("bs_normal", "brick-substrate normal damping"),
                       ("bb_tangential", "brick-brick friction"),
                       ("bb_normal", "brick-brick normal damping")):
         add(f"share_{key}", _scalar(ds, f"share_{key}"), "1", f"share of dissipation: {text}")
+    bs_n, bb_n = _scalar(ds, "share_bs_normal"), _scalar(ds, "share_bb_normal")
+    add("share_collisions", None if bs_n is None or bb_n is None else bs_n + bb_n, "1",
+        "share of dissipation: brick-substrate and brick-brick normal damping")
+    add("share_bs_tangential_away", share_away_from_break(ds), "1",
+        f"brick-substrate friction's share of the dissipation in segments centred more than "
+        f"{AWAY_FROM_BREAK:g} m from the break in slope")
     add("dissipated_final", _scalar(ds, "dissipated_final"), "J", "energy dissipated in all")
+    released = (float(ds.potential[0] - ds.potential[-1]) if "potential" in ds else math.nan)
+    dissipated = _scalar(ds, "dissipated_final")
+    add("dissipated_fraction",
+        dissipated / released if dissipated is not None and released > 0 else None, "1",
+        "energy dissipated / potential energy released")
     if "potential" in ds:
         add("energy_residual", balance_residual(ds), "1",
             "largest |E(t) - E(0)| / energy released")

@@ -16,7 +16,28 @@ from flowpost.plots._style import (
 __all__ = ["fig_9"]
 
 
-def fig_9(results, fig=None):
+def _paper_shares(ax, results) -> None:
+    """The paper's dissipation shares (Sect. 4.2, Fig. 9a) beside ours, as a text box."""
+    from flowpost.reference import paper_value
+
+    lines = ["dissipation shares: paper / this run"]
+    for key, label in (("share_bs_tangential", "BS friction"), ("share_bb_tangential", "BB friction"),
+                       ("share_collisions", "collisions (BS + BB normal)")):
+        ref = paper_value(key)
+        if key == "share_collisions":
+            parts = [results[k] for k in ("share_bs_normal", "share_bb_normal") if k in results]
+            ours = float(sum(parts)) if len(parts) == 2 else np.nan
+            paper = f"<= {100 * ref.value:.1f} %"
+        else:
+            ours = float(results[key]) if key in results else np.nan
+            paper = f"{100 * ref.value:.1f} %"
+        mine = f"{100 * ours:.1f} %" if np.isfinite(ours) else "n/a"
+        lines.append(f"{label}: {paper} / {mine}")
+    ax.text(1.01, 0.0, "\n".join(lines), transform=ax.transAxes, ha="left", va="bottom",
+            fontsize=7, bbox={"boxstyle": "round", "fc": "white", "ec": "#e67e22", "alpha": 0.9})
+
+
+def fig_9(results, fig=None, paper: bool = True):
     """Fig. 9: (a) potential energy, kinetic energies (X, Y, Z, rotation) and the four cumulative
     dissipations over time; (b) cumulative dissipation per X segment by mechanism at the end.
 
@@ -28,6 +49,9 @@ def fig_9(results, fig=None):
     results : xarray.Dataset
         From :func:`flowpost.analyse`.
     fig : matplotlib.figure.Figure, optional
+    paper : bool
+        Show the paper's dissipation shares (Sect. 4.2: brick-substrate friction 66.2 %,
+        brick-brick friction 24.2 %, collisions small) beside this run's in panel (a).
 
     Returns
     -------
@@ -66,6 +90,8 @@ def fig_9(results, fig=None):
             a.plot(t, results.elastic, color="0.6", lw=1, label="elastic")
         note = {"file": "", "recomputed": " (recomputed from velocities; no dissipation "
                                           "recorded)"}.get(source, "")
+        if paper and any(name.startswith("dissipated_") for name in results.data_vars):
+            _paper_shares(a, results)
         a.set_title("(a) energies" + note, fontsize=10, loc="left")
         a.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         a.set_xlabel("time t (s)")

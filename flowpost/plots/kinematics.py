@@ -109,13 +109,16 @@ def fig_5(results, measured=None, fig=None):
     return fig
 
 
-def fig_7(results, ax=None):
+def fig_7(results, ax=None, paper: bool = True):
     """Fig. 7: relative volume V/V0 of the alpha envelope over time.
 
     Parameters
     ----------
     results : xarray.Dataset
     ax : matplotlib.axes.Axes, optional
+    paper : bool
+        Mark the paper's values (Sect. 4.1): a star at the peak (0.64 s, 1.9) and a dotted line
+        at the final 1.4.
 
     Returns
     -------
@@ -152,6 +155,18 @@ def fig_7(results, ax=None):
             ax.text(t[reached[0]], 0.03, " front at the slope change", transform=ax.get_xaxis_transform(),
                     fontsize=8, color="0.35")
     ax.axhline(1.0, color="0.7", lw=0.8)
+    if paper:
+        from flowpost.reference import paper_value
+
+        peak, when = paper_value("volume_ratio_max"), paper_value("volume_ratio_max_time")
+        final = paper_value("volume_ratio_final")
+        ax.plot(when.value, peak.value, "*", color="#e67e22", ms=11, mec="k", mew=0.5,
+                label=f"paper: max {peak.value:g} at t = {when.value:g} s")
+        ax.axhline(final.value, color="#e67e22", ls=":", lw=1.2,
+                   label=f"paper: final {final.value:g}")
+        ax.legend(loc="lower right", fontsize=8)
+        top = max(ax.get_ylim()[1], 1.05 * peak.value)
+        ax.set_ylim(0.0, top)
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("relative volume V/V0")
     v0 = float(results.volume[0]) * 1e3
