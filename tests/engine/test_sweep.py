@@ -150,3 +150,102 @@ def test_cli_sweep_on_its_own_local_cluster(tmp_path, capsys):
     assert "2 of 2 runs done" in text
     assert (tmp_path / "o" / "ref-steep.h5").exists() and (tmp_path / "o" / "ref-flat.h5").exists()
     assert main(["sweep", str(tmp_path / "missing.toml")]) == 2
+
+
+# -- seed bands ------------------------------------------------------------------------------
+
+
+def test_seeds_of_a_fill_are_fill_seeds(tmp_path):
+    from engine.sweep import seed_overrides
+
+    base = tmp_path / "fill.toml"
+    base.write_text((__import__("pathlib").Path(__file__).parent / "data" /
+                     "small_collapse.toml").read_text())
+    sweep = tmp_path / "s.toml"
+    sweep.write_text('[sweep]\nbase = "fill.toml"\nseeds = [4, 7]\n[cases.ref]\n')
+    sw = load_sweep(sweep)
+    assert [r.name for r in sw.runs] == ["ref-seed4", "ref-seed7"]
+    assert [r.overrides for r in sw.runs] == [("bricks.fill.seed=4",), ("bricks.fill.seed=7",)]
+    a = load_scenario(sw.runs[0].scenario, overrides=sw.runs[0].overrides)
+    b = load_scenario(sw.runs[1].scenario, overrides=sw.runs[1].overrides)
+    # another fill seed, other tilts: the same count, not the same orientations
+    assert a.bricks.count == b.bricks.count == 60
+    assert not np.allclose(a.bricks.orientation, b.bricks.orientation)
+    assert seed_overrides(base, 4) == ("bricks.fill.seed=4",)
+
+
+@pytest.mark.parametrize("value, match", [([], "non-empty"), ([1, 1], "appears twice"),
+                                          ([-1], "integers >= 0"), ("0", "non-empty list")])
+def test_bad_seeds_name_the_key(tmp_path, value, match):
+    sweep = tmp_path / "s.toml"
+    shown = value if not isinstance(value, str) else f'"{value}"'
+    sweep.write_text(f'[sweep]\nbase = "x.toml"\nseeds = {shown}\n[cases.ref]\n')
+    with pytest.raises(SweepError, match=f"sweep.seeds.*{match}"):
+        load_sweep(sweep, check_scenarios=False)
+
+
+def test_seeds_of_a_state_perturb_the_release_rigidly():
+    """reference-small starts from a packing: each seed shifts it by <= 2 mm along X and Z and
+    turns it by <= 0.2 degree about its vertical axis, packing and box together."""
+    import pathlib
+
+    from engine.sweep import SEED_SHIFT, SEED_TURN_DEG, seed_overrides
+    from flowpost import quaternion as quat
+
+    path = pathlib.Path(__file__).parents[2] / "examples" / "reference-small.toml"
+    plain = load_scenario(path)
+    seen = []
+    for seed in (0, 1, 2):
+        over = seed_overrides(path, seed)
+        assert over == seed_overrides(path, seed)               # reproducible
+        sc = load_scenario(path, overrides=over)
+        p0, p1 = plain.bricks.position, sc.bricks.position
+        c0, c1 = p0.mean(axis=0), p1.mean(axis=0)
+        # a rigid motion: distances between bricks are kept (to rounding)
+        np.testing.assert_allclose(np.linalg.norm(p1 - p1[0], axis=1),
+                                   np.linalg.norm(p0 - p0[0], axis=1), atol=1e-12)
+        # the turn about the vertical through the box's floor centre (the state's origin, placed
+        # at translate = (-0.6, 1.6, 0)): heights are unchanged
+        np.testing.assert_allclose(p1[:, 1], p0[:, 1], atol=1e-12)
+        # the shift of the floor centre, and the turn from the horizontal offsets about it
+        centre0 = np.array([-0.6, 1.6, 0.0])
+        t = np.array(dict(x.split("=") for x in over)["bricks.state.translate"].strip("[]")
+                     .split(","), float)
+        shift = t - centre0
+        assert abs(shift[0]) <= SEED_SHIFT and abs(shift[2]) <= SEED_SHIFT and shift[1] == 0
+        r0, r1 = (p0 - centre0)[:, [0, 2]], (p1 - t)[:, [0, 2]]
+        ang = np.degrees(np.arctan2(r0[:, 0] * r1[:, 1] - r0[:, 1] * r1[:, 0],
+                                    np.sum(r0 * r1, axis=1)))
+        turn = float(np.median(ang))
+        assert 0 < abs(turn) <= SEED_TURN_DEG
+        np.testing.assert_allclose(ang[np.linalg.norm(r0, axis=1) > 0.02], turn, atol=1e-6)
+        # orientations turned by the same angle about Y
+        dq = quat.multiply(sc.bricks.orientation[:1], quat.conjugate(plain.bricks.orientation[:1]))
+        assert abs(np.degrees(2 * np.arccos(min(1.0, abs(dq[0, 0]))))) == pytest.approx(
+            abs(turn), abs=1e-6)
+        seen.append((*shift, turn, *(c1 - c0)))
+    assert len({round(s[0], 9) for s in seen}) == 3                 # three different draws
+
+
+def test_seed_turn_composes_with_the_scenarios_own_placement():
+    from engine.state import rotation_about
+    from engine.sweep import SEED_TURN_DEG, seed_overrides
+
+    base = {"bricks": {"state": {"file": "s.npz", "rotate_axis": [0, 0, 1], "rotate_deg": 30.0}}}
+    over = dict(x.split("=") for x in seed_overrides(base, 5))
+    axis = np.array(over["bricks.state.rotate_axis"].strip("[]").split(","), float)
+    placed = rotation_about(axis, float(over["bricks.state.rotate_deg"]))
+    # R = R_z(30) R_y(turn): the packing turns about its own vertical, then is placed as before
+    m = rotation_about([0, 0, 1], 30.0).T @ placed
+    assert m[1, 1] == pytest.approx(1.0, abs=1e-12)
+    turn = np.degrees(np.arctan2(m[0, 2], m[0, 0]))
+    assert 0 < abs(turn) <= SEED_TURN_DEG
+    # a state given as a bare file name becomes a table holding the file
+    (only,) = seed_overrides({"bricks": {"state": "s.npz"}}, 5)
+    assert only.startswith('bricks.state={ file = "s.npz", translate = [')
+    # one packing per seed
+    per = dict(x.split("=", 1) for x in seed_overrides(
+        {"bricks": {"state": {"file": "p/state-seed{seed}.npz"}}}, 3))
+    assert per["bricks.state.file"] == '"p/state-seed3.npz"'
+    with pytest.raises(SweepError, match="bricks.fill .* or bricks.state"):
+        seed_overrides({"bricks": {"list": []}}, 0)
