@@ -16,13 +16,20 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import numpy as np
+
 from flowpost.reference import PAPER_N_PARTICLES, paper_reference
 
-__all__ = ["ValidationRow", "validate", "format_table", "DEFAULT_TOLERANCE", "VERDICTS"]
+__all__ = ["ValidationRow", "validate", "format_table", "band_table", "DEFAULT_TOLERANCE",
+           "VERDICTS", "BAND_METRICS"]
 
 DEFAULT_TOLERANCE = 0.15
 """Relative tolerance of a verdict (the issue's 15 %)."""
 VERDICTS = ("pass", "FAIL", "n/a", "info")
+BAND_METRICS = ("volume_ratio_max", "volume_ratio_max_time", "volume_ratio_final",
+                "front_arrival_time", "stop_time", "share_bs_tangential", "share_bs_normal",
+                "share_bb_tangential", "share_bb_normal")
+"""The headline metrics (report keys) whose spread across runs :func:`band_table` gives."""
 
 
 class ValidationRow(NamedTuple):
@@ -167,3 +174,37 @@ def format_table(rows) -> str:
             line += f" ({r.note})"
         lines.append(line)
     return "\n".join(lines)
+
+
+def band_table(analyses, labels=None) -> list[dict]:
+    """Each run's headline metrics (:data:`BAND_METRICS`, from
+    :func:`flowpost.report.report_metrics`) and two more rows, ``mean`` and ``sd`` (ddof = 1) of
+    each metric over the runs that have it. Keys: ``run`` and the metric names (None: missing).
+
+    Examples
+    --------
+    >>> import numpy as np, xarray as xr
+    >>> runs = [xr.Dataset({"volume": ("time", [1.0, v]), "volume_ratio": ("time", [1.0, v]),
+    ...                     "n_evicted": ("time", [0, 0])}, coords={"time": [0.0, 1.0]})
+    ...         for v in (1.2, 1.6)]
+    >>> rows = band_table(runs)
+    >>> [r["run"] for r in rows], rows[-2]["volume_ratio_final"]
+    (['0', '1', 'mean', 'sd'], 1.4)
+    >>> round(rows[-1]["volume_ratio_final"], 4)      # sqrt((0.2^2 + 0.2^2) / (2 - 1))
+    0.2828
+    """
+    from flowpost.report import report_metrics
+
+    runs = list(analyses)
+    labels = list(labels) if labels is not None else [str(k) for k in range(len(runs))]
+    rows = []
+    for label, ds in zip(labels, runs, strict=True):
+        got = {name: value for name, value, *_ in report_metrics(ds)}
+        rows.append({"run": label, **{k: got.get(k) for k in BAND_METRICS}})
+    stats = {"mean": {"run": "mean"}, "sd": {"run": "sd"}}
+    for k in BAND_METRICS:
+        v = np.array([r[k] for r in rows if isinstance(r[k], int | float)], dtype=np.float64)
+        v = v[np.isfinite(v)]
+        stats["mean"][k] = float(v.mean()) if len(v) else None
+        stats["sd"][k] = float(v.std(ddof=1)) if len(v) > 1 else None
+    return rows + [stats["mean"], stats["sd"]]

@@ -35,3 +35,20 @@ def open_input(args, path=None):
     return open_run(path if path is not None else args.run, axes=getattr(args, "axes", None),
                     dt=getattr(args, "dt", None), radius=getattr(args, "radius", None),
                     shape=shape, density=getattr(args, "density", None))
+
+
+def is_analysis(path) -> bool:
+    """Whether ``path`` is an analysis written by ``flowpost analyse`` (NetCDF, or its .h5 form:
+    an HDF5 file whose root carries the run fingerprint ``run_hash``) rather than a run."""
+    import pathlib
+
+    path = pathlib.Path(path)
+    if path.suffix == ".nc":
+        return True
+    try:
+        import h5py
+
+        with h5py.File(path, "r") as f:
+            return "run_hash" in f.attrs and "flowpost_schema" not in f.attrs
+    except OSError:
+        return False    # not HDF5: a LAMMPS dump, or not a file at all (open_run says which)

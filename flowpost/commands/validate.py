@@ -6,21 +6,7 @@ from __future__ import annotations
 import json
 import pathlib
 
-from flowpost.commands._input import add_input_options, open_input
-
-
-def _is_analysis(path: pathlib.Path) -> bool:
-    """Whether ``path`` is an analysis written by ``flowpost analyse`` (NetCDF, or its .h5 form:
-    an HDF5 file whose root carries the run fingerprint ``run_hash``) rather than a run."""
-    if path.suffix == ".nc":
-        return True
-    try:
-        import h5py
-
-        with h5py.File(path, "r") as f:
-            return "run_hash" in f.attrs and "flowpost_schema" not in f.attrs
-    except OSError:
-        return False    # not HDF5: a LAMMPS dump, or not a file at all (open_run says which)
+from flowpost.commands._input import add_input_options, is_analysis, open_input
 
 
 def _cmd_validate(args) -> int:
@@ -33,7 +19,7 @@ def _cmd_validate(args) -> int:
     if not 0 <= args.tolerance < 10:
         raise ValueError(f"--tolerance is {args.tolerance}; expected a fraction >= 0 "
                          "(0.15 for 15 %)")
-    if _is_analysis(path):
+    if is_analysis(path):
         ds, what = load_analysis(path), "an analysis"
     else:
         with open_input(args, path) as run:

@@ -1,4 +1,5 @@
-"""Fig. 10: deposit metrics across runs (the sensitivity study of Sect. 5)."""
+"""Fig. 10: deposit metrics across runs (the sensitivity study of Sect. 5), and seed bands: the
+spread of V/V0(t), the fronts and the dissipation shares across runs of one case."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 
 from flowpost.plots._style import new_figure, no_data
 
-__all__ = ["fig_10", "run_summary", "compare_table"]
+__all__ = ["fig_10", "run_summary", "compare_table", "fig_band", "band_series"]
 
 _PANELS = (("runout", "$R$, deposit runout (m)"), ("width", "$W$, deposit width (m)"),
            ("travel_angle_deg", r"$\varphi_{CM}$, travel angle (deg)"),
@@ -110,4 +111,151 @@ def fig_10(results, fig=None):
         ax.set_xlabel("case")
     axes[0].legend(fontsize=8)
     fig.suptitle(f"Deposit metrics of {len(rows)} runs", fontsize=11)
+    return fig
+
+
+# -- seed bands ---------------------------------------------------------------------------------
+
+_SHARES = (("share_bs_tangential", "BS friction"), ("share_bs_normal", "BS normal"),
+           ("share_bb_tangential", "BB friction"), ("share_bb_normal", "BB normal"))
+
+
+def _on_grid(ds, name, grid) -> np.ndarray:
+    """``ds[name]`` over time, linearly interpolated on ``grid`` from its finite samples; after a
+    run's last finite sample its last value is held (a stopped flow stays as it is), before its
+    first it is NaN."""
+    t, v = ds.time.values, np.asarray(ds[name].values, dtype=np.float64)
+    ok = np.isfinite(v)
+    if not ok.any():
+        return np.full(len(grid), np.nan)
+    out = np.interp(grid, t[ok], v[ok])
+    out[grid < t[ok][0]] = np.nan
+    return out
+
+
+def band_series(analyses, names=("volume_ratio", "x_min", "x_max")) -> dict:
+    """Mean and standard deviation across runs of time series, on one time grid.
+
+    Parameters
+    ----------
+    analyses : sequence of xarray.Dataset
+        One analysis per run (:func:`flowpost.analyse`).
+    names : sequence of str
+        Time series to average.
+
+    Returns
+    -------
+    dict
+        ``time`` (T,) s: the frames of the longest run; for each name ``(mean, sd, n)``, (T,)
+        arrays: mean, sample standard deviation (ddof = 1; NaN with one run) and the number of
+        runs with a value at that time. A run that ended earlier holds its last value.
+
+    Examples
+    --------
+    >>> import numpy as np, xarray as xr
+    >>> a = xr.Dataset({"volume_ratio": ("time", [1.0, 2.0, 3.0])}, coords={"time": [0, .1, .2]})
+    >>> b = xr.Dataset({"volume_ratio": ("time", [1.0, 4.0])}, coords={"time": [0, .1]})
+    >>> s = band_series([a, b], names=["volume_ratio"])
+    >>> mean, sd, n = s["volume_ratio"]
+    >>> mean.tolist(), n.tolist()      # b holds 4.0 at 0.2 s
+    ([1.0, 3.0, 3.5], [2, 2, 2])
+    """
+    runs = list(analyses)
+    if not runs:
+        raise ValueError("analyses is empty; expected at least one analysis")
+    grid = max((ds.time.values for ds in runs), key=len)
+    out = {"time": np.asarray(grid, dtype=np.float64)}
+    for name in names:
+        stack = np.array([_on_grid(ds, name, grid) if name in ds else np.full(len(grid), np.nan)
+                          for ds in runs])
+        n = np.isfinite(stack).sum(axis=0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(n > 0, np.nansum(stack, axis=0) / np.maximum(n, 1), np.nan)
+            dev = np.where(np.isfinite(stack), stack - mean, 0.0)
+            sd = np.where(n > 1, np.sqrt((dev ** 2).sum(axis=0) / np.maximum(n - 1, 1)), np.nan)
+        out[name] = (mean, sd, n)
+    return out
+
+
+def fig_band(analyses, fig=None, paper: bool = True):
+    """Seed bands: mean +- sd across runs of (a) V/V0(t), (b) the tail and front X_min(t),
+    X_max(t), (c) the final dissipation shares; each run thin in the background.
+
+    Parameters
+    ----------
+    analyses : sequence of xarray.Dataset
+        One analysis per run (e.g. the seeds of a sweep).
+    fig : matplotlib.figure.Figure, optional
+    paper : bool
+        Mark the paper's values (V/V0 peak and final, the front at X = 0 at 0.64 s, the shares).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import numpy as np, xarray as xr
+    >>> t = np.linspace(0, 1, 11)
+    >>> runs = [xr.Dataset({"volume_ratio": ("time", 1 + k * t), "x_max": ("time", t - 0.5),
+    ...                     "x_min": ("time", t - 0.7), "share_bs_tangential": ((), 0.6 + k / 10)},
+    ...                    coords={"time": t}) for k in (1, 2)]
+    >>> len(fig_band(runs).axes)
+    3
+    """
+    from flowpost.reference import paper_value
+
+    runs = list(analyses)
+    fig = new_figure(fig, (15.0, 4.6))
+    a, b, c = fig.subplots(1, 3, gridspec_kw={"width_ratios": (1.0, 1.0, 0.8)})
+    s = band_series(runs)
+    t = s["time"]
+    n = len(runs)
+    for ax, names, colours, ylabel in (
+            (a, ("volume_ratio",), ("#1f4e79",), "relative volume V/V0"),
+            (b, ("x_min", "x_max"), ("#2ca02c", "#c0392b"), "X (m)")):
+        for name, colour in zip(names, colours, strict=True):
+            for ds in runs:
+                if name in ds:
+                    ax.plot(ds.time.values, ds[name].values, color=colour, lw=0.5, alpha=0.35)
+            mean, sd, _ = s[name]
+            ax.fill_between(t, mean - sd, mean + sd, color=colour, alpha=0.25, lw=0)
+            ax.plot(t, mean, color=colour, lw=2, label=f"{name}: mean +- sd of {n} runs")
+        ax.set_xlabel("time t (s)")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+    if paper:
+        peak, when = paper_value("volume_ratio_max"), paper_value("volume_ratio_max_time")
+        a.plot(when.value, peak.value, "*", color="#e67e22", ms=11, mec="k", mew=0.5,
+               label=f"paper: max {peak.value:g} at {when.value:g} s")
+        a.axhline(paper_value("volume_ratio_final").value, color="#e67e22", ls=":", lw=1.2,
+                  label="paper: final")
+        arrival = paper_value("front_arrival_time")
+        b.plot(arrival.value, 0.0, "*", color="#e67e22", ms=11, mec="k", mew=0.5,
+               label=f"paper: front at X = 0 at {arrival.value:g} s")
+    b.axhline(0.0, color="0.5", ls="--", lw=0.8)
+    a.set_title("(a) V/V0", fontsize=10, loc="left")
+    b.set_title("(b) tail X_min and front X_max", fontsize=10, loc="left")
+    for ax in (a, b):
+        ax.legend(fontsize=7)
+    x = np.arange(len(_SHARES))
+    values = [[float(ds[k]) for ds in runs if k in ds and np.isfinite(float(ds[k]))]
+              for k, _ in _SHARES]
+    if not any(values):
+        no_data(c, "no dissipation in these runs")
+    else:
+        mean = [np.mean(v) if v else np.nan for v in values]
+        sd = [np.std(v, ddof=1) if len(v) > 1 else 0.0 for v in values]
+        c.bar(x, mean, yerr=sd, capsize=4, color="#9ecae1", edgecolor="#1f4e79",
+              label=f"mean +- sd of {n} runs")
+        if paper:
+            for k, key in ((0, "share_bs_tangential"), (2, "share_bb_tangential")):
+                c.plot(k, paper_value(key).value, "*", color="#e67e22", ms=11, mec="k", mew=0.5,
+                       label="paper" if k == 0 else None)
+        c.set_xticks(x, [label for _, label in _SHARES])
+        c.set_ylabel("share of the energy dissipated")
+        c.legend(fontsize=7)
+        c.grid(alpha=0.3, axis="y")
+    c.set_title("(c) dissipation shares at the end", fontsize=10, loc="left")
+    fig.suptitle(f"Spread across {n} runs", fontsize=11)
     return fig
