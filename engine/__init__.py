@@ -6,7 +6,7 @@ Public names::
     engine.apply_overrides(scenario_dict, ["contact.brick_substrate.mu=0.6", ...]) -> dict
     engine.simulate(scenario, output, progress=True, resume=False) -> pathlib.Path
     engine.drop_test(...) -> xarray.Dataset
-    engine.calibrate(trajectories, ...) -> CalibrationResult
+    engine.calibrate(bs_trajectories, bb_trajectories, ...) -> Calibration
     engine.shapes.brick(...) -> Shape
 """
 

@@ -1,231 +1,555 @@
 """Identification of the contact parameters from single-brick trajectories (paper Sect. 3.2).
 
-The paper films single bricks falling on the substrate and fits the four parameters of the
-contact law (k_n, e_n^2, k_t, mu*) by least squares between the measured trajectories and
-simulated ones, several impacts together. :func:`calibrate` does the same with
-:func:`engine.drop_test` as the simulator: every trajectory is replayed from its first sample's
-state (position, orientation, velocity, angular velocity) on the plane ``y = 0``, sampled at the
-measured times, and the weighted differences of position, orientation, velocity and angular
-velocity over all samples of all trajectories are minimised (a grid over e_n^2 and mu*, then
-:func:`scipy.optimize.minimize` (Nelder-Mead) on the four parameters, then a
-:func:`scipy.optimize.least_squares` polish).
+The paper films single bricks hitting the substrate (4 impacts) and a brick (2 impacts) with
+two cameras at 1,000 frames/s and fits the four parameters of each contact class (k_n, e_n^2,
+k_t, mu*) by least squares between measured and simulated trajectories. :func:`calibrate`
+does the same, one contact class per list of trajectories.
 
-Standard errors come from the Gauss-Newton covariance at the optimum,
-``s^2 (J^T J)^-1`` with ``s^2 = 2 cost / (m - 4)`` the residual variance, mapped from the fitted
-variables (``log k_n``, ``e_n^2``, ``log k_t``, ``mu``) to the parameters by the delta method.
-They assume independent residuals of equal variance after weighting, so they are a guide, not a
-guarantee. As the paper notes, the stiffnesses barely change a trajectory: expect their
-uncertainties to be large.
+What is fitted
+    The data of a trajectory are the poses a camera system measures: positions and
+    orientations (or 3-D marker points, turned into poses by :func:`poses_from_markers`) at
+    time stamps on a frame grid. Velocities and angular velocities, where a file has them,
+    are not used: a lab obtains them by differentiating the poses, so they carry no
+    independent information and their errors are correlated with the poses'.
+
+    Every trajectory is replayed (:func:`engine.drop.impact_system`) from an initial state
+    at its first time stamp that is **estimated with the contact parameters**: twelve nuisance
+    parameters per trajectory (position, a small rotation of the orientation, velocity and
+    angular velocity). Taking the initial state from the first noisy sample, as this module
+    once did, biases the fit: a 0.2 mm error of the starting height moves the impact by a
+    tenth of a millisecond, and the parameters absorb it (e_n^2 came out 12 to 30 standard
+    errors away from the truth, seed to seed; with an exact first sample the same fit
+    was unbiased). A free-flight fit of the frames before the impact (ballistic position, constant
+    angular velocity) gives the starting values of the nuisance parameters.
+
+The cost is the Gaussian likelihood of the measurement noise
+    Residuals are position differences divided by the position noise sigma_p (m) and rotation
+    differences (the rotation vector of ``q_measured q_simulated^-1``, rad) divided by the
+    orientation noise sigma_o. Unless given, the two sigmas are estimated from the residuals
+    at the optimum (pooled per contact class; the fit is redone when they change by more than
+    10 %), so the reduced chi-square is one by construction.
+
+Uncertainty
+    The covariance is ``(J^T J)^-1`` of the whitened residuals at the optimum, with J by
+    forward differences of steps well above the round-off of a replay and well below the
+    parameters' uncertainty; it includes the nuisance parameters, so the contact parameters'
+    standard errors account for the unknown initial states. Intervals are 95 % Wald intervals,
+    on ``log k`` for the stiffnesses (so they stay positive). A parameter whose interval spans
+    more than a factor of two (stiffnesses) or more than +/-25 % of its value (e_n^2, mu*), or
+    that sits at a bound, is reported as not identified by the data. :func:`jackknife`
+    refits with each impact left out, an estimate of the spread that does not lean on the
+    linearisation.
 """
 
 from __future__ import annotations
 
+import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from flowpost import quaternion as quat
 
-from .drop import drop_test, lowest_point_offset
+from .drop import FixedBrick, impact_system, lowest_point_offset
 from .shapes import brick
-from .system import TABLE1_BRICK_SUBSTRATE
+from .system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
 
-__all__ = ["CalibrationResult", "calibrate", "trajectory_residuals", "PARAMETERS",
-           "DEFAULT_WEIGHTS"]
+__all__ = ["Calibration", "ContactFit", "calibrate", "fit_impacts", "jackknife",
+           "trajectory_residuals", "poses_from_markers", "PARAMETERS", "CLASSES"]
+
+log = logging.getLogger(__name__)
 
 #: The identified parameters, in the order of the fitted vector.
 PARAMETERS = ("kn", "en2", "kt", "mu")
-
-#: Residual scales: 1 mm, 0.01 (quaternion components), 0.05 m/s and 2 rad/s. Each residual is
-#: divided by its scale, so these are the errors that weigh the same.
-DEFAULT_WEIGHTS = {"position": 1e-3, "orientation": 1e-2, "velocity": 0.05,
-                   "angular_velocity": 2.0}
+#: Contact classes, in the order of :func:`calibrate`'s arguments.
+CLASSES = ("brick_substrate", "brick_brick")
+_TABLE1 = {"brick_substrate": TABLE1_BRICK_SUBSTRATE, "brick_brick": TABLE1_BRICK_BRICK}
 
 _DEFAULT_BOUNDS = {"kn": (1e3, 1e7), "en2": (0.01, 1.0), "kt": (1e2, 1e7), "mu": (0.0, 2.0)}
+#: Forward-difference steps: fitted contact variables (log kn, en2, log kt, mu), then the
+#: nuisance state (position m, rotation rad, velocity m/s, angular velocity rad/s).
+_THETA_STEP = np.array([0.02, 0.004, 0.02, 0.004])
+_STATE_STEP = np.repeat([5e-5, 5e-4, 5e-3, 5e-2], 3)
+_NSTATE = 12
+#: Starting sigmas when the flight before the impact is too short to estimate them, m and rad.
+_SIGMA0 = {"position": 1e-3, "orientation": 1e-2}
 #: Points per axis of the starting grid over (en2, mu).
-_GRID = 7
-_FIELDS = ("position", "orientation", "velocity", "angular_velocity")
+_GRID = 5
+_Z95 = 1.959963984540054
+_GRAVITY = np.array([0.0, -9.81, 0.0])
+#: A frame is "before the impact" while the brick is this far, m, from its obstacle.
+_FLIGHT_GAP = 1e-3
 
 
-@dataclass(frozen=True)
-class CalibrationResult:
-    """Fitted contact parameters.
+# -- data -------------------------------------------------------------------------------------
 
-    Attributes
+def poses_from_markers(markers, body_points):
+    """Rigid poses from 3-D marker points (Kabsch / orthogonal Procrustes, frame by frame).
+
+    Parameters
     ----------
-    params : dict
-        ``kn`` N/m, ``en2``, ``kt`` N/m, ``mu``.
-    stderr : dict
-        Standard errors of the same keys (``inf`` where the data do not constrain a parameter).
-    cost : float
-        Half the sum of squared weighted residuals at the optimum.
-    n_residuals : int
-    success : bool
-    message : str
+    markers : (T, K, 3) array_like of float, m
+        Lab positions of K >= 3 non-collinear markers at T frames.
+    body_points : (K, 3) array_like of float, m
+        The markers in the body frame (about the centre of mass, the brick's principal axes).
+
+    Returns
+    -------
+    position : (T, 3) ndarray of float, m
+    orientation : (T, 4) ndarray of float
+        Unit quaternions (w, x, y, z), body -> lab, sign-continuous along T.
+
+    Examples
+    --------
+    >>> b = np.array([[0.01, 0, 0], [0, 0.004, 0], [0, 0, 0.007], [-0.01, 0, 0]])
+    >>> q = quat.from_axis_angle([0, 0, 1], 0.3)
+    >>> m = (quat.rotate(q, b) + [1.0, 2.0, 3.0])[None]
+    >>> p, o = poses_from_markers(m, b)
+    >>> np.allclose(p, [[1, 2, 3]]), np.allclose(o, [q])
+    (True, True)
     """
-
-    params: dict
-    stderr: dict
-    cost: float
-    n_residuals: int
-    success: bool
-    message: str
-
-    def __str__(self) -> str:
-        units = {"kn": " N/m", "kt": " N/m", "en2": "", "mu": ""}
-        rows = [f"{k:<4}= {self.params[k]:.5g} +/- {self.stderr[k]:.2g}{units[k]}"
-                for k in PARAMETERS]
-        return "\n".join(rows + [f"cost = {self.cost:.4g} ({self.n_residuals} residuals)"])
-
-
-def _shape_of(ds):
-    a = ds.attrs
-    if "shape_outer_dimensions" in a:
-        o = np.asarray(a["shape_outer_dimensions"], dtype=np.float64).ravel()
-        return brick(length=float(o[0]), height=float(o[1]), width=float(o[2]),
-                     sweep_radius=float(a.get("shape_sweep_radius", 0.001)),
-                     density=float(a.get("shape_density", 1700.0)))
-    return brick()
+    m = np.asarray(markers, dtype=np.float64)
+    b = np.asarray(body_points, dtype=np.float64)
+    if m.ndim != 3 or m.shape[2] != 3 or m.shape[1] < 3:
+        raise ValueError(f"markers has shape {m.shape}; expected (T, K, 3) with K >= 3")
+    if b.shape != m.shape[1:]:
+        raise ValueError(f"body_points has shape {b.shape}; expected {m.shape[1:]} (one "
+                         "body-frame point per marker)")
+    bc = b - b.mean(axis=0)
+    if np.linalg.matrix_rank(bc, tol=1e-9) < 2:
+        raise ValueError("body_points are collinear; expected at least 3 non-collinear markers")
+    mc = m.mean(axis=1)
+    h = np.einsum("ki,tkj->tij", bc, m - mc[:, None])
+    u, _, vt = np.linalg.svd(h)
+    d = np.sign(np.linalg.det(np.einsum("tij,tjk->tik", u, vt)))
+    u[:, :, 2] *= d[:, None]
+    rot = np.einsum("tij,tjk->tki", u, vt)
+    q = np.array([quat.from_matrix(r) for r in rot])
+    position = mc - np.einsum("tij,j->ti", rot, b.mean(axis=0))
+    return position, _sign_continuous(q)
 
 
-def _check(ds, k):
-    for f in _FIELDS + ("time",):
-        if f not in ds.variables:
-            raise ValueError(f"trajectories[{k}] has no {f!r} variable; expected time, "
-                             "position, orientation, velocity and angular_velocity (as "
-                             "engine.drop_test returns)")
+def _sign_continuous(q):
+    q = np.array(q, dtype=np.float64)
+    for i in range(1, len(q)):
+        if np.dot(q[i], q[i - 1]) < 0:
+            q[i] = -q[i]
+    return q
+
+
+def _rotvec(q):
+    """(n, 4) unit quaternions -> (n, 3) rotation vectors, rad (the shorter rotation)."""
+    q = np.where(q[:, :1] < 0, -q, q)
+    s = np.linalg.norm(q[:, 1:], axis=1)
+    angle = 2.0 * np.arctan2(s, q[:, 0])
+    scale = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
+    return q[:, 1:] * scale[:, None]
+
+
+def _from_rotvec(r):
+    a = float(np.linalg.norm(r))
+    if a < 1e-15:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    return quat.from_axis_angle(r / a, a)
+
+
+@dataclass
+class _Impact:
+    """One trajectory, checked: frames on a grid, poses, the obstacle, the starting state."""
+
+    frames: np.ndarray          # (T,) int, frame index from the first sample
+    interval: float             # s, frame grid
+    position: np.ndarray        # (T, 3) m
+    orientation: np.ndarray     # (T, 4)
+    shape: object
+    target: FixedBrick | None
+    dt: float
+    q_ref: np.ndarray = field(default=None)
+    state0: np.ndarray = field(default=None)
+    flight: int = 0
+
+
+def _attr_shape(a, prefix):
+    key = f"{prefix}outer_dimensions"
+    if key not in a:
+        return brick()
+    o = np.asarray(a[key], dtype=np.float64).ravel()
+    return brick(length=float(o[0]), height=float(o[1]), width=float(o[2]),
+                 sweep_radius=float(a.get(f"{prefix}sweep_radius", 0.001)),
+                 density=float(a.get(f"{prefix}density", a.get("shape_density", 1700.0))))
+
+
+def _read(ds, k, name, contact_class, dt):
+    where = f"{name}[{k}]"
+    if "time" not in ds.variables:
+        raise ValueError(f"{where} has no 'time' variable; expected time stamps, s")
     t = np.asarray(ds["time"].values, dtype=np.float64)
-    if t.ndim != 1 or len(t) < 3:
-        raise ValueError(f"trajectories[{k}] has {t.size} samples; expected at least 3")
+    if t.ndim != 1 or len(t) < 5:
+        raise ValueError(f"{where} has {t.size} time stamps; expected at least 5")
     steps = np.diff(t)
-    if np.any(steps <= 0) or not np.allclose(steps, steps[0], rtol=1e-6):
-        raise ValueError(f"trajectories[{k}] time is not evenly spaced and increasing")
-    shapes = {"position": 3, "orientation": 4, "velocity": 3, "angular_velocity": 3}
-    for f, m in shapes.items():
-        v = np.asarray(ds[f].values)
-        if v.shape != (len(t), m):
-            raise ValueError(f"trajectories[{k}].{f} has shape {v.shape}; expected "
-                             f"({len(t)}, {m})")
-        if not np.all(np.isfinite(v)):
-            raise ValueError(f"trajectories[{k}].{f} has non-finite values")
-    return t
+    if np.any(steps <= 0):
+        raise ValueError(f"{where} time is not increasing")
+    interval = float(np.min(steps))
+    frames = np.rint((t - t[0]) / interval).astype(np.int64)
+    if np.max(np.abs(t - t[0] - frames * interval)) > 0.01 * interval:
+        raise ValueError(f"{where} time stamps are not on a frame grid (the smallest step "
+                         f"{interval:.6g} s; missing frames are fine, uneven ones are not)")
+    if "position" in ds.variables and "orientation" in ds.variables:
+        pos = np.asarray(ds["position"].values, dtype=np.float64)
+        q = np.asarray(ds["orientation"].values, dtype=np.float64)
+        if pos.shape != (len(t), 3):
+            raise ValueError(f"{where}.position has shape {pos.shape}; expected ({len(t)}, 3)")
+        if q.shape != (len(t), 4):
+            raise ValueError(f"{where}.orientation has shape {q.shape}; expected "
+                             f"({len(t)}, 4) quaternions (w, x, y, z)")
+        norm = np.linalg.norm(q, axis=1)
+        if not np.all(norm > 0):
+            raise ValueError(f"{where}.orientation has zero quaternions")
+        q = _sign_continuous(q / norm[:, None])
+    elif "markers" in ds.variables and "marker_body" in ds.variables:
+        pos, q = poses_from_markers(ds["markers"].values, ds["marker_body"].values)
+    else:
+        raise ValueError(f"{where} has neither position + orientation nor markers + "
+                         "marker_body; expected the poses of the brick or its marker points")
+    if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(q))):
+        raise ValueError(f"{where} has non-finite positions or orientations")
+    a = ds.attrs
+    if contact_class == "brick_brick":
+        if "target_position" not in a:
+            raise ValueError(f"{where} has no target_position attribute; a brick-brick impact "
+                             "needs the pose of the fixed brick (target_position, "
+                             "target_orientation)")
+        target = FixedBrick(np.asarray(a["target_position"], dtype=np.float64).ravel(),
+                            np.asarray(a.get("target_orientation", (1, 0, 0, 0)),
+                                       dtype=np.float64).ravel(),
+                            _attr_shape(a, "target_"))
+    else:
+        target = None
+    step = float(a.get("dt", 1e-5)) if dt is None else float(dt)
+    if not step > 0:
+        raise ValueError(f"dt is {step}; expected a positive time step, s")
+    per = max(1, int(math.ceil(interval / step - 1e-9)))
+    imp = _Impact(frames, interval, pos, q, _attr_shape(a, "shape_"), target, interval / per)
+    _starting_state(imp, where)
+    return imp
 
 
-def _replay(ds, t, params, dt):
-    """Simulate a trajectory from its first sample with the given parameters."""
-    shape = _shape_of(ds)
-    p0 = np.asarray(ds["position"].values[0], dtype=np.float64)
-    q0 = quat.normalise(np.asarray(ds["orientation"].values[0], dtype=np.float64))
-    v0 = np.asarray(ds["velocity"].values[0], dtype=np.float64)
-    w0 = np.asarray(ds["angular_velocity"].values[0], dtype=np.float64)
-    gap = p0[1] - lowest_point_offset(shape, q0)
-    if gap < 0:
-        raise ValueError(f"a trajectory starts {-gap:.3g} m inside the plane y = 0; expected "
-                         "its first sample before the impact")
-    interval = float(t[1] - t[0])
-    sim = drop_test(shape=shape, height=gap, orientation=q0, velocity=v0,
-                    angular_velocity=w0, contact=params, duration=float(t[-1] - t[0]), dt=dt,
-                    output_interval=interval)
-    out = {f: np.asarray(sim[f].values) for f in _FIELDS}
-    # drop_test starts at x = z = 0; the plane is uniform, so shift to the measured start.
-    out["position"] = out["position"] + np.array([p0[0], 0.0, p0[2]])
-    n = min(len(t), len(sim["time"]))
-    return {f: v[:n] for f, v in out.items()}, n
+def _gap(imp, pos, q):
+    """A lower bound of the distance from the brick to its obstacle, m (separating axes of
+    the obstacle's faces)."""
+    if imp.target is None:
+        return pos[1] - lowest_point_offset(imp.shape, q)
+    tgt = imp.target
+    axes = quat.to_matrix(tgt.orientation)
+    reach_t = tgt.shape.half_extents + tgt.shape.sweep_radius
+    r = quat.to_matrix(q)
+    best = -math.inf
+    for i in range(3):
+        n = axes[:, i]
+        own = float(np.abs(r.T @ n) @ imp.shape.half_extents + imp.shape.sweep_radius)
+        best = max(best, abs(float(n @ (pos - tgt.position))) - own - reach_t[i])
+    return best
 
 
-def trajectory_residuals(trajectories, params, dt=None, weights=None) -> np.ndarray:
-    """Weighted differences between measured trajectories and their replays.
+def _starting_state(imp, where):
+    """Free flight of the frames before the impact: ballistic position, constant spin."""
+    n = 0
+    while n < len(imp.frames) and _gap(imp, imp.position[n], imp.orientation[n]) > _FLIGHT_GAP:
+        n += 1
+    if n < 2:
+        raise ValueError(f"{where} has {n} frame(s) more than {_FLIGHT_GAP * 1e3:g} mm from "
+                         "the obstacle before the impact; expected at least 2 (start the "
+                         "trajectory earlier)")
+    t = imp.frames[:n] * imp.interval
+    a = np.column_stack([np.ones(n), t])
+    rhs = imp.position[:n] - 0.5 * np.outer(t ** 2, _GRAVITY)
+    coef = np.linalg.lstsq(a, rhs, rcond=None)[0]
+    q_ref = imp.orientation[0]
+    rel = _rotvec(np.array([quat.multiply(q, quat.conjugate(q_ref))
+                            for q in imp.orientation[:n]]))
+    rc = np.linalg.lstsq(a, rel, rcond=None)[0]
+    imp.q_ref = q_ref
+    imp.state0 = np.concatenate([coef[0], rc[0], coef[1], rc[1]])
+    imp.flight = n
+
+
+# -- replay and residuals ---------------------------------------------------------------------
+
+def _params(theta):
+    return {"kn": float(math.exp(theta[0])), "en2": float(theta[1]),
+            "kt": float(math.exp(theta[2])), "mu": float(theta[3])}
+
+
+def _theta(p):
+    return np.array([math.log(p["kn"]), p["en2"], math.log(p["kt"]), p["mu"]])
+
+
+def _replay(imp, theta, state):
+    """Positions (T, 3) and orientations (T, 4) at the measured frames, or None if unstable."""
+    q0 = quat.multiply(_from_rotvec(state[3:6]), imp.q_ref)
+    system = impact_system(imp.shape, state[0:3], q0, state[6:9], state[9:12],
+                           _params(theta), imp.dt, imp.target)
+    per = int(round(imp.interval / imp.dt))
+    pos = np.empty((len(imp.frames), 3))
+    qs = np.empty((len(imp.frames), 4))
+    pos[0], qs[0] = system.pos[0], system.quat[0]
+    for i in range(1, len(imp.frames)):
+        if system.advance(per * int(imp.frames[i] - imp.frames[i - 1])).unstable:
+            return None
+        pos[i], qs[i] = system.pos[0], system.quat[0]
+    return pos, qs
+
+
+def _residual(imp, theta, state, sigma):
+    """Whitened residuals of one trajectory: positions then rotations, frame by frame."""
+    out = _replay(imp, theta, state)
+    n = len(imp.frames)
+    if out is None:
+        # An unstable replay (a stiffness too large for dt): a large, finite misfit that the
+        # trust region steps back from.
+        return np.full(6 * n, 1e3)
+    pos, qs = out
+    rp = (pos - imp.position) / sigma["position"]
+    dq = np.array([quat.multiply(m, quat.conjugate(s)) for m, s in zip(imp.orientation, qs)])
+    ro = _rotvec(dq) / sigma["orientation"]
+    return np.concatenate([rp.ravel(), ro.ravel()])
+
+
+class _Problem:
+    """The joint least-squares problem of one contact class: x = (theta, states...)."""
+
+    def __init__(self, impacts, sigma, lo, hi):
+        self.impacts = impacts
+        self.sigma = dict(sigma)
+        self.lo, self.hi = lo, hi
+        self.sizes = [6 * len(i.frames) for i in impacts]
+        self.offsets = np.concatenate([[0], np.cumsum(self.sizes)])
+        self._cache = (None, None)
+
+    def split(self, x):
+        return x[:4], [x[4 + _NSTATE * k:4 + _NSTATE * (k + 1)]
+                       for k in range(len(self.impacts))]
+
+    def fun(self, x):
+        if self._cache[0] is not None and np.array_equal(self._cache[0], x):
+            return self._cache[1]
+        theta, states = self.split(x)
+        r = np.concatenate([_residual(i, theta, s, self.sigma)
+                            for i, s in zip(self.impacts, states, strict=True)])
+        self._cache = (x.copy(), r)
+        return r
+
+    def jac(self, x):
+        theta, states = self.split(x)
+        base = self.fun(x)
+        jac = np.zeros((len(base), len(x)))
+        for k, (imp, s) in enumerate(zip(self.impacts, states, strict=True)):
+            rows = slice(self.offsets[k], self.offsets[k + 1])
+            r0 = base[rows]
+            for j in range(4):
+                h = _THETA_STEP[j] if theta[j] + _THETA_STEP[j] <= self.hi[j] \
+                    else -_THETA_STEP[j]
+                th = theta.copy()
+                th[j] += h
+                jac[rows, j] = (_residual(imp, th, s, self.sigma) - r0) / h
+            col0 = 4 + _NSTATE * k
+            for j in range(_NSTATE):
+                if imp.target is None and j in (0, 2):
+                    # The plane is uniform in x and z: a shift moves the whole trajectory.
+                    n = len(imp.frames)
+                    block = np.zeros((n, 3))
+                    block[:, j] = 1.0 / self.sigma["position"]
+                    jac[rows, col0 + j] = np.concatenate([block.ravel(), np.zeros(3 * n)])
+                    continue
+                st = s.copy()
+                st[j] += _STATE_STEP[j]
+                jac[rows, col0 + j] = (_residual(imp, theta, st, self.sigma) - r0) \
+                    / _STATE_STEP[j]
+        return jac
+
+    def field_rss(self, r):
+        """Sums of squared *unwhitened* residuals and counts: position, orientation."""
+        rp = ro = 0.0
+        mp = mo = 0
+        for k in range(len(self.impacts)):
+            blk = r[self.offsets[k]:self.offsets[k + 1]]
+            half = len(blk) // 2
+            rp += float(np.sum(blk[:half] ** 2)) * self.sigma["position"] ** 2
+            ro += float(np.sum(blk[half:] ** 2)) * self.sigma["orientation"] ** 2
+            mp += half
+            mo += half
+        return rp, mp, ro, mo
+
+
+def trajectory_residuals(trajectories, params, noise=None, dt=None,
+                         contact_class="brick_substrate") -> np.ndarray:
+    """Whitened residuals of trajectories replayed from their free-flight starting states.
 
     Parameters
     ----------
     trajectories : sequence of xarray.Dataset
-        As :func:`engine.drop_test` returns (``time``, ``position``, ``orientation``,
-        ``velocity``, ``angular_velocity``).
+        As :func:`fit_impacts` takes them.
     params : dict
-        ``kn``, ``en2``, ``kt``, ``mu``.
+        ``kn`` N/m, ``en2``, ``kt`` N/m, ``mu``.
+    noise : dict, optional
+        ``position`` m and ``orientation`` rad (default 1 mm and 0.01 rad).
     dt : float, s, optional
-        Time step of the replays (default each trajectory's ``dt`` attribute, else 1e-5 s).
-    weights : dict, optional
-        Residual scales (default :data:`DEFAULT_WEIGHTS`).
+        Replay time step (default each trajectory's ``dt`` attribute, else 1e-5 s).
+    contact_class : {"brick_substrate", "brick_brick"}
 
     Returns
     -------
     (M,) ndarray of float
-        All samples after the first, fields in the order position, orientation, velocity,
-        angular velocity.
+        Per trajectory: position differences over frames (x, y, z), then rotation vectors.
     """
-    w = dict(DEFAULT_WEIGHTS, **(weights or {}))
-    res = []
-    for k, ds in enumerate(trajectories):
-        t = _check(ds, k)
-        step = float(ds.attrs.get("dt", 1e-5)) if dt is None else float(dt)
-        sim, n = _replay(ds, t, params, step)
-        for f in _FIELDS:
-            meas = np.asarray(ds[f].values[1:n], dtype=np.float64)
-            s = sim[f][1:n]
-            if f == "orientation":
-                # q and -q are one rotation: compare with the sign that matches.
-                sign = np.where(np.sum(meas * s, axis=1) < 0, -1.0, 1.0)
-                s = s * sign[:, None]
-            res.append(((s - meas) / w[f]).ravel())
-    return np.concatenate(res)
+    impacts = [_read(ds, k, "trajectories", contact_class, dt)
+               for k, ds in enumerate(trajectories)]
+    sigma = dict(_SIGMA0, **(noise or {}))
+    theta = _theta(params)
+    return np.concatenate([_residual(i, theta, i.state0, sigma) for i in impacts])
 
 
-def _to_x(p):
-    return np.array([math.log(p["kn"]), p["en2"], math.log(p["kt"]), p["mu"]])
+# -- results ----------------------------------------------------------------------------------
 
+@dataclass(frozen=True)
+class ContactFit:
+    """The identified parameters of one contact class, with their uncertainty.
 
-def _from_x(x):
-    return {"kn": float(math.exp(x[0])), "en2": float(x[1]), "kt": float(math.exp(x[2])),
-            "mu": float(x[3])}
-
-
-def calibrate(trajectories, initial=None, bounds=None, dt=None, weights=None,
-              max_nfev: int = 250) -> CalibrationResult:
-    """Fit kn, en2, kt and mu to several single-brick trajectories at once.
-
-    Parameters
+    Attributes
     ----------
-    trajectories : sequence of xarray.Dataset
-        Measured (or :func:`engine.drop_test`) trajectories of one brick falling on the plane
-        ``y = 0``: ``time`` (T,) s evenly spaced, ``position`` (T, 3) m, ``orientation`` (T, 4)
-        (w, x, y, z), ``velocity`` (T, 3) m/s, ``angular_velocity`` (T, 3) rad/s (lab). The
-        first sample must be before the impact. Attributes ``shape_outer_dimensions``,
-        ``shape_sweep_radius``, ``shape_density`` give the brick (default the paper's brick).
-    initial : dict, optional
-        Starting parameters (default Table 1 brick-substrate).
-    bounds : dict, optional
-        ``{name: (low, high)}`` for any of the four parameters.
-    dt : float, s, optional
-        Time step of the replays (default each trajectory's ``dt`` attribute, else 1e-5 s).
-    weights : dict, optional
-        Residual scales, see :data:`DEFAULT_WEIGHTS`.
-    max_nfev : int
-        Most evaluations of the Nelder-Mead stage (each replays every trajectory); the grid
-        adds 49 and the polish about 50.
-
-    Returns
-    -------
-    CalibrationResult
-
-    Examples
-    --------
-    >>> import engine
-    >>> true = {"kn": 1e5, "en2": 0.5, "kt": 4e4, "mu": 0.4}
-    >>> ds = engine.drop_test(height=0.002, velocity=(0.5, -1.0, 0.0), contact=true,
-    ...                       duration=0.01, dt=2e-5, output_interval=1e-3)
-    >>> fit = calibrate([ds], initial={"kn": 1e5, "en2": 0.4, "kt": 4e4, "mu": 0.4},
-    ...                 max_nfev=60)
-    >>> abs(fit.params["en2"] - 0.5) < 0.05
-    True
+    contact_class : str
+    params : dict
+        ``kn`` N/m, ``en2``, ``kt`` N/m, ``mu``.
+    stderr : dict
+        Standard errors (delta method for the stiffnesses; ``inf`` where the Jacobian is
+        singular).
+    interval : dict
+        95 % intervals ``(low, high)`` (on log k for the stiffnesses).
+    identified : dict
+        False where the data cannot pin the parameter (see the module notes).
+    correlation : (4, 4) ndarray of float
+        Correlations of (log kn, en2, log kt, mu), the nuisance states marginalised.
+    noise : dict
+        The noise sigmas of the likelihood: ``position`` m, ``orientation`` rad.
+    estimated_noise : bool
+        True when the sigmas were estimated from the residuals.
+    cost : float
+        Half the sum of squared whitened residuals at the optimum.
+    n_residuals, n_trajectories, n_parameters : int
+        Residuals, trajectories, fitted parameters (4 + 12 per trajectory).
+    initial_states : (K, 12) ndarray of float
+        Fitted state at each first time stamp: position m, rotation of the first measured
+        orientation rad (lab), velocity m/s, angular velocity rad/s.
+    success : bool
+    message : str
     """
-    trajectories = list(trajectories)
-    if not trajectories:
-        raise ValueError("trajectories is empty; expected at least one trajectory")
-    for k, ds in enumerate(trajectories):
-        _check(ds, k)
-    p0 = dict(TABLE1_BRICK_SUBSTRATE.as_dict(), **(initial or {}))
+
+    contact_class: str
+    params: dict
+    stderr: dict
+    interval: dict
+    identified: dict
+    correlation: np.ndarray
+    noise: dict
+    estimated_noise: bool
+    cost: float
+    n_residuals: int
+    n_trajectories: int
+    n_parameters: int
+    initial_states: np.ndarray
+    success: bool
+    message: str
+
+    def __str__(self) -> str:
+        units = {"kn": "N/m", "kt": "N/m", "en2": "", "mu": ""}
+        lines = [f"{self.contact_class}: {self.n_trajectories} trajectories, "
+                 f"{self.n_residuals} residuals, {self.n_parameters} parameters "
+                 f"(4 + 12 initial-state per trajectory), "
+                 f"{'converged' if self.success else 'not converged: ' + self.message}",
+                 f"  noise: position {self.noise['position'] * 1e3:.3g} mm, orientation "
+                 f"{math.degrees(self.noise['orientation']):.3g} deg"
+                 f" ({'estimated from the residuals' if self.estimated_noise else 'given'})"]
+        for k in PARAMETERS:
+            lo, hi = self.interval[k]
+            note = "" if self.identified[k] else "   not identified by these data"
+            lines.append(f"  {k:<4}= {self.params[k]:<11.5g} +/- {self.stderr[k]:<9.2g} "
+                         f"95% [{lo:.4g}, {hi:.4g}] {units[k]}{note}")
+        names = ("log kn", "en2", "log kt", "mu")
+        lines.append("  correlations: " + " " * 4 + "".join(f"{n:>8}" for n in names))
+        for n, row in zip(names, self.correlation, strict=True):
+            lines.append(f"  {'':14}{n:>6}" + "".join(f"{v:8.2f}" for v in row))
+        return "\n".join(lines)
+
+    def table_row(self) -> str:
+        """The Table 1 row: en2, mu, kn, kt/kn, with 95 % intervals."""
+        p, i = self.params, self.interval
+        return (f"{self.contact_class:<16} en2 {p['en2']:.3f} [{i['en2'][0]:.3f}, "
+                f"{i['en2'][1]:.3f}]  mu {p['mu']:.3f} [{i['mu'][0]:.3f}, {i['mu'][1]:.3f}]  "
+                f"kn {p['kn']:.3g} [{i['kn'][0]:.3g}, {i['kn'][1]:.3g}] N/m  "
+                f"kt/kn {p['kt'] / p['kn']:.2f}")
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Both contact classes of Table 1 (``None`` for a class without trajectories)."""
+
+    brick_substrate: ContactFit | None
+    brick_brick: ContactFit | None
+
+    def __str__(self) -> str:
+        fits = [f for f in (self.brick_substrate, self.brick_brick) if f is not None]
+        return "\n\n".join(str(f) for f in fits)
+
+    def table(self) -> str:
+        """Table 1 rows with 95 % intervals."""
+        fits = [f for f in (self.brick_substrate, self.brick_brick) if f is not None]
+        return "\n".join(f.table_row() for f in fits)
+
+
+def _summarise(cls, prob, sol, estimated):
+    theta, states = prob.split(sol.x)
+    params = _params(theta)
+    jac = sol.jac
+    m, n = jac.shape
+    nan4 = np.full((4, 4), np.nan)
+    try:
+        cov = np.linalg.pinv(jac.T @ jac)[:4, :4]
+        if not np.all(np.isfinite(cov)) or np.any(np.diag(cov) <= 0):
+            raise np.linalg.LinAlgError
+        sx = np.sqrt(np.diag(cov))
+        corr = cov / np.outer(sx, sx)
+    except np.linalg.LinAlgError:
+        sx, corr = np.full(4, np.inf), nan4
+    stderr, interval, identified = {}, {}, {}
+    for j, k in enumerate(PARAMETERS):
+        lo_b, hi_b = prob.lo[j], prob.hi[j]
+        a, b = theta[j] - _Z95 * sx[j], theta[j] + _Z95 * sx[j]
+        at_bound = theta[j] - lo_b < 1e-6 or hi_b - theta[j] < 1e-6
+        if k in ("kn", "kt"):
+            stderr[k] = float(params[k] * sx[j])
+            interval[k] = (float(math.exp(a)) if np.isfinite(a) else 0.0,
+                           float(math.exp(b)) if np.isfinite(b) else math.inf)
+            identified[k] = bool(np.isfinite(sx[j]) and 2 * _Z95 * sx[j] < math.log(2.0)
+                                 and not at_bound)
+        else:
+            stderr[k] = float(sx[j])
+            interval[k] = (float(a), float(b))
+            identified[k] = bool(np.isfinite(sx[j])
+                                 and _Z95 * sx[j] < 0.25 * abs(theta[j]) and not at_bound)
+    return ContactFit(
+        contact_class=cls, params=params, stderr=stderr, interval=interval,
+        identified=identified, correlation=corr, noise=dict(prob.sigma),
+        estimated_noise=estimated, cost=float(sol.cost), n_residuals=m,
+        n_trajectories=len(prob.impacts), n_parameters=n,
+        initial_states=np.array(states), success=bool(sol.status > 0),
+        message=str(sol.message))
+
+
+# -- fitting ----------------------------------------------------------------------------------
+
+def _bounds(initial, bounds, cls):
+    p0 = dict(_TABLE1[cls].as_dict(), **(initial or {}))
     b = dict(_DEFAULT_BOUNDS, **(bounds or {}))
     for name in list(p0) + list(b):
         if name not in PARAMETERS:
@@ -233,79 +557,226 @@ def calibrate(trajectories, initial=None, bounds=None, dt=None, weights=None,
                              f"{', '.join(PARAMETERS)}")
     for name in PARAMETERS:
         lo, hi = b[name]
+        if name in ("kn", "kt") and lo <= 0:
+            raise ValueError(f"bounds[{name!r}] low is {lo}; expected a positive stiffness")
         if not lo < hi:
             raise ValueError(f"bounds[{name!r}] is {(lo, hi)}; expected low < high")
         if not lo <= p0[name] <= hi:
             raise ValueError(f"initial {name} is {p0[name]}; expected within its bounds "
                              f"{(lo, hi)}")
-        if name in ("kn", "kt") and lo <= 0:
-            raise ValueError(f"bounds[{name!r}] low is {lo}; expected a positive stiffness")
-    lo = np.array([math.log(b["kn"][0]), b["en2"][0], math.log(b["kt"][0]), b["mu"][0]])
-    hi = np.array([math.log(b["kn"][1]), b["en2"][1], math.log(b["kt"][1]), b["mu"][1]])
+    lo = _theta({k: v[0] for k, v in b.items()})
+    hi = _theta({k: v[1] for k, v in b.items()})
+    return _theta(p0), lo, hi
+
+
+def _flight_sigma(impacts):
+    """Noise sigmas from the residuals of the free-flight fits (None where too few frames)."""
+    rss_p = rss_o = 0.0
+    dof = 0
+    for imp in impacts:
+        n = imp.flight
+        if n < 3:
+            continue
+        t = imp.frames[:n] * imp.interval
+        s = imp.state0
+        p = s[0:3] + np.outer(t, s[6:9]) + 0.5 * np.outer(t ** 2, _GRAVITY)
+        rss_p += float(np.sum((imp.position[:n] - p) ** 2))
+        rel = _rotvec(np.array([quat.multiply(q, quat.conjugate(imp.q_ref))
+                                for q in imp.orientation[:n]]))
+        rss_o += float(np.sum((rel - (s[3:6] + np.outer(t, s[9:12]))) ** 2))
+        dof += 3 * (n - 2)
+    if dof < 6:
+        return None
+    return {"position": max(math.sqrt(rss_p / dof), 1e-7),
+            "orientation": max(math.sqrt(rss_o / dof), 1e-6)}
+
+
+def fit_impacts(trajectories, contact_class="brick_substrate", initial=None, bounds=None,
+                dt=None, noise=None, search=True, max_nfev=30) -> ContactFit:
+    """Fit kn, en2, kt and mu of one contact class to several impacts at once.
+
+    Parameters
+    ----------
+    trajectories : sequence of xarray.Dataset
+        One impact each, over ``time`` (T,) s on a frame grid (missing frames allowed):
+        ``position`` (T, 3) m and ``orientation`` (T, 4) (w, x, y, z, body -> lab) of the
+        centre of mass and principal axes, or ``markers`` (T, K, 3) m with ``marker_body``
+        (K, 3) m. At least 2 frames must be in free flight (1 mm or more from the obstacle)
+        before the impact. The obstacle is the plane ``y = 0`` (brick_substrate) or a fixed
+        brick whose pose the attributes ``target_position`` m and ``target_orientation`` give
+        (brick_brick; ``target_outer_dimensions`` m, default the paper's brick). Attributes
+        ``shape_outer_dimensions`` (m, body x, y, z), ``shape_sweep_radius`` m and
+        ``shape_density`` kg/m^3 give the moving brick (default the paper's brick).
+    contact_class : {"brick_substrate", "brick_brick"}
+    initial : dict, optional
+        Starting contact parameters (default the class's Table 1 row).
+    bounds : dict, optional
+        ``{name: (low, high)}`` for any of the four parameters.
+    dt : float, s, optional
+        Replay time step, rounded down to divide the frame interval (default each
+        trajectory's ``dt`` attribute, else 1e-5 s).
+    noise : dict, optional
+        Measurement noise sigmas, ``position`` m and ``orientation`` rad. Default: estimated
+        from the residuals at the optimum.
+    search : bool
+        Start from the best point of a 5 x 5 grid over (en2, mu) (25 replays of every
+        trajectory); False starts at ``initial``.
+    max_nfev : int
+        Most iterations of each least-squares round (each costs 1 + 14 replays per
+        trajectory, 1 + 16 for brick-brick).
+
+    Returns
+    -------
+    ContactFit
+
+    Examples
+    --------
+    >>> import engine
+    >>> true = {"kn": 1e5, "en2": 0.5, "kt": 4e4, "mu": 0.4}
+    >>> runs = [engine.drop_test(height=0.01, orientation=(0.98, 0.2, 0.0, 0.0),
+    ...                          velocity=(0.5, -1.0, 0.0), contact=true, duration=0.025,
+    ...                          dt=2e-5, output_interval=1e-3)]
+    >>> fit = fit_impacts(runs, initial={"en2": 0.45, "mu": 0.4}, search=False,
+    ...                   noise={"position": 1e-4, "orientation": 1e-3}, max_nfev=10)
+    >>> abs(fit.params["en2"] - 0.5) < 0.02
+    True
+    """
+    from scipy.optimize import least_squares
+
+    if contact_class not in CLASSES:
+        raise ValueError(f"contact_class is {contact_class!r}; expected one of "
+                         f"{', '.join(CLASSES)}")
+    trajectories = list(trajectories)
+    if not trajectories:
+        raise ValueError("trajectories is empty; expected at least one trajectory")
+    theta0, lo, hi = _bounds(initial, bounds, contact_class)
+    impacts = [_read(ds, k, "trajectories", contact_class, dt)
+               for k, ds in enumerate(trajectories)]
+    if noise is not None:
+        bad = set(noise) - set(_SIGMA0)
+        if bad or not all(float(v) > 0 for v in noise.values()):
+            raise ValueError(f"noise is {noise!r}; expected positive 'position' (m) and "
+                             "'orientation' (rad) sigmas")
+    sigma = dict(_flight_sigma(impacts) or _SIGMA0, **(noise or {}))
+    prob = _Problem(impacts, sigma, lo, hi)
+    x0 = np.concatenate([theta0] + [i.state0 for i in impacts])
+    xlo = np.concatenate([lo, np.full(_NSTATE * len(impacts), -np.inf)])
+    xhi = np.concatenate([hi, np.full(_NSTATE * len(impacts), np.inf)])
 
     import numba
 
-    def fun(x):
-        return trajectory_residuals(trajectories, _from_x(x), dt=dt, weights=weights)
-
-    # One brick: threads only add synchronisation (and on a busy machine each parallel region
-    # waits for time slices), so the replays run on one thread.
+    # One brick: a parallel launch costs far more than its work (30 ms against 1 ms to set a
+    # System up), so the replays run on one thread.
     threads = numba.get_num_threads()
     numba.set_num_threads(1)
     try:
-        sol = _fit(fun, _to_x(p0), lo, hi, max_nfev)
+        if search:
+            x0 = _grid_start(prob, x0, lo, hi)
+        for _round in range(4):
+            sol = least_squares(prob.fun, np.clip(x0, xlo, xhi), jac=prob.jac,
+                                bounds=(xlo, xhi), method="trf", x_scale="jac",
+                                max_nfev=max_nfev)
+            if noise is not None:
+                break
+            rp, mp, ro, mo = prob.field_rss(sol.fun)
+            # Unbiased per-field variances: the fitted parameters use up n of the m degrees
+            # of freedom, shared in proportion to the residual counts.
+            shrink = 1.0 - len(sol.x) / len(sol.fun)
+            new = {"position": math.sqrt(rp / (mp * shrink)),
+                   "orientation": math.sqrt(ro / (mo * shrink))}
+            change = max(abs(new[k] / prob.sigma[k] - 1.0) for k in new)
+            prob = _Problem(impacts, new, lo, hi)
+            x0 = sol.x
+            if change < 0.1:
+                break
+            log.info("noise re-estimated (%s); refitting", new)
+        if noise is None:
+            # The whitened residuals and Jacobian at the optimum under the final sigmas.
+            sol.fun = prob.fun(sol.x)
+            sol.jac = prob.jac(sol.x)
+            sol.cost = 0.5 * float(sol.fun @ sol.fun)
     finally:
         numba.set_num_threads(threads)
-    return _result(sol)
+    return _summarise(contact_class, prob, sol, noise is None)
 
 
-def _fit(fun, x0, lo, hi, max_nfev):
-    """Grid, Nelder-Mead, least-squares polish; returns the least-squares solution.
-
-    A trajectory depends on the parameters through the timing of rebounds and sliding, so the
-    residuals are far from linear: Gauss-Newton steps from a distant start stall (the linear
-    model mispredicts), while the cost itself is well behaved. Hence a coarse grid over the
-    two dissipation parameters (stiffnesses at their initial values), Nelder-Mead on all four
-    from the best grid point, and a least-squares polish whose Jacobian gives the covariance.
-    """
-    from scipy.optimize import least_squares, minimize
-
-    def cost(x):
-        if np.any(x < lo) or np.any(x > hi):
-            return math.inf
-        return 0.5 * float(np.sum(fun(x) ** 2))
-
-    best_x, best_c = x0, cost(x0)
-    for e in np.linspace(max(lo[1], 0.05), min(hi[1], 0.95), _GRID):
-        for m_ in np.linspace(max(lo[3], 0.05), min(hi[3], 1.25), _GRID):
+def _grid_start(prob, x0, lo, hi):
+    best_x, best_c = x0, 0.5 * float(np.sum(prob.fun(x0) ** 2))
+    for e in np.linspace(max(lo[1], 0.1), min(hi[1], 0.9), _GRID):
+        for m_ in np.linspace(max(lo[3], 0.1), min(hi[3], 1.1), _GRID):
             x = x0.copy()
             x[1], x[3] = e, m_
-            c = cost(x)
+            c = 0.5 * float(np.sum(prob.fun(x) ** 2))
             if c < best_c:
                 best_x, best_c = x, c
-    simplex = [best_x] + [np.clip(best_x + d, lo, hi) for d in np.diag([0.2, 0.05, 0.2, 0.05])]
-    nm = minimize(cost, best_x, method="Nelder-Mead",
-                  options={"initial_simplex": np.array(simplex), "xatol": 1e-4, "fatol": 1e-2,
-                           "maxfev": max_nfev})
-    start = nm.x if nm.fun <= best_c else best_x
-    return least_squares(fun, np.clip(start, lo, hi), bounds=(lo, hi), diff_step=1e-2,
-                         max_nfev=10, method="trf")
+    return best_x
 
 
-def _result(sol) -> CalibrationResult:
-    params = _from_x(sol.x)
-    m = len(sol.fun)
-    jac = sol.jac
-    stderr = dict.fromkeys(PARAMETERS, math.inf)
-    if m > len(PARAMETERS):
-        s2 = 2.0 * sol.cost / (m - len(PARAMETERS))
-        try:
-            cov = s2 * np.linalg.inv(jac.T @ jac)
-            sx = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-            # Delta method: d(exp(u)) = exp(u) du for the log-stiffnesses.
-            stderr = {"kn": float(params["kn"] * sx[0]), "en2": float(sx[1]),
-                      "kt": float(params["kt"] * sx[2]), "mu": float(sx[3])}
-        except np.linalg.LinAlgError:
-            pass
-    return CalibrationResult(params=params, stderr=stderr, cost=float(sol.cost),
-                             n_residuals=m, success=bool(sol.success), message=str(sol.message))
+def calibrate(bs_trajectories=None, bb_trajectories=None, **options) -> Calibration:
+    """Identify both contact classes of Table 1 from drop tests (paper Sect. 3.2).
+
+    Parameters
+    ----------
+    bs_trajectories : sequence of xarray.Dataset, optional
+        Impacts of a brick on the substrate, the plane ``y = 0`` (the paper has 4).
+    bb_trajectories : sequence of xarray.Dataset, optional
+        Impacts of a brick on a fixed brick (the paper has 2); each names its target's pose
+        (``target_position``, ``target_orientation`` attributes).
+    **options
+        Passed to :func:`fit_impacts` for both classes (``initial``, ``bounds``, ``dt``,
+        ``noise``, ``search``, ``max_nfev``); ``initial`` defaults to each class's Table 1
+        row.
+
+    Returns
+    -------
+    Calibration
+        ``.brick_substrate`` and ``.brick_brick``: a :class:`ContactFit` each, ``None`` for a
+        class given no trajectories.
+    """
+    if not bs_trajectories and not bb_trajectories:
+        raise ValueError("bs_trajectories and bb_trajectories are both empty; expected "
+                         "impacts of at least one contact class")
+    fits = {}
+    for cls, trs in zip(CLASSES, (bs_trajectories, bb_trajectories), strict=True):
+        fits[cls] = fit_impacts(trs, contact_class=cls, **options) if trs else None
+    return Calibration(**fits)
+
+
+def jackknife(trajectories, fit: ContactFit, dt=None, max_nfev=10) -> dict:
+    """Leave-one-impact-out refits: a spread of the estimates that does not rely on the
+    linearisation at the optimum.
+
+    Parameters
+    ----------
+    trajectories : sequence of xarray.Dataset
+        The impacts ``fit`` was made from (at least 3).
+    fit : ContactFit
+    dt : float, s, optional
+    max_nfev : int
+
+    Returns
+    -------
+    dict
+        ``{name: (K,) ndarray}`` of the K leave-one-out estimates, and ``stderr``: the
+        jackknife standard error ``sqrt((K-1)/K sum (x_i - mean)^2)`` of each parameter (of
+        ``log k`` times k for the stiffnesses).
+    """
+    trajectories = list(trajectories)
+    k = len(trajectories)
+    if k < 3:
+        raise ValueError(f"trajectories has {k} impacts; expected at least 3 to leave one out")
+    est = {p: np.empty(k) for p in PARAMETERS}
+    for i in range(k):
+        rest = trajectories[:i] + trajectories[i + 1:]
+        f = fit_impacts(rest, contact_class=fit.contact_class, initial=fit.params, dt=dt,
+                        noise=fit.noise, search=False, max_nfev=max_nfev)
+        for p in PARAMETERS:
+            est[p][i] = f.params[p]
+    out = dict(est)
+    se = {}
+    for p in PARAMETERS:
+        v = np.log(est[p]) if p in ("kn", "kt") else est[p]
+        s = math.sqrt((k - 1) / k * float(np.sum((v - v.mean()) ** 2)))
+        se[p] = s * fit.params[p] if p in ("kn", "kt") else s
+    out["stderr"] = se
+    return out
