@@ -17,10 +17,17 @@ What is fitted
     parameters per trajectory (position, a small rotation of the orientation, velocity and
     angular velocity). Taking the initial state from the first noisy sample, as this module
     once did, biases the fit: a 0.2 mm error of the starting height moves the impact by a
-    tenth of a millisecond, and the parameters absorb it (e_n^2 came out 12 to 30 standard
+    tenth of a millisecond, and the parameters absorb it (e_n^2 came out 7 to 30 standard
     errors away from the truth, seed to seed; with an exact first sample the same fit
-    was unbiased). A free-flight fit of the frames before the impact (ballistic position, constant
-    angular velocity) gives the starting values of the nuisance parameters.
+    was unbiased). A free-flight fit of the frames before the impact (ballistic position,
+    constant angular velocity) gives the starting values of the nuisance parameters; with
+    only 2-3 such frames they are too rough (0.1 m/s, 1 rad/s) for the fit to recover from.
+
+    A replay is not a smooth function of its inputs at the scale of one time step: the
+    loading -> unloading switch of eq. 1 happens at a whole step, so shifting the start by
+    v dt moves the rebound by a fraction of a millimetre (the cost jitters by ~10 % along
+    the initial height at 5 um steps, dt = 5e-6 s). The difference steps below are therefore
+    several v dt wide.
 
 The cost is the Gaussian likelihood of the measurement noise
     Residuals are position differences divided by the position noise sigma_p (m) and rotation
