@@ -318,7 +318,7 @@ def _residual(imp, theta, state, sigma):
         return np.full(6 * n, 1e3)
     pos, qs = out
     rp = (pos - imp.position) / sigma["position"]
-    dq = np.array([quat.multiply(m, quat.conjugate(s)) for m, s in zip(imp.orientation, qs)])
+    dq = np.array([quat.multiply(m, quat.conjugate(s)) for m, s in zip(imp.orientation, qs, strict=True)])
     ro = _rotvec(dq) / sigma["orientation"]
     return np.concatenate([rp.ravel(), ro.ravel()])
 
