@@ -7,6 +7,12 @@ the kernels is then measured by calling each kernel alone on the same state.
 
     python bench/engine_bench.py [--bricks 2000] [--warmup 2000] [--steps 2000]
 
+With ``--scenario FILE --from T0 --until T1`` it times a stretch of a real scenario instead: the
+scenario is run to ``T0`` once and its state saved (``engine.state``, with the contact history)
+beside the scenario as ``<name>-at-<T0>.state.npz`` (reused later), then ``T0 -> T1`` is timed
+from that state, e.g. the reference's flowing phase (0.45-0.8 s) or its piling deposit
+(1.0-1.4 s).
+
 Last line: ``brick_steps_per_s: <float>``.
 """
 
@@ -96,12 +102,60 @@ def _best(f, repeat=5):
     return min(ts)
 
 
+def scenario_stretch(path, t0, t1):
+    """Time ``t0 -> t1`` s of a scenario, from its state at ``t0`` (made once and kept)."""
+    import pathlib
+
+    import engine
+    from engine.simulate import build_system
+    from engine.state import read_state, save_state, system_from_state
+
+    sc = engine.load_scenario(path)
+    cache = pathlib.Path(path).with_name(f"{sc.name}-at-{t0:g}.state.npz")
+    if cache.exists():
+        st = read_state(cache)
+        s = system_from_state(st, list(sc.shapes), list(sc.walls), sc.brick_brick,
+                              sc.brick_substrate, sc.time.dt, skin=sc.output.skin,
+                              segment_edges=sc.output.segment_edges,
+                              wall_contacts=sc.wall_contacts)
+        # Walls removed at t = 0 (the examples' box floor) are gone again; a wall removed
+        # between 0 and t0 would come back: not a case of the examples.
+    else:
+        s = build_system(sc)
+        t = time.perf_counter()
+        s.advance(int(round(t0 / sc.time.dt)))
+        print(f"ran to {t0} s in {time.perf_counter() - t:.0f} s; state kept in {cache}")
+        save_state(s, cache, meta={"scenario": str(path), "time": t0})
+    steps = int(round((t1 - t0) / sc.time.dt))
+    load = os.getloadavg()[0]
+    t = time.perf_counter()
+    c = time.process_time()
+    res = s.advance(steps)
+    wall = time.perf_counter() - t
+    cpu = time.process_time() - c
+    if res.unstable:
+        raise SystemExit("the stretch became unstable")
+    n = len(s.pos)
+    print(f"{sc.name} {t0}-{t1} s: {n} bricks, threads {numba.get_num_threads()}, {steps} steps, "
+          f"{wall:.1f} s wall, {cpu:.1f} s CPU; load average {load:.1f}; pairs {len(s.pairs)}, "
+          f"sub-contacts {s.n_contacts()}, rebuilds {res.rebuilds}")
+    print(f"brick_steps_per_s: {n * steps / wall:.4g}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bricks", type=int, default=2000)
     ap.add_argument("--warmup", type=int, default=2000)
     ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--scenario", default=None, help="time a stretch of this scenario instead")
+    ap.add_argument("--from", dest="t0", type=float, default=0.0, help="start of the stretch, s")
+    ap.add_argument("--until", dest="t1", type=float, default=0.01, help="end of the stretch, s")
     args = ap.parse_args()
+    if args.scenario is not None:
+        if not args.t1 > args.t0 >= 0:
+            ap.error(f"--from {args.t0} --until {args.t1}: expected 0 <= from < until")
+        scenario_stretch(args.scenario, args.t0, args.t1)
+        return
     shape, pos, ori = sliding_block(args.bricks)
     n = len(pos)
     zeros = np.zeros((n, 3))
