@@ -352,9 +352,9 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
 
 def _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, workers, scheduler,
              progress, spacing, smooth=None) -> xr.Dataset:
-    from flowpost import __version__
     from flowpost.deposit import METRIC_UNITS, run_deposit_metrics
     from flowpost.energy import dissipation_shares, segment_dissipation
+    from flowpost.version import __version__
 
     if run.n_frames < 1:
         raise ValueError(f"{run.path} has no complete frame; expected at least one")

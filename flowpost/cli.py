@@ -35,7 +35,7 @@ class UsageError(ValueError):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from flowpost import __version__
+    from flowpost.version import __version__
 
     parser = argparse.ArgumentParser(
         prog="flowpost",

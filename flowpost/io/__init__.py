@@ -1,7 +1,14 @@
 """Run files: the H5MD 1.1 profile of DESIGN.md §4, its writer and its lazy reader, and readers
-of other codes' output (LAMMPS/LIGGGHTS dumps, H5MD)."""
+of other codes' output (LAMMPS/LIGGGHTS dumps, H5MD).
 
-from flowpost.io.reader import FlowpostRun, open_run
+Layers, each importing only those before it: ``schema`` (names, shapes, errors) -> ``hdf5`` (safe
+opening, frame counts, attributes) -> ``run`` (:class:`Run`, :class:`Frame`) -> ``readers``
+(flowpost, h5md, lammps) -> ``open`` (:func:`open_run`); ``writer`` stands on ``schema`` and
+``hdf5``.
+"""
+
+from flowpost.io.open import open_run
+from flowpost.io.readers.flowpost import FlowpostRun
 from flowpost.io.run import Frame, Run, parse_axes
 from flowpost.io.schema import (
     CONTACT_CLASSES,

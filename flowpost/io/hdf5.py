@@ -14,6 +14,8 @@ itself first, and
 - turns every exception HDF5 raises into a :class:`RunFileError` naming the file.
 
 :func:`hdf5_errors` does the same for reads after opening (a damaged dataset found on access).
+The readers' small helpers on an open file live here too: :func:`count_frames`,
+:func:`require` and :func:`read_attrs`.
 """
 
 from __future__ import annotations
@@ -25,9 +27,10 @@ import struct
 import sys
 from typing import NamedTuple
 
-from flowpost.io.schema import RunFileError
+from flowpost.io.schema import PARTICLE_GROUP, RunFileError
 
-__all__ = ["SWMR_READ_ATTEMPTS", "Superblock", "hdf5_errors", "open_hdf5", "read_superblock"]
+__all__ = ["SWMR_READ_ATTEMPTS", "Superblock", "count_frames", "hdf5_errors", "open_hdf5",
+           "read_attrs", "read_superblock", "require"]
 
 SIGNATURE = b"\x89HDF\r\n\x1a\n"
 SWMR_READ_ATTEMPTS = 16
@@ -298,3 +301,59 @@ def check_stored(path, dataset, n_frames: int) -> None:
         first = int(np.argmin(covered)) * step
         raise RunFileError(path, dataset.name, f"frame {first} was never written (it would read "
                                                "as zeros); the file is damaged")
+
+
+def count_frames(f, path, check: bool = True) -> int:
+    """Complete frames in an open run file: the shortest ``time`` (and ``value``) dataset of the
+    time-dependent elements (the writer writes ``time`` last in each frame)."""
+    import h5py
+
+    lengths = []
+    elements = []
+
+    def visit(name, obj):
+        if isinstance(obj, h5py.Group) and "time" in obj and "value" in obj:
+            lengths.append(min(obj["time"].shape[0], obj["value"].shape[0]))
+            elements.append(obj)
+
+    with hdf5_errors(path, "", "cannot be read"):
+        f.visititems(visit)
+    if not lengths:
+        raise RunFileError(path, PARTICLE_GROUP, "no time-dependent element (step/time/value)")
+    n = min(lengths)
+    if check:
+        for g in elements:
+            for key in ("step", "time", "value"):
+                if key in g:
+                    check_stored(path, g[key], n)
+    return n
+
+
+def require(f, path, where: str, group: bool = False):
+    """The dataset (or, with ``group``, the group) at ``where`` in the open file ``f``; a
+    :class:`RunFileError` naming the file and the path when it is missing or of the other kind."""
+    import h5py
+
+    if where not in f:
+        raise RunFileError(path, where, "missing; expected by the flowpost run-file schema")
+    node = f[where]
+    if not isinstance(node, h5py.Group if group else h5py.Dataset):
+        raise RunFileError(path, where, f"is not {'a group' if group else 'a dataset'}")
+    return node
+
+
+def read_attrs(node) -> dict:
+    """The attributes of an HDF5 object as Python values: bytes decoded to str, string arrays to
+    lists of str, NumPy scalars to Python scalars."""
+    import numpy as np
+
+    out = {}
+    for k, v in node.attrs.items():
+        if isinstance(v, bytes):
+            v = v.decode()
+        elif isinstance(v, np.ndarray) and v.dtype.kind in "SO":
+            v = [x.decode() if isinstance(x, bytes) else x for x in v.tolist()]
+        elif isinstance(v, np.generic):
+            v = v.item()
+        out[k] = v
+    return out

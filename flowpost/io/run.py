@@ -134,6 +134,13 @@ class Run:
     def _present(self, j: int) -> np.ndarray | None:
         return None
 
+    def _configure(self, axes=None, **options) -> None:
+        """Set the axis remapping (see :func:`parse_axes`) and record the options the run was
+        opened with, for :meth:`reopen`; a reader calls it first in its ``__init__``."""
+        self._axes = parse_axes(axes)
+        self.open_options = {k: v for k, v in dict(axes=axes, **options).items()
+                             if v is not None}
+
     def close(self):
         pass
 
@@ -293,11 +300,9 @@ class Run:
         return self.path.stat().st_size
 
     def reopen(self) -> Run:
-        """A new, independent ``Run`` of the same file read the same way (for worker processes:
-        ``open_run(run.path, **run.open_options)`` is the same)."""
-        from flowpost.io.reader import open_run
-
-        return open_run(self.path, **self.open_options)
+        """A new, independent ``Run`` of the same file read the same way, by the reader that made
+        this one (for worker processes: ``open_run(run.path, **run.open_options)`` is the same)."""
+        return type(self)(self.path, **self.open_options)
 
     # -- life cycle ---------------------------------------------------------------------------
 

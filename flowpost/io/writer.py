@@ -166,7 +166,7 @@ class RunWriter:
 
     def _create_layout(self, shapes, species, mass, parameters, scenario_toml, segment_edges,
                        creator):
-        from flowpost import __version__
+        from flowpost.version import __version__
 
         f = self._file
         f.attrs["flowpost_schema"] = SCHEMA_VERSION
@@ -336,8 +336,7 @@ class RunWriter:
         n_frames : int, optional
             Frames to keep (default: all complete frames).
         """
-        from flowpost.io.hdf5 import open_hdf5
-        from flowpost.io.reader import count_frames
+        from flowpost.io.hdf5 import count_frames, open_hdf5
 
         path = pathlib.Path(path)
         tmp = path.with_name(path.name + ".reopen-tmp")

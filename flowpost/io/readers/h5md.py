@@ -18,7 +18,7 @@ import h5py
 import numpy as np
 
 from flowpost.io.hdf5 import check_stored, hdf5_errors, open_hdf5
-from flowpost.io.readers import check_options, species_of_spheres
+from flowpost.io.readers.common import check_options, species_of_spheres
 from flowpost.io.run import Run
 from flowpost.io.schema import TRAJECTORY_ELEMENTS, RunFileError, ShapeRecord
 from flowpost.io.units import si_factor
@@ -74,10 +74,11 @@ class H5mdRun(Run):
     format = "h5md"
 
     def __init__(self, path, shape: ShapeRecord | None = None, radius: float | None = None,
-                 density: float | None = None, dt: float | None = None):
+                 density: float | None = None, dt: float | None = None, axes=None):
         self.path = pathlib.Path(path)
         # options first: an error inside the file's reading below is the file's
         check_options(radius=radius, density=density, dt=dt)
+        self._configure(axes, shape=shape, radius=radius, density=density, dt=dt)
         self._file = open_hdf5(path)
         try:
             with hdf5_errors(self.path, "", "cannot be read"):

@@ -36,7 +36,7 @@ import pathlib
 
 import numpy as np
 
-from flowpost.io.readers import check_options, species_of_spheres
+from flowpost.io.readers.common import check_options, species_of_spheres
 from flowpost.io.run import Run
 from flowpost.io.schema import RunFileError, ShapeRecord
 from flowpost.io.units import lammps_units
@@ -341,9 +341,10 @@ class LammpsDumpRun(Run):
 
     def __init__(self, path, dt: float | None = None, shape: ShapeRecord | None = None,
                  radius: float | None = None, density: float | None = None,
-                 require_time: bool = True):
+                 require_time: bool = True, axes=None):
         self.path = pathlib.Path(path)
         check_options(radius=radius, density=density, dt=dt)
+        self._configure(axes, dt=dt, shape=shape, radius=radius, density=density)
         self._dump = idx = _cached_index(self.path)
         self.columns = tuple(str(c) for c in idx.columns)
         cols = self.columns
