@@ -14,6 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 
 __all__ = [
+    "as_alpha",
     "as_array",
     "as_points",
     "as_quaternions",
@@ -167,6 +168,17 @@ def as_fraction(x, name: str, low_open: bool = True, high_open: bool = False) ->
         lo = "(" if low_open else "["
         hi = ")" if high_open else "]"
         raise ValueError(f"{name} is {value}; expected a number in {lo}0, 1{hi}")
+    return value
+
+
+def as_alpha(alpha, name: str = "alpha") -> float:
+    """An alpha radius, m: a number > 0, ``inf`` allowed (the convex hull)."""
+    try:
+        value = float(alpha)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} is {alpha!r}; expected a number > 0 (inf allowed)") from None
+    if not value > 0:  # also catches NaN
+        raise ValueError(f"{name} is {value}; expected a number > 0 (inf allowed)")
     return value
 
 

@@ -20,7 +20,7 @@ import xarray as xr
 from scipy.spatial import Delaunay, QhullError
 
 from flowpost import _alpha_kernels as _k
-from flowpost._validation import as_array, as_points
+from flowpost._validation import as_alpha, as_array, as_points
 
 __all__ = ["AlphaShape", "alpha_shape", "alpha_volume_curve", "QHULL_OPTIONS", "triangulate"]
 
@@ -194,16 +194,6 @@ def _empty(points: np.ndarray, alpha: float) -> AlphaShape:
                       0.0, 0)
 
 
-def _as_alpha(alpha, name: str = "alpha") -> float:
-    try:
-        value = float(alpha)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} is {alpha!r}; expected a number > 0 (inf allowed)") from None
-    if not value > 0:  # also catches NaN
-        raise ValueError(f"{name} is {value}; expected a number > 0 (inf allowed)")
-    return value
-
-
 def alpha_shape(points, alpha: float) -> AlphaShape:
     """Alpha-shape envelope: the Delaunay tetrahedra with circumradius < ``alpha``.
 
@@ -233,7 +223,7 @@ def alpha_shape(points, alpha: float) -> AlphaShape:
     (True, False)
     """
     points = as_points(points, "points")
-    alpha = _as_alpha(alpha)
+    alpha = as_alpha(alpha)
     tri = triangulate(points)
     if tri is None:
         return _empty(points, alpha)
@@ -294,7 +284,7 @@ def alpha_volume_curve(points, alphas) -> xr.Dataset:
     points = as_points(points, "points")
     alphas = as_array(alphas, "alphas", shape=(None,), finite=False)
     for i, a in enumerate(alphas):
-        _as_alpha(a, f"alphas[{i}]")
+        as_alpha(a, f"alphas[{i}]")
     tri = triangulate(points)
     volume = np.zeros(len(alphas))
     n_components = np.zeros(len(alphas), dtype=np.int64)

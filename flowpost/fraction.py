@@ -11,8 +11,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from flowpost import _fraction_kernels as _k
-from flowpost._validation import as_array, as_int, as_points
-from flowpost.alpha import _as_alpha, triangulate
+from flowpost._validation import as_alpha, as_array, as_int, as_points
+from flowpost.alpha import triangulate
 
 __all__ = ["solid_fraction", "neighbourhoods", "JITTER"]
 
@@ -104,7 +104,7 @@ def solid_fraction(corners, centres, particle_volume, n_neighbors: int = 50, alp
     if n < 2:
         raise ValueError(f"centres has {n} rows; expected at least 2 particles")
     n_neighbors = as_int(n_neighbors, "n_neighbors", minimum=1, maximum=n - 1)
-    alpha = _as_alpha(alpha)
+    alpha = as_alpha(alpha)
     if method not in ("bowyer-watson", "qhull"):
         raise ValueError(f"method is {method!r}; expected 'bowyer-watson' or 'qhull'")
     nb = neighbourhoods(centres, n_neighbors)

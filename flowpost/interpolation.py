@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from flowpost._validation import as_array, as_points, as_positive
-from flowpost.alpha import AlphaShape, _as_alpha, alpha_shape
+from flowpost._validation import as_alpha, as_array, as_points, as_positive
+from flowpost.alpha import AlphaShape, alpha_shape
 
 __all__ = ["interpolate", "plane_field"]
 
@@ -58,7 +58,7 @@ def interpolate(centres, values, query_points, alpha: float, shape: AlphaShape |
         raise ValueError(f"values has shape {vals.shape}; expected (N,) or (N, k)")
     vals = as_array(vals, "values", shape=(len(centres),) + vals.shape[1:], finite=False)
     query_points = as_points(query_points, "query_points")
-    alpha = _as_alpha(alpha)
+    alpha = as_alpha(alpha)
     if shape is None:
         shape = alpha_shape(centres, alpha)
     elif not isinstance(shape, AlphaShape) or shape.alpha != alpha or not (

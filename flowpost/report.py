@@ -194,7 +194,6 @@ def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
     MissingFiguresError
         When figures could not be drawn and not ``allow_missing`` (after the report is written).
     """
-    from flowpost.commands.info import info_text
     from flowpost.io import open_run
     from flowpost.plots import DPI, FIGURES, NEEDS_RUN
 
@@ -234,7 +233,7 @@ def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
                 failures[name] = _reason(exc)
                 logger.warning("%s could not be drawn: %s", name, failures[name],
                                exc_info=logger.isEnabledFor(logging.DEBUG))
-        summary = info_text(run)
+        summary = run.summary()
         scenario = run.scenario
     rows = report_metrics(ds)
     _write_metrics(out_dir, rows, ds, failures)

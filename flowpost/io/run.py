@@ -13,6 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from flowpost.io.schema import PARTICLE_GROUP, TRAJECTORY_ELEMENTS, RunFileError
+from flowpost.io.summary import summary_text
 from flowpost.quaternion import from_matrix, rotate, to_matrix
 
 __all__ = ["Frame", "Run", "parse_axes"]
@@ -298,6 +299,10 @@ class Run:
     def file_size(self) -> int:
         """Size of the file on disk, bytes."""
         return self.path.stat().st_size
+
+    def summary(self) -> str:
+        """The run in words, one ``key  text`` row per line (what ``flowpost info`` prints)."""
+        return summary_text(self)
 
     def reopen(self) -> Run:
         """A new, independent ``Run`` of the same file read the same way, by the reader that made

@@ -1,0 +1,202 @@
+"""The import rules of DESIGN.md §1 and STYLE.md 13, checked on the source (``ast``), not at run time.
+
+Every ``import`` statement of a module counts, at any depth (one inside a function is still an
+import: a circle "fixed" that way is still a circle). ``from a.b import c`` is an import of the
+module ``a.b.c`` when that is a module, else of ``a.b``; importing ``a.b.c`` is not counted as an
+import of its parent packages. A package's ``__init__.pyi`` stub (lazy names) counts as imports of
+that package.
+
+The rules:
+
+1. No import cycle among the modules of ``flowpost/`` and ``engine/``.
+2. ``flowpost.io`` (the run-file layer) imports nothing of flowpost outside itself but the other
+   shared modules: ``flowpost._validation``, ``flowpost.quaternion``, ``flowpost.version``.
+3. No flowpost module imports ``engine``, except the command line (``flowpost.cli``,
+   ``flowpost.commands.*``), which imports it lazily for the commands that simulate.
+4. No library module (anything but ``flowpost.cli`` and ``flowpost.commands.*``; all of ``engine``)
+   imports ``flowpost.cli`` or ``flowpost.commands``.
+5. The engine imports of flowpost only the shared layer: ``flowpost.io``, ``flowpost.quaternion``,
+   ``flowpost._validation``.
+6. No private name crosses a module: ``from m import _x`` is refused (``__dunder__`` names are not
+   private), and a private module ``p._m`` (a kernel module ``_*_kernels``, ``_config``,
+   ``_validation``, ``plots._style``, ``commands._input``) is imported only by modules inside its own
+   package ``p`` (and its subpackages).
+
+Listed exceptions (:data:`EXCEPTIONS`), each a known debt with its reason:
+
+- the engine imports ``flowpost._validation`` (issue 12 item 6: make the shared validation a
+  public module both packages stand on).
+"""
+
+from __future__ import annotations
+
+import ast
+import pathlib
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+PACKAGES = ("flowpost", "engine")
+SHARED_FOR_IO = ("flowpost.io", "flowpost._validation", "flowpost.quaternion", "flowpost.version")
+SHARED_FOR_ENGINE = ("flowpost.io", "flowpost.quaternion", "flowpost._validation")
+CLI = ("flowpost.cli", "flowpost.commands")
+
+# (importer prefix, imported prefix, rule) -> why it is allowed for now
+EXCEPTIONS = {
+    ("engine", "flowpost._validation", "private"):
+        "issue 12 item 6: the engine's input checks come from flowpost's private validation module",
+}
+
+
+def _modules() -> dict[str, pathlib.Path]:
+    mods = {}
+    for pkg in PACKAGES:
+        for p in sorted((ROOT / pkg).rglob("*.py")):
+            parts = list(p.relative_to(ROOT).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            mods[".".join(parts)] = p
+    return mods
+
+
+MODULES = _modules()
+
+
+def _is_package(mod: str) -> bool:
+    return MODULES[mod].name == "__init__.py"
+
+
+def _sources(mod: str):
+    yield MODULES[mod]
+    stub = MODULES[mod].with_suffix(".pyi")
+    if _is_package(mod) and stub.exists():
+        yield stub
+
+
+def imports_of(mod: str) -> list[tuple[str, str | None, int]]:
+    """(imported module, imported name or None, line) for every import statement of ``mod``."""
+    out = []
+    for path in _sources(mod):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                out += [(a.name, None, node.lineno) for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    parts = mod.split(".") if _is_package(mod) else mod.split(".")[:-1]
+                    parts = parts[: len(parts) - (node.level - 1)]
+                    base = ".".join(parts + ([base] if base else []))
+                for a in node.names:
+                    full = f"{base}.{a.name}"
+                    out.append((full, None, node.lineno) if full in MODULES
+                               else (base, a.name, node.lineno))
+    return [(m, n, line) for m, n, line in out if m.split(".")[0] in PACKAGES]
+
+
+GRAPH = {mod: imports_of(mod) for mod in MODULES}
+
+
+def _under(mod: str, prefix: str) -> bool:
+    return mod == prefix or mod.startswith(prefix + ".")
+
+
+def _excepted(importer: str, imported: str, rule: str) -> bool:
+    return any(r == rule and _under(importer, a) and _under(imported, b)
+               for a, b, r in EXCEPTIONS)
+
+
+def _private(name: str | None) -> bool:
+    return bool(name) and name.startswith("_") and not name.startswith("__")
+
+
+def _where(mod, line):
+    return f"{MODULES[mod].relative_to(ROOT)}:{line}"
+
+
+def test_no_import_cycle():
+    edges = {m: sorted({t for t, _, _ in GRAPH[m] if t in MODULES and t != m}) for m in MODULES}
+    state: dict[str, int] = {}
+    stack: list[str] = []
+    cycles = []
+
+    def visit(m):
+        state[m] = 1
+        stack.append(m)
+        for t in edges[m]:
+            if state.get(t) == 1:
+                cycles.append(stack[stack.index(t):] + [t])
+            elif t not in state:
+                visit(t)
+        stack.pop()
+        state[m] = 2
+
+    for m in sorted(MODULES):
+        if m not in state:
+            visit(m)
+    assert not cycles, "import cycles:\n" + "\n".join(" -> ".join(c) for c in cycles)
+
+
+def _violations(importers, allowed, rule):
+    bad = []
+    for mod in MODULES:
+        if not importers(mod):
+            continue
+        for target, _, line in GRAPH[mod]:
+            if not allowed(mod, target) and not _excepted(mod, target, rule):
+                bad.append(f"{_where(mod, line)}: {mod} imports {target}")
+    return bad
+
+
+def test_io_imports_only_the_shared_layer():
+    bad = _violations(
+        lambda m: _under(m, "flowpost.io"),
+        lambda m, t: not _under(t, "flowpost") or any(_under(t, s) for s in SHARED_FOR_IO),
+        "io")
+    assert not bad, "\n".join(bad)
+
+
+def test_analysis_never_imports_the_engine():
+    bad = _violations(
+        lambda m: _under(m, "flowpost") and not any(_under(m, c) for c in CLI),
+        lambda m, t: not _under(t, "engine"), "engine")
+    assert not bad, "\n".join(bad)
+
+
+def test_library_never_imports_the_command_line():
+    bad = _violations(
+        lambda m: not any(_under(m, c) for c in CLI),
+        lambda m, t: not any(_under(t, c) for c in CLI), "cli")
+    assert not bad, "\n".join(bad)
+
+
+def test_engine_stands_on_the_shared_layer_only():
+    bad = _violations(
+        lambda m: _under(m, "engine"),
+        lambda m, t: not _under(t, "flowpost") or any(_under(t, s) for s in SHARED_FOR_ENGINE),
+        "engine-flowpost")
+    assert not bad, "\n".join(bad)
+
+
+def test_no_private_name_crosses_a_module():
+    bad = []
+    for mod in MODULES:
+        for target, name, line in GRAPH[mod]:
+            if target == mod:
+                continue
+            parts = target.split(".")
+            private_module = next((k for k, p in enumerate(parts) if _private(p)), None)
+            if private_module is not None:
+                home = ".".join(parts[:private_module])   # the package the private module is in
+                if not _under(mod, home) and not _excepted(mod, target, "private"):
+                    bad.append(f"{_where(mod, line)}: {mod} imports the private module {target}")
+            if _private(name) and not _excepted(mod, target, "private"):
+                bad.append(f"{_where(mod, line)}: {mod} imports the private name {target}.{name}")
+    assert not bad, "\n".join(bad)
+
+
+@pytest.mark.parametrize("key", sorted(EXCEPTIONS))
+def test_each_exception_is_still_needed(key):
+    """A listed exception that nothing needs any more is removed from the list."""
+    importer, imported, _rule = key
+    assert any(_under(m, importer) and _under(t, imported)
+               for m in MODULES for t, _, _ in GRAPH[m]), f"{key} is no longer needed"
