@@ -27,6 +27,7 @@ ones from their checkpoint (``<run>.h5.checkpoint.npz``), and restarts those tha
 from __future__ import annotations
 
 import json
+import logging
 import os
 import pathlib
 import time
@@ -34,6 +35,8 @@ import tomllib
 from dataclasses import dataclass
 
 __all__ = ["RunSpec", "Sweep", "load_sweep", "run_sweep", "SweepError", "INDEX_NAME"]
+
+logger = logging.getLogger(__name__)
 
 INDEX_NAME = "sweep.json"
 
@@ -269,7 +272,8 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
         Worker processes of the ``LocalCluster`` (default: one per two CPUs, at least one).
         Each runs the engine on its share of the idle CPUs (one thread on a remote cluster).
     progress : bool
-        Print a line per finished run.
+        Log a line per finished run (INFO on the ``engine.sweep`` logger; ``flowpost sweep``
+        prints them).
     client : dask.distributed.Client, optional
         Use this client (its cluster is left running).
 
@@ -338,7 +342,7 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
             _write_index(out_dir, index)
             if progress:
                 msg = entry["status"] if entry["error"] is None else f"failed: {entry['error']}"
-                print(f"{sweep.name}: {rec['name']} {action}, {msg}", flush=True)
+                logger.info("%s: %s %s, %s", sweep.name, rec["name"], action, msg)
     finally:
         if owns_client:
             client.close()

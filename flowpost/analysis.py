@@ -80,19 +80,57 @@ def check_matches(analysis: xr.Dataset, run) -> None:
 
 # -- per-frame work (runs in worker processes) ---------------------------------------------------
 
-_OPEN_RUNS: dict = {}
+class OpenRuns:
+    """The runs the per-frame tasks of one process have open, reused from task to task (opening
+    costs the schema checks), and closed when done.
+
+    A run is kept per path and open options (those the parent opened it with: other codes' runs)
+    together with the file's modification time, size and inode: a file rewritten since it was
+    opened is opened again (its old handle closed), never read stale. At most ``size`` runs stay
+    open (the least recently used is closed). Used as a context manager, it closes every run it
+    holds on exit; :func:`analyse` does so when it maps frames in its own process.
+    """
+
+    def __init__(self, size: int = 4):
+        self.size = size
+        self._runs: dict = {}
+
+    def get(self, path: str, options: dict):
+        """The open run of ``path`` read with ``options`` (opened now if needed)."""
+        from flowpost.io import open_run
+
+        st = os.stat(path)
+        stamp = (st.st_mtime_ns, st.st_size, st.st_ino)
+        key = (path, repr(sorted(options.items())))
+        entry = self._runs.pop(key, None)
+        if entry is not None and entry[0] != stamp:
+            entry[1].close()
+            entry = None
+        if entry is None:
+            entry = (stamp, open_run(path, **options))
+        self._runs[key] = entry                    # last = most recently used
+        while len(self._runs) > self.size:
+            oldest = next(iter(self._runs))
+            self._runs.pop(oldest)[1].close()
+        return entry[1]
+
+    def close(self) -> None:
+        """Close every run held."""
+        while self._runs:
+            self._runs.popitem()[1][1].close()
+
+    def __len__(self) -> int:
+        return len(self._runs)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
 
-def _open_cached(path: str, options: dict):
-    """One open Run per worker process, path and open options (opening costs the schema
-    checks); the options are those the parent opened the run with (other codes' runs)."""
-    from flowpost.io import open_run
-
-    key = (path, repr(sorted(options.items())))
-    run = _OPEN_RUNS.get(key)
-    if run is None:
-        run = _OPEN_RUNS[key] = open_run(path, **options)
-    return run
+# the runs open in this process (a worker process keeps its own until it exits)
+OPEN_RUNS = OpenRuns()
 
 
 def _frame_task(path: str, options: dict, i: int, alpha: float, evict_radius: float, grid=None,
@@ -102,7 +140,7 @@ def _frame_task(path: str, options: dict, i: int, alpha: float, evict_radius: fl
     from flowpost.energy import frame_energies
     from flowpost.eviction import evict_isolated
 
-    run = _open_cached(path, options)
+    run = OPEN_RUNS.get(path, options)
     fr = run.frame(i)
     # particles absent from this frame (another code's dump whose atom count changes) are
     # neither kept nor evicted: they are not there
@@ -175,10 +213,11 @@ def _map_frames(tasks, workers, scheduler, progress):
             return _map_dask(tasks, scheduler, bar)
         if workers == 1 or len(tasks) <= 1:
             out = []
-            for args in tasks:
-                out.append(_frame_task(*args))
-                if bar is not None:
-                    bar.update()
+            with OPEN_RUNS:                 # this process's handles: closed when done
+                for args in tasks:
+                    out.append(_frame_task(*args))
+                    if bar is not None:
+                        bar.update()
             return out
         import concurrent.futures as cf
         import multiprocessing

@@ -31,6 +31,45 @@ class UsageError(ValueError):
     """Bad command-line input detected by a handler (exit status 2)."""
 
 
+# the library loggers whose INFO records are a command's progress lines, said on stdout as they are
+PROGRESS_LOGGERS = ("engine.sweep",)
+
+
+@contextlib.contextmanager
+def speak_logs(command: str, debug: bool = False):
+    """The command line's voice for the library's log, while a command runs.
+
+    Warnings of ``flowpost.*`` and ``engine.*`` loggers (e.g. a figure the report could not
+    draw) become one line each on stderr, ``flowpost COMMAND: message``; with ``debug``, every
+    record, with tracebacks where the library attaches them. INFO records of
+    :data:`PROGRESS_LOGGERS` (a sweep's runs as they finish) are printed on stdout as they are.
+    The loggers are as they were afterwards (``main`` may be called more than once in a
+    process)."""
+    import logging
+
+    speak = logging.StreamHandler(sys.stderr)
+    speak.setFormatter(logging.Formatter(f"flowpost {command}: %(message)s"))
+    progress = logging.StreamHandler(sys.stdout)
+    progress.setFormatter(logging.Formatter("%(message)s"))
+    level = logging.DEBUG if debug else logging.WARNING
+    plan = [(name, speak, level) for name in ("flowpost", "engine")]
+    plan += [(name, progress, min(level, logging.INFO)) for name in PROGRESS_LOGGERS]
+    saved = []
+    for name, handler, lvl in plan:
+        log = logging.getLogger(name)
+        saved.append((log, handler, log.level, log.propagate))
+        log.addHandler(handler)
+        log.setLevel(lvl)
+        log.propagate = False
+    try:
+        yield
+    finally:
+        for log, handler, lvl, propagate in reversed(saved):
+            log.removeHandler(handler)
+            log.setLevel(lvl)
+            log.propagate = propagate
+
+
 # -- parser --------------------------------------------------------------------------------------
 
 
@@ -74,7 +113,8 @@ def main(argv=None) -> int:
         parser.print_help()
         return EXIT_BAD_INPUT
     try:
-        status = int(args.handler(args) or 0)
+        with speak_logs(args.command, args.debug):
+            status = int(args.handler(args) or 0)
         sys.stdout.flush()          # inside the try: a closed pipe is reported here, not at exit
         return status
     except BrokenPipeError:
@@ -89,8 +129,11 @@ def main(argv=None) -> int:
     except Exception as exc:
         if args.debug:
             raise
+        # bad input: the library's own checks (ValueError and its subclasses: RunFileError,
+        # ScenarioError, ...) and files that are not where or what they should be; anything
+        # else (a KeyError included) is a failure
         bad_input = isinstance(exc, ValueError | FileNotFoundError | FileExistsError |
-                               IsADirectoryError | PermissionError | KeyError)
+                               IsADirectoryError | PermissionError)
         message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"flowpost {args.command}: error: {message}", file=sys.stderr)
         if not bad_input:

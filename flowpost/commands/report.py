@@ -2,34 +2,12 @@
 
 from __future__ import annotations
 
-import logging
-import sys
-
 from flowpost.commands._input import add_input_options, open_input
-
-
-class _StderrLines(logging.StreamHandler):
-    """The command's voice for the report's log: one line per record on stderr."""
-
-
-def _speak_warnings(debug: bool) -> None:
-    """Say the report's warnings (a figure that could not be drawn) on stderr, one line each;
-    with ``--debug`` their tracebacks too."""
-    log = logging.getLogger("flowpost.report")
-    handler = next((h for h in log.handlers if isinstance(h, _StderrLines)), None)
-    if handler is None:
-        handler = _StderrLines()
-        handler.setFormatter(logging.Formatter("flowpost report: %(message)s"))
-        log.addHandler(handler)
-        log.propagate = False
-    handler.setStream(sys.stderr)
-    log.setLevel(logging.DEBUG if debug else logging.WARNING)
 
 
 def _cmd_report(args) -> int:
     from flowpost.report import write_report
 
-    _speak_warnings(getattr(args, "debug", False))
     with open_input(args) as run:
         index = write_report(run, args.output, analysis=args.analysis, force=args.force,
                              progress=None, workers=args.workers, measured=args.measured,

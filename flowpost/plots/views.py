@@ -3,6 +3,8 @@ bricks as oriented polyhedra and spheres as spheres, coloured by speed, the subs
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 
 from flowpost.plots._style import new_figure
@@ -62,14 +64,28 @@ def _substrate_mesh(run):
                        faces=np.hstack([np.full((len(tri), 1), 3), tri]).ravel())
 
 
-def _quiet_vtk():
-    """VTK logs to stderr when it falls back from X to an off-screen context; say nothing."""
+@contextlib.contextmanager
+def _offscreen():
+    """Render off screen, with VTK's stderr logging off (VTK logs when it falls back from X to
+    an off-screen context), for the duration of one render; the process-wide settings of
+    PyVista and VTK are as they were afterwards."""
+    import pyvista as pv
+
     try:
         from vtkmodules.vtkCommonCore import vtkLogger
-
-        vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
     except ImportError:  # pragma: no cover - an older VTK without the logger
-        pass
+        vtkLogger = None
+    was_off_screen = pv.OFF_SCREEN
+    verbosity = vtkLogger.GetCurrentVerbosityCutoff() if vtkLogger is not None else None
+    pv.OFF_SCREEN = True
+    if vtkLogger is not None:
+        vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
+    try:
+        yield
+    finally:
+        pv.OFF_SCREEN = was_off_screen
+        if vtkLogger is not None:
+            vtkLogger.SetStderrVerbosity(vtkLogger.ConvertToVerbosity(verbosity))
 
 
 def render_frame(run, i: int, clim, window_size=(900, 600), camera=None) -> np.ndarray:
@@ -78,22 +94,21 @@ def render_frame(run, i: int, clim, window_size=(900, 600), camera=None) -> np.n
     behind the release."""
     import pyvista as pv
 
-    pv.OFF_SCREEN = True
-    _quiet_vtk()
-    plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
-    try:
-        plotter.set_background("white")
-        sub = _substrate_mesh(run)
-        if sub is not None:
-            plotter.add_mesh(sub, color="#c8c8c8", opacity=1.0, show_edges=False)
-        for mesh in _particle_meshes(run, i):
-            plotter.add_mesh(mesh, scalars="speed", cmap="viridis", clim=clim,
-                             show_scalar_bar=False, lighting=True)
-        if camera is not None:
-            plotter.camera_position = camera
-        return np.asarray(plotter.screenshot(return_img=True))
-    finally:
-        plotter.close()
+    with _offscreen():
+        plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
+        try:
+            plotter.set_background("white")
+            sub = _substrate_mesh(run)
+            if sub is not None:
+                plotter.add_mesh(sub, color="#c8c8c8", opacity=1.0, show_edges=False)
+            for mesh in _particle_meshes(run, i):
+                plotter.add_mesh(mesh, scalars="speed", cmap="viridis", clim=clim,
+                                 show_scalar_bar=False, lighting=True)
+            if camera is not None:
+                plotter.camera_position = camera
+            return np.asarray(plotter.screenshot(return_img=True))
+        finally:
+            plotter.close()
 
 
 def _camera(run, frames):
