@@ -10,31 +10,12 @@ Public names::
     engine.shapes.brick(...) -> Shape
 """
 
-from __future__ import annotations
+import lazy_loader as _lazy
 
-from importlib import import_module
-
-__all__ = ["load_scenario", "apply_overrides", "simulate", "drop_test", "calibrate", "shapes",
-           "walls", "System", "ContactParameters", "ScenarioError", "SimulationError"]
+__getattr__, __dir__, __all__ = _lazy.attach_stub(__name__, __file__)
 
 # ``simulate`` and ``calibrate`` are both submodules and functions: import the functions now, so
 # that the package attribute is the function even after ``import engine.simulate`` elsewhere.
-from .calibrate import calibrate  # noqa: E402
-from .simulate import SimulationError, simulate  # noqa: E402
-
-_LAZY = {
-    "load_scenario": "engine.scenario",
-    "apply_overrides": "engine.scenario",
-    "ScenarioError": "engine.scenario",
-    "drop_test": "engine.drop",
-    "System": "engine.system",
-    "ContactParameters": "engine.system",
-}
-
-
-def __getattr__(name):
-    if name in ("shapes", "walls", "contacts", "energy"):
-        return import_module(f"engine.{name}")
-    if name in _LAZY:
-        return getattr(import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'engine' has no attribute {name!r}")
+from .calibrate import calibrate as calibrate  # noqa: E402
+from .simulate import SimulationError as SimulationError  # noqa: E402
+from .simulate import simulate as simulate  # noqa: E402
