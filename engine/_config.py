@@ -7,16 +7,13 @@ Coulomb cap) and the energy balance is checked to 0.5 %, so reassociation is not
 
 from __future__ import annotations
 
-import numpy as np
+from flowpost.io.schema import GRAVITY_VECTOR
 
 JIT = {"cache": True, "nogil": True, "fastmath": False}
 PARALLEL = {"cache": True, "nogil": True, "fastmath": False, "parallel": True}
 
-FLOAT = np.float64
-INT = np.int64
-
-#: Gravity, m/s^2, lab frame (Y up).
-GRAVITY = (0.0, -9.81, 0.0)
+#: Gravity, m/s^2, lab frame (Y up): the shared layer's (flowpost.io.schema).
+GRAVITY = GRAVITY_VECTOR
 
 #: Sub-contact slots kept per body pair or body-wall pair (history of the tangential force).
 MAX_SUBCONTACTS = 24

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._config import EN2, JIT, KN, KT, MAX_SUBCONTACTS, PARALLEL
+from ._config import EN2, JIT, KN, KT, MAX_SUBCONTACTS, MU, PARALLEL
 from ._geometry_kernels import (
     CB_COLS,
     EDGES,
@@ -339,10 +339,10 @@ def contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
     the contact forces on the bodies with the half-step velocities, the displacement the
     integrator actually applies, so the energy balance closes up to the integrator's error.
     """
-    kn = prm[0]
-    en2 = prm[1]
-    kt = prm[2]
-    mu = prm[3]
+    kn = prm[KN]
+    en2 = prm[EN2]
+    kt = prm[KT]
+    mu = prm[MU]
     if m > K:
         m = K
     F0 = F1 = F2 = 0.0

@@ -96,15 +96,6 @@ def point_box(p0, p1, p2, a0, a1, a2):
 
 
 @njit(**JIT)
-def point_box_distance(p0, p1, p2, a0, a1, a2):
-    """Distance from a point to a solid box (0 inside)."""
-    d0 = max(abs(p0) - a0, 0.0)
-    d1 = max(abs(p1) - a1, 0.0)
-    d2 = max(abs(p2) - a2, 0.0)
-    return math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-
-
-@njit(**JIT)
 def point_box_distance2(p0, p1, p2, a0, a1, a2):
     """Squared distance from a point to a solid box (0 inside)."""
     d0 = max(abs(p0) - a0, 0.0)

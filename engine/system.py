@@ -17,6 +17,7 @@ import numpy as np
 
 from flowpost import quaternion as quat
 from flowpost._validation import as_array, as_positive, as_quaternions, check_same_length
+from flowpost.io.schema import ENERGY_NAMES
 
 from . import _system_kernels as sk
 from ._config import DEFAULT_SKIN, GRAVITY
@@ -30,9 +31,8 @@ __all__ = ["ContactParameters", "System", "AdvanceResult", "ENERGY_KEYS", "class
 #: Systems with fewer bricks than this advance on one thread.
 SERIAL_BELOW = 256
 
-ENERGY_KEYS = ("potential", "kinetic_x", "kinetic_y", "kinetic_z", "kinetic_rotation", "elastic",
-               "dissipated_bs_normal", "dissipated_bs_tangential", "dissipated_bb_normal",
-               "dissipated_bb_tangential")
+#: The energies the engine books, named and ordered as in the run file (flowpost.io.schema).
+ENERGY_KEYS = ENERGY_NAMES
 
 
 @dataclass(frozen=True)

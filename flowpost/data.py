@@ -12,7 +12,7 @@ from typing import NamedTuple
 import numpy as np
 
 from flowpost._validation import as_array, as_int, as_nonnegative, as_positive
-from flowpost.io.schema import DISSIPATION_COLUMNS, ENERGY_NAMES, box_shape
+from flowpost.io.schema import DISSIPATION_COLUMNS, ENERGY_NAMES, GRAVITY, box_shape
 from flowpost.quaternion import from_axis_angle, multiply, normalise, rotate
 
 __all__ = ["BrickCloud", "MovingFront", "BRICK_SIZE", "DENSITY", "make_brick_cloud",
@@ -23,7 +23,6 @@ BRICK_SIZE = (0.031, 0.008, 0.015)
 """Outer size of the paper's brick along body x, y, z (length, height, width), m."""
 DENSITY = 1700.0
 """Density of the paper's bricks, kg/m^3."""
-GRAVITY = 9.81
 
 _DEFAULT_REGION = ((0.0, 0.4), (0.0, 0.2), (0.0, 0.6))
 _CORNER_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)],

@@ -16,19 +16,27 @@ import numpy as np
 import xarray as xr
 
 from flowpost._validation import as_array, check_same_length
+from flowpost.io.schema import GRAVITY
 from flowpost.quaternion import conjugate, rotate
 
-__all__ = ["GRAVITY", "KINETIC_NAMES", "DISSIPATION_NAMES", "dissipation_names",
+__all__ = ["GRAVITY", "KINETIC_NAMES", "DISSIPATION_NAMES", "MECHANISM_LABELS", "MECHANISM_WORDS",
+           "dissipation_names",
            "frame_energies", "energy_series", "with_budget", "balance_residual",
            "dissipation_shares", "segment_dissipation"]
 
-GRAVITY = 9.81
-"""Gravity, m/s^2, along -Y (DESIGN.md §3)."""
 KINETIC_NAMES = ("kinetic_x", "kinetic_y", "kinetic_z", "kinetic_rotation")
 DISSIPATION_NAMES = ("dissipated_bs_tangential", "dissipated_bs_normal",
                      "dissipated_bb_tangential", "dissipated_bb_normal")
 _CLASS = {"bs": "brick_substrate", "bb": "brick_brick"}
-_MECHANISM = {"normal": "normal damping", "tangential": "friction"}
+#: What each dissipation column means, in words (figures and the report).
+MECHANISM_LABELS = {
+    "bs_tangential": "brick-substrate friction",
+    "bs_normal": "brick-substrate normal damping",
+    "bb_tangential": "brick-brick friction",
+    "bb_normal": "brick-brick normal damping",
+}
+#: A further wall class's mechanisms, in words.
+MECHANISM_WORDS = {"tangential": "friction", "normal": "normal damping"}
 
 
 def frame_energies(mass, inertia, position, velocity, angular_velocity=None,

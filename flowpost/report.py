@@ -75,7 +75,7 @@ def _scalar(ds, name):
 
 def report_metrics(ds) -> list[tuple[str, float | int | str | None, str, str]]:
     """The report's table rows: ``(name, value, unit, description)`` (None: not available)."""
-    from flowpost.energy import balance_residual
+    from flowpost.energy import MECHANISM_LABELS, MECHANISM_WORDS, balance_residual
 
     rows = []
 
@@ -109,18 +109,15 @@ def report_metrics(ds) -> list[tuple[str, float | int | str | None, str, str]]:
         add("front_velocity_max", float(np.nanmax(ds.v_front.values)), "m/s",
             "largest front velocity")
     add("n_evicted_final", int(ds.n_evicted[-1]), "1", "isolated particles at the last frame")
-    for key, text in (("bs_tangential", "brick-substrate friction"),
-                      ("bs_normal", "brick-substrate normal damping"),
-                      ("bb_tangential", "brick-brick friction"),
-                      ("bb_normal", "brick-brick normal damping")):
+    for key, text in MECHANISM_LABELS.items():
         add(f"share_{key}", _scalar(ds, f"share_{key}"), "1", f"share of dissipation: {text}")
-    paper = {"share_bs_tangential", "share_bs_normal", "share_bb_tangential", "share_bb_normal"}
+    paper = {f"share_{key}" for key in MECHANISM_LABELS}
     for name in ds.data_vars:
         # A further wall class's shares (e.g. the release box's walls, class "box").
         if (str(name).startswith("share_") and str(name).endswith(("_normal", "_tangential"))
                 and name not in paper):
             cls, mech = str(name)[len("share_"):].rsplit("_", 1)
-            text = "friction" if mech == "tangential" else "normal damping"
+            text = MECHANISM_WORDS[mech]
             add(str(name), _scalar(ds, name), "1", f"share of dissipation: {cls} walls, {text}")
     add("dissipated_final", _scalar(ds, "dissipated_final"), "J", "energy dissipated in all")
     if "potential" in ds:

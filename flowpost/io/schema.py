@@ -23,6 +23,11 @@ TRAJECTORY_ELEMENTS = {
     "velocity": ((3,), "m s-1"),
     "angular_velocity": ((3,), "rad s-1"),
 }
+#: Gravitational acceleration, m s-2; gravity points along -Y (DESIGN.md §3). The one home of
+#: this number: the analysis, the synthetic data and the engine read it here.
+GRAVITY = 9.81
+#: Gravity as a vector in flowpost's frame (X flow, Y up, Z lateral), m s-2.
+GRAVITY_VECTOR = (0.0, -GRAVITY, 0.0)
 ENERGY_NAMES = (
     "potential",
     "kinetic_x",
@@ -46,6 +51,8 @@ __all__ = [
     "PARTICLE_GROUP",
     "TRAJECTORY_ELEMENTS",
     "ENERGY_NAMES",
+    "GRAVITY",
+    "GRAVITY_VECTOR",
     "DISSIPATION_COLUMNS",
     "CONTACT_CLASSES",
     "CONTACT_KEYS",

@@ -4,13 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from flowpost.deposit import substrate_height
+
 MECHANISMS = ("bs_tangential", "bs_normal", "bb_tangential", "bb_normal")
-MECHANISM_LABELS = {
-    "bs_tangential": "brick-substrate friction",
-    "bs_normal": "brick-substrate normal damping",
-    "bb_tangential": "brick-brick friction",
-    "bb_normal": "brick-brick normal damping",
-}
 MECHANISM_COLOURS = {"bs_tangential": "#1f77b4", "bs_normal": "#9ecae1",
                      "bb_tangential": "#d62728", "bb_normal": "#fc9272"}
 KINETIC_LABELS = {"kinetic_x": "kinetic X", "kinetic_y": "kinetic Y", "kinetic_z": "kinetic Z",
@@ -44,17 +40,8 @@ def substrate_profile(ax, results, x_range) -> None:
     xt = float(results.attrs.get("transition_x", 0.0))
     lo, hi = x_range
     xs = np.array([lo, min(max(xt, lo), hi), hi])
-    ys = np.where(xs < xt, (xt - xs) * np.tan(np.radians(theta)), 0.0) if np.isfinite(theta) \
-        else np.zeros(3)
+    ys = substrate_height(xs, theta if np.isfinite(theta) else None, xt)
     ax.plot(xs, ys, color="0.25", lw=1.2, zorder=0, label="substrate")
-
-
-def run_title(results) -> str:
-    """A short label of the run: its file name."""
-    import pathlib
-
-    path = results.attrs.get("run_path", "")
-    return pathlib.Path(path).name if path else ""
 
 
 def plan_views(fig, points, width: float = 10.0, extra_width: float = 0.0):

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from flowpost.energy import MECHANISM_LABELS
 from flowpost.plots._style import (
     KINETIC_LABELS,
     MECHANISM_COLOURS,
-    MECHANISM_LABELS,
     MECHANISMS,
     new_figure,
     no_data,
