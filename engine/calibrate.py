@@ -58,6 +58,7 @@ import numpy as np
 
 from flowpost import quaternion as quat
 
+from ._config import GRAVITY
 from .drop import FixedBrick, impact_system, lowest_point_offset
 from .shapes import brick
 from .system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
@@ -84,7 +85,7 @@ _SIGMA0 = {"position": 1e-3, "orientation": 1e-2}
 #: Points per axis of the starting grid over (en2, mu).
 _GRID = 5
 _Z95 = 1.959963984540054
-_GRAVITY = np.array([0.0, -9.81, 0.0])
+_GRAVITY = np.array(GRAVITY)          # m/s^2, the shared layer's (flowpost.io.schema)
 #: A frame is "before the impact" while the brick is this far, m, from its obstacle.
 _FLIGHT_GAP = 1e-3
 
