@@ -38,6 +38,7 @@ ones from their checkpoint (``<run>.h5.checkpoint.npz``), and restarts those tha
 from __future__ import annotations
 
 import json
+import logging
 import os
 import pathlib
 import time
@@ -46,6 +47,8 @@ from dataclasses import dataclass
 
 __all__ = ["RunSpec", "Sweep", "load_sweep", "run_sweep", "seed_overrides", "SweepError",
            "INDEX_NAME", "SEED_SHIFT", "SEED_TURN_DEG"]
+
+logger = logging.getLogger(__name__)
 
 INDEX_NAME = "sweep.json"
 SEED_SHIFT = 0.002
@@ -394,7 +397,8 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
         Worker processes of the ``LocalCluster`` (default: one per two CPUs, at least one).
         Each runs the engine on its share of the idle CPUs (one thread on a remote cluster).
     progress : bool
-        Print a line per finished run.
+        Log a line per finished run (INFO on the ``engine.sweep`` logger; ``flowpost sweep``
+        prints them).
     client : dask.distributed.Client, optional
         Use this client (its cluster is left running).
 
@@ -463,7 +467,7 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
             _write_index(out_dir, index)
             if progress:
                 msg = entry["status"] if entry["error"] is None else f"failed: {entry['error']}"
-                print(f"{sweep.name}: {rec['name']} {action}, {msg}", flush=True)
+                logger.info("%s: %s %s, %s", sweep.name, rec["name"], action, msg)
     finally:
         if owns_client:
             client.close()

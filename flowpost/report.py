@@ -159,7 +159,7 @@ def share_away_from_break(ds, distance: float = AWAY_FROM_BREAK) -> float | None
 
 def report_metrics(ds) -> list[tuple[str, float | int | str | None, str, str]]:
     """The report's table rows: ``(name, value, unit, description)`` (None: not available)."""
-    from flowpost.energy import balance_residual
+    from flowpost.energy import MECHANISM_LABELS, MECHANISM_WORDS, balance_residual
 
     rows = []
 
@@ -211,18 +211,15 @@ def report_metrics(ds) -> list[tuple[str, float | int | str | None, str, str]]:
         add("stop_time", stop_time(ds), "s",
             f"from when the kinetic energy stays below {STOP_FRACTION:g} of its peak")
     add("n_evicted_final", int(ds.n_evicted[-1]), "1", "isolated particles at the last frame")
-    for key, text in (("bs_tangential", "brick-substrate friction"),
-                      ("bs_normal", "brick-substrate normal damping"),
-                      ("bb_tangential", "brick-brick friction"),
-                      ("bb_normal", "brick-brick normal damping")):
+    for key, text in MECHANISM_LABELS.items():
         add(f"share_{key}", _scalar(ds, f"share_{key}"), "1", f"share of dissipation: {text}")
-    paper = {"share_bs_tangential", "share_bs_normal", "share_bb_tangential", "share_bb_normal"}
+    paper = {f"share_{key}" for key in MECHANISM_LABELS}
     for name in ds.data_vars:
         # A further wall class's shares (e.g. the release box's walls, class "box").
         if (str(name).startswith("share_") and str(name).endswith(("_normal", "_tangential"))
                 and name not in paper):
             cls, mech = str(name)[len("share_"):].rsplit("_", 1)
-            text = "friction" if mech == "tangential" else "normal damping"
+            text = MECHANISM_WORDS[mech]
             add(str(name), _scalar(ds, name), "1", f"share of dissipation: {cls} walls, {text}")
     bs_n, bb_n = _scalar(ds, "share_bs_normal"), _scalar(ds, "share_bb_normal")
     add("share_collisions", None if bs_n is None or bb_n is None else bs_n + bb_n, "1",
@@ -307,7 +304,6 @@ def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
     MissingFiguresError
         When figures could not be drawn and not ``allow_missing`` (after the report is written).
     """
-    from flowpost.commands.info import info_text
     from flowpost.io import open_run
     from flowpost.plots import DPI, FIGURES, NEEDS_RUN
 
@@ -347,7 +343,7 @@ def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
                 failures[name] = _reason(exc)
                 logger.warning("%s could not be drawn: %s", name, failures[name],
                                exc_info=logger.isEnabledFor(logging.DEBUG))
-        summary = info_text(run)
+        summary = run.summary()
         scenario = run.scenario
     rows = report_metrics(ds)
     _write_metrics(out_dir, rows, ds, failures)

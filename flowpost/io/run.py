@@ -13,6 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from flowpost.io.schema import PARTICLE_GROUP, TRAJECTORY_ELEMENTS, RunFileError
+from flowpost.io.summary import summary_text
 from flowpost.quaternion import from_matrix, rotate, to_matrix
 
 __all__ = ["Frame", "Run", "parse_axes"]
@@ -147,6 +148,13 @@ class Run:
 
     def _present(self, j: int) -> np.ndarray | None:
         return None
+
+    def _configure(self, axes=None, **options) -> None:
+        """Set the axis remapping (see :func:`parse_axes`) and record the options the run was
+        opened with, for :meth:`reopen`; a reader calls it first in its ``__init__``."""
+        self._axes = parse_axes(axes)
+        self.open_options = {k: v for k, v in dict(axes=axes, **options).items()
+                             if v is not None}
 
     def close(self):
         pass
@@ -325,12 +333,14 @@ class Run:
         """Size of the file on disk, bytes."""
         return self.path.stat().st_size
 
-    def reopen(self) -> Run:
-        """A new, independent ``Run`` of the same file read the same way (for worker processes:
-        ``open_run(run.path, **run.open_options)`` is the same)."""
-        from flowpost.io.reader import open_run
+    def summary(self) -> str:
+        """The run in words, one ``key  text`` row per line (what ``flowpost info`` prints)."""
+        return summary_text(self)
 
-        return open_run(self.path, **self.open_options)
+    def reopen(self) -> Run:
+        """A new, independent ``Run`` of the same file read the same way, by the reader that made
+        this one (for worker processes: ``open_run(run.path, **run.open_options)`` is the same)."""
+        return type(self)(self.path, **self.open_options)
 
     # -- life cycle ---------------------------------------------------------------------------
 
