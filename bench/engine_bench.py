@@ -147,10 +147,13 @@ def main():
     ap.add_argument("--bricks", type=int, default=2000)
     ap.add_argument("--warmup", type=int, default=2000)
     ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--chunksize", type=int, default=0,
+                    help="numba.set_parallel_chunksize for the parallel loops (0: static halves)")
     ap.add_argument("--scenario", default=None, help="time a stretch of this scenario instead")
     ap.add_argument("--from", dest="t0", type=float, default=0.0, help="start of the stretch, s")
     ap.add_argument("--until", dest="t1", type=float, default=0.01, help="end of the stretch, s")
     args = ap.parse_args()
+    numba.set_parallel_chunksize(args.chunksize)
     if args.scenario is not None:
         if not args.t1 > args.t0 >= 0:
             ap.error(f"--from {args.t0} --until {args.t1}: expected 0 <= from < until")
