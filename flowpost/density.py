@@ -32,6 +32,20 @@ def as_frames(x_by_frame, name: str, dtype) -> list[np.ndarray]:
     return [as_array(a, f"{name}[{i}]", shape=(None,), dtype=dtype) for i, a in enumerate(items)]
 
 
+def kept_frames(frames, kept=None) -> list:
+    """The values of each frame that ``kept`` (one bool mask per frame) keeps; ``frames``
+    unchanged when ``kept`` is None. Raises ValueError naming ``kept`` on a length mismatch."""
+    if kept is None:
+        return frames
+    masks = as_frames(kept, "kept", bool)
+    if len(masks) != len(frames):
+        raise ValueError(f"kept has {len(masks)} frames; expected {len(frames)}")
+    for i, (x, m) in enumerate(zip(frames, masks, strict=True)):
+        if len(m) != len(x):
+            raise ValueError(f"kept[{i}] has {len(m)} values; expected {len(x)}")
+    return [x[m] for x, m in zip(frames, masks, strict=True)]
+
+
 def bin_edges(x_range, bin_width: float) -> np.ndarray:
     """Edges of the x segments covering ``x_range`` with segments of ``bin_width``.
 
@@ -94,14 +108,7 @@ def x_density(x_by_frame, time, bin_width: float = 0.01, x_range=None, kept=None
     if len(time) != len(frames):
         raise ValueError(f"time has {len(time)} values; expected {len(frames)} (one per frame)")
     bin_width = as_positive(bin_width, "bin_width")
-    if kept is not None:
-        masks = as_frames(kept, "kept", bool)
-        if len(masks) != len(frames):
-            raise ValueError(f"kept has {len(masks)} frames; expected {len(frames)}")
-        for i, (x, m) in enumerate(zip(frames, masks, strict=True)):
-            if len(m) != len(x):
-                raise ValueError(f"kept[{i}] has {len(m)} values; expected {len(x)}")
-        frames = [x[m] for x, m in zip(frames, masks, strict=True)]
+    frames = kept_frames(frames, kept)
     if x_range is None:
         nonempty = [x for x in frames if len(x)]
         if not nonempty:

@@ -11,7 +11,7 @@ import xarray as xr
 from statsmodels.nonparametric.smoothers_lowess import lowess as _sm_lowess
 
 from flowpost._validation import as_array, as_fraction, as_int, as_nonnegative, as_positive
-from flowpost.density import as_frames
+from flowpost.density import as_frames, kept_frames
 from flowpost.lowess import lowess_2d
 
 __all__ = ["track_front", "particle_front", "window_crossings", "smooth_curve",
@@ -236,14 +236,7 @@ def window_crossings(x_by_frame, width: float = 0.01, threshold: float = 5.0,
     frames = as_frames(x_by_frame, "x_by_frame", np.float64)
     width = as_positive(width, "width")
     threshold = _finite(threshold, "threshold")
-    if kept is not None:
-        masks = as_frames(kept, "kept", bool)
-        if len(masks) != len(frames):
-            raise ValueError(f"kept has {len(masks)} frames; expected {len(frames)}")
-        for i, (f, m) in enumerate(zip(frames, masks, strict=True)):
-            if len(m) != len(f):
-                raise ValueError(f"kept[{i}] has {len(m)} values; expected {len(f)}")
-        frames = [f[m] for f, m in zip(frames, masks, strict=True)]
+    frames = kept_frames(frames, kept)
     x_min = np.full(len(frames), np.nan)
     x_max = np.full(len(frames), np.nan)
     for i, f in enumerate(frames):
