@@ -21,6 +21,10 @@ MAX_SUBCONTACTS = 24
 #: Parametric tolerance for "interior" closest points of edge-edge tests (fraction of the edge).
 INTERIOR_EPS = 1e-9
 
+#: Slack, m, of the narrow phase's edge filters (necessary conditions for an edge-edge contact):
+#: far above rounding at brick sizes (~1e-17 m), far below any overlap that matters.
+EDGE_MARGIN = 1e-9
+
 #: Edges whose directions have |sin(angle)| below this are treated as parallel (edge-edge skipped;
 #: the vertex tests cover parallel edges).
 PARALLEL_EPS = 1e-6

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._config import EN2, JIT, KN, KT, MAX_SUBCONTACTS, MU, PARALLEL
+from ._config import EDGE_MARGIN, EN2, JIT, KN, KT, MAX_SUBCONTACTS, MU, PARALLEL
 from ._geometry_kernels import (
     CB_COLS,
     EDGES,
@@ -42,7 +42,7 @@ from ._geometry_kernels import (
 from ._wall_kernels import box_wall
 
 __all__ = ["WALL_PLANE", "WALL_RECTANGLE", "WALL_TRIANGLE", "WALL_SEGMENT", "WALL_POINT",
-           "box_box", "box_wall", "contact_law", "pair_forces", "wall_forces", "all_forces",
+           "box_box", "box_wall", "contact_law", "pair_gaps", "pair_forces", "wall_forces", "all_forces",
            "elastic_energy", "wall_elastic_energy", "K", "NSLOT"]
 
 K = MAX_SUBCONTACTS
@@ -216,29 +216,54 @@ def box_box(i, j, pos, rot, si, sj, half, rad, sc, cf, cb):
                 rs - dist,
             )
             _keep_vertex(sc, 24 + k, m - 1, cb)
-    # Edge candidates: an edge whose bounding sphere is farther than rs from the other core box
-    # cannot touch it.
+    # Edge candidates. Each filter below is a necessary condition for an edge-edge contact
+    # (closest points closer than rs), so it skips work without changing any contact: a point
+    # within rs of a box (or of an edge) is within rs of it along each axis of the box's frame,
+    # so the edge's bounding box there must overlap the other box (or edge) grown by rs; and an
+    # edge's bounding sphere must be within rs of the other box. EDGE_MARGIN keeps the tests
+    # conservative against rounding (the exact test decides every pair it lets through).
     # (Edges 0-3 run along x, 4-7 along y, 8-11 along z: half length a[e // 4].)
+    rsm = rs + EDGE_MARGIN
+    hA0 = half[si, 0]
+    hA1 = half[si, 1]
+    hA2 = half[si, 2]
+    hB0 = half[sj, 0]
+    hB1 = half[sj, 1]
+    hB2 = half[sj, 2]
     candA = 0
     for e in range(12):
         i0 = EDGES[e, 0]
         i1 = EDGES[e, 1]
+        if (min(sc[i0, 0], sc[i1, 0]) >= hB0 + rsm or max(sc[i0, 0], sc[i1, 0]) <= -hB0 - rsm
+                or min(sc[i0, 1], sc[i1, 1]) >= hB1 + rsm
+                or max(sc[i0, 1], sc[i1, 1]) <= -hB1 - rsm
+                or min(sc[i0, 2], sc[i1, 2]) >= hB2 + rsm
+                or max(sc[i0, 2], sc[i1, 2]) <= -hB2 - rsm):
+            continue
         reach = half[si, e >> 2] + rs
         d2 = point_box_distance2(0.5 * (sc[i0, 0] + sc[i1, 0]), 0.5 * (sc[i0, 1] + sc[i1, 1]),
-                                 0.5 * (sc[i0, 2] + sc[i1, 2]), half[sj, 0], half[sj, 1], half[sj, 2])
+                                 0.5 * (sc[i0, 2] + sc[i1, 2]), hB0, hB1, hB2)
         if d2 < reach * reach:
             candA |= 1 << e
     if candA == 0:
         return m
     candB = 0
     for e in range(12):
-        i0 = EDGES[e, 0]
-        i1 = EDGES[e, 1]
+        i0 = 8 + EDGES[e, 0]
+        i1 = 8 + EDGES[e, 1]
+        if (min(sc[i0, 0], sc[i1, 0]) >= hA0 + rsm or max(sc[i0, 0], sc[i1, 0]) <= -hA0 - rsm
+                or min(sc[i0, 1], sc[i1, 1]) >= hA1 + rsm
+                or max(sc[i0, 1], sc[i1, 1]) <= -hA1 - rsm
+                or min(sc[i0, 2], sc[i1, 2]) >= hA2 + rsm
+                or max(sc[i0, 2], sc[i1, 2]) <= -hA2 - rsm):
+            continue
         reach = half[sj, e >> 2] + rs
-        d2 = point_box_distance2(0.5 * (sc[8 + i0, 0] + sc[8 + i1, 0]), 0.5 * (sc[8 + i0, 1] + sc[8 + i1, 1]),
-                                 0.5 * (sc[8 + i0, 2] + sc[8 + i1, 2]), half[si, 0], half[si, 1], half[si, 2])
+        d2 = point_box_distance2(0.5 * (sc[i0, 0] + sc[i1, 0]), 0.5 * (sc[i0, 1] + sc[i1, 1]),
+                                 0.5 * (sc[i0, 2] + sc[i1, 2]), hA0, hA1, hA2)
         if d2 < reach * reach:
             candB |= 1 << e
+    if candB == 0:
+        return m
     for ea in range(12):
         if not (candA >> ea) & 1:
             continue
@@ -248,19 +273,40 @@ def box_box(i, j, pos, rot, si, sj, half, rad, sc, cf, cb):
         ma0 = 0.5 * (sc[a0, 0] + sc[a1, 0])
         ma1 = 0.5 * (sc[a0, 1] + sc[a1, 1])
         ma2 = 0.5 * (sc[a0, 2] + sc[a1, 2])
+        # A's edge's bounding box in B's frame, grown by rs.
+        lo0 = min(sc[a0, 0], sc[a1, 0]) - rsm
+        lo1 = min(sc[a0, 1], sc[a1, 1]) - rsm
+        lo2 = min(sc[a0, 2], sc[a1, 2]) - rsm
+        hi0 = max(sc[a0, 0], sc[a1, 0]) + rsm
+        hi1 = max(sc[a0, 1], sc[a1, 1]) + rsm
+        hi2 = max(sc[a0, 2], sc[a1, 2]) + rsm
         for eb in range(12):
             if not (candB >> eb) & 1:
                 continue
             axb = eb >> 2
+            b0 = EDGES[eb, 0]
+            b1 = EDGES[eb, 1]
+            # B's edge is axis-aligned in its frame: fixed on the two other axes, which A's
+            # grown edge box must contain (along its own axis candA already checked).
+            if axb != 0:
+                v = VSIGN[b0, 0] * hB0
+                if v <= lo0 or v >= hi0:
+                    continue
+            if axb != 1:
+                v = VSIGN[b0, 1] * hB1
+                if v <= lo1 or v >= hi1:
+                    continue
+            if axb != 2:
+                v = VSIGN[b0, 2] * hB2
+                if v <= lo2 or v >= hi2:
+                    continue
             # Parallel edges are left to the vertex tests; edges whose bounding spheres are
             # out of reach cannot touch (both checks are cheaper than the segment test).
             if abs(sc[32 + axb, axa]) > 1.0 - 1e-9:
                 continue
-            b0 = EDGES[eb, 0]
-            b1 = EDGES[eb, 1]
-            g0 = ma0 - 0.5 * (VSIGN[b0, 0] + VSIGN[b1, 0]) * half[sj, 0]
-            g1 = ma1 - 0.5 * (VSIGN[b0, 1] + VSIGN[b1, 1]) * half[sj, 1]
-            g2 = ma2 - 0.5 * (VSIGN[b0, 2] + VSIGN[b1, 2]) * half[sj, 2]
+            g0 = ma0 - 0.5 * (VSIGN[b0, 0] + VSIGN[b1, 0]) * hB0
+            g1 = ma1 - 0.5 * (VSIGN[b0, 1] + VSIGN[b1, 1]) * hB1
+            g2 = ma2 - 0.5 * (VSIGN[b0, 2] + VSIGN[b1, 2]) * hB2
             reach = half[si, axa] + half[sj, axb] + rs
             if g0 * g0 + g1 * g1 + g2 * g2 >= reach * reach:
                 continue
@@ -326,6 +372,56 @@ def _keep_vertex(sc, row, q, cb):
     for c in range(3):
         sc[row, 1 + c] = cb[q, 3 + c]
         sc[row, 4 + c] = cb[q, c]
+
+
+@njit(**PARALLEL)
+def pair_gaps(pairs, pos, rot, species, half, rad, gap):
+    """Lower bound, m, on the distance between the swept bricks of each pair (``gap (P,)``).
+
+    The separation of the two boxes grown by their sweep radii (which contain the swept
+    bricks) along the six face normals: for a unit axis ``L`` the distance between two convex
+    bodies is at least the gap between their projections, ``|t . L| - r_A(L) - r_B(L)``. The
+    box radii use ``|M| + 1e-12`` as the separating-axis test of ``box_box`` does, which only
+    lowers the bound. Zero or negative when the grown boxes overlap along every face normal.
+    """
+    for p in prange(pairs.shape[0]):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        si = species[i]
+        sj = species[j]
+        d0 = pos[i, 0] - pos[j, 0]
+        d1 = pos[i, 1] - pos[j, 1]
+        d2 = pos[i, 2] - pos[j, 2]
+        eA0 = half[si, 0] + rad[si]
+        eA1 = half[si, 1] + rad[si]
+        eA2 = half[si, 2] + rad[si]
+        eB0 = half[sj, 0] + rad[sj]
+        eB1 = half[sj, 1] + rad[sj]
+        eB2 = half[sj, 2] + rad[sj]
+        best = -math.inf
+        # B's face normals (columns of RB): |t_k| - eB_k - sum_c |M_kc| eA_c.
+        for k in range(3):
+            tk = rot[j, 0, k] * d0 + rot[j, 1, k] * d1 + rot[j, 2, k] * d2
+            ra = 0.0
+            for c in range(3):
+                mkc = (rot[j, 0, k] * rot[i, 0, c] + rot[j, 1, k] * rot[i, 1, c]
+                       + rot[j, 2, k] * rot[i, 2, c])
+                ra += (abs(mkc) + 1e-12) * (eA0 if c == 0 else eA1 if c == 1 else eA2)
+            g = abs(tk) - (eB0 if k == 0 else eB1 if k == 1 else eB2) - ra
+            if g > best:
+                best = g
+        # A's face normals (columns of RA).
+        for c in range(3):
+            tc = rot[i, 0, c] * d0 + rot[i, 1, c] * d1 + rot[i, 2, c] * d2
+            rb = 0.0
+            for k in range(3):
+                mkc = (rot[j, 0, k] * rot[i, 0, c] + rot[j, 1, k] * rot[i, 1, c]
+                       + rot[j, 2, k] * rot[i, 2, c])
+                rb += (abs(mkc) + 1e-12) * (eB0 if k == 0 else eB1 if k == 1 else eB2)
+            g = abs(tc) - (eA0 if c == 0 else eA1 if c == 1 else eA2) - rb
+            if g > best:
+                best = g
+        gap[p] = best
 
 
 @njit(**JIT)
@@ -541,17 +637,27 @@ def contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
 
 @njit(**JIT)
 def _pair_chunk(lo, hi, pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
-                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
-    """Body pairs ``lo:hi`` (serial; called from the parallel loops)."""
+                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow, gap, moved):
+    """Body pairs ``lo:hi`` (serial; called from the parallel loops).
+
+    ``gap (P,)`` bounds each pair's distance at the pose of the last list build
+    (:func:`pair_gaps`) and ``moved (N,)`` how far any point of each body has gone since; a
+    pair without history whose ``moved[i] + moved[j]`` is below its gap cannot touch, and is
+    skipped with the result ``box_box`` would give (no contact). Empty arrays: no skipping.
+    """
     sc = np.empty((SCRATCH_ROWS, 7))
     cf = np.empty(K, dtype=np.int64)
     cb = np.empty((K, CB_COLS))
+    use_gap = gap.shape[0] == pairs.shape[0]
     for p in range(lo, hi):
         i = pairs[p, 0]
         j = pairs[p, 1]
-        # The Verlet list is built on oriented boxes, so the separating-axis test of box_box
-        # is the first (and cheapest useful) rejection.
-        m = box_box(i, j, pos, rot, species[i], species[j], half, rad, sc, cf, cb)
+        if use_gap and ocount[p] == 0 and moved[i] + moved[j] < gap[p] - EDGE_MARGIN:
+            m = 0
+        else:
+            # The Verlet list is built on oriented boxes, so the separating-axis test of
+            # box_box is the first (and cheapest useful) rejection.
+            m = box_box(i, j, pos, rot, species[i], species[j], half, rad, sc, cf, cb)
         overflow[p] = m > K
         if m == 0 and ocount[p] == 0:
             ncount[p] = 0
@@ -603,10 +709,11 @@ def pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
     """Contact forces of every body pair of the Verlet list (prange over chunks of pairs)."""
     P = pairs.shape[0]
     nch = (P + CHUNK - 1) // CHUNK
+    none = np.empty(0)
     for ci in prange(nch):
         _pair_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), pairs, pos, vel, omg, rot, species,
                     half, rad, prm, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe,
-                    overflow)
+                    overflow, none, none)
 
 
 @njit(**PARALLEL)
@@ -625,8 +732,10 @@ def wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wa
 def all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
                wclass, prm_bb, prm_w, dt,
                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow,
-               wofeat, woslot, wocount, wnfeat, wnslot, wncount, wpf, wpe, woverflow):
-    """Body pairs and body-wall pairs in one parallel loop (one fork-join per step)."""
+               wofeat, woslot, wocount, wnfeat, wnslot, wncount, wpf, wpe, woverflow,
+               gap, moved):
+    """Body pairs and body-wall pairs in one parallel loop (one fork-join per step); body
+    pairs that cannot touch are skipped by ``gap`` and ``moved`` (see ``_pair_chunk``)."""
     P = pairs.shape[0]
     W = wpairs.shape[0]
     ncp = (P + CHUNK - 1) // CHUNK
@@ -635,7 +744,7 @@ def all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wda
         if ci < ncp:
             _pair_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), pairs, pos, vel, omg, rot,
                         species, half, rad, prm_bb, dt, ofeat, oslot, ocount, nfeat, nslot,
-                        ncount, pf, pe, overflow)
+                        ncount, pf, pe, overflow, gap, moved)
         else:
             c = ci - ncp
             _wall_chunk(c * CHUNK, min(W, (c + 1) * CHUNK), wpairs, pos, vel, omg, rot,

@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from ._config import JIT, MAX_SUBCONTACTS
-from ._contact_kernels import NPE, NPF, NSLOT, all_forces, pair_forces, wall_forces
+from ._contact_kernels import NPE, NPF, NSLOT, all_forces, pair_forces, pair_gaps, wall_forces
 from ._integrate_kernels import (
     accumulate_dissipation,
     accumulate_wall_dissipation,
@@ -70,6 +70,11 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
     wpe = np.zeros((wpairs.shape[0], NPE))
     wovf = np.zeros(wpairs.shape[0], dtype=np.bool_)
     pending = False  # forces of the last step computed but not yet reduced and kicked
+    # Pairs that cannot touch yet are skipped: their distance bound at the pose of the last
+    # list build (xref, rref) against how far their bodies have moved since.
+    gap = np.empty(pairs.shape[0])
+    pair_gaps(pairs, xref, rref, species, half, rad, gap)
+    moved = np.empty(n)
     for _ in range(nsteps):
         if pending:
             reduce_kick_drift(mass, gravity, boff, bent, pf, woff, wpf, force, torque,
@@ -83,6 +88,7 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
         vmax = 0.0
         finite = True
         for b in range(n):
+            moved[b] = math.sqrt(disp2[b])
             if disp2[b] > dmax:
                 dmax = disp2[b]
             v2 = vel[b, 0] ** 2 + vel[b, 1] ** 2 + vel[b, 2] ** 2
@@ -116,9 +122,12 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
             wovf = np.zeros(wpairs.shape[0], dtype=np.bool_)
             xref[:] = pos
             rref[:] = rot
+            gap = np.empty(pairs.shape[0])
+            pair_gaps(pairs, xref, rref, species, half, rad, gap)
+            moved[:] = 0.0
         all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
                    wclass, prm_bb, prm_w, dt, feat, slot, cnt, feat2, slot2, cnt2, pf, pe, ovf,
-                   wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf)
+                   wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf, gap, moved)
         pending = True
         accumulate_wall_dissipation(wpe, wpairs, wclass, diss, seg, seg_x0, seg_w)
         accumulate_dissipation(pe, 2, diss, seg, seg_x0, seg_w)
