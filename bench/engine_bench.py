@@ -93,6 +93,18 @@ def _narrow_only(pairs, pos, rot, species, half, rad, counts):
             counts[p] = box_box(i, j, pos, rot, species[i], species[j], half, rad, sc, cf, cb)
 
 
+def skipped_share(s):
+    """Share of the listed body pairs that the separation bound lets the step skip now."""
+    from engine._config import EDGE_MARGIN
+    from engine._contact_kernels import pair_gaps
+
+    gap = np.empty(len(s.pairs))
+    pair_gaps(s.pairs, s.xref, s.rref, s.species, s.half, s.rad, gap)
+    moved = np.sqrt(s.disp2)
+    skip = (s.cnt == 0) & (moved[s.pairs[:, 0]] + moved[s.pairs[:, 1]] < gap - EDGE_MARGIN)
+    return float(skip.mean()) if len(skip) else 0.0
+
+
 def _best(f, repeat=5):
     ts = []
     for _ in range(repeat):
@@ -187,6 +199,7 @@ def main():
     print(f"mean speed {vmean:.3f} m/s; body pairs in the Verlet list {len(s.pairs)}, "
           f"touching {active}; sub-contacts brick-brick {bb}, brick-substrate {bs}; "
           f"rebuilds {s.rebuilds - r0} in {args.steps} steps; overflow {s.overflow}")
+    print(f"pairs the separation bound skips at this step: {skipped_share(s):.1%} of the list")
     # Time split: each kernel alone on the current state (history buffers are scratch copies).
     wa = s.wall_arrays
     bbp = s.brick_brick.as_array()
