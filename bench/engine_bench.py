@@ -221,6 +221,15 @@ def main():
     disp2 = np.zeros(n)
     diss = np.zeros(4)
     seg = np.zeros((1, 4))
+    # The touching pairs alone, with their history in arrays of their own: what the narrow
+    # phase and the contact law cost where the contacts are, and how much of the law's time is
+    # the reach into the full list's history arrays (one block of K slots per listed pair).
+    touch = s.cnt > 0
+    tp = np.ascontiguousarray(s.pairs[touch])
+    tfeat, tslot, tcnt = (np.ascontiguousarray(a[touch]) for a in (s.feat, s.slot, s.cnt))
+    tf2, ts2, tc2 = sk.new_slots(len(tp))
+    tcounts = np.zeros(len(tp), dtype=np.int64)
+    tpf, tpe, tovf = np.zeros((len(tp), 9)), np.zeros((len(tp), 4)), np.zeros(len(tp), bool)
     parts = {
         "broad phase (pair list + wall list + CSR), per rebuild": lambda: (
             build_pairs(s.pos, s.brad, s.skin, s.rot, s.bext), body_pair_index(s.pairs, n),
@@ -235,6 +244,11 @@ def main():
             s.wpairs, s.pos, s.vel, s.omg, s.rot, s.species, s.half, s.rad, wa.wtype, wa.wdata,
             s.wactive, s.wclass, wprm, s.dt, s.wfeat, s.wslot, s.wcnt, wf2, ws2, wc2, wpf, wpe,
             wovf),
+        f"narrow phase alone, the {int(np.count_nonzero(s.cnt))} touching pairs only": lambda: (
+            _narrow_only(tp, s.pos, s.rot, s.species, s.half, s.rad, tcounts)),
+        "detection + contact law, the touching pairs only, their history compact": lambda: (
+            pair_forces(tp, s.pos, s.vel, s.omg, s.rot, s.species, s.half, s.rad, bbp, s.dt,
+                        tfeat, tslot, tcnt, tf2, ts2, tc2, tpf, tpe, tovf)),
         "reduction per body + gravity": lambda: reduce_forces(
             s.mass, s.gravity, s.boff, s.bent, pf, s.woff, wpf, F_c, T_c),
         "integration (kick-drift + kick)": lambda: (
