@@ -1,37 +1,48 @@
 """The analysis pipeline: everything ``flowpost analyse`` computes from a run file, as one
 ``xarray.Dataset`` (Mollon et al. 2012, Sects. 3.3-4, Figs. 5-9, Appendix A).
 
-Per frame (in parallel: a process pool, or a Dask cluster): isolated-particle eviction (A1), the
-alpha envelope of the kept particles' vertices and its volume (A2, Fig. 7), the overall solid
-fraction (particle volume / envelope volume) and the kinetic energies. Over frames: the x-density
-surface, raw and LOWESS-smoothed, and the tail and front (A1, Fig. 5b). At a few field times: the
-symmetry-plane maps of speed, angular speed and per-particle solid fraction (A3-A4, Fig. 8). At the
-end: the deposit metrics (Fig. 3), the energy budget and the dissipation per X segment (Fig. 9).
+In the spirit of MDAnalysis's ``AnalysisBase``, :func:`analyse` runs in three steps:
+
+1. *prepare* (here): check the parameters, pick the field frames and their grid, and build the
+   per-frame settings, a :class:`flowpost.frame_analysis.FrameTask`;
+2. *single frame* (:mod:`flowpost.frame_analysis`): isolated-particle eviction (A1), the alpha
+   envelope and its volume (A2, Fig. 7), the particle volume, the kinetic energies and, on a few
+   frames, the symmetry-plane maps (A3-A4, Fig. 8), mapped over the frames serially, in a process
+   pool or on a Dask cluster by :func:`flowpost._frames.map_frames`;
+3. *conclude* (here): assemble the Dataset, adding what needs every frame: the x-density surface,
+   raw and LOWESS-smoothed, and the tail and front (A1, Fig. 5b), the deposit metrics (Fig. 3),
+   the energy budget and the dissipation per X segment (Fig. 9).
 
 The Dataset's attrs identify the run it was computed from (:func:`run_fingerprint`), so that a
-report refuses an analysis file of another run (:func:`check_matches`).
+report refuses an analysis file of another run (:func:`check_matches`); :func:`load_or_analyse`
+is the one rule by which the figures and the report find an analysis or make one.
 """
 
 from __future__ import annotations
 
 import hashlib
+import logging
 import math
 import os
 import pathlib
 import sys
+from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
 
+from flowpost._frames import OPEN_RUNS, OpenRuns, map_frames
 from flowpost._validation import as_int, as_positive
+from flowpost.frame_analysis import FIELD_NAMES, FrameTask
 
 __all__ = ["analyse", "run_fingerprint", "check_matches", "save_analysis", "load_analysis",
-           "default_field_frames", "from_first_particles", "nominal_volume", "FIELD_SPACING"]
+           "load_or_analyse", "default_field_frames", "from_first_particles", "nominal_volume",
+           "FIELD_SPACING", "AnalysisParameters", "OpenRuns", "OPEN_RUNS"]
+
+logger = logging.getLogger(__name__)
 
 FIELD_SPACING = 0.01
 """Grid spacing of the symmetry-plane maps, m."""
-_FIELD_NAMES = ("speed", "angular_speed", "particle_solid_fraction")
-_FIELD_NEIGHBOURS = 50
 
 
 # -- identity of a run ------------------------------------------------------------------------
@@ -112,184 +123,6 @@ def nominal_volume(run) -> tuple[float, str] | None:
         if size.shape == (3,) and np.all(np.isfinite(size)) and np.all(size > 0):
             return float(np.prod(size)), "release box of the scene"
     return None
-
-
-# -- per-frame work (runs in worker processes) ---------------------------------------------------
-
-class OpenRuns:
-    """The runs the per-frame tasks of one process have open, reused from task to task (opening
-    costs the schema checks), and closed when done.
-
-    A run is kept per path and open options (those the parent opened it with: other codes' runs)
-    together with the file's modification time, size and inode: a file rewritten since it was
-    opened is opened again (its old handle closed), never read stale. At most ``size`` runs stay
-    open (the least recently used is closed). Used as a context manager, it closes every run it
-    holds on exit; :func:`analyse` does so when it maps frames in its own process.
-    """
-
-    def __init__(self, size: int = 4):
-        self.size = size
-        self._runs: dict = {}
-
-    def get(self, path: str, options: dict):
-        """The open run of ``path`` read with ``options`` (opened now if needed)."""
-        from flowpost.io import open_run
-
-        st = os.stat(path)
-        stamp = (st.st_mtime_ns, st.st_size, st.st_ino)
-        key = (path, repr(sorted(options.items())))
-        entry = self._runs.pop(key, None)
-        if entry is not None and entry[0] != stamp:
-            entry[1].close()
-            entry = None
-        if entry is None:
-            entry = (stamp, open_run(path, **options))
-        self._runs[key] = entry                    # last = most recently used
-        while len(self._runs) > self.size:
-            oldest = next(iter(self._runs))
-            self._runs.pop(oldest)[1].close()
-        return entry[1]
-
-    def close(self) -> None:
-        """Close every run held."""
-        while self._runs:
-            self._runs.popitem()[1][1].close()
-
-    def __len__(self) -> int:
-        return len(self._runs)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-
-# the runs open in this process (a worker process keeps its own until it exits)
-OPEN_RUNS = OpenRuns()
-
-
-def _frame_task(path: str, options: dict, i: int, alpha: float, evict_radius: float, grid=None,
-                surface: bool = False) -> dict:
-    """Everything computed on frame ``i`` alone; returns small arrays only."""
-    from flowpost.alpha import alpha_shape
-    from flowpost.energy import frame_energies
-    from flowpost.eviction import evict_isolated
-
-    run = OPEN_RUNS.get(path, options)
-    fr = run.frame(i)
-    # particles absent from this frame (another code's dump whose atom count changes) are
-    # neither kept nor evicted: they are not there
-    present = np.ones(run.n_particles, bool) if fr.present is None else fr.present
-    kept = np.zeros(run.n_particles, bool)
-    if not present.any():
-        # an empty frame (LIGGGHTS writes one before its first insertion): a NaN row
-        return {"i": i, "kept": kept, "n_present": 0, "volume": np.nan, "n_components": 0,
-                "particle_volume": np.nan, "empty": True}
-    kept[present] = evict_isolated(fr.position[present], evict_radius)
-    points = run.corners(i) if run.has_corners else fr.position[:, None, :]
-    envelope = alpha_shape(points[kept].reshape(-1, 3), alpha)
-    out = {"i": i, "kept": kept, "n_present": int(present.sum()), "volume": envelope.volume,
-           "n_components": envelope.n_components,
-           "particle_volume": float(run.particle_volume[kept].sum())}
-    if fr.velocity is not None:
-        spin = [None if a is None else a[present] for a in (fr.angular_velocity, fr.orientation)]
-        out["energy"] = frame_energies(run.mass[present], run.inertia[present],
-                                       fr.position[present], fr.velocity[present], *spin)
-    if surface:
-        faces = envelope.boundary_faces
-        used, inverse = np.unique(faces, return_inverse=True)
-        out["surface"] = (envelope.points[used], inverse.reshape(faces.shape))
-    if grid is not None:
-        out["fields"] = _fields(run, fr, kept, points, alpha, grid)
-    return out
-
-
-def _fields(run, fr, kept, points, alpha, grid) -> dict:
-    """Speed, angular speed and solid fraction of the kept particles, interpolated on the
-    symmetry plane z = 0 at the grid points (NaN outside the particles' envelope)."""
-    from flowpost.fraction import solid_fraction
-    from flowpost.interpolation import interpolate
-
-    gx, gy = grid
-    xx, yy = np.meshgrid(gx, gy)
-    query = np.column_stack([xx.ravel(), yy.ravel(), np.zeros(xx.size)])
-    centres = fr.position[kept]
-    nan = np.full(xx.shape, np.nan)
-    if len(centres) < 5:
-        return dict.fromkeys(_FIELD_NAMES, nan)
-    values = {}
-    if fr.velocity is not None:
-        values["speed"] = np.linalg.norm(fr.velocity[kept], axis=1)
-    if fr.angular_velocity is not None:
-        values["angular_speed"] = np.linalg.norm(fr.angular_velocity[kept], axis=1)
-    n_neighbors = min(_FIELD_NEIGHBOURS, len(centres) - 1)
-    values["particle_solid_fraction"] = solid_fraction(
-        points[kept], centres, run.particle_volume[kept], n_neighbors=n_neighbors, alpha=alpha)
-    # one interpolation (one point location) for the three fields
-    stacked = np.column_stack([values.get(name, np.full(len(centres), np.nan))
-                               for name in _FIELD_NAMES])
-    maps = np.asarray(interpolate(centres, stacked, query, alpha), dtype=np.float64)
-    return {name: maps[:, k].reshape(xx.shape) for k, name in enumerate(_FIELD_NAMES)}
-
-
-# -- scheduling ---------------------------------------------------------------------------------
-
-
-def _map_frames(tasks, workers, scheduler, progress):
-    """Run ``_frame_task(*args)`` for each args tuple: serially (workers == 1), in a process pool,
-    or on a Dask cluster; results in task order."""
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=len(tasks), desc="analyse", unit="frame")
-    try:
-        if scheduler is not None:
-            return _map_dask(tasks, scheduler, bar)
-        if workers == 1 or len(tasks) <= 1:
-            out = []
-            with OPEN_RUNS:                 # this process's handles: closed when done
-                for args in tasks:
-                    out.append(_frame_task(*args))
-                    if bar is not None:
-                        bar.update()
-            return out
-        import concurrent.futures as cf
-        import multiprocessing
-
-        # spawn: workers open the HDF5 file themselves, never inheriting the parent's handles
-        ctx = multiprocessing.get_context("spawn")
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = {pool.submit(_frame_task, *args): k for k, args in enumerate(tasks)}
-            out = [None] * len(tasks)
-            for fut in cf.as_completed(futures):
-                out[futures[fut]] = fut.result()
-                if bar is not None:
-                    bar.update()
-            return out
-    finally:
-        if bar is not None:
-            bar.close()
-
-
-def _map_dask(tasks, scheduler, bar):
-    from distributed import Client, as_completed
-
-    own = not isinstance(scheduler, Client)
-    client = Client(scheduler) if own else scheduler
-    try:
-        futures = [client.submit(_frame_task, *args, pure=False) for args in tasks]
-        index = {f.key: k for k, f in enumerate(futures)}
-        out = [None] * len(tasks)
-        for fut in as_completed(futures):
-            out[index[fut.key]] = fut.result()
-            if bar is not None:
-                bar.update()
-        return out
-    finally:
-        if own:
-            client.close()
 
 
 # -- the pipeline -------------------------------------------------------------------------------
@@ -401,17 +234,8 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
     """
     from flowpost.io import open_run
 
-    alpha = as_positive(alpha, "alpha")
-    evict_radius = as_positive(evict_radius, "evict_radius")
-    bin_width = as_positive(bin_width, "bin_width")
-    threshold = float(threshold)
-    if not math.isfinite(threshold):
-        raise ValueError(f"threshold is {threshold}; expected a finite number of particles")
-    field_spacing = as_positive(field_spacing, "field_spacing")
-    if smooth is not None:
-        if np.ndim(smooth) != 1 or len(smooth) != 2:
-            raise ValueError(f"smooth is {smooth!r}; expected (dx, dt) in m and s")
-        smooth = (as_positive(smooth[0], "smooth[0] (dx)"), as_positive(smooth[1], "smooth[1] (dt)"))
+    params = AnalysisParameters.checked(alpha, evict_radius, bin_width, threshold, field_times,
+                                        field_spacing, smooth)
     if workers is None:
         workers = os.cpu_count() or 1
     workers = as_int(workers, "workers", minimum=1)
@@ -419,18 +243,44 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
         progress = sys.stderr.isatty()
     if isinstance(run, str | os.PathLike):
         with open_run(run) as opened:
-            return _analyse(opened, alpha, evict_radius, bin_width, threshold, field_times,
-                            workers, scheduler, progress, field_spacing, smooth)
-    return _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, workers,
-                    scheduler, progress, field_spacing, smooth)
+            return _analyse(opened, params, workers, scheduler, progress)
+    return _analyse(run, params, workers, scheduler, progress)
 
 
-def _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, workers, scheduler,
-             progress, spacing, smooth=None) -> xr.Dataset:
-    from flowpost.deposit import METRIC_UNITS, run_deposit_metrics
-    from flowpost.energy import dissipation_shares, segment_dissipation
-    from flowpost.version import __version__
+@dataclass(frozen=True)
+class AnalysisParameters:
+    """The checked parameters of :func:`analyse` (units there)."""
 
+    alpha: float = 0.05
+    evict_radius: float = 0.03
+    bin_width: float = 0.01
+    threshold: float = 5.0
+    field_times: object = None
+    field_spacing: float = FIELD_SPACING
+    smooth: tuple | None = None
+
+    @classmethod
+    def checked(cls, alpha=0.05, evict_radius=0.03, bin_width=0.01, threshold=5.0,
+                field_times=None, field_spacing=FIELD_SPACING, smooth=None):
+        """The parameters, each checked (a ValueError names the one that is wrong)."""
+        threshold = float(threshold)
+        if not math.isfinite(threshold):
+            raise ValueError(f"threshold is {threshold}; expected a finite number of particles")
+        if smooth is not None:
+            if np.ndim(smooth) != 1 or len(smooth) != 2:
+                raise ValueError(f"smooth is {smooth!r}; expected (dx, dt) in m and s")
+            smooth = (as_positive(smooth[0], "smooth[0] (dx)"),
+                      as_positive(smooth[1], "smooth[1] (dt)"))
+        return cls(alpha=as_positive(alpha, "alpha"),
+                   evict_radius=as_positive(evict_radius, "evict_radius"),
+                   bin_width=as_positive(bin_width, "bin_width"), threshold=threshold,
+                   field_times=field_times,
+                   field_spacing=as_positive(field_spacing, "field_spacing"), smooth=smooth)
+
+
+def _prepare(run, params: AnalysisParameters):
+    """Check the run, pick the field frames and their grid; the per-frame task and the field
+    frames."""
     if run.n_frames < 1:
         raise ValueError(f"{run.path} has no complete frame; expected at least one")
     n_frames = run.n_frames
@@ -442,26 +292,43 @@ def _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, worker
         raise ValueError(f"{run.path}: records no mass for {int((~np.isfinite(mass)).sum())} of "
                          f"{len(mass)} particles, and the energies need masses; pass the "
                          "particles' density, --density KG/M3")
-    fields_at = _field_frames(run, field_times)
+    fields_at = _field_frames(run, params.field_times)
     fields_at = fields_at[~np.isin(fields_at, empty)]
-    grid = _grid(run, fields_at, evict_radius, spacing) if len(fields_at) else None
-    path = str(pathlib.Path(run.path).resolve())
-    options = dict(getattr(run, "open_options", {}) or {})
-    with_fields = set(fields_at.tolist())
-    tasks = [(path, options, i, alpha, evict_radius, grid if i in with_fields else None,
-              i == n_frames - 1) for i in range(n_frames)]
-    results = _map_frames(tasks, workers, scheduler, progress)
+    grid = (_grid(run, fields_at, params.evict_radius, params.field_spacing) if len(fields_at)
+            else None)
+    task = FrameTask(path=str(pathlib.Path(run.path).resolve()),
+                     options=dict(getattr(run, "open_options", {}) or {}),
+                     alpha=params.alpha, evict_radius=params.evict_radius, grid=grid,
+                     field_frames=frozenset(fields_at.tolist()),
+                     surface_frames=frozenset({n_frames - 1}))
+    return task, fields_at
 
+
+def _analyse(run, params: AnalysisParameters, workers, scheduler, progress) -> xr.Dataset:
+    task, fields_at = _prepare(run, params)
+    results = map_frames(task, range(run.n_frames), workers=workers, scheduler=scheduler,
+                         progress=progress, desc="analyse")
+    return _conclude(run, params, results, fields_at, task.grid)
+
+
+def _conclude(run, params: AnalysisParameters, results, fields_at, grid) -> xr.Dataset:
+    """The Dataset from the per-frame results and what needs every frame."""
+    from flowpost.deposit import METRIC_UNITS, run_deposit_metrics
+    from flowpost.energy import dissipation_shares, segment_dissipation
+    from flowpost.version import __version__
+
+    alpha, evict_radius = params.alpha, params.evict_radius
+    n_frames = run.n_frames
     time = run.time
     coords = {"time": ("time", time, {"units": "s"})}
     ds = xr.Dataset(coords=coords)
-    kept = np.array([r["kept"] for r in results])                       # (F, N)
+    kept = np.array([r.kept for r in results])                       # (F, N)
     n_kept = kept.sum(axis=1)
     ds["n_kept"] = ("time", n_kept, {"units": "1", "long_name": "particles kept (A1)"})
-    n_present = np.array([r["n_present"] for r in results])
+    n_present = np.array([r.n_present for r in results])
     ds["n_evicted"] = ("time", n_present - n_kept,
                        {"units": "1", "long_name": "isolated particles evicted (A1)"})
-    volume = np.array([r["volume"] for r in results])
+    volume = np.array([r.volume for r in results])
     ds["volume"] = ("time", volume, {"units": "m^3",
                                      "long_name": f"alpha envelope volume (alpha = {alpha} m)"})
     v0 = volume[np.isfinite(volume)][0]      # the first non-empty frame
@@ -473,15 +340,15 @@ def _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, worker
                                                  "long_name": "nominal volume of the release"})
         ds["volume_ratio_nominal"] = ("time", volume / nominal[0],
                                       {"units": "1", "long_name": "V / nominal volume"})
-    pv = np.array([r["particle_volume"] for r in results])
+    pv = np.array([r.particle_volume for r in results])
     with np.errstate(divide="ignore", invalid="ignore"):
         phi = np.where(volume > 0, pv / volume, np.nan)
     ds["solid_fraction"] = ("time", phi, {"units": "1",
                                           "long_name": "particle volume / envelope volume"})
-    ds["n_components"] = ("time", np.array([r["n_components"] for r in results]),
+    ds["n_components"] = ("time", np.array([r.n_components for r in results]),
                           {"units": "1", "long_name": "connected regions of the envelope"})
 
-    _add_fronts(ds, run, kept, bin_width, threshold, smooth)
+    _add_fronts(ds, run, kept, params.bin_width, params.threshold, params.smooth)
     energy = _energy(run, results)
     for name, var in energy.data_vars.items():
         ds[name] = ("time", var.values, dict(var.attrs))
@@ -499,7 +366,7 @@ def _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, worker
 
     if grid is not None:
         _add_fields(ds, results, fields_at, time, grid)
-    surf_points, surf_faces = results[-1]["surface"]
+    surf_points, surf_faces = results[-1].surface
     ds["deposit_surface_points"] = (("surface_point", "xyz"), surf_points,
                                     {"units": "m", "long_name": "final envelope vertices"})
     ds["deposit_surface_faces"] = (("surface_face", "corner"), surf_faces.astype(np.int64),
@@ -513,7 +380,8 @@ def _analyse(run, alpha, evict_radius, bin_width, threshold, field_times, worker
     ds.attrs.update(run_fingerprint(run))
     ds.attrs.update(
         flowpost_version=__version__, alpha=alpha, evict_radius=evict_radius,
-        bin_width=bin_width, threshold=threshold, field_spacing=spacing,
+        bin_width=params.bin_width, threshold=params.threshold,
+        field_spacing=params.field_spacing,
         energy_source=energy.attrs.get("energy_source", "none"),
         slope_angle_deg=float(scene.get("slope_angle_deg", np.nan)),
         transition_x=float(scene.get("transition_x", 0.0)),
@@ -567,11 +435,11 @@ def _energy(run, results) -> xr.Dataset:
     if len(file_energy.data_vars):
         file_energy.attrs["energy_source"] = "file"
         return with_budget(file_energy)
-    rows = [r.get("energy") for r in results if not r.get("empty")]
+    rows = [r.energy for r in results if not r.empty]
     if any(r is None for r in rows):
         return xr.Dataset(coords={"time": run.time}, attrs={"energy_source": "none"})
     nan = dict.fromkeys(rows[0], np.nan)     # an empty frame's row
-    rows = [nan if r.get("empty") else r["energy"] for r in results]
+    rows = [nan if r.empty else r.energy for r in results]
     data = {k: ("time", np.array([r[k] for r in rows]), {"units": "J"}) for k in nan}
     ds = xr.Dataset(data, coords={"time": ("time", run.time, {"units": "s"})},
                     attrs={"energy_source": "recomputed"})
@@ -586,10 +454,69 @@ def _add_fields(ds, results, fields_at, time, grid):
     units = {"speed": ("m/s", "velocity magnitude"),
              "angular_speed": ("rad/s", "angular velocity magnitude"),
              "particle_solid_fraction": ("1", "solid fraction (A3)")}
-    for name in _FIELD_NAMES:
-        stack = np.array([results[int(i)]["fields"][name] for i in fields_at])
+    for name in FIELD_NAMES:
+        stack = np.array([results[int(i)].fields[name] for i in fields_at])
         ds[name] = (("field_time", "map_y", "map_x"), stack,
                     {"units": units[name][0], "long_name": units[name][1]})
+
+
+# -- an analysis found or made -----------------------------------------------------------------
+
+
+def load_or_analyse(run, analysis=None, cache=None, force: bool = False, save: bool = False,
+                    workers: int | None = None, progress: bool | None = None):
+    """The analysis of an open ``run``, by one rule (the figures' and the report's).
+
+    1. ``analysis`` given (a Dataset or a file): used when it is of this run, else refused.
+    2. Else ``cache``, when that file exists: reused when it is of this run; a file of another
+       run (a stale one: the run was rewritten since) is refused unless ``force``, and then
+       replaced by a new analysis (said in a warning of this module's logger).
+    3. Else analysed now (and written to ``cache`` when ``save``).
+
+    Parameters
+    ----------
+    run : flowpost.io.Run
+        The open run.
+    analysis : xarray.Dataset or path-like, optional
+        An analysis of this run (``flowpost analyse``).
+    cache : path-like, optional
+        Where an earlier analysis of the run may be (``<run>_analysis.nc`` for ``flowpost plot``,
+        ``analysis.nc`` of the report folder for ``flowpost report``).
+    force : bool
+        Analyse anew over a ``cache`` file of another run.
+    save : bool
+        Write a new analysis to ``cache``.
+    workers, progress
+        As for :func:`analyse`.
+
+    Returns
+    -------
+    (xarray.Dataset, str)
+        The analysis and how it was found: ``"given"``, ``"reused"`` or ``"computed"``.
+
+    Raises
+    ------
+    ValueError
+        An analysis of another run, given or in ``cache`` without ``force``.
+    """
+    if analysis is not None:
+        ds = analysis if isinstance(analysis, xr.Dataset) else load_analysis(analysis)
+        check_matches(ds, run)
+        return ds, "given"
+    cache = None if cache is None else pathlib.Path(cache)
+    if cache is not None and cache.exists():
+        ds = load_analysis(cache)
+        try:
+            check_matches(ds, run)
+            return ds, "reused"
+        except ValueError as exc:
+            if not force:
+                raise ValueError(f"{cache}: {exc}") from None
+            logger.warning("%s is an analysis of another run; analysing %s anew", cache, run.path)
+    ds = analyse(run, workers=workers, progress=progress)
+    if save and cache is not None:
+        save_analysis(ds, cache, force=True)
+    return ds, "computed"
 
 
 # -- files --------------------------------------------------------------------------------------

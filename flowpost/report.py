@@ -240,27 +240,6 @@ def report_metrics(ds) -> list[tuple[str, float | int | str | None, str, str]]:
     return rows
 
 
-def _resolve_analysis(run, out_dir, analysis, workers, progress, force):
-    from flowpost.analysis import analyse, check_matches, load_analysis, save_analysis
-
-    if analysis is not None:
-        ds = analysis if not isinstance(analysis, str | pathlib.Path) else load_analysis(analysis)
-        check_matches(ds, run)
-        return ds, "given"
-    cached = out_dir / ANALYSIS_NAME
-    if cached.exists():
-        ds = load_analysis(cached)
-        try:
-            check_matches(ds, run)
-            return ds, "reused"
-        except ValueError:
-            if not force:
-                raise
-    ds = analyse(run, workers=workers, progress=progress)
-    save_analysis(ds, cached, force=True)
-    return ds, "computed"
-
-
 def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
                  progress: bool | None = None, workers: int | None = None,
                  measured=None, allow_missing: bool = False) -> pathlib.Path:
@@ -321,8 +300,10 @@ def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
         progress = sys.stderr.isatty()
     with (contextlib.nullcontext(given) if given is not None else open_run(run_path)) as run:
         out_dir.mkdir(parents=True, exist_ok=True)
-        ds, how = _resolve_analysis(run, out_dir, analysis, workers, progress, force)
-        from flowpost.analysis import from_first_particles
+        from flowpost.analysis import from_first_particles, load_or_analyse
+
+        ds, how = load_or_analyse(run, analysis, cache=out_dir / ANALYSIS_NAME, force=force,
+                                  save=True, workers=workers, progress=progress)
 
         ds = from_first_particles(ds)          # figures start at the first frame with particles
         figures, failures = [], {}

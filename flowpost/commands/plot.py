@@ -9,27 +9,6 @@ from flowpost.commands._input import add_input_options, open_input
 NAMES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "figA1", "figA2")
 
 
-def load_or_analyse(run, analysis_path, workers=None):
-    """The analysis of ``run``: from ``analysis_path`` (checked against the run), else from the
-    default ``<run>_analysis.nc`` when it matches, else computed now (not saved)."""
-    from flowpost.analysis import analyse, check_matches, load_analysis
-    from flowpost.commands.analyse import default_output
-
-    if analysis_path is not None:
-        ds = load_analysis(analysis_path)
-        check_matches(ds, run)
-        return ds
-    cached = default_output(run.path)
-    if cached.exists():
-        ds = load_analysis(cached)
-        try:
-            check_matches(ds, run)
-            return ds
-        except ValueError:
-            pass  # a stale file of an older run at that path: analyse anew
-    return analyse(run, workers=workers, progress=None)
-
-
 def _cmd_plot(args) -> int:
     from flowpost.plots import DPI, FIGURES, NEEDS_RUN
 
@@ -40,10 +19,13 @@ def _cmd_plot(args) -> int:
         raise FileExistsError(f"{out} exists; pass --force to overwrite it")
     if out.suffix.lower() not in (".png", ".pdf", ".svg", ".jpg"):
         raise ValueError(f"output is {out}; expected .png, .pdf, .svg or .jpg")
-    from flowpost.analysis import from_first_particles
+    from flowpost.analysis import from_first_particles, load_or_analyse
+    from flowpost.commands.analyse import default_output
 
     with open_input(args) as run:
-        ds = from_first_particles(load_or_analyse(run, args.analysis, args.workers))
+        ds, _ = load_or_analyse(run, args.analysis, cache=default_output(run.path),
+                                force=args.force, workers=args.workers, progress=None)
+        ds = from_first_particles(ds)
         kwargs = {"run": run} if args.name in NEEDS_RUN else {}
         if args.name == "fig5" and args.measured:
             kwargs["measured"] = args.measured
@@ -57,7 +39,9 @@ def add_parser(sub) -> None:
     p = sub.add_parser("plot", help="draw one of the paper's figures",
                        description="Draw one figure of Mollon et al. (2012) from a run, using "
                                    "its analysis (--analysis, or <run>_analysis.nc when it "
-                                   "matches the run, or a new one).")
+                                   "exists, or a new one). An analysis of another run is "
+                                   "refused; with --force a stale <run>_analysis.nc is "
+                                   "analysed anew.")
     p.add_argument("run", metavar="RUN", help="run file (flowpost H5MD, another code's H5MD, or a "
                                               "LAMMPS/LIGGGHTS dump)")
     p.add_argument("name", choices=NAMES, metavar="NAME", help="one of " + ", ".join(NAMES))
@@ -66,6 +50,8 @@ def add_parser(sub) -> None:
     p.add_argument("--measured", metavar="CSV", help="measured deposit contour for fig5 "
                    "(columns x, y, z in m)")
     p.add_argument("--workers", type=int, default=None, help="processes of the analysis")
-    p.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
+    p.add_argument("--force", action="store_true",
+                   help="overwrite FILE if it exists; analyse anew over a stale "
+                        "<run>_analysis.nc")
     add_input_options(p)
     p.set_defaults(handler=_cmd_plot)

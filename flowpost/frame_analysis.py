@@ -1,0 +1,176 @@
+"""The per-frame part of :func:`flowpost.analyse`: what is computed on one frame alone.
+
+On frame ``i``: isolated-particle eviction (A1), the alpha envelope of the kept particles' corners
+and its volume (A2, Fig. 7), the kept particles' volume, the kinetic energies and, on the frames
+that ask for them, the symmetry-plane maps of speed, angular speed and per-particle solid fraction
+(A3-A4, Fig. 8) and the envelope's surface. :class:`FrameTask` holds the settings and is the
+picklable frame function that :func:`flowpost._frames.map_frames` maps over the frames; each call
+returns a :class:`FrameResult` of small arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["FrameTask", "FrameResult", "analyse_frame", "FIELD_NAMES", "FIELD_NEIGHBOURS"]
+
+FIELD_NAMES = ("speed", "angular_speed", "particle_solid_fraction")
+"""The symmetry-plane maps, in the order they are interpolated together."""
+FIELD_NEIGHBOURS = 50
+"""Neighbours of a particle in its solid fraction (A3) on the maps."""
+
+
+@dataclass
+class FrameResult:
+    """What one frame gives the analysis.
+
+    Attributes
+    ----------
+    i : int
+        Frame index.
+    kept : (N,) ndarray of bool
+        Particles kept by the eviction (False for absent ones).
+    n_present : int
+        Particles present in the frame.
+    volume : float, m^3
+        Alpha-envelope volume (NaN for an empty frame).
+    n_components : int
+        Connected regions of the envelope.
+    particle_volume : float, m^3
+        Volume of the kept particles.
+    empty : bool
+        The frame holds no particle.
+    energy : dict of str to float, J, optional
+        Kinetic and potential energies of the present particles (when the run has velocities).
+    surface : ((P, 3) ndarray, (M, 3) ndarray), optional
+        The envelope's boundary vertices (m) and triangles, when asked for.
+    fields : dict of str to (Y, X) ndarray, optional
+        The symmetry-plane maps (:data:`FIELD_NAMES`), when asked for.
+    """
+
+    i: int
+    kept: np.ndarray
+    n_present: int
+    volume: float
+    n_components: int
+    particle_volume: float
+    empty: bool = False
+    energy: dict | None = None
+    surface: tuple | None = None
+    fields: dict | None = None
+
+
+@dataclass(frozen=True)
+class FrameTask:
+    """The per-frame settings of an analysis; ``task(i)`` analyses frame ``i``.
+
+    Attributes
+    ----------
+    path : str
+        The run file (absolute); opened in the process that runs the task.
+    options : dict
+        Options of :func:`flowpost.open_run` (other codes' runs: ``dt``, ``axes``, ...).
+    alpha : float, m
+        Alpha radius of the envelope.
+    evict_radius : float, m
+        Isolation distance of the eviction.
+    grid : ((X,) ndarray, (Y,) ndarray), optional
+        The maps' grid on the plane z = 0, m.
+    field_frames : frozenset of int
+        Frames that get the maps.
+    surface_frames : frozenset of int
+        Frames that return the envelope's surface.
+    """
+
+    path: str
+    options: dict = field(default_factory=dict)
+    alpha: float = 0.05
+    evict_radius: float = 0.03
+    grid: tuple | None = None
+    field_frames: frozenset = frozenset()
+    surface_frames: frozenset = frozenset()
+
+    def __call__(self, i: int) -> FrameResult:
+        from flowpost._frames import OPEN_RUNS
+
+        run = OPEN_RUNS.get(self.path, self.options)
+        return analyse_frame(run, i, self.alpha, self.evict_radius,
+                             grid=self.grid if i in self.field_frames else None,
+                             surface=i in self.surface_frames)
+
+
+def analyse_frame(run, i: int, alpha: float, evict_radius: float, grid=None,
+                  surface: bool = False) -> FrameResult:
+    """Everything computed on frame ``i`` of an open ``run`` alone.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> from flowpost.data import make_run_file
+    >>> from flowpost.io import open_run
+    >>> p = make_run_file(os.path.join(tempfile.mkdtemp(), "r.h5"), n_frames=2, n_particles=40)
+    >>> with open_run(p) as run:
+    ...     r = analyse_frame(run, 0, alpha=0.05, evict_radius=0.03)
+    >>> r.n_present, r.volume > 0
+    (40, True)
+    """
+    from flowpost.alpha import alpha_shape
+    from flowpost.energy import frame_energies
+    from flowpost.eviction import evict_isolated
+
+    fr = run.frame(i)
+    # particles absent from this frame (another code's dump whose atom count changes) are
+    # neither kept nor evicted: they are not there
+    present = np.ones(run.n_particles, bool) if fr.present is None else fr.present
+    kept = np.zeros(run.n_particles, bool)
+    if not present.any():
+        # an empty frame (LIGGGHTS writes one before its first insertion): a NaN row
+        return FrameResult(i=i, kept=kept, n_present=0, volume=np.nan, n_components=0,
+                           particle_volume=np.nan, empty=True)
+    kept[present] = evict_isolated(fr.position[present], evict_radius)
+    points = run.corners(i) if run.has_corners else fr.position[:, None, :]
+    envelope = alpha_shape(points[kept].reshape(-1, 3), alpha)
+    out = FrameResult(i=i, kept=kept, n_present=int(present.sum()), volume=envelope.volume,
+                      n_components=envelope.n_components,
+                      particle_volume=float(run.particle_volume[kept].sum()))
+    if fr.velocity is not None:
+        spin = [None if a is None else a[present] for a in (fr.angular_velocity, fr.orientation)]
+        out.energy = frame_energies(run.mass[present], run.inertia[present],
+                                    fr.position[present], fr.velocity[present], *spin)
+    if surface:
+        faces = envelope.boundary_faces
+        used, inverse = np.unique(faces, return_inverse=True)
+        out.surface = (envelope.points[used], inverse.reshape(faces.shape))
+    if grid is not None:
+        out.fields = plane_fields(run, fr, kept, points, alpha, grid)
+    return out
+
+
+def plane_fields(run, fr, kept, points, alpha, grid) -> dict:
+    """Speed, angular speed and solid fraction of the kept particles, interpolated on the
+    symmetry plane z = 0 at the grid points (NaN outside the particles' envelope)."""
+    from flowpost.fraction import solid_fraction
+    from flowpost.interpolation import interpolate
+
+    gx, gy = grid
+    xx, yy = np.meshgrid(gx, gy)
+    query = np.column_stack([xx.ravel(), yy.ravel(), np.zeros(xx.size)])
+    centres = fr.position[kept]
+    nan = np.full(xx.shape, np.nan)
+    if len(centres) < 5:
+        return dict.fromkeys(FIELD_NAMES, nan)
+    values = {}
+    if fr.velocity is not None:
+        values["speed"] = np.linalg.norm(fr.velocity[kept], axis=1)
+    if fr.angular_velocity is not None:
+        values["angular_speed"] = np.linalg.norm(fr.angular_velocity[kept], axis=1)
+    n_neighbours = min(FIELD_NEIGHBOURS, len(centres) - 1)
+    values["particle_solid_fraction"] = solid_fraction(
+        points[kept], centres, run.particle_volume[kept], n_neighbors=n_neighbours, alpha=alpha)
+    # one interpolation (one point location) for the three fields
+    stacked = np.column_stack([values.get(name, np.full(len(centres), np.nan))
+                               for name in FIELD_NAMES])
+    maps = np.asarray(interpolate(centres, stacked, query, alpha), dtype=np.float64)
+    return {name: maps[:, k].reshape(xx.shape) for k, name in enumerate(FIELD_NAMES)}
