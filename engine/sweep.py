@@ -45,6 +45,8 @@ import time
 import tomllib
 from dataclasses import dataclass
 
+from .threads import idle_cpus, set_threads
+
 __all__ = ["RunSpec", "Sweep", "load_sweep", "run_sweep", "seed_overrides", "SweepError",
            "INDEX_NAME", "SEED_SHIFT", "SEED_TURN_DEG"]
 
@@ -307,9 +309,7 @@ def _run_one(spec: RunSpec, out_dir: str, resume: bool, threads: int) -> dict:
               "scenario": spec.scenario, "overrides": list(spec.overrides),
               "output": f"{spec.name}.h5", "resumed": bool(resume)}
     try:
-        import numba
-
-        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+        set_threads(max(1, threads))
         from .scenario import load_scenario
         from .simulate import simulate
 
@@ -368,16 +368,6 @@ def _plan(spec: RunSpec, previous: dict | None, out_dir: pathlib.Path):
         except (OSError, ValueError, KeyError):
             pass
     return "start"
-
-
-def _idle_cpus() -> int:
-    """CPUs the 1-minute load average leaves idle, at least one: on a busy machine the
-    engine's parallel regions wait for time slices, and fewer threads run faster."""
-    n = os.cpu_count() or 1
-    try:
-        return max(1, min(n, int(n - os.getloadavg()[0] + 0.5)))
-    except (AttributeError, OSError):
-        return n
 
 
 def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None = None,
@@ -449,7 +439,7 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
         owns_client = False
     try:
         nworkers = max(1, len(client.scheduler_info().get("workers", {})) or 1)
-        threads = max(1, _idle_cpus() // nworkers) if own_cluster is not None else 1
+        threads = max(1, idle_cpus() // nworkers) if own_cluster is not None else 1
         futures = [client.submit(_run_one, spec, str(out_dir), resume, threads, pure=False,
                                  key=f"run-{sweep.name}-{spec.name}-{time.time_ns()}")
                    for spec, resume in todo]

@@ -33,6 +33,8 @@ class UsageError(ValueError):
 
 # the library loggers whose INFO records are a command's progress lines, said on stdout as they are
 PROGRESS_LOGGERS = ("engine.sweep",)
+# the library loggers whose INFO records are a command's status lines, said on stderr as they are
+STATUS_LOGGERS = ("engine.demo",)
 
 
 @contextlib.contextmanager
@@ -42,7 +44,8 @@ def speak_logs(command: str, debug: bool = False):
     Warnings of ``flowpost.*`` and ``engine.*`` loggers (e.g. a figure the report could not
     draw) become one line each on stderr, ``flowpost COMMAND: message``; with ``debug``, every
     record, with tracebacks where the library attaches them. INFO records of
-    :data:`PROGRESS_LOGGERS` (a sweep's runs as they finish) are printed on stdout as they are.
+    :data:`PROGRESS_LOGGERS` (a sweep's runs as they finish) are printed on stdout as they are,
+    those of :data:`STATUS_LOGGERS` (what the demo is about to simulate) on stderr.
     The loggers are as they were afterwards (``main`` may be called more than once in a
     process)."""
     import logging
@@ -51,9 +54,12 @@ def speak_logs(command: str, debug: bool = False):
     speak.setFormatter(logging.Formatter(f"flowpost {command}: %(message)s"))
     progress = logging.StreamHandler(sys.stdout)
     progress.setFormatter(logging.Formatter("%(message)s"))
+    status = logging.StreamHandler(sys.stderr)
+    status.setFormatter(logging.Formatter("%(message)s"))
     level = logging.DEBUG if debug else logging.WARNING
     plan = [(name, speak, level) for name in ("flowpost", "engine")]
     plan += [(name, progress, min(level, logging.INFO)) for name in PROGRESS_LOGGERS]
+    plan += [(name, status, min(level, logging.INFO)) for name in STATUS_LOGGERS]
     saved = []
     for name, handler, lvl in plan:
         log = logging.getLogger(name)

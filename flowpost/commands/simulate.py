@@ -11,38 +11,10 @@ def default_output(scenario_path) -> pathlib.Path:
     return pathlib.Path(pathlib.Path(scenario_path).stem + ".h5")
 
 
-def idle_threads() -> int:
-    """CPUs not busy with other work (from the 1-minute load average), at least one.
-
-    The engine's parallel kernels synchronise their threads several times per step; on a
-    machine whose cores are taken by other processes every synchronisation waits for a time
-    slice, and two threads run several times slower than one.
-    """
-    import os
-
-    n = os.cpu_count() or 1
-    try:
-        load = os.getloadavg()[0]
-    except (AttributeError, OSError):
-        return n
-    return max(1, min(n, int(n - load + 0.5)))
-
-
-def set_threads(threads) -> int:
-    """Set Numba's thread count (``None``: :func:`idle_threads`); returns it."""
-    import numba
-
-    n = idle_threads() if threads is None else int(threads)
-    if n < 1:
-        raise ValueError(f"--threads is {n}; expected at least 1")
-    n = min(n, numba.config.NUMBA_NUM_THREADS)
-    numba.set_num_threads(n)
-    return n
-
-
 def _cmd_simulate(args) -> int:
     import engine
     from engine.simulate import simulate
+    from engine.threads import set_threads
 
     set_threads(args.threads)
 

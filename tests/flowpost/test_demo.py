@@ -51,12 +51,12 @@ def test_demo_plumbing_on_a_small_scenario(tmp_path):
     _check_report(out, 60)
     # A second demo in the same folder would reuse the finished run instead of simulating.
     import engine
-    from flowpost.commands.demo import _finished
+    from engine.demo import finished_run
 
     sc = engine.load_scenario(SMALL, overrides=["time.t_max=0.05"])
-    assert _finished(out / "small_collapse.h5", sc)
+    assert finished_run(out / "small_collapse.h5", sc)
     longer = engine.load_scenario(SMALL, overrides=["time.t_max=0.1"])
-    assert not _finished(out / "small_collapse.h5", longer)
+    assert not finished_run(out / "small_collapse.h5", longer)
 
 
 def test_demo_refuses_a_missing_scenario(tmp_path):

@@ -1,0 +1,104 @@
+"""The distribution as a user installs it: a wheel (not an editable install), used from another
+folder.
+
+The slow test builds the wheel from a copy of the source tree, installs it without its
+dependencies into a fresh virtual environment that sees this interpreter's packages
+(``--system-site-packages``: nothing is downloaded but the build backend), and runs the
+``flowpost`` script from a temporary folder with no ``PYTHONPATH``.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+import tomllib
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
+
+
+def test_every_package_is_in_the_distribution():
+    listed = set(PYPROJECT["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(ROOT).parts)
+             for pkg in ("flowpost", "engine") for p in (ROOT / pkg).rglob("__init__.py")}
+    mapped = set(PYPROJECT["tool"]["setuptools"]["package-dir"])
+    assert listed == found | mapped
+
+
+def test_the_demo_data_is_package_data():
+    from engine.demo import DEMO_SCENARIO, demo_scenario
+
+    data = PYPROJECT["tool"]["setuptools"]["package-data"]["engine.examples"]
+    folder = ROOT / PYPROJECT["tool"]["setuptools"]["package-dir"]["engine.examples"]
+    assert all((folder / name).is_file() for name in data)
+    assert demo_scenario() == ROOT / DEMO_SCENARIO
+    assert DEMO_SCENARIO.name in data
+    # the packing the demo starts from ships with it
+    state = tomllib.loads(demo_scenario().read_text())["bricks"]["state"]["file"]
+    assert state in data
+
+
+def _source_copy(dest: pathlib.Path) -> pathlib.Path:
+    src = dest / "src"
+    try:
+        files = subprocess.run(["git", "ls-files", "-z", "--cached", "--others",
+                                "--exclude-standard"], cwd=ROOT, capture_output=True,
+                               check=True).stdout.decode().split("\0")
+    except (OSError, subprocess.CalledProcessError):
+        shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
+            ".git", "build", "dist", "*.egg-info", "__pycache__", "*.h5"))
+        return src
+    for name in filter(None, files):
+        if (ROOT / name).is_file():
+            (src / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / name, src / name)
+    return src
+
+
+@pytest.mark.slow  # builds a wheel and a virtual environment: about a minute
+def test_wheel_installs_and_runs_from_another_folder(tmp_path):
+    src = _source_copy(tmp_path)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PIP_REQUIRE_VIRTUALENV")}
+    built = subprocess.run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "-q",
+                            "-w", str(tmp_path / "dist")], capture_output=True, text=True,
+                           env=env, timeout=600)
+    if built.returncode and "No matching distribution" in built.stderr:
+        pytest.skip("the build backend (setuptools>=68) cannot be installed here")
+    assert built.returncode == 0, built.stderr
+    wheel = next((tmp_path / "dist").glob("flowpost-*.whl"))
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)],
+                   check=True, env=env, timeout=300)
+    python = venv / "bin" / "python"
+    subprocess.run([str(python), "-m", "pip", "install", "--no-deps", "--no-index", "-q",
+                    str(wheel)], check=True, env=env, timeout=300)
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+
+    def run(*args):
+        r = subprocess.run([str(venv / "bin" / "flowpost"), *args], cwd=work, env=env,
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        return r.stdout
+
+    assert "--scenario" in run("demo", "--help")
+    check = subprocess.run(
+        [str(python), "-c",
+         "import flowpost, engine, engine.demo, engine.scenario\n"
+         "from flowpost.data import make_run_file\n"
+         "print(flowpost.__file__)\nprint(engine.__file__)\n"
+         "p = engine.demo.demo_scenario()\nprint(p)\n"
+         "engine.scenario.load_scenario(p)\n"
+         "make_run_file('run.h5', n_frames=3, n_particles=20)\n"
+         "assert sorted(flowpost.__all__) == sorted(dir(flowpost)) or flowpost.alpha_shape\n"],
+        cwd=work, env=env, capture_output=True, text=True, timeout=300)
+    assert check.returncode == 0, check.stderr
+    site = str(venv)
+    for line in check.stdout.splitlines():          # everything from the wheel, not the tree
+        assert line.startswith(site), check.stdout
+    assert "particles" in run("info", "run.h5")
