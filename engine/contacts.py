@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from flowpost import quaternion as quat
-from flowpost._validation import as_array
+from flowpost.checks import as_array
 
 from ._contact_kernels import CB_COLS, SCRATCH_ROWS, K, box_box, box_wall
 from .shapes import Shape

@@ -13,7 +13,7 @@ import numpy as np
 import xarray as xr
 
 from flowpost import quaternion as quat
-from flowpost._validation import as_array, as_nonnegative, as_positive
+from flowpost.checks import as_array, as_nonnegative, as_positive
 
 from .shapes import Shape, box_vertices, brick
 from .system import TABLE1_BRICK_SUBSTRATE, ContactParameters, System

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flowpost import quaternion as quat
-from flowpost._validation import as_int, as_positive
+from flowpost.checks import as_int, as_positive
 
 from .scenario import dump_toml
 from .shapes import Shape, brick
@@ -54,7 +54,8 @@ from .walls import Plane, Rectangle
 __all__ = ["Packing", "drop_column", "settle", "prepare", "release_scenario", "scaled_box",
            "REFERENCE_BOX", "REFERENCE_COUNT", "default_cache_dir", "write_scenario",
            "lattice_release_scenario", "undulating_slope", "box_walls", "settle_state",
-           "prepare_state", "state_release_scenario", "BOX_CONTACT", "BOX_WALLS"]
+           "prepare_state", "state_release_scenario", "prepare_scenario", "BOX_CONTACT",
+           "BOX_WALLS"]
 
 #: The paper's box, m: 0.4 (X, along the flow) x 0.2 (Z, lateral) x 0.6 (Y, height).
 REFERENCE_BOX = (0.4, 0.2, 0.6)
@@ -726,70 +727,92 @@ def undulating_slope(slope_angle_deg: float = 45.0, amplitude: float = 0.008,
             "vertices": [[round(v, 9) for v in p] for p in verts], "triangles": tris}
 
 
-def _main(argv=None) -> int:
-    """``python -m engine.preparation OUT.toml ...``: prepare (or reuse) a packing state and
-    write a release scenario."""
-    import argparse
-    import shlex
-    import sys
+def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float = 45.0,
+                     name: str | None = None, dt: float = 5e-6, t_max: float = 3.0,
+                     stop_after: float = 1.0, stop_fraction: float = 1e-3,
+                     stop_hold: float = 0.05, state=None, lattice: bool = False,
+                     rough=None, overrides=(), cache_dir=None, header: str = "",
+                     progress: bool = False, command: str = "") -> pathlib.Path:
+    """Write a release scenario (``flowpost prepare``): the bricks of a settled packing's state
+    file (made by :func:`prepare_state` unless ``state`` exists) in their box above the slope,
+    or, with ``lattice``, the engine's lattice fill.
 
-    ap = argparse.ArgumentParser(prog="python -m engine.preparation",
-                                 description="Drop and settle bricks in the release box, keep "
-                                             "the settled state (with its contact history) in a "
-                                             "state file, and write the release scenario TOML.")
-    ap.add_argument("output", help="scenario file to write")
-    ap.add_argument("--count", type=int, default=600)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--slope", type=float, default=45.0, help="slope angle, degrees")
-    ap.add_argument("--name", default=None)
-    ap.add_argument("--dt", type=float, default=5e-6)
-    ap.add_argument("--t-max", type=float, default=3.0)
-    ap.add_argument("--stop-after", type=float, default=1.0, help="earliest stop, s")
-    ap.add_argument("--stop-fraction", type=float, default=1e-3,
-                    help="stop when the kinetic energy stays below this fraction of its peak ...")
-    ap.add_argument("--stop-hold", type=float, default=0.05, help="... for this long, s")
-    ap.add_argument("--state", default=None, metavar="STATE.npz",
-                    help="the packing's state file: made (random drop, settling, rest) unless "
-                         "it exists; the scenario names it relative to its own folder")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a key of the written scenario")
-    ap.add_argument("--lattice", action="store_true",
-                    help="use the engine's lattice fill instead of a settled packing")
-    ap.add_argument("--rough", nargs=2, type=float, metavar=("AMPLITUDE", "WAVELENGTH"),
-                    help="replace the smooth slope by an undulating mesh (m)")
-    ap.add_argument("--cache", default=None, help="cache folder of the low-friction packings")
-    ap.add_argument("--header", default="", help="comment text for the top of the file")
-    args = ap.parse_args(argv)
-    if args.lattice == (args.state is not None):
-        ap.error("give exactly one of --state STATE.npz and --lattice")
+    Parameters
+    ----------
+    output : path-like
+        The scenario TOML file to write; a state file is named relative to its folder.
+    count, seed : int
+        Bricks and the packing's random seed.
+    slope_deg : float, degree
+        Slope angle.
+    name : str, optional
+        The scenario's name (default: the file's stem).
+    dt, t_max, stop_after : float, s
+        Time step, end time and earliest stop.
+    stop_fraction, stop_hold : float
+        Stop once the kinetic energy stays below this fraction of its peak for ``stop_hold`` s.
+    state : path-like, optional
+        The packing's state file (made unless it exists). Exactly one of ``state`` and
+        ``lattice``.
+    lattice : bool
+        The lattice fill instead of a settled packing.
+    rough : (float, float), optional
+        ``(amplitude, wavelength)``, m: an undulating slope (:func:`undulating_slope`).
+    overrides : sequence of str
+        ``KEY=VALUE`` overrides of the written scenario.
+    cache_dir : path-like, optional
+        Cache folder of the low-friction packings (:func:`prepare`).
+    header : str
+        Comment text for the top of the file.
+    progress : bool
+        Progress bars while a state is made.
+    command : str
+        The command line, kept in a new state file's ``meta``.
+
+    Returns
+    -------
+    pathlib.Path
+        ``output``.
+    """
+    if lattice == (state is not None):
+        raise ValueError("give exactly one of --state STATE.npz and --lattice")
+    output = pathlib.Path(output)
     shape = brick()
-    box = scaled_box(args.count)
-    common = dict(slope_angle_deg=args.slope, name=args.name or pathlib.Path(args.output).stem,
-                  dt=args.dt, t_max=args.t_max, stop_after=args.stop_after)
-    if args.lattice:
-        data = lattice_release_scenario(args.count, box, seed=args.seed, **common)
+    box = scaled_box(count)
+    common = dict(slope_angle_deg=slope_deg, name=name or output.stem, dt=dt, t_max=t_max,
+                  stop_after=stop_after)
+    if lattice:
+        data = lattice_release_scenario(count, box, seed=seed, **common)
         data["time"].pop("stop_kinetic_energy", None)
-        data["time"].update(stop_fraction=args.stop_fraction, stop_hold=args.stop_hold)
+        data["time"].update(stop_fraction=stop_fraction, stop_hold=stop_hold)
     else:
-        state = pathlib.Path(args.state)
+        state = pathlib.Path(state)
         if not state.exists():
-            command = "python -m engine.preparation " + " ".join(
-                shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
-            prepare_state(args.count, state, box, shape, seed=args.seed, cache_dir=args.cache,
-                          progress=True, command=command)
-        data = state_release_scenario(state, box, relative_to=pathlib.Path(args.output).parent,
-                                      stop_fraction=args.stop_fraction,
-                                      stop_hold=args.stop_hold, **common)
-    if args.rough:
-        data["walls"].append(undulating_slope(args.slope, amplitude=args.rough[0],
-                                              wavelength=args.rough[1]))
-    if args.set:
+            prepare_state(count, state, box, shape, seed=seed, cache_dir=cache_dir,
+                          progress=progress, command=command)
+        data = state_release_scenario(state, box, relative_to=output.parent,
+                                      stop_fraction=stop_fraction, stop_hold=stop_hold,
+                                      **common)
+    if rough:
+        data["walls"].append(undulating_slope(slope_deg, amplitude=rough[0],
+                                              wavelength=rough[1]))
+    if overrides:
         from .scenario import apply_overrides
 
-        data = apply_overrides(data, args.set)
-    write_scenario(data, args.output, header=args.header.replace("\\n", "\n"))
-    print(f"wrote {args.output}")
-    return 0
+        data = apply_overrides(data, list(overrides))
+    return write_scenario(data, output, header=header)
+
+
+def _main(argv=None) -> int:
+    """``python -m engine.preparation OUT.toml ...``: deprecated, ``flowpost prepare``."""
+    import sys
+    import warnings
+
+    from flowpost.cli import main
+
+    warnings.warn("python -m engine.preparation is deprecated; use flowpost prepare",
+                  DeprecationWarning, stacklevel=1)
+    return main(["prepare", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":  # pragma: no cover

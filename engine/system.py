@@ -16,7 +16,7 @@ import numba
 import numpy as np
 
 from flowpost import quaternion as quat
-from flowpost._validation import as_array, as_positive, as_quaternions, check_same_length
+from flowpost.checks import as_array, as_positive, as_quaternions, check_same_length
 from flowpost.io.schema import ENERGY_NAMES
 
 from . import _system_kernels as sk

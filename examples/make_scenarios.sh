@@ -1,13 +1,13 @@
 #!/bin/sh
 # Regenerates the scenario files of this folder (docs/scenarios.md). Each packing is prepared
 # once and kept in packings/: the random drop settled at low friction (packing-*.npz, the
-# cache of engine.preparation.prepare), then brought to rest at Table 1 in its closed box and
+# cache of engine.preparation.prepare; flowpost prepare), then brought to rest at Table 1 in its closed box and
 # saved with its contact history (state-*.npz, engine.state). With both files present this
 # script only writes the TOML files; without them the 600-brick packing takes a few minutes
 # and the 6,300-brick one about an hour on two cores.
 set -e
 cd "$(dirname "$0")"
-P="python -m engine.preparation"
+P="flowpost prepare"
 SMALL="--count 600 --seed 0 --cache packings --state packings/state-600-seed0.npz --dt 2e-5 --t-max 1.5 --stop-after 1.0"
 FULL="--count 6300 --seed 0 --cache packings --state packings/state-6300-seed0.npz --dt 5e-6 --t-max 3.0 --stop-after 1.0"
 NOTE_SMALL="600 bricks (31 x 15 x 8 mm, 1,700 kg/m^3) dropped at random into a 0.183 x 0.091 x 0.274 m box

@@ -20,7 +20,7 @@ import xarray as xr
 from scipy.spatial import Delaunay, QhullError
 
 from flowpost import _alpha_kernels as _k
-from flowpost._validation import as_alpha, as_array, as_points
+from flowpost.checks import as_alpha, as_array, as_points
 
 __all__ = ["AlphaShape", "alpha_shape", "alpha_volume_curve", "QHULL_OPTIONS", "triangulate"]
 

@@ -32,7 +32,7 @@ import numpy as np
 import xarray as xr
 
 from flowpost._frames import OPEN_RUNS, OpenRuns, map_frames
-from flowpost._validation import as_int, as_positive
+from flowpost.checks import as_int, as_positive
 from flowpost.frame_analysis import FIELD_NAMES, FrameTask
 
 __all__ = ["analyse", "run_fingerprint", "check_matches", "save_analysis", "load_analysis",

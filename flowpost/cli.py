@@ -24,7 +24,7 @@ EXIT_FAILURE = 1
 
 
 _ORDER = ["info", "analyse", "plot", "report", "validate", "compare", "export", "simulate",
-          "sweep", "calibrate", "demo"]
+          "sweep", "calibrate", "prepare", "demo", "synth"]
 
 
 class UsageError(ValueError):
@@ -114,7 +114,9 @@ def _command_modules() -> list[str]:
 def main(argv=None) -> int:
     """Entry point of the ``flowpost`` command; returns the exit status."""
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    args.argv = argv                # the command line as given (kept in what some commands write)
     if args.command is None:
         parser.print_help()
         return EXIT_BAD_INPUT

@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flowpost._validation import as_array, as_int, as_nonnegative, as_positive
+from flowpost.checks import as_array, as_int, as_nonnegative, as_positive
 from flowpost.io.schema import DISSIPATION_COLUMNS, ENERGY_NAMES, GRAVITY, box_shape
 from flowpost.quaternion import from_axis_angle, multiply, normalise, rotate
 
@@ -482,21 +482,15 @@ def _kinetic(mass, vel, omega, q, inertia):
 
 
 def _main(argv=None) -> int:
-    """``python -m flowpost.data OUT.h5``: write a synthetic run file (200 bricks, 20 frames)."""
-    import argparse
+    """``python -m flowpost.data OUT.h5``: deprecated, ``flowpost synth``."""
+    import sys
+    import warnings
 
-    parser = argparse.ArgumentParser(prog="python -m flowpost.data",
-                                     description="Write a synthetic flowpost run file.")
-    parser.add_argument("output", help="run file to write (.h5)")
-    parser.add_argument("--frames", type=int, default=20)
-    parser.add_argument("--particles", type=int, default=200)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--overwrite", action="store_true")
-    args = parser.parse_args(argv)
-    path = make_run_file(args.output, n_frames=args.frames, n_particles=args.particles,
-                         seed=args.seed, overwrite=args.overwrite)
-    print(f"wrote {path}")
-    return 0
+    from flowpost.cli import main
+
+    warnings.warn("python -m flowpost.data is deprecated; use flowpost synth",
+                  DeprecationWarning, stacklevel=1)
+    return main(["synth", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

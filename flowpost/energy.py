@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from flowpost._validation import as_array, check_same_length
+from flowpost.checks import as_array, check_same_length
 from flowpost.io.schema import GRAVITY
 from flowpost.quaternion import conjugate, rotate
 

@@ -14,7 +14,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from flowpost._validation import as_positive
+from flowpost.checks import as_positive
 
 __all__ = ["export_vtk", "export_csv"]
 

@@ -11,8 +11,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from flowpost import _fraction_kernels as _k
-from flowpost._validation import as_alpha, as_array, as_int, as_points
 from flowpost.alpha import triangulate
+from flowpost.checks import as_alpha, as_array, as_int, as_points
 
 __all__ = ["solid_fraction", "neighbourhoods", "JITTER"]
 

@@ -10,7 +10,7 @@ import numpy as np
 import xarray as xr
 from statsmodels.nonparametric.smoothers_lowess import lowess as _sm_lowess
 
-from flowpost._validation import as_array, as_fraction, as_int, as_nonnegative, as_positive
+from flowpost.checks import as_array, as_fraction, as_int, as_nonnegative, as_positive
 from flowpost.density import as_frames, kept_frames
 from flowpost.lowess import lowess_2d
 

@@ -18,7 +18,7 @@ import xarray as xr
 from scipy import signal
 
 from flowpost import _lowess_kernels as _k
-from flowpost._validation import as_array, as_fraction, as_int, as_positive
+from flowpost.checks import as_array, as_fraction, as_int, as_positive
 
 __all__ = ["lowess_2d", "default_bandwidth", "BANDWIDTH_SEGMENTS", "BANDWIDTH_FRAMES"]
 

@@ -9,14 +9,16 @@ that package.
 The rules:
 
 1. No import cycle among the modules of ``flowpost/`` and ``engine/``.
-2. ``flowpost.io`` (the run-file layer) imports nothing of flowpost outside itself but the other
-   shared modules: ``flowpost._validation``, ``flowpost.quaternion``, ``flowpost.version``.
+2. The shared layer (``flowpost.io``, the run-file schema, reader and writer; ``flowpost.checks``,
+   the input checks; ``flowpost.quaternion``; ``flowpost.version``) imports nothing of flowpost
+   outside itself, and nothing of the engine.
 3. No flowpost module imports ``engine``, except the command line (``flowpost.cli``,
    ``flowpost.commands.*``), which imports it lazily for the commands that simulate.
 4. No library module (anything but ``flowpost.cli`` and ``flowpost.commands.*``; all of ``engine``)
    imports ``flowpost.cli`` or ``flowpost.commands``.
-5. The engine imports of flowpost only the shared layer: ``flowpost.io``, ``flowpost.quaternion``,
-   ``flowpost._validation``.
+5. The engine imports of flowpost only the shared layer.
+5b. The analysis (flowpost outside the figures, the report, ``flowpost.validate`` and the command
+   line) never imports the figures or the report.
 6. No private name crosses a module: ``from m import _x`` is refused (``__dunder__`` names are not
    private), and a private module ``p._m`` (a kernel module ``_*_kernels``, ``_config``,
    ``_validation``, ``plots._style``, ``commands._input``) is imported only by modules inside its own
@@ -24,8 +26,9 @@ The rules:
 
 Listed exceptions (:data:`EXCEPTIONS`), each a known debt with its reason:
 
-- the engine imports ``flowpost._validation`` (issue 12 item 6: make the shared validation a
-  public module both packages stand on).
+- the deprecated module entry points ``python -m flowpost.data`` and ``python -m
+  engine.preparation`` delegate to ``flowpost synth`` and ``flowpost prepare`` (they import
+  ``flowpost.cli`` inside their ``_main``); to be removed with those entry points.
 """
 
 from __future__ import annotations
@@ -37,14 +40,20 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGES = ("flowpost", "engine")
-SHARED_FOR_IO = ("flowpost.io", "flowpost._validation", "flowpost.quaternion", "flowpost.version")
-SHARED_FOR_ENGINE = ("flowpost.io", "flowpost.quaternion", "flowpost._validation")
+SHARED = ("flowpost.io", "flowpost.checks", "flowpost.quaternion", "flowpost.version")
 CLI = ("flowpost.cli", "flowpost.commands")
+ABOVE_ANALYSIS = ("flowpost.plots", "flowpost.report", "flowpost.validate") + CLI
 
 # (importer prefix, imported prefix, rule) -> why it is allowed for now
 EXCEPTIONS = {
-    ("engine", "flowpost._validation", "private"):
-        "issue 12 item 6: the engine's input checks come from flowpost's private validation module",
+    ("flowpost.data", "flowpost.cli", "cli"):
+        "deprecated `python -m flowpost.data`: delegates to `flowpost synth`",
+    ("flowpost.data", "flowpost.cli", "figures"):
+        "deprecated `python -m flowpost.data`: delegates to `flowpost synth`",
+    ("engine.preparation", "flowpost.cli", "cli"):
+        "deprecated `python -m engine.preparation`: delegates to `flowpost prepare`",
+    ("engine.preparation", "flowpost.cli", "engine-flowpost"):
+        "deprecated `python -m engine.preparation`: delegates to `flowpost prepare`",
 }
 
 
@@ -147,11 +156,19 @@ def _violations(importers, allowed, rule):
     return bad
 
 
-def test_io_imports_only_the_shared_layer():
+def test_the_shared_layer_imports_only_itself():
     bad = _violations(
-        lambda m: _under(m, "flowpost.io"),
-        lambda m, t: not _under(t, "flowpost") or any(_under(t, s) for s in SHARED_FOR_IO),
-        "io")
+        lambda m: any(_under(m, s) for s in SHARED),
+        lambda m, t: not _under(t, "engine") and (not _under(t, "flowpost")
+                                                  or any(_under(t, s) for s in SHARED)),
+        "shared")
+    assert not bad, "\n".join(bad)
+
+
+def test_the_analysis_never_imports_the_figures_or_the_report():
+    bad = _violations(
+        lambda m: _under(m, "flowpost") and not any(_under(m, a) for a in ABOVE_ANALYSIS),
+        lambda m, t: not any(_under(t, a) for a in ABOVE_ANALYSIS), "figures")
     assert not bad, "\n".join(bad)
 
 
@@ -172,7 +189,7 @@ def test_library_never_imports_the_command_line():
 def test_engine_stands_on_the_shared_layer_only():
     bad = _violations(
         lambda m: _under(m, "engine"),
-        lambda m, t: not _under(t, "flowpost") or any(_under(t, s) for s in SHARED_FOR_ENGINE),
+        lambda m, t: not _under(t, "flowpost") or any(_under(t, s) for s in SHARED),
         "engine-flowpost")
     assert not bad, "\n".join(bad)
 

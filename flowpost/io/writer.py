@@ -19,7 +19,7 @@ from collections.abc import Mapping, Sequence
 import h5py
 import numpy as np
 
-from flowpost._validation import as_array, as_int
+from flowpost.checks import as_array, as_int
 from flowpost.io.schema import (
     CONTACT_KEYS,
     DISSIPATION_COLUMNS,

@@ -1,0 +1,58 @@
+"""``flowpost synth`` and ``flowpost prepare``, and the deprecated module entry points they
+replace (``python -m flowpost.data``, ``python -m engine.preparation``), which still work."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+import flowpost
+from flowpost.cli import main
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+def test_synth_writes_a_run_file(tmp_path, capsys):
+    out = tmp_path / "s.h5"
+    assert main(["synth", str(out), "--frames", "3", "--particles", "12", "--seed", "4"]) == 0
+    assert "wrote" in capsys.readouterr().out
+    with flowpost.open_run(out) as run:
+        assert (run.n_frames, run.n_particles) == (3, 12)
+    assert main(["synth", str(out)]) == 2                    # exists: bad input
+
+
+def test_prepare_from_the_shipped_state_writes_the_demo_scenario(tmp_path, capsys):
+    # the arguments of examples/make_scenarios.sh for reference-small.toml
+    (tmp_path / "packings").mkdir()
+    shutil.copy(ROOT / "examples" / "packings" / "state-600-seed0.npz", tmp_path / "packings")
+    out = tmp_path / "reference-small.toml"
+    args = ["--count", "600", "--seed", "0", "--state", str(tmp_path / "packings" /
+            "state-600-seed0.npz"), "--dt", "2e-5", "--t-max", "1.5", "--stop-after", "1.0",
+            "--slope", "45"]
+    assert main(["prepare", str(out), *args]) == 0
+
+    def body(p):
+        return [line for line in p.read_text().splitlines() if not line.startswith("#")]
+
+    assert body(out) == body(ROOT / "examples" / "reference-small.toml")
+    assert main(["prepare", str(tmp_path / "x.toml")]) == 2   # neither --state nor --lattice
+    assert "exactly one" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("module, args, made", [
+    ("flowpost.data", ["old.h5", "--frames", "2", "--particles", "5"], "old.h5"),
+    ("engine.preparation", ["old.toml", "--lattice", "--count", "20"], "old.toml"),
+])
+def test_deprecated_module_entry_points_still_work(tmp_path, module, args, made):
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]))
+    r = subprocess.run([sys.executable, "-W", "default::DeprecationWarning", "-m", module, *args],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0, r.stderr
+    assert "DeprecationWarning" in r.stderr and "flowpost " in r.stderr
+    assert (tmp_path / made).exists()
