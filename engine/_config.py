@@ -1,6 +1,7 @@
 """One place for the engine's Numba options, dtypes and tolerances (STYLE rule 5).
 
-``JIT`` is for serial kernels, ``PARALLEL`` for kernels with ``prange``. ``fastmath`` is off
+``JIT`` is for serial kernels, ``JIT_PARALLEL`` for kernels with ``prange`` (the names of
+flowpost's ``_config``). ``fastmath`` is off
 everywhere: the contact law branches on signs of small differences (loading versus unloading, the
 Coulomb cap) and the energy balance is checked to 0.5 %, so reassociation is not worth the risk.
 """
@@ -10,7 +11,9 @@ from __future__ import annotations
 from flowpost.io.schema import GRAVITY_VECTOR
 
 JIT = {"cache": True, "nogil": True, "fastmath": False}
-PARALLEL = {"cache": True, "nogil": True, "fastmath": False, "parallel": True}
+JIT_PARALLEL = {"cache": True, "nogil": True, "fastmath": False, "parallel": True}
+#: The former name of :data:`JIT_PARALLEL`, kept for code written against it.
+PARALLEL = JIT_PARALLEL
 
 #: Gravity, m/s^2, lab frame (Y up): the shared layer's (flowpost.io.schema).
 GRAVITY = GRAVITY_VECTOR

@@ -23,10 +23,17 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._config import EN2, JIT, KN, KT, MAX_SUBCONTACTS, MU, PARALLEL
+from ._config import EN2, JIT, JIT_PARALLEL, KN, KT, MAX_SUBCONTACTS, MU
 from ._geometry_kernels import (
     CB_COLS,
+    CB_NORMAL,
+    CB_NORMAL2,
+    CB_OVERLAP,
+    CB_POINT,
+    CB_POINT2,
+    CB_SECONDARY,
     EDGES,
+    SC_M,
     SCRATCH_ROWS,
     VSIGN,
     WALL_PLANE,
@@ -75,7 +82,7 @@ def box_box(i, j, pos, rot, si, sj, half, rad, sc, cf, cb):
     # M = RB^T RA maps A's body frame to B's; t = RB^T (xA - xB) is A's centre in B's frame.
     for r in range(3):
         for c in range(3):
-            sc[32 + r, c] = (rot[j, 0, r] * rot[i, 0, c] + rot[j, 1, r] * rot[i, 1, c]
+            sc[SC_M + r, c] = (rot[j, 0, r] * rot[i, 0, c] + rot[j, 1, r] * rot[i, 1, c]
                              + rot[j, 2, r] * rot[i, 2, c])
     d0 = pos[i, 0] - pos[j, 0]
     d1 = pos[i, 1] - pos[j, 1]
@@ -86,24 +93,24 @@ def box_box(i, j, pos, rot, si, sj, half, rad, sc, cf, cb):
     # Separating-axis pre-filter (15 axes, written out: no tuple indexing in the hot path) on
     # the core boxes grown by their sweep radii, which contain the swept bricks. In B's frame
     # A's axes are the columns of M; AM = |M| + eps guards near-parallel cross axes.
-    a00 = abs(sc[32 + 0, 0]) + 1e-12
-    a01 = abs(sc[32 + 0, 1]) + 1e-12
-    a02 = abs(sc[32 + 0, 2]) + 1e-12
-    a10 = abs(sc[32 + 1, 0]) + 1e-12
-    a11 = abs(sc[32 + 1, 1]) + 1e-12
-    a12 = abs(sc[32 + 1, 2]) + 1e-12
-    a20 = abs(sc[32 + 2, 0]) + 1e-12
-    a21 = abs(sc[32 + 2, 1]) + 1e-12
-    a22 = abs(sc[32 + 2, 2]) + 1e-12
-    m00 = sc[32 + 0, 0]
-    m01 = sc[32 + 0, 1]
-    m02 = sc[32 + 0, 2]
-    m10 = sc[32 + 1, 0]
-    m11 = sc[32 + 1, 1]
-    m12 = sc[32 + 1, 2]
-    m20 = sc[32 + 2, 0]
-    m21 = sc[32 + 2, 1]
-    m22 = sc[32 + 2, 2]
+    a00 = abs(sc[SC_M + 0, 0]) + 1e-12
+    a01 = abs(sc[SC_M + 0, 1]) + 1e-12
+    a02 = abs(sc[SC_M + 0, 2]) + 1e-12
+    a10 = abs(sc[SC_M + 1, 0]) + 1e-12
+    a11 = abs(sc[SC_M + 1, 1]) + 1e-12
+    a12 = abs(sc[SC_M + 1, 2]) + 1e-12
+    a20 = abs(sc[SC_M + 2, 0]) + 1e-12
+    a21 = abs(sc[SC_M + 2, 1]) + 1e-12
+    a22 = abs(sc[SC_M + 2, 2]) + 1e-12
+    m00 = sc[SC_M + 0, 0]
+    m01 = sc[SC_M + 0, 1]
+    m02 = sc[SC_M + 0, 2]
+    m10 = sc[SC_M + 1, 0]
+    m11 = sc[SC_M + 1, 1]
+    m12 = sc[SC_M + 1, 2]
+    m20 = sc[SC_M + 2, 0]
+    m21 = sc[SC_M + 2, 1]
+    m22 = sc[SC_M + 2, 2]
     eA0 = half[si, 0] + rA
     eA1 = half[si, 1] + rA
     eA2 = half[si, 2] + rA
@@ -155,9 +162,9 @@ def box_box(i, j, pos, rot, si, sj, half, rad, sc, cf, cb):
         s0 = VSIGN[k, 0] * half[si, 0]
         s1 = VSIGN[k, 1] * half[si, 1]
         s2 = VSIGN[k, 2] * half[si, 2]
-        p0 = t0 + sc[32 + 0, 0] * s0 + sc[32 + 0, 1] * s1 + sc[32 + 0, 2] * s2
-        p1 = t1 + sc[32 + 1, 0] * s0 + sc[32 + 1, 1] * s1 + sc[32 + 1, 2] * s2
-        p2 = t2 + sc[32 + 2, 0] * s0 + sc[32 + 2, 1] * s1 + sc[32 + 2, 2] * s2
+        p0 = t0 + sc[SC_M + 0, 0] * s0 + sc[SC_M + 0, 1] * s1 + sc[SC_M + 0, 2] * s2
+        p1 = t1 + sc[SC_M + 1, 0] * s0 + sc[SC_M + 1, 1] * s1 + sc[SC_M + 1, 2] * s2
+        p2 = t2 + sc[SC_M + 2, 0] * s0 + sc[SC_M + 2, 1] * s1 + sc[SC_M + 2, 2] * s2
         sc[k, 0] = p0
         sc[k, 1] = p1
         sc[k, 2] = p2
@@ -189,9 +196,9 @@ def box_box(i, j, pos, rot, si, sj, half, rad, sc, cf, cb):
         s0 = VSIGN[k, 0] * half[sj, 0] - t0
         s1 = VSIGN[k, 1] * half[sj, 1] - t1
         s2 = VSIGN[k, 2] * half[sj, 2] - t2
-        p0 = sc[32 + 0, 0] * s0 + sc[32 + 1, 0] * s1 + sc[32 + 2, 0] * s2
-        p1 = sc[32 + 0, 1] * s0 + sc[32 + 1, 1] * s1 + sc[32 + 2, 1] * s2
-        p2 = sc[32 + 0, 2] * s0 + sc[32 + 1, 2] * s1 + sc[32 + 2, 2] * s2
+        p0 = sc[SC_M + 0, 0] * s0 + sc[SC_M + 1, 0] * s1 + sc[SC_M + 2, 0] * s2
+        p1 = sc[SC_M + 0, 1] * s0 + sc[SC_M + 1, 1] * s1 + sc[SC_M + 2, 1] * s2
+        p2 = sc[SC_M + 0, 2] * s0 + sc[SC_M + 1, 2] * s1 + sc[SC_M + 2, 2] * s2
         sc[8 + k, 0] = p0
         sc[8 + k, 1] = p1
         sc[8 + k, 2] = p2
@@ -254,7 +261,7 @@ def box_box(i, j, pos, rot, si, sj, half, rad, sc, cf, cb):
             axb = eb >> 2
             # Parallel edges are left to the vertex tests; edges whose bounding spheres are
             # out of reach cannot touch (both checks are cheaper than the segment test).
-            if abs(sc[32 + axb, axa]) > 1.0 - 1e-9:
+            if abs(sc[SC_M + axb, axa]) > 1.0 - 1e-9:
                 continue
             b0 = EDGES[eb, 0]
             b1 = EDGES[eb, 1]
@@ -312,8 +319,8 @@ def box_box(i, j, pos, rot, si, sj, half, rad, sc, cf, cb):
             )
             if srow >= 0 and m <= K:
                 for c in range(6):
-                    cb[m - 1, 6 + c] = sc[srow, 1 + c]
-                cb[m - 1, 13] = 1.0
+                    cb[m - 1, CB_NORMAL2 + c] = sc[srow, 1 + c]
+                cb[m - 1, CB_SECONDARY] = 1.0
     return m
 
 
@@ -324,8 +331,8 @@ def _keep_vertex(sc, row, q, cb):
         sc[row, 0] = 0.0
         return
     for c in range(3):
-        sc[row, 1 + c] = cb[q, 3 + c]
-        sc[row, 4 + c] = cb[q, c]
+        sc[row, 1 + c] = cb[q, CB_NORMAL + c]
+        sc[row, 4 + c] = cb[q, CB_POINT + c]
 
 
 @njit(**JIT)
@@ -355,13 +362,13 @@ def contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
     matched = 0
     for q in range(m):
         f = cf[q]
-        n0 = cb[q, 3]
-        n1 = cb[q, 4]
-        n2 = cb[q, 5]
-        c0 = cb[q, 0]
-        c1 = cb[q, 1]
-        c2 = cb[q, 2]
-        h = cb[q, 12]
+        n0 = cb[q, CB_NORMAL + 0]
+        n1 = cb[q, CB_NORMAL + 1]
+        n2 = cb[q, CB_NORMAL + 2]
+        c0 = cb[q, CB_POINT + 0]
+        c1 = cb[q, CB_POINT + 1]
+        c2 = cb[q, CB_POINT + 2]
+        h = cb[q, CB_OVERLAP]
         found = -1
         for o in range(no):
             if ofeat[p, o] == f:
@@ -435,18 +442,18 @@ def contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
         Fx = fn * n0 + ft0
         Fy = fn * n1 + ft1
         Fz = fn * n2 + ft2
-        if cb[q, 13] != 0.0:
+        if cb[q, CB_SECONDARY] != 0.0:
             # Secondary of an edge-edge contact: -fn along the end vertex's normal, on that
             # vertex contact's line of action (the gradient of -h_v in h = h_ee - h_v).
-            e0 = cb[q, 6]
-            e1 = cb[q, 7]
-            e2 = cb[q, 8]
-            sa0 = cb[q, 9] - xA[0]
-            sa1 = cb[q, 10] - xA[1]
-            sa2 = cb[q, 11] - xA[2]
-            sb0 = cb[q, 9] - xB[0]
-            sb1 = cb[q, 10] - xB[1]
-            sb2 = cb[q, 11] - xB[2]
+            e0 = cb[q, CB_NORMAL2 + 0]
+            e1 = cb[q, CB_NORMAL2 + 1]
+            e2 = cb[q, CB_NORMAL2 + 2]
+            sa0 = cb[q, CB_POINT2 + 0] - xA[0]
+            sa1 = cb[q, CB_POINT2 + 1] - xA[1]
+            sa2 = cb[q, CB_POINT2 + 2] - xA[2]
+            sb0 = cb[q, CB_POINT2 + 0] - xB[0]
+            sb1 = cb[q, CB_POINT2 + 1] - xB[1]
+            sb2 = cb[q, CB_POINT2 + 2] - xB[2]
             ws0 = (vA[0] + wA[1] * sa2 - wA[2] * sa1) - (vB[0] + wB[1] * sb2 - wB[2] * sb1)
             ws1 = (vA[1] + wA[2] * sa0 - wA[0] * sa2) - (vB[1] + wB[2] * sb0 - wB[0] * sb2)
             ws2 = (vA[2] + wA[0] * sa1 - wA[1] * sa0) - (vB[2] + wB[0] * sb1 - wB[1] * sb0)
@@ -464,7 +471,7 @@ def contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
             TB0 -= sb1 * c2x - sb2 * c1x
             TB1 -= sb2 * c0x - sb0 * c2x
             TB2 -= sb0 * c1x - sb1 * c0x
-        nslot[p, q, S_W] = cb[q, 13]
+        nslot[p, q, S_W] = cb[q, CB_SECONDARY]
         F0 += Fx
         F1 += Fy
         F2 += Fz
@@ -597,7 +604,7 @@ def _wall_chunk(lo, hi, wpairs, pos, vel, omg, rot, species, half, rad, wtype, w
 CHUNK = 64
 
 
-@njit(**PARALLEL)
+@njit(**JIT_PARALLEL)
 def pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
                 ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
     """Contact forces of every body pair of the Verlet list (prange over chunks of pairs)."""
@@ -609,7 +616,7 @@ def pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
                     overflow)
 
 
-@njit(**PARALLEL)
+@njit(**JIT_PARALLEL)
 def wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive, wclass,
                 prm_w, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
     """Contact forces of every body-wall pair (prange over chunks)."""
@@ -621,7 +628,7 @@ def wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wa
                     nfeat, nslot, ncount, pf, pe, overflow)
 
 
-@njit(**PARALLEL)
+@njit(**JIT_PARALLEL)
 def all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
                wclass, prm_bb, prm_w, dt,
                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow,

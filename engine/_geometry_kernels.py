@@ -14,20 +14,25 @@ import math
 import numpy as np
 from numba import njit
 
+from flowpost.io.schema import BOX_CORNER_SIGNS
+
 from ._config import INTERIOR_EPS, JIT, MAX_SUBCONTACTS, PARALLEL_EPS
 
 K = MAX_SUBCONTACTS
 
 #: Columns of a sub-contact candidate: point 0-2, normal 3-5, secondary normal 6-8 and point
 #: 9-11 (edge-edge hand-over), overlap 12, secondary flag 13.
+CB_POINT, CB_NORMAL, CB_NORMAL2, CB_POINT2, CB_OVERLAP, CB_SECONDARY = 0, 3, 6, 9, 12, 13
 CB_COLS = 14
-#: Rows of the box-box scratch array (see ``box_box``).
+#: Rows of the box-box scratch array (see ``box_box``); the last three, from ``SC_M``, hold
+#: ``M = RB^T RA``.
 SCRATCH_ROWS = 35
+SC_M = 32
 
 WALL_PLANE, WALL_RECTANGLE, WALL_TRIANGLE, WALL_SEGMENT, WALL_POINT = 0, 1, 2, 3, 4
 
-VSIGN = np.array([[(k >> 0) & 1, (k >> 1) & 1, (k >> 2) & 1] for k in range(8)],
-                  dtype=np.float64) * 2.0 - 1.0
+# the shared layer's vertex order (flowpost.io.schema.BOX_CORNER_SIGNS), as a writable array
+VSIGN = np.array(BOX_CORNER_SIGNS, dtype=np.float64)
 EDGES = np.array(
     [[0 + 2 * by + 4 * bz, 1 + 2 * by + 4 * bz] for bz in (0, 1) for by in (0, 1)]
     + [[bx + 0 + 4 * bz, bx + 2 + 4 * bz] for bz in (0, 1) for bx in (0, 1)]
@@ -42,14 +47,14 @@ def add_contact(m, feat, cf, cb, c0, c1, c2, n0, n1, n2, h):
     if m >= K:
         return m + 1
     cf[m] = feat
-    cb[m, 0] = c0
-    cb[m, 1] = c1
-    cb[m, 2] = c2
-    cb[m, 3] = n0
-    cb[m, 4] = n1
-    cb[m, 5] = n2
-    cb[m, 12] = h
-    cb[m, 13] = 0.0
+    cb[m, CB_POINT + 0] = c0
+    cb[m, CB_POINT + 1] = c1
+    cb[m, CB_POINT + 2] = c2
+    cb[m, CB_NORMAL + 0] = n0
+    cb[m, CB_NORMAL + 1] = n1
+    cb[m, CB_NORMAL + 2] = n2
+    cb[m, CB_OVERLAP] = h
+    cb[m, CB_SECONDARY] = 0.0
     return m + 1
 
 

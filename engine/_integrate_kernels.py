@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._config import JIT, PARALLEL
+from ._config import JIT, JIT_PARALLEL
 
 
 @njit(**JIT)
@@ -112,7 +112,7 @@ def _moved2(b, pos, rot, xref, rref, bcore, bsweep):
     return d * d
 
 
-@njit(**PARALLEL)
+@njit(**JIT_PARALLEL)
 def kick_drift(pos, vel, angmom, quat, rot, omg, force, torque, invm, invI, dt, xref, rref,
                bcore, bsweep, disp2):
     """Half kick with the forces of the current step, then a full drift; ``omg`` becomes the
@@ -128,7 +128,7 @@ def kick_drift(pos, vel, angmom, quat, rot, omg, force, torque, invm, invI, dt, 
                     disp2, Rm)
 
 
-@njit(**PARALLEL)
+@njit(**JIT_PARALLEL)
 def kick(vel, angmom, rot, omg, force, torque, invm, invI, dt):
     """Second half kick; ``omg`` becomes the full-step angular velocity (lab)."""
     n = vel.shape[0]
@@ -176,7 +176,7 @@ def _reduce_body(b, mass, gravity, boff, bent, pf, woff, wpf, force, torque):
     torque[b, 2] = t2
 
 
-@njit(**PARALLEL)
+@njit(**JIT_PARALLEL)
 def reduce_forces(mass, gravity, boff, bent, pf, woff, wpf, force, torque):
     """Per-body force and torque: gravity + the pair results of the body's pairs (explicit
     reduction in a fixed order, so results do not depend on thread scheduling)."""
@@ -185,7 +185,7 @@ def reduce_forces(mass, gravity, boff, bent, pf, woff, wpf, force, torque):
         _reduce_body(b, mass, gravity, boff, bent, pf, woff, wpf, force, torque)
 
 
-@njit(**PARALLEL)
+@njit(**JIT_PARALLEL)
 def reduce_kick_drift(mass, gravity, boff, bent, pf, woff, wpf, force, torque,
                       pos, vel, angmom, quat, rot, omg, invm, invI, dt, xref, rref, bcore,
                       bsweep, disp2):

@@ -106,6 +106,52 @@ def tetra_geometry(points, simplices):
 
 
 @njit(**JIT)
+def orient(p, a, b, c, d):
+    """det(b - a, c - a, d - a) for rows a, b, c, d of p (6 x signed volume)."""
+    ux = p[b, 0] - p[a, 0]
+    uy = p[b, 1] - p[a, 1]
+    uz = p[b, 2] - p[a, 2]
+    vx = p[c, 0] - p[a, 0]
+    vy = p[c, 1] - p[a, 1]
+    vz = p[c, 2] - p[a, 2]
+    wx = p[d, 0] - p[a, 0]
+    wy = p[d, 1] - p[a, 1]
+    wz = p[d, 2] - p[a, 2]
+    return ux * (vy * wz - vz * wy) - uy * (vx * wz - vz * wx) + uz * (vx * wy - vy * wx)
+
+
+@njit(**JIT)
+def _spread_bits(x):
+    """Bits of a 10-bit integer spread to every third bit (for a 3-D Morton code)."""
+    x = x & 0x3FF
+    x = (x | (x << 16)) & 0x30000FF
+    x = (x | (x << 8)) & 0x300F00F
+    x = (x | (x << 4)) & 0x30C30C3
+    x = (x | (x << 2)) & 0x9249249
+    return x
+
+
+@njit(**JIT)
+def morton_codes(pts):
+    """(M,) 30-bit 3-D Morton (Z-order) codes of the rows of ``pts`` (M, 3), on a 1024-cell grid
+    over their bounding box (bit ``3 b + k`` is bit ``b`` of the cell index along axis ``k``)."""
+    m = pts.shape[0]
+    lo = np.empty(3)
+    span = np.empty(3)
+    for k in range(3):
+        lo[k] = pts[:, k].min()
+        span[k] = max(pts[:, k].max() - lo[k], 1e-300)
+    code = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        c = 0
+        for k in range(3):
+            q = int((pts[i, k] - lo[k]) / span[k] * 1023.0)
+            c |= _spread_bits(q) << k
+        code[i] = c
+    return code
+
+
+@njit(**JIT)
 def _find(parent, x):
     while parent[x] != x:
         parent[x] = parent[parent[x]]

@@ -19,26 +19,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from flowpost._alpha_kernels import tetra_radius
+from flowpost._alpha_kernels import morton_codes, orient, tetra_radius
 from flowpost._config import JIT, JIT_PARALLEL
 
 #: tetrahedra per point the buffers allow for (Delaunay of random points: ~6.5)
 TETS_PER_POINT = 12
-
-
-@njit(**JIT)
-def _orient(p, a, b, c, d):
-    """det(b - a, c - a, d - a) for rows a, b, c, d of p (6 x signed volume)."""
-    ux = p[b, 0] - p[a, 0]
-    uy = p[b, 1] - p[a, 1]
-    uz = p[b, 2] - p[a, 2]
-    vx = p[c, 0] - p[a, 0]
-    vy = p[c, 1] - p[a, 1]
-    vz = p[c, 2] - p[a, 2]
-    wx = p[d, 0] - p[a, 0]
-    wy = p[d, 1] - p[a, 1]
-    wz = p[d, 2] - p[a, 2]
-    return ux * (vy * wz - vz * wy) - uy * (vx * wz - vz * wx) + uz * (vx * wy - vy * wx)
 
 
 @njit(**JIT)
@@ -131,7 +116,7 @@ def delaunay(pts, reach=0.0):
     free = np.empty(cap, dtype=np.int64)
     n_free = 0
     used = 1
-    if _orient(p, 0, 1, 2, 3) > 0:
+    if orient(p, 0, 1, 2, 3) > 0:
         tets[0, 0], tets[0, 1], tets[0, 2], tets[0, 3] = 0, 1, 2, 3
     else:
         tets[0, 0], tets[0, 1], tets[0, 2], tets[0, 3] = 0, 2, 1, 3
@@ -167,13 +152,13 @@ def delaunay(pts, reach=0.0):
                 i = (r + first) & 3
                 a, b, c, d = tets[t, 0], tets[t, 1], tets[t, 2], tets[t, 3]
                 if i == 0:
-                    o = _orient(p, v, b, c, d)
+                    o = orient(p, v, b, c, d)
                 elif i == 1:
-                    o = _orient(p, a, v, c, d)
+                    o = orient(p, a, v, c, d)
                 elif i == 2:
-                    o = _orient(p, a, b, v, d)
+                    o = orient(p, a, b, v, d)
                 else:
-                    o = _orient(p, a, b, c, v)
+                    o = orient(p, a, b, c, v)
                 if o < 0.0:
                     t = nbr[t, i]
                     moved = True
@@ -244,7 +229,7 @@ def delaunay(pts, reach=0.0):
             alive[w] = True
             stamp[w] = v
             incav[w] = False
-            if _orient(p, tets[w, 0], tets[w, 1], tets[w, 2], tets[w, 3]) <= 0.0:
+            if orient(p, tets[w, 0], tets[w, 1], tets[w, 2], tets[w, 3]) <= 0.0:
                 return p, tets, 0, False
             # faces through v: keyed by their edge away from v, matched by an open hash table
             for q in range(4):
@@ -281,26 +266,15 @@ def delaunay(pts, reach=0.0):
     total = 0.0
     for s in range(used):
         if alive[s]:
-            o = _orient(p, tets[s, 0], tets[s, 1], tets[s, 2], tets[s, 3])
+            o = orient(p, tets[s, 0], tets[s, 1], tets[s, 2], tets[s, 3])
             if o <= 0.0:
                 return p, tets, 0, False
             total += o
             tets[count] = tets[s]
             count += 1
-    whole = abs(_orient(p, 0, 1, 2, 3))
+    whole = abs(orient(p, 0, 1, 2, 3))
     ok = abs(total - whole) <= 1e-9 * whole
     return p, tets, count, ok
-
-
-@njit(**JIT)
-def _spread_bits(x):
-    """Bits of a 10-bit integer spread to every third bit (for a 3-D Morton code)."""
-    x = x & 0x3FF
-    x = (x | (x << 16)) & 0x30000FF
-    x = (x | (x << 8)) & 0x300F00F
-    x = (x | (x << 4)) & 0x30C30C3
-    x = (x | (x << 2)) & 0x9249249
-    return x
 
 
 @njit(**JIT)
@@ -320,18 +294,7 @@ def brio_order(pts):
         z = z ^ (z >> 12)
         rnd[i] = z & 0x7FFFFFFF
     perm = np.argsort(rnd)
-    lo = np.empty(3)
-    span = np.empty(3)
-    for k in range(3):
-        lo[k] = pts[:, k].min()
-        span[k] = max(pts[:, k].max() - lo[k], 1e-300)
-    code = np.empty(m, dtype=np.int64)
-    for i in range(m):
-        c = 0
-        for k in range(3):
-            q = int((pts[i, k] - lo[k]) / span[k] * 1023.0)
-            c |= _spread_bits(q) << k
-        code[i] = c
+    code = morton_codes(pts)
     order = np.empty(m, dtype=np.int64)
     start = 0
     size = 8

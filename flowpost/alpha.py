@@ -177,16 +177,9 @@ class AlphaShape:
         return pv.PolyData(self.points, faces=faces.ravel())
 
 
-def _morton_order(points: np.ndarray, bits: int = 10) -> np.ndarray:
-    """Indices sorting points along a 3-D Morton (Z-order) curve."""
-    lo = points.min(axis=0)
-    span = np.where(np.ptp(points, axis=0) > 0, np.ptp(points, axis=0), 1.0)
-    cells = ((points - lo) / span * (2**bits - 1)).astype(np.int64)
-    code = np.zeros(len(points), dtype=np.int64)
-    for b in range(bits):
-        for axis in range(3):
-            code |= ((cells[:, axis] >> b) & 1) << (3 * b + axis)
-    return np.argsort(code, kind="stable")
+def _morton_order(points: np.ndarray) -> np.ndarray:
+    """Indices sorting points along a 3-D Morton (Z-order) curve (stable among equal codes)."""
+    return np.argsort(_k.morton_codes(np.ascontiguousarray(points, dtype=np.float64)), kind="stable")
 
 
 def _empty(points: np.ndarray, alpha: float) -> AlphaShape:

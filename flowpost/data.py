@@ -12,7 +12,13 @@ from typing import NamedTuple
 import numpy as np
 
 from flowpost.checks import as_array, as_int, as_nonnegative, as_positive
-from flowpost.io.schema import DISSIPATION_COLUMNS, ENERGY_NAMES, GRAVITY, box_shape
+from flowpost.io.schema import (
+    BOX_CORNER_SIGNS,
+    DISSIPATION_COLUMNS,
+    ENERGY_NAMES,
+    GRAVITY,
+    box_shape,
+)
 from flowpost.quaternion import from_axis_angle, multiply, normalise, rotate
 
 __all__ = ["BrickCloud", "MovingFront", "BRICK_SIZE", "DENSITY", "make_brick_cloud",
@@ -25,8 +31,6 @@ DENSITY = 1700.0
 """Density of the paper's bricks, kg/m^3."""
 
 _DEFAULT_REGION = ((0.0, 0.4), (0.0, 0.2), (0.0, 0.6))
-_CORNER_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)],
-                         dtype=np.float64)
 
 
 class BrickCloud(NamedTuple):
@@ -64,7 +68,7 @@ def brick_corners(centres, orientation, size=BRICK_SIZE) -> np.ndarray:
     centres = as_array(centres, "centres", shape=(None, 3))
     orientation = as_array(orientation, "orientation", shape=(len(centres), 4))
     half = np.asarray(size, dtype=np.float64) / 2.0
-    return centres[:, None, :] + rotate(orientation[:, None, :], _CORNER_SIGNS * half)
+    return centres[:, None, :] + rotate(orientation[:, None, :], BOX_CORNER_SIGNS * half)
 
 
 def _random_quaternions(rng: np.random.Generator, n: int) -> np.ndarray:

@@ -16,7 +16,7 @@ import numpy as np
 import xarray as xr
 
 from flowpost.checks import as_array, check_same_length
-from flowpost.io.schema import GRAVITY
+from flowpost.io.schema import ENERGY_NAMES, GRAVITY
 from flowpost.quaternion import conjugate, rotate
 
 __all__ = ["GRAVITY", "KINETIC_NAMES", "DISSIPATION_NAMES", "MECHANISM_LABELS", "MECHANISM_WORDS",
@@ -24,17 +24,19 @@ __all__ = ["GRAVITY", "KINETIC_NAMES", "DISSIPATION_NAMES", "MECHANISM_LABELS", 
            "frame_energies", "energy_series", "with_budget", "balance_residual",
            "dissipation_shares", "segment_dissipation"]
 
-KINETIC_NAMES = ("kinetic_x", "kinetic_y", "kinetic_z", "kinetic_rotation")
-DISSIPATION_NAMES = ("dissipated_bs_tangential", "dissipated_bs_normal",
-                     "dissipated_bb_tangential", "dissipated_bb_normal")
 _CLASS = {"bs": "brick_substrate", "bb": "brick_brick"}
-#: What each dissipation column means, in words (figures and the report).
+#: What each dissipation column means, in words (figures and the report), in the order of the
+#: figures and the report's table.
 MECHANISM_LABELS = {
     "bs_tangential": "brick-substrate friction",
     "bs_normal": "brick-substrate normal damping",
     "bb_tangential": "brick-brick friction",
     "bb_normal": "brick-brick normal damping",
 }
+#: The kinetic energies of the schema (``flowpost.io.schema.ENERGY_NAMES``), J.
+KINETIC_NAMES = tuple(n for n in ENERGY_NAMES if n.startswith("kinetic_"))
+#: The paper's four dissipations, in the order of :data:`MECHANISM_LABELS`, J.
+DISSIPATION_NAMES = tuple(f"dissipated_{m}" for m in MECHANISM_LABELS)
 #: A further wall class's mechanisms, in words.
 MECHANISM_WORDS = {"tangential": "friction", "normal": "normal damping"}
 

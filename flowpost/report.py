@@ -18,6 +18,8 @@ import sys
 
 import numpy as np
 
+from flowpost.energy import KINETIC_NAMES
+
 __all__ = ["write_report", "report_metrics", "MissingFiguresError", "ANALYSIS_NAME",
            "front_arrival_time", "stop_time", "share_away_from_break", "STOP_FRACTION",
            "AWAY_FROM_BREAK"]
@@ -80,7 +82,6 @@ STOP_FRACTION = 0.01
 AWAY_FROM_BREAK = 0.2
 """Segments centred farther than this from the break in slope are "away" from it, m (the
 paper's first stage on the horizontal plane ends at X = 0.2 m, Sect. 3.3 [24])."""
-_KINETIC = ("kinetic_x", "kinetic_y", "kinetic_z", "kinetic_rotation")
 
 
 def front_arrival_time(ds) -> float:
@@ -114,13 +115,13 @@ def stop_time(ds, fraction: float = STOP_FRACTION) -> float:
     --------
     >>> import xarray as xr
     >>> e = [0.0, 10.0, 4.0, 0.05, 0.2, 0.01]
-    >>> ds = xr.Dataset({k: ("time", e if k == "kinetic_x" else [0.0] * 6) for k in _KINETIC},
+    >>> ds = xr.Dataset({k: ("time", e if k == "kinetic_x" else [0.0] * 6) for k in KINETIC_NAMES},
     ...                 coords={"time": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]})
     >>> stop_time(ds)   # 0.05 at 0.3 s is below 1 % of 10 J, but 0.2 J at 0.4 s is not
     0.5
     """
     t = ds.time.values
-    e = sum(np.asarray(ds[k].values, dtype=np.float64) for k in _KINETIC)
+    e = sum(np.asarray(ds[k].values, dtype=np.float64) for k in KINETIC_NAMES)
     if not np.isfinite(e).any() or np.nanmax(e) <= 0:
         return math.nan
     peak = int(np.nanargmax(e))
@@ -207,7 +208,7 @@ def report_metrics(ds) -> list[tuple[str, float | int | str | None, str, str]]:
     if "v_front" in ds and np.isfinite(ds.v_front.values).any():
         add("front_velocity_max", float(np.nanmax(ds.v_front.values)), "m/s",
             "largest front velocity")
-    if all(k in ds for k in _KINETIC):
+    if all(k in ds for k in KINETIC_NAMES):
         add("stop_time", stop_time(ds), "s",
             f"from when the kinetic energy stays below {STOP_FRACTION:g} of its peak")
     add("n_evicted_final", int(ds.n_evicted[-1]), "1", "isolated particles at the last frame")

@@ -41,6 +41,12 @@ ENERGY_NAMES = (
     "dissipated_bb_tangential",
 )
 DISSIPATION_COLUMNS = ("bs_normal", "bs_tangential", "bb_normal", "bb_tangential")
+#: The 8 corners of a box, as signs along body x, y, z: corner ``k = bx + 2 by + 4 bz`` (x
+#: fastest) has signs ``2 (bx, by, bz) - 1``. The one vertex order of boxes: the engine's
+#: bricks, :func:`box_shape` and the synthetic bricks of :mod:`flowpost.data`.
+BOX_CORNER_SIGNS = np.array([[(k >> 0) & 1, (k >> 1) & 1, (k >> 2) & 1] for k in range(8)],
+                            dtype=np.float64) * 2.0 - 1.0
+BOX_CORNER_SIGNS.setflags(write=False)
 CONTACT_CLASSES = ("brick_brick", "brick_substrate")
 CONTACT_KEYS = ("kn", "en2", "kt", "mu")
 
@@ -54,6 +60,7 @@ __all__ = [
     "GRAVITY",
     "GRAVITY_VECTOR",
     "DISSIPATION_COLUMNS",
+    "BOX_CORNER_SIGNS",
     "CONTACT_CLASSES",
     "CONTACT_KEYS",
     "RunFileError",
@@ -145,7 +152,7 @@ def box_shape(length: float, height: float, width: float, density: float = 1700.
     (8, 3.72)
     """
     half = np.array([length, height, width], dtype=np.float64) / 2.0
-    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+    signs = BOX_CORNER_SIGNS
     vertices = signs * half
     edges = [(i, j) for i in range(8) for j in range(i + 1, 8)
              if np.count_nonzero(signs[i] != signs[j]) == 1]

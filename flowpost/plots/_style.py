@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from flowpost.deposit import substrate_height
+from flowpost.energy import MECHANISM_LABELS
 
-MECHANISMS = ("bs_tangential", "bs_normal", "bb_tangential", "bb_normal")
+#: the dissipation mechanisms, in the order of the figures
+MECHANISMS = tuple(MECHANISM_LABELS)
 MECHANISM_COLOURS = {"bs_tangential": "#1f77b4", "bs_normal": "#9ecae1",
                      "bb_tangential": "#d62728", "bb_normal": "#fc9272"}
 KINETIC_LABELS = {"kinetic_x": "kinetic X", "kinetic_y": "kinetic Y", "kinetic_z": "kinetic Z",
