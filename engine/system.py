@@ -86,6 +86,15 @@ class AdvanceResult:
     overflow: int
 
 
+# The Verlet lists and contact history, in the order the kernels take them (short names, as the
+# kernels' arguments; a b... name is of body pairs, a w... name of body-wall pairs):
+#   pairs (P, 2)         body pairs within the skin          wpairs (W, 2)  body, wall element
+#   boff (N + 1,)        body b's entries are bent[boff[b]:boff[b + 1]]   (CSR offsets)
+#   bent                 pair index << 1 | side (0: the body is the pair's first, 1: second)
+#   woff (N + 1,)        body b's wall pairs are wpairs[woff[b]:woff[b + 1]]
+#   feat, slot, cnt      this step's sub-contacts per pair: feature ids (P, K), slot values
+#                        (P, K, NSLOT; columns S_* of _contact_kernels), count (P,)
+#   feat2, slot2, cnt2   the same for the next step (the two sets are swapped after each step)
 _LIST_NAMES = ("pairs", "boff", "bent", "feat", "slot", "cnt", "feat2", "slot2", "cnt2",
                "wpairs", "woff", "wfeat", "wslot", "wcnt", "wfeat2", "wslot2", "wcnt2")
 _STATE_NAMES = ("pos", "vel", "angmom", "quat", "rot", "omg", "force", "torque", "xref", "rref",

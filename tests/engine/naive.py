@@ -35,7 +35,7 @@ def closest_on_box(p, a):
     return dist, d / dist, q
 
 
-def naive_pair_contacts(shape_a, xa, qa, shape_b, xb, qb):
+def pair_contacts(shape_a, xa, qa, shape_b, xb, qb):
     """Sub-contacts {feature: (point, normal, overlap)} between two bricks, lab frame."""
     Ra = quat.to_matrix(quat.normalise(np.asarray(qa, float)))
     Rb = quat.to_matrix(quat.normalise(np.asarray(qb, float)))
@@ -86,7 +86,7 @@ def naive_pair_contacts(shape_a, xa, qa, shape_b, xb, qb):
     return out
 
 
-def naive_plane_contacts(shape, x, q, point, normal):
+def plane_contacts(shape, x, q, point, normal):
     """Vertex contacts of a brick with the half-space below a plane."""
     R = quat.to_matrix(quat.normalise(np.asarray(q, float)))
     v = np.asarray(x, float) + box_vertices(shape.half_extents) @ R.T

@@ -7,7 +7,7 @@ from engine.contacts import pair_contacts, wall_contacts
 from engine.shapes import brick
 from engine.walls import Plane, Rectangle, TriangleMesh
 from flowpost import quaternion as quat
-from tests.engine.naive import naive_pair_contacts, naive_plane_contacts
+from tests.engine import naive
 
 B = brick()  # core half extents (0.0145, 0.003, 0.0065), r = 0.001
 R = B.sweep_radius
@@ -105,7 +105,7 @@ def test_random_pairs_against_brute_force_twin():
         qb = quat.normalise(rng.normal(size=4))
         xa = rng.uniform([-0.03, -0.014, -0.02], [0.03, 0.014, 0.02])
         fast = _by_feature(pair_contacts(B, xa, qa, B, [0, 0, 0], qb))
-        slow = naive_pair_contacts(B, xa, qa, B, [0, 0, 0], qb)
+        slow = naive.pair_contacts(B, xa, qa, B, [0, 0, 0], qb)
         if not slow and not fast:
             continue
         if any(v[2] > R for v in slow.values()):
@@ -129,7 +129,7 @@ def test_plane_contacts_against_twin():
         q = quat.normalise(rng.normal(size=4))
         x = np.array([0.01, 0, 0]) + plane_n * rng.uniform(0.0, 0.018) + rng.normal(size=3) * 0.01
         fast = _by_feature(wall_contacts(B, x, q, plane))
-        slow = naive_plane_contacts(B, x, q, plane.point, plane.normal)
+        slow = naive.plane_contacts(B, x, q, plane.point, plane.normal)
         assert sorted(fast) == sorted(slow)
         for f, (p, n, h) in slow.items():
             np.testing.assert_allclose(fast[f][0], p, atol=1e-12)

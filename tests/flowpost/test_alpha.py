@@ -6,7 +6,7 @@ from scipy.spatial import ConvexHull
 
 from flowpost.alpha import alpha_shape, alpha_volume_curve
 from flowpost.data import make_brick_cloud, make_packing
-from tests import naive
+from tests.flowpost import naive
 
 
 def random_cloud(n, seed):

@@ -4,7 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from flowpost.density import bin_edges, x_density
-from tests import naive
+from tests.flowpost import naive
 
 
 def test_matches_histogram_per_frame_with_varying_lengths_and_kept():

@@ -159,7 +159,7 @@ def test_run_deposit_metrics_matches_direct_call(tmp_path):
 
 
 def test_main_mass_matches_the_naive_search():
-    from tests.flowpost import naive_analysis as naive
+    from tests.flowpost import naive
 
     rng = np.random.default_rng(0)
     for trial in range(5):

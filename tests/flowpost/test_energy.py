@@ -99,7 +99,7 @@ def test_segment_dissipation_rejects_wrong_dims():
 
 def test_rotation_energy_matches_the_naive_sum():
     from flowpost.quaternion import normalise
-    from tests.flowpost import naive_analysis as naive
+    from tests.flowpost import naive
 
     rng = np.random.default_rng(1)
     n = 40

@@ -4,7 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from flowpost.eviction import evict_isolated
-from tests import naive
+from tests.flowpost import naive
 
 
 def test_planted_isolated_particles_are_exactly_the_evicted_ones():

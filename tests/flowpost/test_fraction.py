@@ -6,7 +6,7 @@ from hypothesis import strategies as st
 from flowpost.data import make_brick_cloud, make_packing
 from flowpost.fraction import neighbourhoods, solid_fraction
 from flowpost.quaternion import from_axis_angle, rotate
-from tests import naive
+from tests.flowpost import naive
 
 L, H, W = 0.031, 0.008, 0.015  # brick length (x), height (y), width (z), m
 

@@ -12,7 +12,7 @@ from flowpost.front import (
     window_crossings,
 )
 from flowpost.lowess import lowess_2d
-from tests import naive
+from tests.flowpost import naive
 
 
 def surface(values, x, t):

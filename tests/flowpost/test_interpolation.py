@@ -5,7 +5,7 @@ from hypothesis import strategies as st
 
 from flowpost.alpha import alpha_shape
 from flowpost.interpolation import interpolate, plane_field
-from tests import naive
+from tests.flowpost import naive
 
 
 def cloud(n=800, seed=0):

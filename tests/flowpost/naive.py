@@ -1,12 +1,15 @@
-"""Slow, obviously correct twins of the fast algorithms (STYLE.md rule 7).
+"""Slow, obviously correct twins of flowpost's fast algorithms (STYLE.md rule 7).
 
 Each function here is the plain NumPy/SciPy transcription of a definition, written for clarity and
-not speed; the tests compare the fast code to it. Keep the file organised by section.
+not speed, and named as the public function it stands beside; the tests compare the fast code to
+it. Keep the file organised by section. (The engine's twins are in tests/engine/naive.py.)
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from flowpost.quaternion import to_matrix
 
 # ---------------------------------------------------------------------------------------------
 # Appendix A1: eviction, x-density, LOWESS, front
@@ -199,3 +202,45 @@ def window_crossings(frames, width, threshold):
         x_min.append(min(ahead) if ahead else np.nan)
         x_max.append(max(behind) if behind else np.nan)
     return np.array(x_min), np.array(x_max)
+
+
+# ---------------------------------------------------------------------------------------------
+# Deposit and energies
+# ---------------------------------------------------------------------------------------------
+
+
+def main_mass(centres, radius, kept=None):
+    """Largest group linked by distances <= radius: breadth-first search on the full distance
+    matrix; ties go to the group holding the lowest index."""
+    centres = np.asarray(centres, dtype=float)
+    n = len(centres)
+    kept = np.ones(n, bool) if kept is None else np.asarray(kept, bool)
+    d = np.linalg.norm(centres[:, None] - centres[None], axis=-1)
+    label = np.full(n, -1)
+    groups = []
+    for start in range(n):
+        if not kept[start] or label[start] >= 0:
+            continue
+        label[start] = len(groups)
+        todo, members = [start], [start]
+        while todo:
+            i = todo.pop()
+            for j in np.flatnonzero((d[i] <= radius) & kept & (label < 0)):
+                label[j] = len(groups)
+                todo.append(j)
+                members.append(j)
+        groups.append(members)
+    out = np.zeros(n, bool)
+    if groups:
+        best = max(range(len(groups)), key=lambda g: (len(groups[g]), -min(groups[g])))
+        out[groups[best]] = True
+    return out
+
+
+def rotational_energy(inertia, angular_velocity, orientation):
+    """sum over particles of 1/2 w_body . I w_body with w_body = R^T w (R body -> lab)."""
+    total = 0.0
+    for inert, w, q in zip(inertia, angular_velocity, orientation, strict=True):
+        body = to_matrix(np.asarray(q)[None])[0].T @ np.asarray(w)
+        total += 0.5 * body @ np.diag(inert) @ body
+    return total
