@@ -217,3 +217,23 @@ def test_each_exception_is_still_needed(key):
     importer, imported, _rule = key
     assert any(_under(m, importer) and _under(t, imported)
                for m in MODULES for t, _, _ in GRAPH[m]), f"{key} is no longer needed"
+
+
+def test_the_shared_layer_is_public_and_documented():
+    """What the engine and the analysis both stand on: public modules with a docstring and an
+    ``__all__`` (the names they offer)."""
+    bad = []
+    for mod in MODULES:
+        if not any(_under(mod, s) for s in SHARED):
+            continue
+        tree = ast.parse(MODULES[mod].read_text())
+        names = {t.id for node in tree.body if isinstance(node, ast.Assign | ast.AnnAssign)
+                 for t in (node.targets if isinstance(node, ast.Assign) else [node.target])
+                 if isinstance(t, ast.Name)}
+        if any(_private(p) for p in mod.split(".")):
+            bad.append(f"{mod}: a private module in the shared layer")
+        if not ast.get_docstring(tree):
+            bad.append(f"{mod}: no module docstring")
+        if "__all__" not in names and mod != "flowpost.version":
+            bad.append(f"{mod}: no __all__")
+    assert not bad, "\n".join(bad)
