@@ -21,6 +21,7 @@ from numba import njit, prange
 
 from flowpost._alpha_kernels import tetra_radius
 from flowpost._config import JIT, JIT_PARALLEL
+from flowpost._delaunay_kernels import brio_order
 
 #: tetrahedra per point the buffers allow for (Delaunay of random points: ~6.5)
 TETS_PER_POINT = 12
@@ -290,60 +291,6 @@ def delaunay(pts, reach=0.0):
     whole = abs(_orient(p, 0, 1, 2, 3))
     ok = abs(total - whole) <= 1e-9 * whole
     return p, tets, count, ok
-
-
-@njit(**JIT)
-def _spread_bits(x):
-    """Bits of a 10-bit integer spread to every third bit (for a 3-D Morton code)."""
-    x = x & 0x3FF
-    x = (x | (x << 16)) & 0x30000FF
-    x = (x | (x << 8)) & 0x300F00F
-    x = (x | (x << 4)) & 0x30C30C3
-    x = (x | (x << 2)) & 0x9249249
-    return x
-
-
-@njit(**JIT)
-def brio_order(pts):
-    """Biased randomised insertion order (Amenta, Choi & Rote 2003).
-
-    Points are dealt, in a fixed pseudo-random order, into rounds of doubling size; each round is
-    sorted along a Morton curve. Random rounds keep the cavities small on average; the curve
-    keeps each walk from the last point short. Deterministic for a given input.
-    """
-    m = pts.shape[0]
-    rnd = np.empty(m, dtype=np.int64)
-    for i in range(m):
-        # integer hash (splitmix-like) of the index: a fixed shuffle
-        z = (i + 1) * 0x9E3779B9
-        z = (z ^ (z >> 15)) * 0x2C1B3C6D
-        z = z ^ (z >> 12)
-        rnd[i] = z & 0x7FFFFFFF
-    perm = np.argsort(rnd)
-    lo = np.empty(3)
-    span = np.empty(3)
-    for k in range(3):
-        lo[k] = pts[:, k].min()
-        span[k] = max(pts[:, k].max() - lo[k], 1e-300)
-    code = np.empty(m, dtype=np.int64)
-    for i in range(m):
-        c = 0
-        for k in range(3):
-            q = int((pts[i, k] - lo[k]) / span[k] * 1023.0)
-            c |= _spread_bits(q) << k
-        code[i] = c
-    order = np.empty(m, dtype=np.int64)
-    start = 0
-    size = 8
-    while start < m:
-        stop = min(m, start + size)
-        block = perm[start:stop]
-        sub = np.argsort(code[block])
-        for j in range(stop - start):
-            order[start + j] = block[sub[j]]
-        start = stop
-        size *= 2
-    return order
 
 
 @njit(**JIT)

@@ -13,6 +13,7 @@ length directly (their "alpha" / probe radius).
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,9 +21,13 @@ import xarray as xr
 from scipy.spatial import Delaunay, QhullError
 
 from flowpost import _alpha_kernels as _k
+from flowpost import _delaunay_kernels as _dk
 from flowpost._validation import as_alpha, as_array, as_points
 
-__all__ = ["AlphaShape", "alpha_shape", "alpha_volume_curve", "QHULL_OPTIONS", "triangulate"]
+__all__ = ["AlphaShape", "alpha_shape", "alpha_volume_curve", "KERNELS", "QHULL_OPTIONS",
+           "triangulate"]
+
+_log = logging.getLogger(__name__)
 
 #: Qhull options for the triangulation: Qbb scales the paraboloid lift, Qc keeps coplanar
 #: (duplicate) points out of the vertices, Qz adds a point at infinity, which makes cospherical
@@ -31,21 +36,43 @@ __all__ = ["AlphaShape", "alpha_shape", "alpha_volume_curve", "QHULL_OPTIONS", "
 #: cospherical; they are detected and handled (see :class:`AlphaShape`).
 QHULL_OPTIONS = "Qbb Qc Qz Q12"
 
+#: Delaunay codes :func:`alpha_shape` can use: "exact" (the Numba Bowyer-Watson kernel of
+#: flowpost._delaunay_kernels, exact predicates; finite alpha only) and "qhull"
+KERNELS = ("exact", "qhull")
+
+#: above this many times the cloud's extent, a finite alpha goes to Qhull: the enclosing
+#: tetrahedron of the exact kernel would lie so far out that its coordinates lose the cloud
+_EXACT_MAX_ALPHA = 1e6
+
+#: points closer than this times the largest coordinate are one point for the exact kernel (as
+#: Qhull's Qc merges them): copies of a corner rounded differently by neighbouring bricks
+MERGE_TOL = 1e-13
+
 
 @dataclass(frozen=True)
 class _Triangulation:
-    delaunay: Delaunay
+    vertices: np.ndarray  # (N', 3) m: the points, then (exact kernel) 4 enclosing vertices
+    simplices: np.ndarray  # (K, 4) int64 into vertices; the first n_real use points only
+    neighbors: np.ndarray  # (K, 4) int64, -1 on the outer boundary
+    n_real: int
     six_v: np.ndarray  # (K,) signed 6 x volume
-    radius: np.ndarray  # (K,) circumradius, m
+    radius: np.ndarray  # (K,) circumradius, m (inf for the enclosing tetrahedra)
     flat: np.ndarray  # (K,) bool
 
 
-def triangulate(points) -> _Triangulation | None:
+def triangulate(points, alpha: float = np.inf, kernel: str = "exact") -> _Triangulation | None:
     """Delaunay triangulation with per-tetrahedron geometry; None when the cloud spans no volume.
 
     Parameters
     ----------
     points : (N, 3) ndarray of float, m
+    alpha : float, m
+        Only the tetrahedra with circumradius < alpha need be Delaunay ones: with a finite alpha
+        the exact kernel triangulates inside an enclosing tetrahedron more than 2 alpha away
+        (the tetrahedra touching it come last and have radius inf). ``inf`` (the convex hull)
+        always uses Qhull.
+    kernel : {"exact", "qhull"}
+        "exact" falls back to Qhull (logged) should its buffers overflow.
 
     Examples
     --------
@@ -54,15 +81,55 @@ def triangulate(points) -> _Triangulation | None:
     (True, True)
     """
     points = as_points(points, "points")
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel is {kernel!r}; expected one of {KERNELS}")
     if len(points) < 4 or not _spans_volume(points):
         return None
+    extent = float(np.ptp(points, axis=0).max())
+    if kernel == "exact" and np.isfinite(alpha) and alpha <= _EXACT_MAX_ALPHA * extent:
+        tri = _triangulate_exact(points, alpha)
+        if tri is not None:
+            return tri
+        _log.warning("exact Delaunay kernel gave up on %d points; using Qhull", len(points))
+    return _triangulate_qhull(points)
+
+
+def _triangulate_qhull(points: np.ndarray) -> _Triangulation | None:
     try:
         tri = Delaunay(points, qhull_options=QHULL_OPTIONS)
     except QhullError:
         return None
     simplices = np.ascontiguousarray(tri.simplices, dtype=np.int64)
     six_v, radius, flat = _k.tetra_geometry(points, simplices)
-    return _Triangulation(tri, six_v, radius, flat)
+    neighbors = np.ascontiguousarray(tri.neighbors, dtype=np.int64)
+    return _Triangulation(points, simplices, neighbors, len(simplices), six_v, radius, flat)
+
+
+def _triangulate_exact(points: np.ndarray, alpha: float) -> _Triangulation | None:
+    order = _dk.brio_order(points)
+    merge = MERGE_TOL * float(np.abs(points).max())
+    ext, tets, nbr, _dup, status = _dk.delaunay(np.ascontiguousarray(points[order]), alpha,
+                                                merge)
+    if status != 0:
+        return None
+    n = len(points)
+    # rows 0-3 of ext are the enclosing vertices, row k >= 4 is points[order[k - 4]]; a
+    # duplicate point is never a vertex
+    to_input = np.concatenate([np.arange(n, n + 4), order])
+    simplices = to_input[tets]
+    real = (tets >= 4).all(axis=1)
+    rows = np.concatenate([np.flatnonzero(real), np.flatnonzero(~real)])
+    new_index = np.empty(len(rows) + 1, dtype=np.int64)
+    new_index[rows] = np.arange(len(rows))
+    new_index[-1] = -1  # neighbour -1 stays -1
+    simplices = np.ascontiguousarray(simplices[rows])
+    neighbors = np.ascontiguousarray(new_index[nbr[rows]])
+    vertices = np.vstack([points, ext[:4]])
+    six_v, radius, flat = _k.tetra_geometry(vertices, simplices)
+    n_real = int(real.sum())
+    radius[n_real:] = np.inf
+    flat[n_real:] = False
+    return _Triangulation(vertices, simplices, neighbors, n_real, six_v, radius, flat)
 
 
 def _spans_volume(points: np.ndarray) -> bool:
@@ -143,8 +210,7 @@ class AlphaShape:
         # curve keeps each walk to a few steps whatever order they come in
         order = _morton_order(query)
         s, bary = _k.locate(
-            self.points, self.delaunay_simplices,
-            np.ascontiguousarray(tri.delaunay.neighbors, dtype=np.int64),
+            tri.vertices, tri.simplices, tri.neighbors,
             tri.six_v, tri.flat, np.ascontiguousarray(query[order]),
             max(1, min(64, len(query) // 256)),
         )
@@ -158,10 +224,16 @@ class AlphaShape:
 
     @property
     def delaunay_simplices(self) -> np.ndarray:
-        """(K_all, 4) int64: every tetrahedron of the triangulation, kept or not."""
+        """(K_all, 4) int64: the tetrahedra of the triangulation, kept or not.
+
+        With Qhull, all of them; with the exact kernel, those not touching its enclosing
+        tetrahedron, which include every tetrahedron of circumradius < alpha (the hull's large
+        slivers may be missing). :meth:`locate` indexes these rows.
+        """
         if self._triangulation is None:
             return np.zeros((0, 4), np.int64)
-        return np.ascontiguousarray(self._triangulation.delaunay.simplices, dtype=np.int64)
+        tri = self._triangulation
+        return tri.simplices[: tri.n_real]
 
     def to_pyvista(self):
         """The kept tetrahedra as a ``pyvista.UnstructuredGrid`` (cell type TETRA)."""
@@ -194,7 +266,7 @@ def _empty(points: np.ndarray, alpha: float) -> AlphaShape:
                       0.0, 0)
 
 
-def alpha_shape(points, alpha: float) -> AlphaShape:
+def alpha_shape(points, alpha: float, *, kernel: str = "exact") -> AlphaShape:
     """Alpha-shape envelope: the Delaunay tetrahedra with circumradius < ``alpha``.
 
     Parameters
@@ -205,6 +277,11 @@ def alpha_shape(points, alpha: float) -> AlphaShape:
         Largest circumradius kept, > 0; ``numpy.inf`` gives the convex hull. The paper uses
         0.05 m for 31 mm bricks and advises about twice the largest particle dimension; use
         :func:`alpha_volume_curve` to choose.
+    kernel : {"exact", "qhull"}
+        The Delaunay code. "exact" (the default): flowpost's Bowyer-Watson kernel with exact
+        predicates, several times faster than Qhull; ``alpha = inf`` always goes to Qhull. Both
+        give the same kept tetrahedra on points in general position, and the same volume on
+        cospherical points (a lattice), whose Delaunay triangulation is not unique.
 
     Returns
     -------
@@ -224,18 +301,19 @@ def alpha_shape(points, alpha: float) -> AlphaShape:
     """
     points = as_points(points, "points")
     alpha = as_alpha(alpha)
-    tri = triangulate(points)
+    tri = triangulate(points, alpha, kernel)
     if tri is None:
         return _empty(points, alpha)
     return _shape(points, alpha, tri)
 
 
 def _shape(points: np.ndarray, alpha: float, tri: _Triangulation) -> AlphaShape:
-    simplices = np.ascontiguousarray(tri.delaunay.simplices, dtype=np.int64)
-    neighbors = np.ascontiguousarray(tri.delaunay.neighbors, dtype=np.int64)
+    simplices = tri.simplices
+    neighbors = tri.neighbors
     filled = tri.radius < alpha
     solid = filled & ~tri.flat
-    faces, areas = _k.boundary_faces(points, simplices, neighbors, filled, tri.flat, tri.six_v)
+    faces, areas = _k.boundary_faces(tri.vertices, simplices, neighbors, filled, tri.flat,
+                                     tri.six_v)
     n_components, _ = _k.count_components(neighbors, filled, solid)
     kept = simplices[solid]
     # positive orientation (det(b - a, c - a, d - a) > 0), as VTK expects of a TETRA cell
@@ -285,12 +363,13 @@ def alpha_volume_curve(points, alphas) -> xr.Dataset:
     alphas = as_array(alphas, "alphas", shape=(None,), finite=False)
     for i, a in enumerate(alphas):
         as_alpha(a, f"alphas[{i}]")
-    tri = triangulate(points)
+    # one triangulation for every alpha, the convex hull's included: Qhull
+    tri = triangulate(points, kernel="qhull")
     volume = np.zeros(len(alphas))
     n_components = np.zeros(len(alphas), dtype=np.int64)
     hull = 0.0
     if tri is not None:
-        neighbors = np.ascontiguousarray(tri.delaunay.neighbors, dtype=np.int64)
+        neighbors = tri.neighbors
         vol6 = np.abs(tri.six_v)
         hull = float(vol6[~tri.flat].sum() / 6.0)
         for j, a in enumerate(alphas):

@@ -105,6 +105,40 @@ def alpha_tetrahedra(points, alpha):
     return np.array(kept, dtype=np.int64).reshape(-1, 4)
 
 
+def orient_sign(points, a, b, c, d):
+    """Sign of det(b - a, c - a, d - a) in rational arithmetic (exact for the input doubles)."""
+    from fractions import Fraction
+
+    p = [[Fraction(float(x)) for x in points[i]] for i in (a, b, c, d)]
+    u, v, w = ([p[k][j] - p[0][j] for j in range(3)] for k in (1, 2, 3))
+    det = (u[0] * (v[1] * w[2] - v[2] * w[1]) - u[1] * (v[0] * w[2] - v[2] * w[0])
+           + u[2] * (v[0] * w[1] - v[1] * w[0]))
+    return (det > 0) - (det < 0)
+
+
+def insphere_sign(points, a, b, c, d, e):
+    """Sign of the in-sphere determinant of e against the positively oriented (a, b, c, d), in
+    rational arithmetic: +1 inside, 0 on, -1 outside. The 5 x 5 determinant with rows
+    (x, y, z, |x|^2, 1), reduced by subtracting the row of e."""
+    from fractions import Fraction
+
+    ref = [Fraction(float(x)) for x in points[e]]
+    rows = []
+    for i in (a, b, c, d):
+        r = [Fraction(float(x)) - ref[j] for j, x in enumerate(points[i])]
+        rows.append(r + [sum(x * x for x in r)])
+
+    def det(m):
+        if len(m) == 1:
+            return m[0][0]
+        return sum((-1) ** j * m[0][j] * det([row[:j] + row[j + 1:] for row in m[1:]])
+                   for j in range(len(m)))
+
+    # with det(b - a, c - a, d - a) > 0 this determinant is negative for e inside
+    value = -det(rows)
+    return (value > 0) - (value < 0)
+
+
 def tetra_volume(points, simplices):
     """Sum of |det| / 6 over the tetrahedra."""
     p = np.asarray(points)[simplices]

@@ -1,0 +1,315 @@
+"""Numba Delaunay triangulation of a whole cloud, exact (see :mod:`flowpost.alpha`).
+
+Bowyer-Watson insertion (Bowyer 1981, Watson 1981) inside an enclosing tetrahedron, points in a
+biased randomised order (:func:`brio_order`), each located by a
+stochastic visibility walk from the last tetrahedron made. Every decision is an exact predicate
+(:mod:`flowpost._predicates_kernels`): orientations in the walk, the perturbed in-sphere test for
+the cavity, so cospherical input (a lattice, the 8 corners of every brick) needs no jitter and
+the result is one Delaunay triangulation of the input doubles as given.
+
+Conventions: ``p`` holds the 4 enclosing vertices in rows 0-3 and the inserted points from row 4;
+every tetrahedron is positively oriented (det(b - a, c - a, d - a) > 0); ``nbr[t, i]`` is the
+tetrahedron across the face opposite vertex i, -1 on the enclosing tetrahedron's faces. A point
+equal to a vertex already inserted is not inserted (``dup[k]`` names that vertex). Serial: one
+triangulation per call; callers run several in threads (the kernel releases the GIL).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from flowpost._config import JIT
+from flowpost._predicates_kernels import WORKSPACE, insphere_sos, orient
+
+#: tetrahedra per point the buffers allow for (Delaunay of random points: ~6.5)
+TETS_PER_POINT = 10
+
+
+@njit(**JIT)
+def _enclose(pts, reach):
+    """Rows 0-3: a tetrahedron whose vertices are more than 2 reach + size from every point."""
+    m = pts.shape[0]
+    p = np.empty((m + 4, 3))
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for k in range(3):
+        lo[k] = pts[:, k].min()
+        hi[k] = pts[:, k].max()
+    size = max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 1e-300)
+    big = max(10.0 * size, 2.0 * reach + 2.0 * size)
+    signs = np.array([[1.0, 1.0, 1.0], [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]])
+    for j in range(4):
+        for k in range(3):
+            p[j, k] = 0.5 * (lo[k] + hi[k]) + signs[j, k] * big
+    p[4:] = pts
+    return p
+
+
+@njit(**JIT)
+def delaunay(pts, reach, merge):
+    """Delaunay triangulation of pts (m, 3) in the order given, inside an enclosing tetrahedron.
+
+    The enclosing vertices lie more than ``2 reach`` from every point, so every Delaunay
+    tetrahedron of pts with circumradius < reach is in the result (its circumball, of diameter
+    < 2 reach, touches a point of pts and so cannot hold an enclosing vertex).
+
+    A point within ``merge`` (m) of a vertex of the tetrahedron that holds it is not inserted:
+    the copies of one corner that neighbouring bricks compute with different roundings would
+    otherwise make needle tetrahedra of edge ~1e-17 m (``merge = 0``: exact duplicates only).
+
+    Returns (p (m + 4, 3), tets (K, 4), nbr (K, 4), dup (m,) int64, status): tets and nbr
+    compacted; ``dup[k]`` is -1 for an inserted point, else the row of ``p`` it was merged into;
+    status 0 on success, 1 when the buffers overflowed, 2 when a check failed (cannot happen with
+    exact predicates; kept as a guard).
+    """
+    m = pts.shape[0]
+    n = m + 4
+    p = _enclose(pts, reach)
+    dup = np.full(m, -1, dtype=np.int64)
+    merge2 = merge * merge
+    cap = TETS_PER_POINT * n + 64
+    tets = np.empty((cap, 4), dtype=np.int64)
+    nbr = np.empty((cap, 4), dtype=np.int64)
+    alive = np.zeros(cap, dtype=np.bool_)
+    stamp = np.full(cap, -1, dtype=np.int64)
+    incav = np.zeros(cap, dtype=np.bool_)
+    free = np.empty(cap, dtype=np.int64)
+    n_free = 0
+    used = 1
+    ws = np.zeros(WORKSPACE)
+    if orient(p, 0, 1, 2, 3, ws) > 0:
+        tets[0, 0], tets[0, 1], tets[0, 2], tets[0, 3] = 0, 1, 2, 3
+    else:
+        tets[0, 0], tets[0, 1], tets[0, 2], tets[0, 3] = 0, 2, 1, 3
+    nbr[0, :] = -1
+    alive[0] = True
+    buf = 4096
+    cav = np.empty(buf, dtype=np.int64)
+    bface_t = np.empty(buf, dtype=np.int64)
+    bface_i = np.empty(buf, dtype=np.int64)
+    bf_out = np.empty(buf, dtype=np.int64)
+    bf_j = np.empty(buf, dtype=np.int64)
+    bf_v = np.empty((buf, 4), dtype=np.int64)
+    table_size = 4 * buf
+    table_stamp = np.full(table_size, -1, dtype=np.int64)
+    table_key = np.empty(table_size, dtype=np.int64)
+    table_t = np.empty(table_size, dtype=np.int64)
+    table_q = np.empty(table_size, dtype=np.int64)
+    empty = np.empty((0, 4), dtype=np.int64)
+    last = 0
+    rnd = np.uint32(2463534242)
+    for v in range(4, n):
+        # --- locate: visibility walk with exact orientations; the random first face breaks the
+        # cycles a fixed order can fall into (Devillers, Pion & Teillaud 2002)
+        t = last
+        steps = 0
+        while True:
+            moved = False
+            rnd ^= rnd << np.uint32(13)
+            rnd ^= rnd >> np.uint32(17)
+            rnd ^= rnd << np.uint32(5)
+            first = np.int64(rnd & np.uint32(3))
+            a, b, c, d = tets[t, 0], tets[t, 1], tets[t, 2], tets[t, 3]
+            for r in range(4):
+                i = (r + first) & 3
+                if i == 0:
+                    o = orient(p, v, b, c, d, ws)
+                elif i == 1:
+                    o = orient(p, a, v, c, d, ws)
+                elif i == 2:
+                    o = orient(p, a, b, v, d, ws)
+                else:
+                    o = orient(p, a, b, c, v, ws)
+                if o == 2:
+                    return p, empty, empty, dup, 2
+                if o < 0:
+                    t = nbr[t, i]
+                    moved = True
+                    break
+            steps += 1
+            if not moved or t < 0 or steps > 4 * cap:
+                break
+        if t < 0 or steps > 4 * cap:
+            return p, empty, empty, dup, 2
+        # a point on (within merge of) a vertex of the tetrahedron holding it is a duplicate
+        is_dup = False
+        for j in range(4):
+            w = tets[t, j]
+            dx = p[w, 0] - p[v, 0]
+            dy = p[w, 1] - p[v, 1]
+            dz = p[w, 2] - p[v, 2]
+            if w >= 4 and dx * dx + dy * dy + dz * dz <= merge2:
+                dup[v - 4] = w
+                is_dup = True
+        if is_dup:
+            continue
+        if insphere_sos(p, tets[t, 0], tets[t, 1], tets[t, 2], tets[t, 3], v, ws) != 1:
+            return p, empty, empty, dup, 2
+        # --- cavity: tetrahedra whose (perturbed) circumsphere holds v, grown through faces
+        n_cav = 1
+        cav[0] = t
+        stamp[t] = v
+        incav[t] = True
+        n_b = 0
+        head = 0
+        while head < n_cav:
+            s = cav[head]
+            head += 1
+            for i in range(4):
+                u = nbr[s, i]
+                if u >= 0 and stamp[u] != v:
+                    stamp[u] = v
+                    side = insphere_sos(p, tets[u, 0], tets[u, 1], tets[u, 2], tets[u, 3], v, ws)
+                    if side == 2:
+                        return p, empty, empty, dup, 2
+                    incav[u] = side > 0
+                    if incav[u]:
+                        if n_cav >= buf:
+                            return p, empty, empty, dup, 1
+                        cav[n_cav] = u
+                        n_cav += 1
+                if u < 0 or not incav[u]:
+                    if n_b >= buf:
+                        return p, empty, empty, dup, 1
+                    bface_t[n_b] = s
+                    bface_i[n_b] = i
+                    n_b += 1
+        # --- star the cavity from v: one tetrahedron per boundary face; everything needed is
+        # read before a cavity slot is reused
+        for k in range(n_b):
+            s = bface_t[k]
+            i = bface_i[k]
+            out = nbr[s, i]
+            bf_out[k] = out
+            bf_j[k] = -1
+            if out >= 0:
+                for j in range(4):
+                    if nbr[out, j] == s:
+                        bf_j[k] = j
+            for j in range(4):
+                bf_v[k, j] = tets[s, j] if j != i else v
+        for k in range(n_cav):
+            alive[cav[k]] = False
+            free[n_free] = cav[k]
+            n_free += 1
+        if n_b > n_free + (cap - used) or 4 * n_b > table_size // 2:
+            return p, empty, empty, dup, 1
+        for k in range(n_b):
+            if n_free > 0:
+                n_free -= 1
+                w = free[n_free]
+            else:
+                w = used
+                used += 1
+            i = bface_i[k]
+            for j in range(4):
+                tets[w, j] = bf_v[k, j]
+                nbr[w, j] = -1
+            nbr[w, i] = bf_out[k]
+            if bf_out[k] >= 0:
+                nbr[bf_out[k], bf_j[k]] = w
+            alive[w] = True
+            stamp[w] = v
+            incav[w] = False
+            if orient(p, tets[w, 0], tets[w, 1], tets[w, 2], tets[w, 3], ws) != 1:
+                return p, empty, empty, dup, 2
+            # faces through v: keyed by their edge away from v, matched in an open hash table
+            for q in range(4):
+                if q == i:
+                    continue
+                e0 = -1
+                e1 = -1
+                for j in range(4):
+                    if j != i and j != q:
+                        if e0 < 0:
+                            e0 = tets[w, j]
+                        else:
+                            e1 = tets[w, j]
+                key = min(e0, e1) * n + max(e0, e1)
+                h = (key * 2654435761) & (table_size - 1)
+                while True:
+                    if table_stamp[h] != v:
+                        table_stamp[h] = v
+                        table_key[h] = key
+                        table_t[h] = w
+                        table_q[h] = q
+                        break
+                    if table_key[h] == key:
+                        w2 = table_t[h]
+                        nbr[w, q] = w2
+                        nbr[w2, table_q[h]] = w
+                        break
+                    h = (h + 1) & (table_size - 1)
+            last = w
+    # --- compact: live tetrahedra renumbered, neighbours remapped
+    new = np.full(used, -1, dtype=np.int64)
+    count = 0
+    for s in range(used):
+        if alive[s]:
+            new[s] = count
+            count += 1
+    out_t = np.empty((count, 4), dtype=np.int64)
+    out_n = np.empty((count, 4), dtype=np.int64)
+    for s in range(used):
+        if alive[s]:
+            k = new[s]
+            for j in range(4):
+                out_t[k, j] = tets[s, j]
+                u = nbr[s, j]
+                out_n[k, j] = new[u] if u >= 0 else -1
+    return p, out_t, out_n, dup, 0
+
+
+@njit(**JIT)
+def _spread_bits(x):
+    """Bits of a 10-bit integer spread to every third bit (for a 3-D Morton code)."""
+    x = x & 0x3FF
+    x = (x | (x << 16)) & 0x30000FF
+    x = (x | (x << 8)) & 0x300F00F
+    x = (x | (x << 4)) & 0x30C30C3
+    x = (x | (x << 2)) & 0x9249249
+    return x
+
+
+@njit(**JIT)
+def brio_order(pts):
+    """Biased randomised insertion order (Amenta, Choi & Rote 2003).
+
+    Points are dealt, in a fixed pseudo-random order, into rounds of doubling size; each round is
+    sorted along a Morton curve. Random rounds keep the cavities small on average; the curve
+    keeps each walk from the last point short. Deterministic for a given input.
+    """
+    m = pts.shape[0]
+    rnd = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        # integer hash (splitmix-like) of the index: a fixed shuffle
+        z = (i + 1) * 0x9E3779B9
+        z = (z ^ (z >> 15)) * 0x2C1B3C6D
+        z = z ^ (z >> 12)
+        rnd[i] = z & 0x7FFFFFFF
+    perm = np.argsort(rnd)
+    lo = np.empty(3)
+    span = np.empty(3)
+    for k in range(3):
+        lo[k] = pts[:, k].min()
+        span[k] = max(pts[:, k].max() - lo[k], 1e-300)
+    code = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        c = 0
+        for k in range(3):
+            q = int((pts[i, k] - lo[k]) / span[k] * 1023.0)
+            c |= _spread_bits(q) << k
+        code[i] = c
+    order = np.empty(m, dtype=np.int64)
+    start = 0
+    size = 8
+    while start < m:
+        stop = min(m, start + size)
+        block = perm[start:stop]
+        sub = np.argsort(code[block])
+        for j in range(stop - start):
+            order[start + j] = block[sub[j]]
+        start = stop
+        size *= 2
+    return order

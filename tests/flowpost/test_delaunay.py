@@ -1,0 +1,204 @@
+"""The exact Delaunay kernel (flowpost/_delaunay_kernels.py, _predicates_kernels.py) against
+rational arithmetic and Qhull."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial import ConvexHull
+
+from flowpost import _predicates_kernels as pk
+from flowpost.alpha import alpha_shape, triangulate
+from flowpost.data import make_brick_cloud, make_packing
+from tests import naive
+
+WS = np.zeros(pk.WORKSPACE)
+
+
+def kept_set(shape):
+    return set(map(tuple, np.sort(shape.simplices, axis=1)))
+
+
+def five_points(kind, rng):
+    if kind == "random":
+        return rng.uniform(-1.0, 1.0, (5, 3))
+    if kind == "box":  # 5 corners of a rotated brick: cospherical up to rounding
+        q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)])
+        corners = signs * np.array([0.0155, 0.0075, 0.004]) @ q.T + rng.uniform(0, 1, 3)
+        return corners[rng.choice(8, 5, replace=False)]
+    if kind == "lattice":  # exactly cospherical or coplanar in many draws
+        return rng.integers(0, 3, (5, 3)) * 0.25
+    if kind == "near":  # a lattice rounded off: ties broken at 1e-16
+        return np.arange(0.0, 0.4, 0.02)[rng.integers(3, 7, (5, 3))]
+    p = rng.uniform(0, 1, (5, 3))  # coplanar
+    p[:, 2] = 0.1 * p[:, 0] + 0.3 * p[:, 1]
+    return p
+
+
+@pytest.mark.parametrize("kind", ["random", "box", "lattice", "near", "coplanar"])
+def test_predicates_are_exact(kind):
+    rng = np.random.default_rng(7)
+    for _ in range(150):
+        p = np.ascontiguousarray(five_points(kind, rng))
+        assert pk.orient(p, 0, 1, 2, 3, WS) == naive.orient_sign(p, 0, 1, 2, 3)
+        assert pk.orient_exact(p, 0, 1, 2, 3, WS) == naive.orient_sign(p, 0, 1, 2, 3)
+        want = naive.insphere_sign(p, 0, 1, 2, 3, 4)
+        assert pk.insphere(p, 0, 1, 2, 3, 4, WS) == want
+        assert pk.insphere_exact(p, 0, 1, 2, 3, 4, WS) == want
+
+
+def test_perturbed_insphere_breaks_ties_consistently():
+    # the 8 corners of the unit cube are cospherical: every in-sphere determinant is 0
+    p = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], dtype=float)
+    a, b, c, d = 0, 1, 2, 4
+    if pk.orient(p, a, b, c, d, WS) < 0:
+        b, c = c, b
+    for e in (3, 5, 6, 7):
+        assert pk.insphere(p, a, b, c, d, e, WS) == 0
+        s = pk.insphere_sos(p, a, b, c, d, e, WS)
+        assert s in (-1, 1)
+        # an even permutation of the tetrahedron's vertices does not change the answer
+        assert pk.insphere_sos(p, b, c, a, d, e, WS) == s
+
+
+def check_triangulation(tri):
+    """Positive tetrahedra, symmetric neighbours and the empty-sphere property on every
+    interior face, all in rational arithmetic."""
+    v, s, nb = tri.vertices, tri.simplices, tri.neighbors
+    for t in range(len(s)):
+        assert naive.orient_sign(v, *s[t]) == 1
+        for i in range(4):
+            u = nb[t, i]
+            if u < 0:
+                continue
+            assert t in nb[u]
+            apex = (set(s[u]) - set(s[t])).pop()
+            assert naive.insphere_sign(v, *s[t], apex) <= 0
+
+
+@pytest.mark.parametrize("kind", ["random", "bricks", "lattice"])
+def test_the_triangulation_is_delaunay(kind):
+    rng = np.random.default_rng(3)
+    if kind == "random":
+        pts = rng.uniform(0, 1, (60, 3))
+    elif kind == "bricks":
+        pts = make_brick_cloud(8, region=((0, 0.05), (0, 0.05), (0, 0.05)), seed=1)
+        pts = pts.corners.reshape(-1, 3)
+    else:
+        pts = np.stack(np.meshgrid(*[np.arange(4.0)] * 3), -1).reshape(-1, 3) * 0.5
+    tri = triangulate(pts, alpha=0.3)
+    assert tri.n_real < len(tri.simplices)  # the enclosing tetrahedron is there
+    check_triangulation(tri)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("alpha", [0.05, 0.1, 0.3])
+def test_random_cloud_keeps_qhulls_tetrahedra(seed, alpha):
+    pts = np.random.default_rng(seed).uniform(0, 1, (3000, 3))
+    fast = alpha_shape(pts, alpha)
+    ref = alpha_shape(pts, alpha, kernel="qhull")
+    assert kept_set(fast) == kept_set(ref)
+    assert fast.volume == pytest.approx(ref.volume, rel=1e-12)
+    assert fast.area == pytest.approx(ref.area, rel=1e-12)
+    assert fast.n_components == ref.n_components
+    # and the loop twin over scipy's Delaunay
+    assert kept_set(fast) == set(map(tuple, np.sort(naive.alpha_tetrahedra(pts, alpha), axis=1)))
+
+
+def test_brick_cloud_has_qhulls_volume_and_region():
+    # 8 corners of a brick are cospherical: its cell may be cut into tetrahedra either way, so
+    # compare what does not depend on the cut: volume, area, regions, and the union
+    cloud = make_brick_cloud(1500, region=((0, 0.2), (0, 0.1), (0, 0.2)), seed=4)
+    pts = cloud.corners.reshape(-1, 3)
+    fast = alpha_shape(pts, 0.05)
+    ref = alpha_shape(pts, 0.05, kernel="qhull")
+    assert fast.volume == pytest.approx(ref.volume, rel=1e-12)
+    assert fast.area == pytest.approx(ref.area, rel=1e-9)
+    assert fast.n_components == ref.n_components
+    q = np.random.default_rng(0).uniform((-0.02, -0.02, -0.02), (0.22, 0.12, 0.22), (20000, 3))
+    np.testing.assert_array_equal(fast.contains(q), ref.contains(q))
+
+
+@pytest.mark.parametrize("gap", [0.0, 0.004])
+def test_brick_lattice_volume_is_exact(gap):
+    # a perfect packing: with alpha = 0.05 m every cell is kept (the largest, a brick's own box,
+    # has R = half its diagonal, 17.8 mm; the gap slabs are thinner), so the envelope is the
+    # packing's box
+    p = make_packing((3, 4, 5), gap=(gap, gap, gap))
+    size = np.array([0.031, 0.008, 0.015])
+    extent = np.array([3, 4, 5]) * (size + gap) - gap
+    fast = alpha_shape(p.corners.reshape(-1, 3), 0.05)
+    assert fast.volume == pytest.approx(np.prod(extent), rel=1e-12)
+    assert fast.n_components == 1
+
+
+def test_separated_brick_lattice_is_its_bricks():
+    # 40 mm gaps: a tetrahedron bridging two bricks has R >= 20 mm; a brick's cells have
+    # R = 17.8 mm, so alpha = 19 mm keeps each brick alone
+    p = make_packing((3, 4, 5), gap=(0.04, 0.04, 0.04))
+    alone = alpha_shape(p.corners.reshape(-1, 3), 0.019)
+    assert alone.volume == pytest.approx(60 * 0.031 * 0.008 * 0.015, rel=1e-12)
+    assert alone.n_components == 60
+
+
+def test_integer_lattice_with_exact_ties():
+    g = np.arange(5.0)
+    pts = np.stack(np.meshgrid(g, g, g), -1).reshape(-1, 3)
+    for alpha in (0.9, 1.5):
+        fast = alpha_shape(pts, alpha)
+        assert fast.volume == 64.0
+        assert fast.area == 96.0
+    assert alpha_shape(pts, 0.8).volume == 0.0  # the cells' radius is sqrt(3) / 2
+
+
+def test_alpha_larger_than_the_cloud():
+    pts = np.random.default_rng(5).uniform(0, 1, (500, 3))
+    hull = ConvexHull(pts).volume
+    for alpha in (10.0, 1e4):
+        fast = alpha_shape(pts, alpha)
+        ref = alpha_shape(pts, alpha, kernel="qhull")
+        assert fast.volume == pytest.approx(ref.volume, rel=1e-12)
+        assert fast.volume <= hull * (1 + 1e-12)
+    assert alpha_shape(pts, np.inf).volume == pytest.approx(hull, rel=1e-12)
+
+
+@pytest.mark.parametrize("pts", [
+    np.eye(4, 3),
+    np.vstack([np.eye(4, 3), np.eye(4, 3)]),  # every point twice
+    np.vstack([np.eye(4, 3), [[0.25, 0.25, 0.25]]]),
+    np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0], [0.5, 0.5, 1e-9]]),
+])
+def test_tiny_clouds(pts):
+    fast = alpha_shape(pts, 10.0)
+    ref = alpha_shape(pts, 10.0, kernel="qhull")
+    assert fast.volume == pytest.approx(ref.volume, rel=1e-12, abs=1e-300)
+    assert fast.n_components == ref.n_components
+
+
+def test_near_duplicate_corners_are_merged():
+    # neighbouring bricks of a packing compute a shared corner with different roundings
+    p = make_packing((4, 10, 8))
+    pts = p.corners.reshape(-1, 3)
+    fast = alpha_shape(pts, 0.05)
+    assert fast.area == pytest.approx(2 * (0.124 * 0.080 + 0.080 * 0.120 + 0.124 * 0.120),
+                                      rel=1e-12)
+    assert len(fast.simplices) > 0 and not fast.contains(pts.mean(axis=0)[None] + 1.0).any()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10**6), n=st.integers(5, 80), snap=st.sampled_from([0.0, 0.25, 0.5]),
+       dup=st.booleans())
+def test_volume_matches_qhull_on_degenerate_input(seed, n, snap, dup):
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(0, 2, (n, 3))
+    if snap:  # a lattice: coplanar and cospherical subsets everywhere
+        pts = np.round(pts / snap) * snap
+    if dup:
+        pts = np.vstack([pts, pts[: n // 3]])
+    ref = alpha_shape(pts, 0.7, kernel="qhull")
+    fast = alpha_shape(pts, 0.7)
+    assert fast.volume == pytest.approx(ref.volume, rel=1e-12, abs=1e-12)
+    tri = triangulate(pts, 0.7)
+    if tri is not None and len(tri.simplices) < 400:
+        check_triangulation(tri)
