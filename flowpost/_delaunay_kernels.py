@@ -22,7 +22,7 @@ from numba import njit
 from flowpost._config import JIT
 from flowpost._predicates_kernels import WORKSPACE, insphere_sos, orient
 
-#: tetrahedra per point the buffers allow for (Delaunay of random points: ~6.5)
+#: tetrahedra per point the buffers start with (Delaunay of random points: ~6.7)
 TETS_PER_POINT = 10
 
 
@@ -47,7 +47,7 @@ def _enclose(pts, reach):
 
 
 @njit(**JIT)
-def delaunay(pts, reach, merge):
+def delaunay(pts, reach, merge, tets_per_point=TETS_PER_POINT, buf=4096):
     """Delaunay triangulation of pts (m, 3) in the order given, inside an enclosing tetrahedron.
 
     The enclosing vertices lie more than ``2 reach`` from every point, so every Delaunay
@@ -60,19 +60,22 @@ def delaunay(pts, reach, merge):
 
     Returns (p (m + 4, 3), tets (K, 4), nbr (K, 4), dup (m,) int64, status): tets and nbr
     compacted; ``dup[k]`` is -1 for an inserted point, else the row of ``p`` it was merged into;
-    status 0 on success, 1 when the buffers overflowed, 2 when a check failed (cannot happen with
-    exact predicates; kept as a guard).
+    status 0 on success, 1 when a buffer overflowed (``tets_per_point`` tetrahedra per point,
+    ``buf`` tetrahedra in a cavity: call again with larger ones), 2 when a check failed (a walk
+    lost, a tetrahedron not positively oriented: cannot happen with exact predicates; kept as a
+    guard). Buffers are fixed during the call: arrays reallocated in the loop would slow it by a
+    third.
     """
     m = pts.shape[0]
     n = m + 4
     p = _enclose(pts, reach)
     dup = np.full(m, -1, dtype=np.int64)
     merge2 = merge * merge
-    cap = TETS_PER_POINT * n + 64
-    tets = np.empty((cap, 4), dtype=np.int64)
-    nbr = np.empty((cap, 4), dtype=np.int64)
+    cap = tets_per_point * n + 64
+    tets = np.empty((cap, 4), dtype=np.int32)  # int32: half the memory traffic
+    nbr = np.empty((cap, 4), dtype=np.int32)
     alive = np.zeros(cap, dtype=np.bool_)
-    stamp = np.full(cap, -1, dtype=np.int64)
+    stamp = np.full(cap, -1, dtype=np.int32)
     incav = np.zeros(cap, dtype=np.bool_)
     free = np.empty(cap, dtype=np.int64)
     n_free = 0
@@ -84,14 +87,15 @@ def delaunay(pts, reach, merge):
         tets[0, 0], tets[0, 1], tets[0, 2], tets[0, 3] = 0, 2, 1, 3
     nbr[0, :] = -1
     alive[0] = True
-    buf = 4096
     cav = np.empty(buf, dtype=np.int64)
     bface_t = np.empty(buf, dtype=np.int64)
     bface_i = np.empty(buf, dtype=np.int64)
     bf_out = np.empty(buf, dtype=np.int64)
     bf_j = np.empty(buf, dtype=np.int64)
     bf_v = np.empty((buf, 4), dtype=np.int64)
-    table_size = 4 * buf
+    table_size = 16
+    while table_size < 8 * buf:
+        table_size *= 2
     table_stamp = np.full(table_size, -1, dtype=np.int64)
     table_key = np.empty(table_size, dtype=np.int64)
     table_t = np.empty(table_size, dtype=np.int64)
@@ -193,7 +197,7 @@ def delaunay(pts, reach, merge):
             alive[cav[k]] = False
             free[n_free] = cav[k]
             n_free += 1
-        if n_b > n_free + (cap - used) or 4 * n_b > table_size // 2:
+        if n_b > n_free + (cap - used):
             return p, empty, empty, dup, 1
         for k in range(n_b):
             if n_free > 0:
@@ -212,8 +216,6 @@ def delaunay(pts, reach, merge):
             alive[w] = True
             stamp[w] = v
             incav[w] = False
-            if orient(p, tets[w, 0], tets[w, 1], tets[w, 2], tets[w, 3], ws) != 1:
-                return p, empty, empty, dup, 2
             # faces through v: keyed by their edge away from v, matched in an open hash table
             for q in range(4):
                 if q == i:
@@ -258,6 +260,11 @@ def delaunay(pts, reach, merge):
                 out_t[k, j] = tets[s, j]
                 u = nbr[s, j]
                 out_n[k, j] = new[u] if u >= 0 else -1
+    # the guard: with exact predicates every cavity is star-shaped from its point, so every
+    # tetrahedron is positively oriented; checked once at the end rather than at each insertion
+    for k in range(count):
+        if orient(p, out_t[k, 0], out_t[k, 1], out_t[k, 2], out_t[k, 3], ws) != 1:
+            return p, empty, empty, dup, 2
     return p, out_t, out_n, dup, 0
 
 

@@ -108,8 +108,15 @@ def _triangulate_qhull(points: np.ndarray) -> _Triangulation | None:
 def _triangulate_exact(points: np.ndarray, alpha: float) -> _Triangulation | None:
     order = _dk.brio_order(points)
     merge = MERGE_TOL * float(np.abs(points).max())
-    ext, tets, nbr, _dup, status = _dk.delaunay(np.ascontiguousarray(points[order]), alpha,
-                                                merge)
+    pts = np.ascontiguousarray(points[order])
+    per_point, buf = _dk.TETS_PER_POINT, 4096
+    while True:
+        ext, tets, nbr, _dup, status = _dk.delaunay(pts, alpha, merge, per_point, buf)
+        if status != 1 or per_point > len(points):
+            break
+        # a triangulation far from the ~7 tetrahedra per point of a spread cloud (points on a
+        # curve or a sphere): larger buffers, again
+        per_point, buf = 4 * per_point, 8 * buf
     if status != 0:
         return None
     n = len(points)

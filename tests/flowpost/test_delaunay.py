@@ -202,3 +202,20 @@ def test_volume_matches_qhull_on_degenerate_input(seed, n, snap, dup):
     tri = triangulate(pts, 0.7)
     if tri is not None and len(tri.simplices) < 400:
         check_triangulation(tri)
+
+
+def test_buffers_grow_on_quadratic_triangulations():
+    # points on the moment curve (t, t^2, t^3) have a Delaunay triangulation of ~n^2 / 2
+    # tetrahedra, far over the ~7 per point the buffers start with; points on a sphere around
+    # its centre make one cavity of every tetrahedron when the centre comes in
+    t = np.linspace(0.0, 1.0, 120)
+    curve = np.column_stack([t, t**2, t**3])
+    rng = np.random.default_rng(2)
+    sphere = rng.normal(size=(3000, 3))
+    sphere /= np.linalg.norm(sphere, axis=1)[:, None]
+    for pts, alpha in ((curve, 10.0), (np.vstack([sphere, [[0.0, 0.0, 0.0]]]), 5.0)):
+        tri = triangulate(pts, alpha)
+        assert tri.n_real > 0
+        ref = alpha_shape(pts, alpha, kernel="qhull")
+        assert alpha_shape(pts, alpha).volume == pytest.approx(ref.volume, rel=1e-12)
+    assert triangulate(curve, 10.0).n_real > 10 * len(curve)
