@@ -1,4 +1,4 @@
-"""Benchmarks of the Appendix A algorithms (issue 3); prints one ``name: seconds`` line each.
+"""Benchmarks of the Appendix A algorithms (issues 3, 16); prints one ``name: seconds`` line each.
 
 Input: ``flowpost.data.make_brick_cloud(6300, seed=0)`` (6,300 randomly oriented 31 x 15 x 8 mm
 bricks in a 0.4 x 0.2 x 0.6 m region; 50,400 corners), a 350 x 200 (x, t) surface and 300,000
@@ -6,12 +6,27 @@ query points. Every timed call is made once beforehand so Numba compile time is 
 Each figure is the best of ``--repeat`` runs (default 3). Run from the repository root:
 
     python bench/appendix_a.py [--repeat 3] [--quick]
+
+``--envelope`` times only the alpha shape (issue 16): ``alpha_shape(points, 0.05)`` with the
+exact kernel against ``kernel="qhull"``, taken in turns (exact, Qhull, exact, ...) so both see the
+same load, on two clouds at 12,600 / 50,400 / 201,600 corners (``--sizes``; 806,400 with
+``--sizes 12600,50400,201600,806400``): randomly oriented bricks at the paper's density (the
+region scaled with the count), and a lattice of axis-aligned bricks 2 mm apart (cospherical
+corners everywhere). It prints the median and the spread of ``--repeat`` turns, their ratio, the
+relative difference of the two volumes, and the peak memory of one call of each, measured in a
+fresh process (``ru_maxrss`` after the call minus before it):
+
+    python bench/appendix_a.py --envelope [--repeat 3] [--sizes 12600,50400,201600]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import resource
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -20,7 +35,10 @@ from scipy.spatial import Delaunay
 
 import flowpost as fp
 from flowpost.alpha import QHULL_OPTIONS
-from flowpost.data import make_brick_cloud
+from flowpost.data import make_brick_cloud, make_packing
+
+#: lattice of bricks for each corner count: 8 corners a brick, counts along x, y, z
+LATTICES = {12600: (9, 25, 7), 50400: (15, 28, 15), 201600: (30, 28, 30), 806400: (60, 28, 60)}
 
 
 def best(fn, repeat: int) -> float:
@@ -36,15 +54,79 @@ def report(name: str, seconds: float) -> None:
     print(f"{name}: {seconds:.3f}", flush=True)
 
 
-def main(argv=None) -> None:
-    import os
+def envelope_cloud(kind: str, n: int) -> np.ndarray:
+    """The corners of ``n / 8`` bricks: random orientations at the paper's density, or a lattice."""
+    if kind == "lattice":
+        return make_packing(LATTICES[n], gap=(0.002, 0.002, 0.002)).corners.reshape(-1, 3)
+    scale = (n / 50400) ** (1 / 3)
+    region = ((0.0, 0.4 * scale), (0.0, 0.2 * scale), (0.0, 0.6 * scale))
+    return make_brick_cloud(n // 8, region=region, seed=0).corners.reshape(-1, 3)
 
-    print(f"# load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores", flush=True)
+
+def _memory_child(kind: str, n: int, kernel: str) -> None:
+    pts = envelope_cloud(kind, n)
+    fp.alpha_shape(pts[:2000], 0.05, kernel=kernel)  # compile / load outside the measure
+    with open("/proc/self/statm") as f:
+        now = int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1024  # kB resident
+    fp.alpha_shape(pts, 0.05, kernel=kernel)
+    # the process's peak after the call less its resident size before it: the call's peak
+    # (an upper bound, should an earlier peak have been higher)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    print(json.dumps({"peak_mb": (peak - now) / 1024}))
+
+
+def peak_memory_mb(kind: str, n: int, kernel: str) -> float:
+    out = subprocess.run([sys.executable, __file__, "--memory-child", kind, str(n), kernel],
+                         capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])["peak_mb"]
+
+
+def envelope(sizes: list[int], repeat: int) -> None:
+    print(f"# load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores",
+          flush=True)
+    fp.alpha_shape(envelope_cloud("random", 12600)[:2000], 0.05)
+    print("| cloud | corners | exact s (median, range) | qhull s (median, range) | qhull / exact "
+          "| volume rel. diff | peak MB exact / qhull |")
+    print("|---|---|---|---|---|---|---|")
+    for n in sizes:
+        for kind in ("random", "lattice"):
+            pts = envelope_cloud(kind, n)
+            times = {"exact": [], "qhull": []}
+            vol = {}
+            for _ in range(repeat):
+                for kernel in times:
+                    t0 = time.perf_counter()
+                    vol[kernel] = fp.alpha_shape(pts, 0.05, kernel=kernel).volume
+                    times[kernel].append(time.perf_counter() - t0)
+            med = {k: float(np.median(v)) for k, v in times.items()}
+            mem = {k: peak_memory_mb(kind, n, k) for k in times}
+            diff = abs(vol["exact"] - vol["qhull"]) / vol["qhull"]
+            print(f"| {kind} | {len(pts)} | {med['exact']:.3f} ({min(times['exact']):.3f}-"
+                  f"{max(times['exact']):.3f}) | {med['qhull']:.3f} ({min(times['qhull']):.3f}-"
+                  f"{max(times['qhull']):.3f}) | {med['qhull'] / med['exact']:.2f} | {diff:.1e} "
+                  f"| {mem['exact']:.0f} / {mem['qhull']:.0f} |", flush=True)
+    print(f"# load average at end: {os.getloadavg()[0]:.2f}", flush=True)
+
+
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--quick", action="store_true", help="skip the slow Qhull reference loop")
+    parser.add_argument("--envelope", action="store_true",
+                        help="only the alpha shape, exact kernel against Qhull (issue 16)")
+    parser.add_argument("--sizes", default="12600,50400,201600",
+                        help="corner counts for --envelope (from 12600, 50400, 201600, 806400)")
+    parser.add_argument("--memory-child", nargs=3, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     r = args.repeat
+    if args.memory_child:
+        kind, n, kernel = args.memory_child
+        _memory_child(kind, int(n), kernel)
+        return
+    if args.envelope:
+        envelope([int(x) for x in args.sizes.split(",")], r)
+        return
+    print(f"# load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores", flush=True)
 
     cloud = make_brick_cloud(6300, seed=0)
     corners = cloud.corners.reshape(-1, 3)
@@ -69,10 +151,11 @@ def main(argv=None) -> None:
     # A2: alpha shape of 50,400 corners against scipy's Delaunay alone, measured in turns so that
     # both see the same load; CPU times too (both are essentially single-threaded)
     fp.alpha_shape(corners[:2000], 0.05)
-    wall = {"scipy_delaunay_50400": [], "alpha_shape_50400": []}
-    cpu = {"scipy_delaunay_50400": [], "alpha_shape_50400": []}
+    wall = {"scipy_delaunay_50400": [], "alpha_shape_50400": [], "alpha_shape_qhull_50400": []}
+    cpu = {k: [] for k in wall}
     jobs = {"scipy_delaunay_50400": lambda: Delaunay(corners, qhull_options=QHULL_OPTIONS),
-            "alpha_shape_50400": lambda: fp.alpha_shape(corners, 0.05)}
+            "alpha_shape_50400": lambda: fp.alpha_shape(corners, 0.05),
+            "alpha_shape_qhull_50400": lambda: fp.alpha_shape(corners, 0.05, kernel="qhull")}
     for _ in range(r):
         for name, job in jobs.items():
             c0, w0 = time.process_time(), time.perf_counter()

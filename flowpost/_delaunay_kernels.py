@@ -199,6 +199,11 @@ def delaunay(pts, reach, merge, tets_per_point=TETS_PER_POINT, buf=4096):
             n_free += 1
         if n_b > n_free + (cap - used):
             return p, empty, empty, dup, 1
+        # the hash table's used part: at least twice the 3 n_b faces through v, and small, so
+        # that it stays in cache
+        mask = 15
+        while mask + 1 < 8 * n_b:
+            mask = 2 * mask + 1
         for k in range(n_b):
             if n_free > 0:
                 n_free -= 1
@@ -229,7 +234,7 @@ def delaunay(pts, reach, merge, tets_per_point=TETS_PER_POINT, buf=4096):
                         else:
                             e1 = tets[w, j]
                 key = min(e0, e1) * n + max(e0, e1)
-                h = (key * 2654435761) & (table_size - 1)
+                h = (key * 2654435761) & mask
                 while True:
                     if table_stamp[h] != v:
                         table_stamp[h] = v
@@ -242,7 +247,7 @@ def delaunay(pts, reach, merge, tets_per_point=TETS_PER_POINT, buf=4096):
                         nbr[w, q] = w2
                         nbr[w2, table_q[h]] = w
                         break
-                    h = (h + 1) & (table_size - 1)
+                    h = (h + 1) & mask
             last = w
     # --- compact: live tetrahedra renumbered, neighbours remapped
     new = np.full(used, -1, dtype=np.int64)
