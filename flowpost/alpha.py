@@ -6,6 +6,11 @@ envelope of the flow: its volume is the flow's volume, its boundary the flow's o
 is inside the flow when it is inside one of the kept tetrahedra. With ``alpha = inf`` it is the
 convex hull.
 
+The triangulation is by default flowpost's own Bowyer-Watson kernel with exact predicates
+(``flowpost._delaunay_kernels``), several times faster than Qhull and exact on cospherical input
+without jitter; ``kernel="qhull"`` uses ``scipy.spatial.Delaunay``, as does ``alpha = inf``.
+docs/algorithms.md (A2) has the proofs.
+
 Convention: a tetrahedron is kept when its circumradius R < alpha (the paper's alpha, a length).
 CGAL and gudhi parametrise the same shapes by alpha^2 = R^2; VTK's ``Delaunay3D`` and OVITO use the
 length directly (their "alpha" / probe radius).
@@ -72,7 +77,8 @@ def triangulate(points, alpha: float = np.inf, kernel: str = "exact") -> _Triang
         (the tetrahedra touching it come last and have radius inf). ``inf`` (the convex hull)
         always uses Qhull.
     kernel : {"exact", "qhull"}
-        "exact" falls back to Qhull (logged) should its buffers overflow.
+        "exact" falls back to Qhull, with a warning, should its final check fail (it cannot with
+        exact predicates: a guard) or a triangulation need more than ~N tetrahedra per point.
 
     Examples
     --------

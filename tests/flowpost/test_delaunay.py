@@ -219,3 +219,35 @@ def test_buffers_grow_on_quadratic_triangulations():
         ref = alpha_shape(pts, alpha, kernel="qhull")
         assert alpha_shape(pts, alpha).volume == pytest.approx(ref.volume, rel=1e-12)
     assert triangulate(curve, 10.0).n_real > 10 * len(curve)
+
+
+def circumcentres(points, simplices):
+    """(K, 3) circumcentres, each from its vertices in increasing index (the same rounding
+    whichever triangulation lists the tetrahedron)."""
+    s = np.sort(simplices, axis=1)
+    a = points[s[:, 0]]
+    m = 2.0 * (points[s[:, 1:]] - a[:, None, :])  # (K, 3, 3)
+    rhs = (points[s[:, 1:]] ** 2).sum(axis=2) - (a**2).sum(axis=1)[:, None]
+    return np.linalg.solve(m, rhs[..., None])[..., 0]
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_locality_rule_blocks_give_the_whole_clouds_tetrahedra(seed):
+    # docs/algorithms.md, "Blocks": each block triangulates the points within h = alpha of it
+    # and keeps the tetrahedra with R < alpha whose circumcentre it owns
+    pts = np.random.default_rng(seed).uniform(0, 1, (4000, 3))
+    alpha = 0.12
+    whole = alpha_shape(pts, alpha)
+    cuts = [-np.inf, 0.3, 0.55, np.inf]  # circumcentres may lie outside the cloud
+    kept = set()
+    volume = 0.0
+    for lo, hi in zip(cuts[:-1], cuts[1:], strict=True):
+        rows = np.flatnonzero((pts[:, 0] >= lo - alpha) & (pts[:, 0] < hi + alpha))
+        block = alpha_shape(pts[rows], alpha)
+        tets = rows[block.simplices]
+        c = circumcentres(pts, tets)
+        own = (c[:, 0] >= lo) & (c[:, 0] < hi)
+        kept |= set(map(tuple, np.sort(tets[own], axis=1)))
+        volume += naive.tetra_volume(pts, tets[own])
+    assert kept == kept_set(whole)
+    assert volume == pytest.approx(whole.volume, rel=1e-12)
