@@ -8,8 +8,10 @@ the circumsphere of the positively oriented (a, b, c, d), negative outside, zero
 Each predicate first evaluates its determinant in floating point and compares it with a static
 error bound proportional to the permanent (the same determinant with every product taken in
 absolute value; Shewchuk 1997, "Adaptive precision floating-point arithmetic and fast robust
-geometric predicates", bounds o3derrboundA and isperrboundA). Only when the value is within the
-bound is it recomputed exactly, with floating-point expansions (sums of non-overlapping doubles,
+geometric predicates", bounds o3derrboundA and isperrboundA). An in-sphere value within that
+bound is recomputed in double-double arithmetic from the exact coordinate differences and
+accepted beyond 2^-96 times the permanent (:data:`DD_BOUND`). Only a value still within its
+bound is recomputed exactly, with floating-point expansions (sums of non-overlapping doubles,
 Shewchuk's Two-Sum, Two-Product and Compress), so the sign returned is always the exact sign of
 the determinant of the input doubles.
 
@@ -39,6 +41,9 @@ _EPS = 2.0**-53
 #: Shewchuk's bounds on the rounding of the floating-point orient3d and insphere
 O3D_BOUND = (7.0 + 56.0 * _EPS) * _EPS
 ISP_BOUND = (16.0 + 224.0 * _EPS) * _EPS
+#: bound of the double-double in-sphere stage, relative to the permanent (its error is below
+#: 2^-99 of it, see :func:`_insphere_dd`)
+DD_BOUND = 2.0**-96
 _SPLITTER = 134217729.0  # 2^27 + 1
 
 
@@ -334,6 +339,101 @@ def insphere_exact(p, a, b, c, d, e, ws):
 
 
 @njit(**JIT)
+def _dd_add(ah, al, bh, bl):
+    """Double-double a + b (Joldes, Muller & Popescu 2017, AccurateDWPlusDW: relative error
+    below 3 u^2)."""
+    sh, sl = _two_sum(ah, bh)
+    th, tl = _two_sum(al, bl)
+    sh, sl = _fast_two_sum(sh, sl + th)
+    return _fast_two_sum(sh, sl + tl)
+
+
+@njit(**JIT)
+def _dd_mul(ah, al, bh, bl):
+    """Double-double a * b (relative error below 7 u^2 without a fused multiply-add)."""
+    ph, pl = _two_product(ah, bh)
+    return _fast_two_sum(ph, pl + (ah * bl + al * bh))
+
+
+@njit(**JIT)
+def _dd_minor(ax, axl, ay, ayl, bx, bxl, by, byl):
+    """ax by - bx ay in double-double."""
+    ph, pl = _dd_mul(ax, axl, by, byl)
+    qh, ql = _dd_mul(bx, bxl, ay, ayl)
+    return _dd_add(ph, pl, -qh, -ql)
+
+
+@njit(**JIT)
+def _insphere_dd(p, a, b, c, d, e):
+    """The in-sphere determinant in double-double arithmetic from the exact differences.
+
+    Every operation has a relative error below 8 u^2 = 2^-103 and no path through the
+    expression has more than 8 of them, so the result is within 2^-99 of the permanent of the
+    exact differences (:data:`DD_BOUND` leaves a wide margin).
+    """
+    r = np.empty(24)
+    for k in range(4):
+        i = a if k == 0 else b if k == 1 else c if k == 2 else d
+        for j in range(3):
+            hi, lo = _two_sum(p[i, j], -p[e, j])
+            r[6 * k + 2 * j] = hi
+            r[6 * k + 2 * j + 1] = lo
+    ax, axl, ay, ayl, az, azl = r[0], r[1], r[2], r[3], r[4], r[5]
+    bx, bxl, by, byl, bz, bzl = r[6], r[7], r[8], r[9], r[10], r[11]
+    cx, cxl, cy, cyl, cz, czl = r[12], r[13], r[14], r[15], r[16], r[17]
+    dx, dxl, dy, dyl, dz, dzl = r[18], r[19], r[20], r[21], r[22], r[23]
+    ab, abl = _dd_minor(ax, axl, ay, ayl, bx, bxl, by, byl)
+    bc, bcl = _dd_minor(bx, bxl, by, byl, cx, cxl, cy, cyl)
+    cd, cdl = _dd_minor(cx, cxl, cy, cyl, dx, dxl, dy, dyl)
+    da, dal = _dd_minor(dx, dxl, dy, dyl, ax, axl, ay, ayl)
+    ac, acl = _dd_minor(ax, axl, ay, ayl, cx, cxl, cy, cyl)
+    bd, bdl = _dd_minor(bx, bxl, by, byl, dx, dxl, dy, dyl)
+    # bcd = bz cd - cz bd + dz bc
+    h1, l1 = _dd_mul(bz, bzl, cd, cdl)
+    h2, l2 = _dd_mul(cz, czl, bd, bdl)
+    h3, l3 = _dd_mul(dz, dzl, bc, bcl)
+    h1, l1 = _dd_add(h1, l1, -h2, -l2)
+    bcd, bcdl = _dd_add(h1, l1, h3, l3)
+    # acd = az cd + cz da + dz ac
+    h1, l1 = _dd_mul(az, azl, cd, cdl)
+    h2, l2 = _dd_mul(cz, czl, da, dal)
+    h3, l3 = _dd_mul(dz, dzl, ac, acl)
+    h1, l1 = _dd_add(h1, l1, h2, l2)
+    acd, acdl = _dd_add(h1, l1, h3, l3)
+    # abd = az bd + bz da + dz ab
+    h1, l1 = _dd_mul(az, azl, bd, bdl)
+    h2, l2 = _dd_mul(bz, bzl, da, dal)
+    h3, l3 = _dd_mul(dz, dzl, ab, abl)
+    h1, l1 = _dd_add(h1, l1, h2, l2)
+    abd, abdl = _dd_add(h1, l1, h3, l3)
+    # abc = az bc - bz ac + cz ab
+    h1, l1 = _dd_mul(az, azl, bc, bcl)
+    h2, l2 = _dd_mul(bz, bzl, ac, acl)
+    h3, l3 = _dd_mul(cz, czl, ab, abl)
+    h1, l1 = _dd_add(h1, l1, -h2, -l2)
+    abc, abcl = _dd_add(h1, l1, h3, l3)
+    det_h = 0.0
+    det_l = 0.0
+    for k in range(4):
+        o = 6 * k
+        h1, l1 = _dd_mul(r[o], r[o + 1], r[o], r[o + 1])
+        h2, l2 = _dd_mul(r[o + 2], r[o + 3], r[o + 2], r[o + 3])
+        h3, l3 = _dd_mul(r[o + 4], r[o + 5], r[o + 4], r[o + 5])
+        h1, l1 = _dd_add(h1, l1, h2, l2)
+        lh, ll = _dd_add(h1, l1, h3, l3)
+        if k == 0:
+            th, tl = _dd_mul(lh, ll, bcd, bcdl)
+        elif k == 1:
+            th, tl = _dd_mul(lh, ll, -acd, -acdl)
+        elif k == 2:
+            th, tl = _dd_mul(lh, ll, abd, abdl)
+        else:
+            th, tl = _dd_mul(lh, ll, -abc, -abcl)
+        det_h, det_l = _dd_add(det_h, det_l, th, tl)
+    return det_h
+
+
+@njit(**JIT)
 def insphere(p, a, b, c, d, e, ws):
     """Sign of the in-sphere determinant: +1 inside, -1 outside, 0 on the sphere; exact."""
     ax = p[a, 0] - p[e, 0]
@@ -381,6 +481,16 @@ def insphere(p, a, b, c, d, e, ws):
         return 1
     if det < -bound:
         return -1
+    # a near tie: double-double settles those broken by rounding (five corners of a rotated
+    # brick, cospherical but for the rounding of their coordinates), ~10 x cheaper than the
+    # exact expansions, which remain for true ties (a lattice) and underflow
+    if perm > 1e-250:
+        det = _insphere_dd(p, a, b, c, d, e)
+        bound = DD_BOUND * perm
+        if det > bound:
+            return 1
+        if det < -bound:
+            return -1
     return insphere_exact(p, a, b, c, d, e, ws)
 
 

@@ -31,12 +31,17 @@ def five_points(kind, rng):
         return rng.integers(0, 3, (5, 3)) * 0.25
     if kind == "near":  # a lattice rounded off: ties broken at 1e-16
         return np.arange(0.0, 0.4, 0.02)[rng.integers(3, 7, (5, 3))]
+    if kind == "sphere":  # on a sphere but for rounding, e moved off it by 1e-12 to 1e-17
+        p = rng.normal(size=(5, 3))
+        p /= np.linalg.norm(p, axis=1)[:, None]
+        p[4] *= 1.0 + rng.choice([1e-12, 1e-14, -1e-15, 1e-16, 0.0, -1e-17])
+        return 0.3 + 0.01 * p
     p = rng.uniform(0, 1, (5, 3))  # coplanar
     p[:, 2] = 0.1 * p[:, 0] + 0.3 * p[:, 1]
     return p
 
 
-@pytest.mark.parametrize("kind", ["random", "box", "lattice", "near", "coplanar"])
+@pytest.mark.parametrize("kind", ["random", "box", "lattice", "near", "sphere", "coplanar"])
 def test_predicates_are_exact(kind):
     rng = np.random.default_rng(7)
     for _ in range(150):
