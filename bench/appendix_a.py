@@ -12,9 +12,10 @@ exact kernel against ``kernel="qhull"``, taken in turns (exact, Qhull, exact, ..
 same load, on two clouds at 12,600 / 50,400 / 201,600 corners (``--sizes``; 806,400 with
 ``--sizes 12600,50400,201600,806400``): randomly oriented bricks at the paper's density (the
 region scaled with the count), and a lattice of axis-aligned bricks 2 mm apart (cospherical
-corners everywhere). It prints the median and the spread of ``--repeat`` turns, their ratio, the
-relative difference of the two volumes, and the peak memory of one call of each, measured in a
-fresh process (``ru_maxrss`` after the call minus before it):
+corners everywhere). It prints the median and the spread of ``--repeat`` turns' wall times, their
+ratio, the median CPU time (``time.process_time``, all threads), the relative difference of the
+two volumes, and the peak memory of one call of each, measured in a fresh process (the peak
+resident size during the call, VmHWM reset before it, less the resident size before it):
 
     python bench/appendix_a.py --envelope [--repeat 3] [--sizes 12600,50400,201600]
 """
@@ -63,16 +64,24 @@ def envelope_cloud(kind: str, n: int) -> np.ndarray:
     return make_brick_cloud(n // 8, region=region, seed=0).corners.reshape(-1, 3)
 
 
+def _status_kb(field: str) -> int:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith(field + ":"):
+                return int(line.split()[1])
+    raise RuntimeError(f"no {field} in /proc/self/status")
+
+
 def _memory_child(kind: str, n: int, kernel: str) -> None:
     pts = envelope_cloud(kind, n)
     fp.alpha_shape(pts[:2000], 0.05, kernel=kernel)  # compile / load outside the measure
-    with open("/proc/self/statm") as f:
-        now = int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1024  # kB resident
+    # Linux: writing 5 to clear_refs resets the peak resident size (VmHWM) to the current one,
+    # so the peak read after the call is the call's, not the cloud generation's
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")
+    before = _status_kb("VmRSS")
     fp.alpha_shape(pts, 0.05, kernel=kernel)
-    # the process's peak after the call less its resident size before it: the call's peak
-    # (an upper bound, should an earlier peak have been higher)
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    print(json.dumps({"peak_mb": (peak - now) / 1024}))
+    print(json.dumps({"peak_mb": (_status_kb("VmHWM") - before) / 1024}))
 
 
 def peak_memory_mb(kind: str, n: int, kernel: str) -> float:
@@ -86,24 +95,28 @@ def envelope(sizes: list[int], repeat: int) -> None:
           flush=True)
     fp.alpha_shape(envelope_cloud("random", 12600)[:2000], 0.05)
     print("| cloud | corners | exact s (median, range) | qhull s (median, range) | qhull / exact "
-          "| volume rel. diff | peak MB exact / qhull |")
-    print("|---|---|---|---|---|---|---|")
+          "| CPU s exact / qhull | volume rel. diff | peak MB exact / qhull |")
+    print("|---|---|---|---|---|---|---|---|")
     for n in sizes:
         for kind in ("random", "lattice"):
             pts = envelope_cloud(kind, n)
             times = {"exact": [], "qhull": []}
+            cpu = {"exact": [], "qhull": []}
             vol = {}
             for _ in range(repeat):
                 for kernel in times:
-                    t0 = time.perf_counter()
+                    c0, t0 = time.process_time(), time.perf_counter()
                     vol[kernel] = fp.alpha_shape(pts, 0.05, kernel=kernel).volume
                     times[kernel].append(time.perf_counter() - t0)
+                    cpu[kernel].append(time.process_time() - c0)
             med = {k: float(np.median(v)) for k, v in times.items()}
+            mcpu = {k: float(np.median(v)) for k, v in cpu.items()}
             mem = {k: peak_memory_mb(kind, n, k) for k in times}
             diff = abs(vol["exact"] - vol["qhull"]) / vol["qhull"]
             print(f"| {kind} | {len(pts)} | {med['exact']:.3f} ({min(times['exact']):.3f}-"
                   f"{max(times['exact']):.3f}) | {med['qhull']:.3f} ({min(times['qhull']):.3f}-"
-                  f"{max(times['qhull']):.3f}) | {med['qhull'] / med['exact']:.2f} | {diff:.1e} "
+                  f"{max(times['qhull']):.3f}) | {med['qhull'] / med['exact']:.2f} "
+                  f"| {mcpu['exact']:.3f} / {mcpu['qhull']:.3f} | {diff:.1e} "
                   f"| {mem['exact']:.0f} / {mem['qhull']:.0f} |", flush=True)
     print(f"# load average at end: {os.getloadavg()[0]:.2f}", flush=True)
 
