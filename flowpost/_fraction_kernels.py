@@ -19,8 +19,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from flowpost._alpha_kernels import morton_codes, orient, tetra_radius
+from flowpost._alpha_kernels import orient, tetra_radius
 from flowpost._config import JIT, JIT_PARALLEL
+from flowpost._delaunay_kernels import brio_order
 
 #: tetrahedra per point the buffers allow for (Delaunay of random points: ~6.5)
 TETS_PER_POINT = 12
@@ -275,38 +276,6 @@ def delaunay(pts, reach=0.0):
     whole = abs(orient(p, 0, 1, 2, 3))
     ok = abs(total - whole) <= 1e-9 * whole
     return p, tets, count, ok
-
-
-@njit(**JIT)
-def brio_order(pts):
-    """Biased randomised insertion order (Amenta, Choi & Rote 2003).
-
-    Points are dealt, in a fixed pseudo-random order, into rounds of doubling size; each round is
-    sorted along a Morton curve. Random rounds keep the cavities small on average; the curve
-    keeps each walk from the last point short. Deterministic for a given input.
-    """
-    m = pts.shape[0]
-    rnd = np.empty(m, dtype=np.int64)
-    for i in range(m):
-        # integer hash (splitmix-like) of the index: a fixed shuffle
-        z = (i + 1) * 0x9E3779B9
-        z = (z ^ (z >> 15)) * 0x2C1B3C6D
-        z = z ^ (z >> 12)
-        rnd[i] = z & 0x7FFFFFFF
-    perm = np.argsort(rnd)
-    code = morton_codes(pts)
-    order = np.empty(m, dtype=np.int64)
-    start = 0
-    size = 8
-    while start < m:
-        stop = min(m, start + size)
-        block = perm[start:stop]
-        sub = np.argsort(code[block])
-        for j in range(stop - start):
-            order[start + j] = block[sub[j]]
-        start = stop
-        size *= 2
-    return order
 
 
 @njit(**JIT)
