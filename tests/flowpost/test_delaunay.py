@@ -10,7 +10,7 @@ from scipy.spatial import ConvexHull
 from flowpost import _predicates_kernels as pk
 from flowpost.alpha import alpha_shape, triangulate
 from flowpost.data import make_brick_cloud, make_packing
-from tests import naive
+from tests.flowpost import naive
 
 WS = np.zeros(pk.WORKSPACE)
 
