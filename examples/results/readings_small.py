@@ -1,47 +1,72 @@
 """Readings of the release at reduced scale (docs/scenarios.md, "Readings of the release").
 
-Runs reference-small from its state placed four ways, analyses each run, and writes
-``readings-small.json`` beside this script and the Markdown table to stdout::
+Runs reference-small from its state placed four ways, for each packing asked for, analyses
+each run, and writes ``readings-small.json`` beside this script and the Markdown table (the
+mean and, with several packings, the standard deviation over them) to stdout::
 
-    python examples/results/readings_small.py WORKDIR            # about 3 minutes a run here
+    python examples/results/readings_small.py WORKDIR                 # packing seed 0 only
+    python examples/results/readings_small.py WORKDIR --seeds 0 1 2   # three packings
 
-The first reading is the examples' own placement. Every figure but "below the box" is
-``flowpost validate --json``'s; "below the box" is the share of all dissipation in the 0.1 m
-segments that overlap the bricks' X range at t = 0.
+Packing 0 is the examples' (``packings/state-600-seed0.npz``); another seed's packing is made
+in WORKDIR with ``flowpost prepare`` and the settings of ``examples/make_scenarios.sh`` (a few
+minutes each). A run takes about 2-3 minutes here. The first reading is the examples' own
+placement; "centre of mass 1 m above" uses each packing's own centre-of-mass height. Every
+figure but "below the box" is ``flowpost validate --json``'s; "below the box" is the share of
+all dissipation in the 0.1 m segments that overlap the bricks' X range at t = 0.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import pathlib
 import subprocess
-import sys
 
+import numpy as np
 import xarray as xr
 
 import flowpost
+from engine.state import read_state
 
 HERE = pathlib.Path(__file__).resolve().parent
 SCENARIO = HERE.parent / "reference-small.toml"
-#: name: (label, rotate_deg about Z, translate of the floor centre, m)
+#: name: (label, rotate_deg about Z, translate of the floor centre, m; None: from the packing)
 READINGS = {
     "floor-vertical": ("upright, floor 1 m above the slope vertically (the examples)", 0.0,
                        [-0.6, 1.6, 0.0]),
-    "cm-vertical": ("upright, centre of mass 1 m above the slope vertically", 0.0,
-                    [-0.6, 1.49659, 0.0]),
+    "cm-vertical": ("upright, centre of mass 1 m above the slope vertically", 0.0, None),
     "floor-normal": ("upright, floor 1 m from the slope along its normal", 0.0,
                      [-0.6, 2.01421, 0.0]),
     "tilted": ("floor parallel to the slope, 1 m from it along the normal", -45.0,
                [-0.29289, 1.70711, 0.0]),
 }
+SMALL = ["--count", "600", "--dt", "2e-5", "--t-max", "1.5", "--stop-after", "1.0",
+         "--slope", "45"]
 KEYS = ("volume_ratio_max", "volume_ratio_max_time", "volume_ratio_final", "front_arrival_time",
         "stop_time", "share_bs_tangential", "share_bb_tangential", "share_bs_tangential_away")
 
 
-def reading(work: pathlib.Path, name: str, deg: float, translate) -> dict:
+def packing(work: pathlib.Path, seed: int) -> tuple[pathlib.Path, pathlib.Path]:
+    """The scenario and state file of packing ``seed`` (0: the examples'; others made here)."""
+    if seed == 0:
+        return SCENARIO, HERE.parent / "packings" / "state-600-seed0.npz"
+    scenario = work / f"reference-small-seed{seed}.toml"
+    state = work / "packings" / f"state-600-seed{seed}.npz"
+    if not scenario.exists():
+        subprocess.run(["flowpost", "prepare", str(scenario), *SMALL, "--seed", str(seed),
+                        "--cache", str(work / "packings"), "--state", str(state),
+                        "--no-progress"], check=True)
+    return scenario, state
+
+
+def reading(work: pathlib.Path, name: str, deg: float, translate, scenario, state) -> dict:
     run, nc = work / f"{name}.h5", work / f"{name}.nc"
+    if translate is None:
+        # The centre of mass 1 m above the slope at X = -0.6 m (the slope's y there is 0.6 m);
+        # the state's frame has the box floor's centre at its origin.
+        translate = [-0.6, round(1.6 - float(read_state(state).position[:, 1].mean()), 5), 0.0]
     if not run.exists():
-        subprocess.run(["flowpost", "simulate", str(SCENARIO), "-o", str(run), "--threads", "1",
+        subprocess.run(["flowpost", "simulate", str(scenario), "-o", str(run), "--threads", "1",
                         "--no-progress", "--set", "bricks.state.rotate_axis=[0.0, 0.0, 1.0]",
                         "--set", f"bricks.state.rotate_deg={deg}", "--set",
                         f"bricks.state.translate={translate}", "--set", f"name={name}"],
@@ -64,33 +89,60 @@ def reading(work: pathlib.Path, name: str, deg: float, translate) -> dict:
     return out
 
 
-def main(work):
-    work = pathlib.Path(work)
+def _stats(values):
+    v = [x for x in values if x is not None]
+    if not v:
+        return None, None
+    return float(np.mean(v)), (float(np.std(v, ddof=1)) if len(v) > 1 else None)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("work", help="folder for the runs and analyses (reused when present)")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="packing seeds")
+    args = ap.parse_args(argv)
+    work = pathlib.Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
-    rows = [dict(reading=label, **reading(work, name, deg, tr))
-            for name, (label, deg, tr) in READINGS.items()]
+    rows = []
+    for seed in args.seeds:
+        scenario, state = packing(work, seed)
+        for name, (label, deg, tr) in READINGS.items():
+            rows.append(dict(reading=label, seed=seed,
+                             **reading(work, f"{name}-seed{seed}" if seed else name, deg, tr,
+                                       scenario, state)))
     (HERE / "readings-small.json").write_text(json.dumps(rows, indent=1) + "\n")
+    keys = ("volume_ratio_max", "volume_ratio_max_time", "volume_ratio_final",
+            "front_arrival_time", "stop_time", "share_bs_tangential", "share_bs_normal",
+            "share_bb_tangential", "share_bb_normal", "share_below_box",
+            "share_bs_tangential_away")
+    percent = {k for k in keys if k.startswith("share")}
 
-    def f(x, d=2):
-        return "-" if x is None else f"{x:.{d}f}"
+    def cell(label, k):
+        mean, sd = _stats([r[k] for r in rows if r["reading"] == label])
+        if mean is None:
+            return "-"
+        scale, unit, d = (100, " %", 1) if k in percent else (1, "", 2)
+        text = f"{scale * mean:.{d}f}"
+        if sd is not None:
+            text += f" +- {scale * sd:.{d}f}"
+        return text + unit
 
-    def p(r, k):
-        return "-" if r[k] is None else f"{100 * r[k]:.1f} %"
-
-    print("| reading | V/V0 peak (time) | final V/V0 | front at X = 0 | stop | BS fric. | "
-          "BS coll. | BB fric. | BB coll. | below the box | BS fric. away from the break |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    print("| paper | 1.9 (0.64 s) | 1.4 | 0.64 s | about 1.4 s | 66.2 % | small | 24.2 % | small "
-          "| | about 90 % |")
-    for r in rows:
-        print(f"| {r['reading']} | {f(r['volume_ratio_max'])} ({f(r['volume_ratio_max_time'])} s)"
-              f" | {f(r['volume_ratio_final'])} | {f(r['front_arrival_time'])} s | "
-              f"{f(r['stop_time'])} s | {p(r, 'share_bs_tangential')} | {p(r, 'share_bs_normal')} | "
-              f"{p(r, 'share_bb_tangential')} | {p(r, 'share_bb_normal')} | "
-              f"{p(r, 'share_below_box')} | {p(r, 'share_bs_tangential_away')} |")
+    n = len(args.seeds)
+    print(f"Mean over {n} packing{'s' if n > 1 else ''} (seeds {', '.join(map(str, args.seeds))})"
+          + (", +- one standard deviation" if n > 1 else "") + "; a stop time is the mean of "
+          "the runs that stopped.\n")
+    print("| reading | V/V0 peak | its time, s | final V/V0 | front at X = 0, s | stop, s | "
+          "BS fric. | BS coll. | BB fric. | BB coll. | below the box | BS fric. away from the "
+          "break |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| paper | 1.9 | 0.64 | 1.4 | 0.64 | about 1.4 | 66.2 % | small | 24.2 % | small | | "
+          "about 90 % |")
+    for label, *_ in READINGS.values():
+        stopped = sum(r["stop_time"] is not None for r in rows if r["reading"] == label)
+        print(f"| {label} | " + " | ".join(
+            cell(label, k) + (f" ({stopped} of {n})" if k == "stop_time" and n > 1 else "")
+            for k in keys) + " |")
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
-        raise SystemExit("usage: python examples/results/readings_small.py WORKDIR")
-    main(sys.argv[1])
+    main()
