@@ -9,8 +9,10 @@ What is fitted
     The data of a trajectory are the poses a camera system measures: positions and
     orientations (or 3-D marker points, turned into poses by :func:`poses_from_markers`) at
     time stamps on a frame grid. Velocities and angular velocities, where a file has them,
-    are not used: a lab obtains them by differentiating the poses, so they carry no
-    independent information and their errors are correlated with the poses'.
+    are not data: a lab obtains them by differentiating the poses, so they carry no
+    independent information and their errors are correlated with the poses'. Their first
+    row is one of the candidate starting states below, and so are a synthetic trajectory's
+    ``initial_*`` attributes (:func:`engine.drop_test` writes them).
 
     Every trajectory is replayed (:func:`engine.drop.impact_system`) from an initial state
     at its first time stamp that is **estimated with the contact parameters**: twelve nuisance
@@ -20,14 +22,37 @@ What is fitted
     tenth of a millisecond, and the parameters absorb it (e_n^2 came out 7 to 30 standard
     errors away from the truth, seed to seed; with an exact first sample the same fit
     was unbiased). A free-flight fit of the frames before the impact (ballistic position,
-    constant angular velocity) gives the starting values of the nuisance parameters; with
-    only 2-3 such frames they are too rough (0.1 m/s, 1 rad/s) for the fit to recover from.
+    constant angular velocity) gives the default starting values; the candidate whose replay
+    fits best at the starting parameters is kept. With only 2-3 flight frames the free
+    flight is too rough (0.1 m/s, 1 rad/s) for the fit to recover from.
 
-    A replay is not a smooth function of its inputs at the scale of one time step: the
-    loading -> unloading switch of eq. 1 happens at a whole step, so shifting the start by
-    v dt moves the rebound by a fraction of a millimetre (the cost jitters by ~10 % along
-    the initial height at 5 um steps, dt = 5e-6 s). The difference steps below are therefore
-    several v dt wide.
+The replay's time step in contact
+    The switch from loading to unloading of eq. 1 happens at a whole step, and the force
+    drops there from k_n h to e_n^2 k_n h: the step on which it falls moves the rebound
+    velocity by up to about ``(1 - e_n^2) omega dt / (1 + e_n)`` (omega = sqrt(k_n / m)),
+    1 % for Table 1's bricks at dt = 1e-5 s. So a replay at 1e-5 s is a sawtooth function of
+    its initial state with a period of v dt (15 um in height at 1.5 m/s) and an amplitude of
+    0.2-0.35 mm rms over a 30-frame trajectory, as large as a camera's noise: a fit stalls in
+    one of its teeth (the cost at the optimum found came out 9 to 13 times the cost at the
+    truth, for four impacts at 0.2 mm and two at 0.5 mm), and data made at the replay's own
+    step put the truth at the one point where the replay matches them exactly.
+
+    Frames in which the brick may touch its obstacle are therefore replayed with
+    ``contact_dt`` (the parts of such a frame farther away than the brick can travel within
+    them keep ``dt``). The sawtooth shrinks with the step: for 28-frame impacts at 0.2 mm
+    noise the cost at the truth jumps by 0.5-4 from one micrometre of initial height to the
+    next at 1e-6 s, by 0.5-2 at 5e-7 s and by 0.1-0.2 at 2.5e-7 s (data made at 1e-7 s).
+    A fit stops where a step gains less than the jitter, and one standard error is worth
+    0.5 of cost: at 1e-6 s a leave-one-impact-out refit of examples/calibration stopped
+    after moving e_n^2 by 1e-5, where its Gauss-Newton step was 0.006 for a predicted gain
+    of 1.8 (the jackknife spreads came out 3 to 9 times below the standard errors). Hence
+    the default :data:`CONTACT_DT` = 2.5e-7 s; a replay then costs 50-90 ms (20 ms at
+    1e-5 s throughout). The jitter in units of the noise goes as ``contact_dt / sigma``:
+    1e-6 s serves 1 mm of noise as 2.5e-7 s serves 0.2 mm.
+
+    A flat landing (a face, or a long edge, parallel to the obstacle) stays a knife edge at
+    any step: which corner meets the obstacle first decides how the brick tips; such an
+    impact is a poor calibration experiment.
 
 The cost is the Gaussian likelihood of the measurement noise
     Residuals are position differences divided by the position noise sigma_p (m) and rotation
@@ -38,7 +63,7 @@ The cost is the Gaussian likelihood of the measurement noise
 
 Uncertainty
     The covariance is ``(J^T J)^-1`` of the whitened residuals at the optimum, with J by
-    forward differences of steps well above the round-off of a replay and well below the
+    forward differences of steps well above the sawtooth of a replay and well below the
     parameters' uncertainty; it includes the nuisance parameters, so the contact parameters'
     standard errors account for the unknown initial states. Intervals are 95 % Wald intervals,
     on ``log k`` for the stiffnesses (so they stay positive). A parameter whose interval spans
@@ -64,7 +89,7 @@ from .shapes import brick
 from .system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
 
 __all__ = ["Calibration", "ContactFit", "calibrate", "fit_impacts", "jackknife",
-           "trajectory_residuals", "poses_from_markers", "PARAMETERS", "CLASSES"]
+           "trajectory_residuals", "poses_from_markers", "PARAMETERS", "CLASSES", "CONTACT_DT"]
 
 log = logging.getLogger(__name__)
 
@@ -82,12 +107,22 @@ _STATE_STEP = np.repeat([5e-5, 5e-4, 5e-3, 5e-2], 3)
 _NSTATE = 12
 #: Starting sigmas when the flight before the impact is too short to estimate them, m and rad.
 _SIGMA0 = {"position": 1e-3, "orientation": 1e-2}
+#: Default replay step near the obstacle, s (see the module notes).
+CONTACT_DT = 2.5e-7
 #: Points per axis of the starting grid over (en2, mu).
 _GRID = 5
 _Z95 = 1.959963984540054
+#: Relative change of the cost that ends a least-squares round: a replay is smooth only to
+#: about 0.01 of the cost (the contact steps), and a parameter's standard error moves it 0.5.
+_FTOL = 1e-4
 _GRAVITY = np.array(GRAVITY)          # m/s^2, the shared layer's (flowpost.io.schema)
 #: A frame is "before the impact" while the brick is this far, m, from its obstacle.
 _FLIGHT_GAP = 1e-3
+#: Replay: a frame (or one of the _CHUNKS parts of a frame near the obstacle) is stepped
+#: finely when the brick could close its gap less this margin, m, within it.
+_NEAR_MARGIN = 1e-4
+_CHUNKS = 10
+_G = float(np.linalg.norm(_GRAVITY))
 
 
 # -- data -------------------------------------------------------------------------------------
@@ -172,9 +207,14 @@ class _Impact:
     orientation: np.ndarray     # (T, 4)
     shape: object
     target: FixedBrick | None
-    dt: float
+    dt: float                   # s, replay step in free flight, per steps to a frame
+    per: int
+    ratio: int                  # steps of dt / ratio in a part that may hold a contact
+    chunks: int                 # parts of a frame near the obstacle, each looked at alone
+    radius: float               # m, centre of mass to the farthest point of the brick
     q_ref: np.ndarray = field(default=None)
     state0: np.ndarray = field(default=None)
+    starts: list = field(default=None)
     flight: int = 0
 
 
@@ -188,7 +228,7 @@ def _attr_shape(a, prefix):
                  density=float(a.get(f"{prefix}density", a.get("shape_density", 1700.0))))
 
 
-def _read(ds, k, name, contact_class, dt):
+def _read(ds, k, name, contact_class, dt, contact_dt=None):
     where = f"{name}[{k}]"
     if "time" not in ds.variables:
         raise ValueError(f"{where} has no 'time' variable; expected time stamps, s")
@@ -237,9 +277,30 @@ def _read(ds, k, name, contact_class, dt):
     step = float(a.get("dt", 1e-5)) if dt is None else float(dt)
     if not step > 0:
         raise ValueError(f"dt is {step}; expected a positive time step, s")
+    contact_dt = CONTACT_DT if contact_dt is None else float(contact_dt)
+    if not contact_dt > 0:
+        raise ValueError(f"contact_dt is {contact_dt}; expected a positive time step, s")
     per = max(1, int(math.ceil(interval / step - 1e-9)))
-    imp = _Impact(frames, interval, pos, q, _attr_shape(a, "shape_"), target, interval / per)
+    fine = max(1, int(math.ceil(interval / per / contact_dt - 1e-9)))
+    shape = _attr_shape(a, "shape_")
+    imp = _Impact(frames, interval, pos, q, shape, target, interval / per, per, fine,
+                  max(c for c in range(1, _CHUNKS + 1) if per % c == 0),
+                  float(np.linalg.norm(shape.half_extents)) + shape.sweep_radius)
     _starting_state(imp, where)
+    imp.starts = [imp.state0]
+    if "velocity" in ds.variables and "angular_velocity" in ds.variables:
+        v0 = np.asarray(ds["velocity"].values, dtype=np.float64)
+        w0 = np.asarray(ds["angular_velocity"].values, dtype=np.float64)
+        if v0.shape == (len(t), 3) and w0.shape == (len(t), 3) \
+                and np.all(np.isfinite(v0[0])) and np.all(np.isfinite(w0[0])):
+            imp.starts.append(np.concatenate([imp.state0[:6], v0[0], w0[0]]))
+    names = ("initial_position", "initial_orientation", "initial_velocity",
+             "initial_angular_velocity")
+    if all(n in a for n in names):
+        x0, q0, v0, w0 = (np.asarray(a[n], dtype=np.float64).ravel() for n in names)
+        if (x0.size, q0.size, v0.size, w0.size) == (3, 4, 3, 3) and np.linalg.norm(q0) > 0:
+            rel = quat.multiply(q0 / np.linalg.norm(q0), quat.conjugate(imp.q_ref))
+            imp.starts.append(np.concatenate([x0, _rotvec(rel[None])[0], v0, w0]))
     return imp
 
 
@@ -293,18 +354,44 @@ def _theta(p):
     return np.array([math.log(p["kn"]), p["en2"], math.log(p["kt"]), p["mu"]])
 
 
+def _near(imp, system, span):
+    """Whether the brick may touch its obstacle within ``span`` s of free flight."""
+    v = float(np.linalg.norm(system.vel[0]))
+    w = float(np.linalg.norm(system.omg[0]))
+    reach = (v + w * imp.radius) * span + 0.5 * _G * span * span + _NEAR_MARGIN
+    return _gap(imp, system.pos[0], system.quat[0]) < reach
+
+
 def _replay(imp, theta, state):
-    """Positions (T, 3) and orientations (T, 4) at the measured frames, or None if unstable."""
+    """Positions (T, 3) and orientations (T, 4) at the measured frames, or None if unstable.
+
+    A frame in which the brick may touch its obstacle is advanced in ``imp.chunks`` parts,
+    and a part in which it may touch is stepped ``imp.ratio`` times finer than ``imp.dt`` (see
+    the module notes). The System ends each ``advance`` with its velocities synchronised, so
+    the step may change between calls; its ``time`` is not used here.
+    """
     q0 = quat.multiply(_from_rotvec(state[3:6]), imp.q_ref)
     system = impact_system(imp.shape, state[0:3], q0, state[6:9], state[9:12],
                            _params(theta), imp.dt, imp.target)
-    per = int(round(imp.interval / imp.dt))
+    fine = imp.dt / imp.ratio
+    part = imp.per // imp.chunks
     pos = np.empty((len(imp.frames), 3))
     qs = np.empty((len(imp.frames), 4))
     pos[0], qs[0] = system.pos[0], system.quat[0]
+
+    def advance(steps, near):
+        system.dt = fine if near else imp.dt
+        return not system.advance(steps * imp.ratio if near else steps).unstable
+
     for i in range(1, len(imp.frames)):
-        if system.advance(per * int(imp.frames[i] - imp.frames[i - 1])).unstable:
-            return None
+        for _frame in range(int(imp.frames[i] - imp.frames[i - 1])):
+            if not _near(imp, system, imp.interval):
+                ok = advance(imp.per, False)
+            else:
+                ok = all(advance(part, _near(imp, system, part * imp.dt))
+                         for _part in range(imp.chunks))
+            if not ok:
+                return None
         pos[i], qs[i] = system.pos[0], system.quat[0]
     return pos, qs
 
@@ -322,6 +409,10 @@ def _residual(imp, theta, state, sigma):
     dq = np.array([quat.multiply(m, quat.conjugate(s)) for m, s in zip(imp.orientation, qs, strict=True)])
     ro = _rotvec(dq) / sigma["orientation"]
     return np.concatenate([rp.ravel(), ro.ravel()])
+
+
+def _cost(imp, theta, state, sigma):
+    return 0.5 * float(np.sum(_residual(imp, theta, state, sigma) ** 2))
 
 
 class _Problem:
@@ -391,7 +482,7 @@ class _Problem:
 
 
 def trajectory_residuals(trajectories, params, noise=None, dt=None,
-                         contact_class="brick_substrate") -> np.ndarray:
+                         contact_class="brick_substrate", contact_dt=None) -> np.ndarray:
     """Whitened residuals of trajectories replayed from their free-flight starting states.
 
     Parameters
@@ -403,15 +494,18 @@ def trajectory_residuals(trajectories, params, noise=None, dt=None,
     noise : dict, optional
         ``position`` m and ``orientation`` rad (default 1 mm and 0.01 rad).
     dt : float, s, optional
-        Replay time step (default each trajectory's ``dt`` attribute, else 1e-5 s).
+        Replay time step in free flight (default each trajectory's ``dt`` attribute, else
+        1e-5 s).
     contact_class : {"brick_substrate", "brick_brick"}
+    contact_dt : float, s, optional
+        Replay time step near the obstacle (default :data:`CONTACT_DT`).
 
     Returns
     -------
     (M,) ndarray of float
         Per trajectory: position differences over frames (x, y, z), then rotation vectors.
     """
-    impacts = [_read(ds, k, "trajectories", contact_class, dt)
+    impacts = [_read(ds, k, "trajectories", contact_class, dt, contact_dt)
                for k, ds in enumerate(trajectories)]
     sigma = dict(_SIGMA0, **(noise or {}))
     theta = _theta(params)
@@ -600,7 +694,7 @@ def _flight_sigma(impacts):
 
 
 def fit_impacts(trajectories, contact_class="brick_substrate", initial=None, bounds=None,
-                dt=None, noise=None, search=True, max_nfev=30) -> ContactFit:
+                dt=None, noise=None, search=True, max_nfev=30, contact_dt=None) -> ContactFit:
     """Fit kn, en2, kt and mu of one contact class to several impacts at once.
 
     Parameters
@@ -621,8 +715,8 @@ def fit_impacts(trajectories, contact_class="brick_substrate", initial=None, bou
     bounds : dict, optional
         ``{name: (low, high)}`` for any of the four parameters.
     dt : float, s, optional
-        Replay time step, rounded down to divide the frame interval (default each
-        trajectory's ``dt`` attribute, else 1e-5 s).
+        Replay time step in free flight, rounded down to divide the frame interval (default
+        each trajectory's ``dt`` attribute, else 1e-5 s).
     noise : dict, optional
         Measurement noise sigmas, ``position`` m and ``orientation`` rad. Default: estimated
         from the residuals at the optimum.
@@ -632,6 +726,12 @@ def fit_impacts(trajectories, contact_class="brick_substrate", initial=None, bou
     max_nfev : int
         Most iterations of each least-squares round (each costs 1 + 14 replays per
         trajectory, 1 + 16 for brick-brick).
+    contact_dt : float, s, optional
+        Replay time step of the parts of a frame in which the brick may touch its obstacle
+        (rounded down to divide ``dt``; default :data:`CONTACT_DT`). The switch of eq. 1
+        happens at a whole step, which moves a rebound by about
+        ``(1 - e_n^2) omega dt / (1 + e_n)`` of its velocity (omega = sqrt(k_n / m)): 0.3 mm
+        over 20 ms at dt = 1e-5 s for Table 1's bricks, more than a camera's noise.
 
     Returns
     -------
@@ -649,8 +749,6 @@ def fit_impacts(trajectories, contact_class="brick_substrate", initial=None, bou
     >>> abs(fit.params["en2"] - 0.5) < 0.02
     True
     """
-    from scipy.optimize import least_squares
-
     if contact_class not in CLASSES:
         raise ValueError(f"contact_class is {contact_class!r}; expected one of "
                          f"{', '.join(CLASSES)}")
@@ -658,15 +756,25 @@ def fit_impacts(trajectories, contact_class="brick_substrate", initial=None, bou
     if not trajectories:
         raise ValueError("trajectories is empty; expected at least one trajectory")
     theta0, lo, hi = _bounds(initial, bounds, contact_class)
-    impacts = [_read(ds, k, "trajectories", contact_class, dt)
+    impacts = [_read(ds, k, "trajectories", contact_class, dt, contact_dt)
                for k, ds in enumerate(trajectories)]
     if noise is not None:
         bad = set(noise) - set(_SIGMA0)
         if bad or not all(float(v) > 0 for v in noise.values()):
             raise ValueError(f"noise is {noise!r}; expected positive 'position' (m) and "
                              "'orientation' (rad) sigmas")
+    return _fit(impacts, contact_class, theta0, lo, hi, noise, search, max_nfev)
+
+
+def _fit(impacts, contact_class, theta0, lo, hi, noise, search, max_nfev):
+    """The fit of checked impacts (each with its candidate starting states)."""
+    from scipy.optimize import least_squares
+
     sigma = dict(_flight_sigma(impacts) or _SIGMA0, **(noise or {}))
     prob = _Problem(impacts, sigma, lo, hi)
+    for imp in impacts:
+        # Candidate starting states (see the module notes): the one that fits best.
+        imp.state0 = min(imp.starts, key=lambda st, i=imp: _cost(i, theta0, st, sigma))
     x0 = np.concatenate([theta0] + [i.state0 for i in impacts])
     xlo = np.concatenate([lo, np.full(_NSTATE * len(impacts), -np.inf)])
     xhi = np.concatenate([hi, np.full(_NSTATE * len(impacts), np.inf)])
@@ -683,7 +791,7 @@ def fit_impacts(trajectories, contact_class="brick_substrate", initial=None, bou
         for _round in range(4):
             sol = least_squares(prob.fun, np.clip(x0, xlo, xhi), jac=prob.jac,
                                 bounds=(xlo, xhi), method="trf", x_scale="jac",
-                                max_nfev=max_nfev)
+                                ftol=_FTOL, max_nfev=max_nfev)
             if noise is not None:
                 break
             rp, mp, ro, mo = prob.field_rss(sol.fun)
@@ -732,7 +840,7 @@ def calibrate(bs_trajectories=None, bb_trajectories=None, **options) -> Calibrat
         (``target_position``, ``target_orientation`` attributes).
     **options
         Passed to :func:`fit_impacts` for both classes (``initial``, ``bounds``, ``dt``,
-        ``noise``, ``search``, ``max_nfev``); ``initial`` defaults to each class's Table 1
+        ``contact_dt``, ``noise``, ``search``, ``max_nfev``); ``initial`` defaults to each class's Table 1
         row.
 
     Returns
@@ -750,16 +858,19 @@ def calibrate(bs_trajectories=None, bb_trajectories=None, **options) -> Calibrat
     return Calibration(**fits)
 
 
-def jackknife(trajectories, fit: ContactFit, dt=None, max_nfev=10) -> dict:
+def jackknife(trajectories, fit: ContactFit, dt=None, max_nfev=10, contact_dt=None) -> dict:
     """Leave-one-impact-out refits: a spread of the estimates that does not rely on the
     linearisation at the optimum.
+
+    Each refit starts from ``fit``'s parameters and initial states, with its noise sigmas.
 
     Parameters
     ----------
     trajectories : sequence of xarray.Dataset
-        The impacts ``fit`` was made from (at least 3).
+        The impacts ``fit`` was made from (at least 3), in the same order.
     fit : ContactFit
-    dt : float, s, optional
+    dt, contact_dt : float, s, optional
+        As :func:`fit_impacts` took them.
     max_nfev : int
 
     Returns
@@ -773,11 +884,18 @@ def jackknife(trajectories, fit: ContactFit, dt=None, max_nfev=10) -> dict:
     k = len(trajectories)
     if k < 3:
         raise ValueError(f"trajectories has {k} impacts; expected at least 3 to leave one out")
+    if len(fit.initial_states) != k:
+        raise ValueError(f"fit was made from {len(fit.initial_states)} impacts; "
+                         f"trajectories has {k}")
+    impacts = [_read(ds, j, "trajectories", fit.contact_class, dt, contact_dt)
+               for j, ds in enumerate(trajectories)]
+    for imp, state in zip(impacts, fit.initial_states, strict=True):
+        imp.starts = [np.asarray(state, dtype=np.float64)]
+    theta0, lo, hi = _bounds(fit.params, None, fit.contact_class)
     est = {p: np.empty(k) for p in PARAMETERS}
     for i in range(k):
-        rest = trajectories[:i] + trajectories[i + 1:]
-        f = fit_impacts(rest, contact_class=fit.contact_class, initial=fit.params, dt=dt,
-                        noise=fit.noise, search=False, max_nfev=max_nfev)
+        f = _fit(impacts[:i] + impacts[i + 1:], fit.contact_class, theta0, lo, hi,
+                 dict(fit.noise), False, max_nfev)
         for p in PARAMETERS:
             est[p][i] = f.params[p]
     out = dict(est)

@@ -21,6 +21,7 @@ from engine.calibrate import (
     ContactFit,
     calibrate,
     fit_impacts,
+    jackknife,
     poses_from_markers,
     trajectory_residuals,
 )
@@ -50,13 +51,14 @@ def _clean(params=TRUE, height=0.02, duration=0.04, impacts=IMPACTS):
     return out
 
 
-def _noisy(clean, seed):
+def _noisy(clean, seed, scale=1.0):
     rng = np.random.default_rng(seed)
     out = []
     for ds in clean:
         ds = ds.copy(deep=True)
-        ds.position.values[:] += rng.normal(scale=SIGMA["position"], size=ds.position.shape)
-        rot = rng.normal(scale=SIGMA["orientation"], size=(len(ds.time), 3))
+        ds.position.values[:] += rng.normal(scale=scale * SIGMA["position"],
+                                            size=ds.position.shape)
+        rot = rng.normal(scale=scale * SIGMA["orientation"], size=(len(ds.time), 3))
         ds.orientation.values[:] = [
             quat.multiply(quat.from_axis_angle(r / np.linalg.norm(r), np.linalg.norm(r)), q)
             for r, q in zip(rot, ds.orientation.values, strict=True)]
@@ -67,11 +69,15 @@ def _noisy(clean, seed):
 def test_free_flight_gives_the_starting_state_of_a_clean_trajectory():
     # A brick without spin flies on a parabola: the ballistic fit of its frames before the
     # impact is exact, so replaying with the true parameters leaves only round-off.
+    # With the replay stepped as the data were made (contact_dt = dt), it is the same
+    # computation; a finer step in contact moves the flat landing of the first impact, whose
+    # tipping after the contact hangs on which corners meet the plane first.
     clean = _clean(impacts=IMPACTS[:2])
-    r = trajectory_residuals(clean, TRUE, noise=SIGMA, dt=DT)
+    r = trajectory_residuals(clean, TRUE, noise=SIGMA, dt=DT, contact_dt=DT)
     assert np.max(np.abs(r)) < 1e-3
     other = dict(TRUE, en2=0.3)
-    assert np.max(np.abs(trajectory_residuals(clean, other, noise=SIGMA, dt=DT))) > 10.0
+    assert np.max(np.abs(trajectory_residuals(clean, other, noise=SIGMA, dt=DT,
+                                              contact_dt=DT))) > 10.0
 
 
 def test_markers_give_back_the_poses():
@@ -88,7 +94,7 @@ def test_markers_give_back_the_poses():
 
 def test_one_noisy_class_gives_intervals_and_flags():
     data = _noisy(_clean(impacts=IMPACTS[1:3]), seed=3)
-    fit = fit_impacts(data, initial=TRUE, search=False, dt=DT, max_nfev=15)
+    fit = fit_impacts(data, initial=TRUE, search=False, dt=DT, contact_dt=DT, max_nfev=15)
     assert isinstance(fit, ContactFit)
     # Estimated noise: within a factor of 3 of the truth (the orientation misfit also holds
     # the replay's step-scale roughness, see the module notes).
@@ -109,7 +115,8 @@ def test_brick_brick_impacts_on_a_fixed_brick():
                    velocity=(0.2, -1.5, 0.0), contact=bb, target=target, duration=0.03, dt=DT,
                    output_interval=1e-3)]
     assert runs[0].attrs["target_position"][1] == pytest.approx(0.004)
-    res = calibrate(None, runs, initial=bb, search=False, dt=DT, noise=SIGMA, max_nfev=8)
+    res = calibrate(None, runs, initial=bb, search=False, dt=DT, contact_dt=DT, noise=SIGMA,
+                    max_nfev=8)
     assert isinstance(res, Calibration) and res.brick_substrate is None
     assert res.brick_brick.params["en2"] == pytest.approx(0.13, abs=0.02)
     assert "brick_brick" in res.table()
@@ -134,26 +141,117 @@ def test_bad_input_is_refused():
         fit_impacts(data, contact_class="brick_brick")
 
 
-@pytest.mark.slow
-@pytest.mark.skipif(not os.environ.get("FLOWPOST_CALIBRATION_COVERAGE"),
-                    reason="about 40 s per realisation; set FLOWPOST_CALIBRATION_COVERAGE=N")
-def test_intervals_cover_the_truth():
-    # Over N seeded noise realisations of four impacts the 95 % intervals of en2 and mu cover
-    # the truth in 80-100 % of them, and the estimates scatter about the truth.
-    n = int(os.environ["FLOWPOST_CALIBRATION_COVERAGE"])
-    clean = _clean()
-    est = {"en2": [], "mu": []}
-    hits = {"en2": 0, "mu": 0}
-    for seed in range(n):
-        fit = fit_impacts(_noisy(clean, seed), initial=TRUE, search=False, dt=DT)
-        for k in est:
+# Impacts of generic orientation (a corner first, then the brick rocks onto an edge), as a
+# camera would see them: made with a time step of 1e-7 s, finer than any replay's, so the truth
+# is not a point where the replay reproduces the data exactly, with 8 frames of free flight
+# before the contact.
+COVERAGE_IMPACTS = [
+    # (orientation quaternion, velocity m/s, angular velocity rad/s)
+    ((-0.526, -0.653, 0.108, -0.534), (-0.1, -1.5, 0.3), (-6.0, 0.8, -3.3)),
+    ((0.017, 0.022, -0.993, -0.117), (0.87, -1.5, -0.41), (-3.5, 2.2, -3.3)),
+    ((0.718, 0.12, -0.542, -0.421), (0.95, -1.5, 0.4), (-5.2, -0.3, -3.5)),
+    ((-0.523, -0.405, -0.593, 0.46), (0.76, -1.5, -0.44), (1.2, 2.5, -4.9)),
+]
+FINE_DT = 1e-7
+
+
+def _fine_clean(impacts, duration=0.028):
+    return [engine.drop_test(height=0.015, orientation=q, velocity=v, angular_velocity=w,
+                             contact=TRUE, duration=duration, dt=FINE_DT,
+                             output_interval=1e-3) for q, v, w in impacts]
+
+
+def _coverage(clean, seeds, scale=1.0, **options):
+    """Fits of ``clean`` + noise over seeds: estimates, interval hits, standard errors."""
+    est = {k: [] for k in TRUE}
+    hits = {k: 0 for k in TRUE}
+    se = {k: [] for k in TRUE}
+    for seed in seeds:
+        fit = fit_impacts(_noisy(clean, seed, scale), initial=TRUE, search=False, dt=DT,
+                          **options)
+        for k in TRUE:
             est[k].append(fit.params[k])
+            se[k].append(fit.stderr[k])
             lo, hi = fit.interval[k]
             hits[k] += lo <= TRUE[k] <= hi
-    for k in est:
+    return ({k: np.asarray(v) for k, v in est.items()}, hits,
+            {k: np.asarray(v) for k, v in se.items()})
+
+
+def _assert_covered(est, hits, n, names=("en2", "mu")):
+    for k in names:
+        # A 95 % interval misses the truth with probability 0.05: over n = 20 fits, 4 misses
+        # or more has a probability of 1.6 % (binomial), so 80 % coverage or more is required.
         assert 0.8 <= hits[k] / n <= 1.0, (k, hits[k], n)
-        e = np.asarray(est[k])
-        assert abs(e.mean() - TRUE[k]) < 3 * e.std(ddof=1) / np.sqrt(n) + 1e-4
+        # Unbiased: the mean estimate within 3 standard errors of the mean of the truth.
+        e = est[k]
+        assert abs(e.mean() - TRUE[k]) < 3 * e.std(ddof=1) / np.sqrt(n), (k, e.mean(), e.std())
+
+
+def test_intervals_cover_the_truth():
+    # 20 seeded noise realisations of two impacts (one set of noiseless trajectories, 20
+    # noises) at 1 mm and 0.01 rad, replayed with 1e-6 s in contact: the replay's jitter in
+    # units of the noise goes as contact_dt / sigma, so this is the default 2.5e-7 s at
+    # 0.2 mm (engine/calibrate.py notes) for a quarter of the cost. Each fit starts at the
+    # truth (Table 1 values and the trajectories' own initial states, the drop_test
+    # attributes) with the noise given, and takes at most 5 evaluations: the local optimum
+    # near the truth and its Wald intervals are what this checks. The search from a
+    # free-flight start with the noise estimated is the larger check below
+    # (FLOWPOST_CALIBRATION_COVERAGE).
+    n = 20
+    est, hits, _ = _coverage(_fine_clean(COVERAGE_IMPACTS[:2]), range(n), scale=5.0,
+                             noise={k: 5.0 * v for k, v in SIGMA.items()}, contact_dt=1e-6,
+                             max_nfev=5)
+    _assert_covered(est, hits, n)
+
+
+def test_stiffnesses_are_flagged_when_the_data_cannot_pin_them():
+    # Eight times the camera noise makes every standard error about eight times larger (the
+    # Jacobian of the whitened residuals scales as 1 / sigma). At 0.2 mm the two impacts pin
+    # kn and kt to a standard error of 3-8 % (20 seeds), so here to 24 % or more: a 95 %
+    # interval wider than exp(2 x 1.96 x 0.24) = 2.6 times, flagged; en2's 0.004 becomes
+    # about 0.03, an interval of +/- 0.06, within the +/- 25 % (0.13) that counts as pinned.
+    data = _noisy(_fine_clean(COVERAGE_IMPACTS[:2]), seed=11, scale=8.0)
+    fit = fit_impacts(data, initial=TRUE, search=False, dt=DT, max_nfev=4, contact_dt=1e-6,
+                      noise={k: 8.0 * v for k, v in SIGMA.items()})
+    assert not fit.identified["kn"] and not fit.identified["kt"]
+    assert fit.interval["kn"][1] / fit.interval["kn"][0] > 2.0
+    assert fit.identified["en2"]
+    assert "not identified" in str(fit)
+
+
+def test_jackknife_leaves_each_impact_out():
+    # Three impacts at 1 mm: each leave-one-out refit uses two of them, so it moves from the
+    # full fit by about a standard error times sqrt(1/2) (the jackknife's own spread); 4
+    # standard errors bound it, and the jackknife standard error of en2 is finite, positive.
+    data = _noisy(_fine_clean(COVERAGE_IMPACTS[:3]), seed=2, scale=5.0)
+    options = {"dt": DT, "contact_dt": 1e-6, "max_nfev": 4}
+    fit = fit_impacts(data, initial=TRUE, search=False,
+                      noise={k: 5.0 * v for k, v in SIGMA.items()}, **options)
+    jk = jackknife(data, fit, **options)
+    for k in ("en2", "mu"):
+        assert jk[k].shape == (3,)
+        assert np.all(np.abs(jk[k] - fit.params[k]) < 4 * fit.stderr[k]), (k, jk[k])
+    assert 0 < jk["stderr"]["en2"] < np.inf
+    with pytest.raises(ValueError, match="at least 3"):
+        jackknife(data[:2], fit)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not os.environ.get("FLOWPOST_CALIBRATION_COVERAGE"),
+                    reason="1-2 min per realisation; set FLOWPOST_CALIBRATION_COVERAGE=N")
+def test_intervals_cover_the_truth_from_a_free_flight_start():
+    # As above over N realisations of four impacts at the camera noise (0.2 mm, 2 mrad), the
+    # way a lab's data are fitted: the initial states from the free flight before the impact
+    # (no initial-state attributes), the noise estimated from the residuals, the default
+    # replay step in contact, the fit run to convergence.
+    n = int(os.environ["FLOWPOST_CALIBRATION_COVERAGE"])
+    clean = _fine_clean(COVERAGE_IMPACTS)
+    for ds in clean:
+        for key in [k for k in ds.attrs if k.startswith("initial_")]:
+            del ds.attrs[key]
+    est, hits, _ = _coverage(clean, range(n))
+    _assert_covered(est, hits, n)
 
 
 def test_calibrate_command_reads_netcdf_and_csv(tmp_path):
@@ -169,10 +267,12 @@ def test_calibrate_command_reads_netcdf_and_csv(tmp_path):
     for path in (nc, csv):
         res = subprocess.run([sys.executable, "-m", "flowpost.cli", "calibrate", str(path),
                               "--no-search", "--noise", "2e-4,2e-3", "--dt", str(DT),
+                              "--contact-dt", str(DT), "--jackknife",
                               "--initial", "en2=0.5", "--initial", "mu=0.45"],
                              capture_output=True, text=True, timeout=600)
         assert res.returncode == 0, res.stderr
-        assert "Table 1 rows" in res.stdout
+        assert "Table 1 rows" in res.stdout and "correlations" in res.stdout
+        assert "jackknife skipped (1 impacts" in res.stdout
         line = next(x for x in res.stdout.splitlines()
                     if "contact.brick_substrate.en2=" in x)
         assert float(line.split("=")[-1]) == pytest.approx(TRUE["en2"], abs=0.05)
