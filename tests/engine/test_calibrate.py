@@ -239,7 +239,7 @@ def test_jackknife_leaves_each_impact_out():
 
 @pytest.mark.slow
 @pytest.mark.skipif(not os.environ.get("FLOWPOST_CALIBRATION_COVERAGE"),
-                    reason="1-2 min per realisation; set FLOWPOST_CALIBRATION_COVERAGE=N")
+                    reason="about 40 s per realisation; set FLOWPOST_CALIBRATION_COVERAGE=N")
 def test_intervals_cover_the_truth_from_a_free_flight_start():
     # As above over N realisations of four impacts at the camera noise (0.2 mm, 2 mrad), the
     # way a lab's data are fitted: the initial states from the free flight before the impact
