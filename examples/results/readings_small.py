@@ -65,12 +65,18 @@ def reading(work: pathlib.Path, name: str, deg: float, translate, scenario, stat
         # The centre of mass 1 m above the slope at X = -0.6 m (the slope's y there is 0.6 m);
         # the state's frame has the box floor's centre at its origin.
         translate = [-0.6, round(1.6 - float(read_state(state).position[:, 1].mean()), 5), 0.0]
-    if not run.exists():
+    done = run.with_name(run.name + ".done")  # written once the run has reached its end
+    if not done.exists():
+        # An interrupted run continues from its checkpoint; one without a checkpoint restarts.
+        again = (["--resume"] if (run.exists() and run.with_name(run.name + ".checkpoint.npz")
+                                  .exists()) else ["--force"])
         subprocess.run(["flowpost", "simulate", str(scenario), "-o", str(run), "--threads", "1",
                         "--no-progress", "--set", "bricks.state.rotate_axis=[0.0, 0.0, 1.0]",
                         "--set", f"bricks.state.rotate_deg={deg}", "--set",
-                        f"bricks.state.translate={translate}", "--set", f"name={name}"],
+                        f"bricks.state.translate={translate}", "--set", f"name={name}", *again],
                        check=True)
+        done.write_text("complete\n")
+        nc.unlink(missing_ok=True)
     if not nc.exists():
         subprocess.run(["flowpost", "analyse", str(run), "-o", str(nc)], check=True)
     v = json.loads(subprocess.run(["flowpost", "validate", str(nc), "--json"], check=True,
