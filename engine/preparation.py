@@ -22,14 +22,21 @@ does the same in three steps:
 :func:`prepare` runs steps 1-2 once per (count, box, shape, contact, seed) and keeps the result
 in a cache directory, so that later calls reuse it.
 
-Placement above the slope (the paper does not give the box's orientation): the box keeps the
-orientation it was filled in, walls vertical and floor horizontal, because it was *moved*, not
-tilted, and a packing settled under gravity stays at rest only if gravity keeps its direction
-relative to the box. Its long side (0.4 m) runs along X (the flow direction), its short side
-(0.2 m) along Z. The centre of its floor is ``drop_height`` (1 m) vertically above the slope, and
-at the height ``base_height`` above the horizontal plane, which is the same for every slope angle
-(the paper's "same launch height", Sect. 5); so the floor centre is at
-``x = transition_x - (base_height - drop_height) / tan(theta)``.
+Placement (the paper says only "this box was then moved to its correct position on the inclined
+plane" and "positioned at a height of 1 m above the inclined plane"; docs/scenarios.md, "The
+release"): the box keeps the orientation it was filled in, walls vertical and floor horizontal,
+because it was *moved*, not tilted, and a packing settled under gravity stays at rest only if
+gravity keeps its direction relative to the box. Its long side (0.4 m) runs along X (the flow
+direction), its short side (0.2 m) along Z. Two placements (``placement``):
+
+- ``"on-slope"`` (the default, the reading the paper's statements support): the box stands on
+  the inclined plane. Its floor's centre is ``base_height`` (1 m) above the horizontal plane, the
+  same for every slope angle (the paper's "same launch height", Sect. 5), and the floor's
+  upslope edge ``clearance`` (5 cm) vertically above the slope, so the floor centre is at
+  ``x = transition_x + length / 2 - (base_height - clearance) / tan(theta)``;
+- ``"above-slope"``: the floor's centre ``drop_height`` (1 m) vertically above the slope and
+  ``base_height`` (1.6 m) above the horizontal plane, so at
+  ``x = transition_x - (base_height - drop_height) / tan(theta)``: a 1 m free fall onto the slope.
 """
 
 from __future__ import annotations
@@ -55,7 +62,7 @@ __all__ = ["Packing", "drop_column", "settle", "prepare", "release_scenario", "s
            "REFERENCE_BOX", "REFERENCE_COUNT", "default_cache_dir", "write_scenario",
            "lattice_release_scenario", "undulating_slope", "box_walls", "settle_state",
            "prepare_state", "state_release_scenario", "prepare_scenario", "BOX_CONTACT",
-           "BOX_WALLS"]
+           "BOX_WALLS", "PLACEMENTS"]
 
 #: The paper's box, m: 0.4 (X, along the flow) x 0.2 (Z, lateral) x 0.6 (Y, height).
 REFERENCE_BOX = (0.4, 0.2, 0.6)
@@ -459,24 +466,41 @@ def prepare_state(count: int, path, box=None, shape: Shape | None = None, seed: 
     return save_state(system, path, meta=meta)
 
 
+#: The placements of the release box (module docstring): the box standing on the slope, or
+#: held 1 m above it.
+PLACEMENTS = ("on-slope", "above-slope")
+
+#: Default height of the floor centre above the horizontal plane, m, for each placement.
+BASE_HEIGHT = {"on-slope": 1.0, "above-slope": 1.6}
+
+
 def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_height: float = 1.0,
-                     base_height: float = 1.6, transition_x: float = 0.0, name="reference",
+                     base_height: float | None = None, transition_x: float = 0.0,
+                     name="reference", placement: str = "on-slope", clearance: float = 0.05,
                      shape: Shape | None = None, contact=None, dt=5e-6, t_max=3.0,
                      output_interval=0.01, stop_kinetic_energy=0.0, stop_after=0.0,
                      extent_x=(-1.5, 1.5), extent_z=None, box_height=None, digits=8,
                      remove_side_walls=False, box_contact=BOX_CONTACT) -> dict:
-    """A scenario dict: the packing's box placed above the slope, removed at t = 0.
+    """A scenario dict: the packing's box placed on or above the slope, removed at t = 0.
 
     Parameters
     ----------
     packing : Packing
     slope_angle_deg : float, degrees
     drop_height : float, m
-        Vertical distance from the floor centre to the slope below it (paper: 1 m).
-    base_height : float, m
-        Height of the floor centre above the horizontal plane, the same for every slope.
+        ``placement="above-slope"`` only: vertical distance from the floor centre to the slope
+        below it (paper: 1 m).
+    base_height : float, m, optional
+        Height of the floor centre above the horizontal plane, the same for every slope
+        (default :data:`BASE_HEIGHT` of the placement: 1 m on the slope, 1.6 m above it).
     transition_x : float, m
     name : str
+    placement : {"on-slope", "above-slope"}
+        Where the box stands (module docstring): on the slope, its floor's upslope edge
+        ``clearance`` above it; or with its floor's centre ``drop_height`` above it.
+    clearance : float, m
+        ``placement="on-slope"`` only: vertical gap between the floor's upslope edge and the
+        slope (5 cm).
     shape : Shape, optional
         The packing's brick shape (default the paper's brick).
     contact : dict, optional
@@ -507,21 +531,39 @@ def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_heigh
     >>> p = Packing(np.array([[0.0, 0.005, 0.0]]), np.array([[1.0, 0, 0, 0]]),
     ...             (0.1, 0.05, 0.2), 0, 0.0, 0.0)
     >>> sc = engine.load_scenario(release_scenario(p, 45.0))
+    >>> [round(float(x), 4) for x in sc.bricks.position[0]]  # floor centre at (-0.9, 1.0, 0)
+    [-0.9, 1.005, 0.0]
+    >>> sc = engine.load_scenario(release_scenario(p, 45.0, placement="above-slope"))
     >>> [round(float(x), 4) for x in sc.bricks.position[0]]  # floor centre at (-0.6, 1.6, 0)
     [-0.6, 1.605, 0.0]
     """
     theta = math.radians(float(slope_angle_deg))
     if not 0.0 < theta < math.pi / 2:
         raise ValueError(f"slope_angle_deg is {slope_angle_deg}; expected in (0, 90)")
-    drop_height = as_positive(drop_height, "drop_height")
+    if placement not in PLACEMENTS:
+        raise ValueError(f"placement is {placement!r}; expected one of {PLACEMENTS}")
+    if base_height is None:
+        base_height = BASE_HEIGHT[placement]
     base_height = as_positive(base_height, "base_height")
-    if base_height <= drop_height:
-        raise ValueError(f"base_height ({base_height} m) must exceed drop_height "
-                         f"({drop_height} m): the floor is above the slope")
     shape = brick() if shape is None else shape
     lx, lz, ly = packing.box
     ly = float(box_height) if box_height is not None else ly
-    x0 = transition_x - (base_height - drop_height) / math.tan(theta)
+    if placement == "on-slope":
+        clearance = as_positive(clearance, "clearance")
+        if base_height <= clearance:
+            raise ValueError(f"base_height ({base_height} m) must exceed clearance "
+                             f"({clearance} m): the floor stands above the slope")
+        x0 = transition_x + lx / 2 - (base_height - clearance) / math.tan(theta)
+        if x0 + lx / 2 > transition_x:
+            raise ValueError(f"the box ({lx} m long) standing on the {slope_angle_deg} degree "
+                             f"slope at {base_height} m reaches past the break in slope; "
+                             "raise base_height")
+    else:
+        drop_height = as_positive(drop_height, "drop_height")
+        if base_height <= drop_height:
+            raise ValueError(f"base_height ({base_height} m) must exceed drop_height "
+                             f"({drop_height} m): the floor is above the slope")
+        x0 = transition_x - (base_height - drop_height) / math.tan(theta)
     origin = np.array([x0, base_height, 0.0])
     pos = packing.position + origin
     q = quat.normalise(packing.orientation)
@@ -653,7 +695,7 @@ def state_release_scenario(state_file, box, relative_to=None, stop_fraction=1e-3
     --------
     >>> d = state_release_scenario("packings/state.npz", (0.1, 0.05, 0.2), slope_angle_deg=45.0)
     >>> d["bricks"]["state"]["translate"], d["bricks"]["state"]["remove_at"]
-    ([-0.6, 1.6, 0.0], {'box_floor': 0.0})
+    ([-0.9, 1.0, 0.0], {'box_floor': 0.0})
     """
     stub = Packing(np.zeros((0, 3)), np.zeros((0, 4)), tuple(float(x) for x in box), 0, 0.0, 0.0)
     data = release_scenario(stub, box_contact=box_contact, **kwargs)
@@ -732,7 +774,8 @@ def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float =
                      stop_after: float = 1.0, stop_fraction: float = 1e-3,
                      stop_hold: float = 0.05, state=None, lattice: bool = False,
                      rough=None, overrides=(), cache_dir=None, header: str = "",
-                     progress: bool = False, command: str = "") -> pathlib.Path:
+                     progress: bool = False, command: str = "", placement: str = "on-slope",
+                     clearance: float = 0.05) -> pathlib.Path:
     """Write a release scenario (``flowpost prepare``): the bricks of a settled packing's state
     file (made by :func:`prepare_state` unless ``state`` exists) in their box above the slope,
     or, with ``lattice``, the engine's lattice fill.
@@ -768,6 +811,11 @@ def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float =
         Progress bars while a state is made.
     command : str
         The command line, kept in a new state file's ``meta``.
+    placement : {"on-slope", "above-slope"}
+        Where the box stands (:func:`release_scenario`): on the slope, its floor's centre 1 m
+        above the horizontal plane; or its floor's centre 1 m above the slope.
+    clearance : float, m
+        On the slope: vertical gap between the floor's upslope edge and the slope.
 
     Returns
     -------
@@ -780,7 +828,7 @@ def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float =
     shape = brick()
     box = scaled_box(count)
     common = dict(slope_angle_deg=slope_deg, name=name or output.stem, dt=dt, t_max=t_max,
-                  stop_after=stop_after)
+                  stop_after=stop_after, placement=placement, clearance=clearance)
     if lattice:
         data = lattice_release_scenario(count, box, seed=seed, **common)
         data["time"].pop("stop_kinetic_energy", None)

@@ -6,9 +6,12 @@ flow's course (V/V0 and the brick-brick share of the dissipation so far at a few
 dissipation by zone), the paper's values beside ours (``flowpost validate``'s rows) and how the
 run was made::
 
-    flowpost simulate examples/reference.toml -o reference.h5 --threads 1
-    flowpost analyse reference.h5 -o reference.nc
+    flowpost simulate examples/reference.toml -o reference.h5 --threads 2
+    flowpost analyse reference.h5 -o reference.nc --workers 2
     python examples/results/reference_full.py reference.nc --wall-time S --note TEXT
+
+(The earlier reading, ``examples/reference-above-slope.toml``, went to
+``reference-above-slope.json`` with ``-o``, ``--command`` and ``--release``.)
 
 ``--wall-time`` is the simulation's wall time in seconds (the run file does not record it),
 ``--note`` says on what machine and load it was measured.
@@ -26,10 +29,11 @@ from flowpost.report import report_metrics
 from flowpost.validate import validate
 
 HERE = pathlib.Path(__file__).resolve().parent
-COMMAND = ("flowpost simulate examples/reference.toml -o reference.h5 --threads 1 && "
-           "flowpost analyse reference.h5 -o reference.nc")
-RELEASE = ("state packings/state-6300-seed0.npz, box upright, floor centre 1 m above the slope "
-           "vertically, only the floor removed at t = 0; envelope on the bricks' outer corners")
+COMMAND = ("flowpost simulate examples/reference.toml -o reference.h5 --threads 2 && "
+           "flowpost analyse reference.h5 -o reference.nc --workers 2")
+RELEASE = ("state packings/state-6300-seed0.npz, box upright on the slope, floor centre 1 m above "
+           "the horizontal plane and 0.25 m above the slope (upslope edge 5 cm above it), only "
+           "the floor removed at t = 0; envelope on the bricks' outer corners")
 
 
 #: times (s) at which the envelope's V/V0 and the brick-brick share of the dissipation so far

@@ -22,7 +22,8 @@ def _cmd_prepare(args) -> int:
         dt=args.dt, t_max=args.t_max, stop_after=args.stop_after,
         stop_fraction=args.stop_fraction, stop_hold=args.stop_hold, state=args.state,
         lattice=args.lattice, rough=args.rough, overrides=args.set, cache_dir=args.cache,
-        header=args.header.replace("\\n", "\n"), progress=progress, command=command)
+        header=args.header.replace("\\n", "\n"), progress=progress, command=command,
+        placement=args.placement, clearance=args.clearance)
     print(f"wrote {out}")
     return 0
 
@@ -36,6 +37,13 @@ def add_parser(sub) -> None:
     p.add_argument("--count", type=int, default=600, help="bricks (default 600)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the packing")
     p.add_argument("--slope", type=float, default=45.0, help="slope angle, degrees")
+    p.add_argument("--placement", choices=("on-slope", "above-slope"), default="on-slope",
+                   help="where the box stands: on the slope, its floor's centre 1 m above the "
+                        "horizontal plane (default; docs/scenarios.md), or its floor's centre 1 m "
+                        "above the slope (a 1 m free fall)")
+    p.add_argument("--clearance", type=float, default=0.05,
+                   help="on the slope: gap between the floor's upslope edge and the slope, m "
+                        "(default 0.05)")
     p.add_argument("--name", default=None, help="scenario name (default: OUT's stem)")
     p.add_argument("--dt", type=float, default=5e-6, help="time step, s")
     p.add_argument("--t-max", type=float, default=3.0, help="end time, s")

@@ -24,15 +24,17 @@ from flowpost import quaternion as quat
 EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"
 
 FILES = {
-    # file: (bricks, slope angle, brick-substrate mu, full size)
-    "reference.toml": (6300, 45.0, 0.46, True),
-    "slope-37.5.toml": (6300, 37.5, 0.46, True),
-    "slope-65.toml": (6300, 65.0, 0.46, True),
-    "case-A.toml": (6300, 45.0, 0.60, True),
-    "case-B.toml": (6300, 45.0, 0.46, True),
-    "reference-small.toml": (600, 45.0, 0.46, False),
-    "reference-small-37.5.toml": (600, 37.5, 0.46, False),
-    "reference-small-65.toml": (600, 65.0, 0.46, False),
+    # file: (bricks, slope angle, brick-substrate mu, full size, placement)
+    "reference.toml": (6300, 45.0, 0.46, True, "on-slope"),
+    "slope-37.5.toml": (6300, 37.5, 0.46, True, "on-slope"),
+    "slope-65.toml": (6300, 65.0, 0.46, True, "on-slope"),
+    "case-A.toml": (6300, 45.0, 0.60, True, "on-slope"),
+    "case-B.toml": (6300, 45.0, 0.46, True, "on-slope"),
+    "reference-small.toml": (600, 45.0, 0.46, False, "on-slope"),
+    "reference-small-37.5.toml": (600, 37.5, 0.46, False, "on-slope"),
+    "reference-small-65.toml": (600, 65.0, 0.46, False, "on-slope"),
+    "reference-above-slope.toml": (6300, 45.0, 0.46, True, "above-slope"),
+    "reference-small-above-slope.toml": (600, 45.0, 0.46, False, "above-slope"),
 }
 
 
@@ -47,7 +49,7 @@ def _wall(sc, name):
 
 @pytest.mark.parametrize("name", list(FILES))
 def test_example_loads_with_the_papers_set_up(loaded, name):
-    count, angle, mu_bs, full = FILES[name]
+    count, angle, mu_bs, full, placement = FILES[name]
     sc = loaded[name]
     assert sc.bricks.count == count
     assert sc.scene.slope_angle_deg == angle
@@ -60,14 +62,22 @@ def test_example_loads_with_the_papers_set_up(loaded, name):
     assert sc.output.interval == pytest.approx(0.01)
     if full:
         assert sc.time.dt == pytest.approx(5e-6)
-    # The floor of the box: 1 m vertically above the slope, 1.6 m above the horizontal plane;
-    # only the floor is removed at t = 0, as in the paper ("its lower face removed"); the box's
+    # The floor of the box, on the slope: its centre 1 m above the horizontal plane, its upslope
+    # edge 5 cm above the slope (y = -x tan(theta)), the whole box upslope of the break; above
+    # the slope: its centre 1 m vertically above the slope, 1.6 m above the horizontal plane.
+    # Only the floor is removed at t = 0, as in the paper ("its lower face removed"); the box's
     # walls touch the bricks with their own class (docs/scenarios.md: Table 1's brick-substrate
     # stiffness and restitution, a smooth wall's mu = 0.2).
     floor = _wall(sc, "box_floor")
     x0, y0 = floor.centre[0], floor.centre[1]
-    assert y0 == pytest.approx(1.6)
-    assert y0 - (-x0 * math.tan(math.radians(angle))) == pytest.approx(1.0)
+    tan = math.tan(math.radians(angle))
+    if placement == "on-slope":
+        assert y0 == pytest.approx(1.0)
+        assert y0 + (x0 - floor.half_u) * tan == pytest.approx(0.05, abs=1e-9)
+        assert x0 + floor.half_u < 0.0
+    else:
+        assert y0 == pytest.approx(1.6)
+        assert y0 + x0 * tan == pytest.approx(1.0)
     assert floor.remove_at == 0.0
     for wall in ("box_floor", "box_back", "box_front", "box_left", "box_right"):
         assert _wall(sc, wall).contact == "box"
@@ -181,8 +191,11 @@ def test_prepare_settles_once_and_reuses_the_cache(tmp_path):
 def test_release_places_the_box_at_the_same_launch_height(angle):
     p = prep.Packing(np.array([[0.01, 0.005, -0.002]]), np.array([[1.0, 0.0, 0.0, 0.0]]),
                      (0.1, 0.05, 0.2), 0, 0.0, 0.0)
-    sc = engine.load_scenario(prep.release_scenario(p, angle))
-    x0 = -(1.6 - 1.0) / math.tan(math.radians(angle))
+    tan = math.tan(math.radians(angle))
+    # Above the slope: the floor centre 1 m vertically above the slope and 1.6 m above the
+    # horizontal plane, whose slope point is at y = 0.6 = -x tan(theta).
+    sc = engine.load_scenario(prep.release_scenario(p, angle, placement="above-slope"))
+    x0 = -(1.6 - 1.0) / tan
     np.testing.assert_allclose(sc.bricks.position[0], [x0 + 0.01, 1.605, -0.002], atol=1e-9)
     floor = _wall(sc, "box_floor")
     np.testing.assert_allclose(floor.centre, [x0, 1.6, 0.0], atol=1e-12)
@@ -190,15 +203,28 @@ def test_release_places_the_box_at_the_same_launch_height(angle):
     for name, inward in (("box_back", [1, 0, 0]), ("box_front", [-1, 0, 0]),
                          ("box_left", [0, 0, 1]), ("box_right", [0, 0, -1])):
         np.testing.assert_allclose(_wall(sc, name).normal, inward)
+    # On the slope (the default): the floor centre 1 m above the horizontal plane, the floor's
+    # upslope edge (0.05 m upslope of the centre) 5 cm above the slope there.
+    floor = _wall(engine.load_scenario(prep.release_scenario(p, angle)), "box_floor")
+    x_up = floor.centre[0] - 0.05
+    assert floor.centre[1] == pytest.approx(1.0)
+    assert floor.centre[1] - (-x_up * tan) == pytest.approx(0.05, abs=1e-12)
+    assert floor.centre[0] + 0.05 < 0.0  # the whole floor is upslope of the break
 
 
 def test_release_refuses_a_box_cutting_the_slope():
     p = prep.Packing(np.zeros((1, 3)) + [0, 0.01, 0], np.array([[1.0, 0, 0, 0]]),
                      (0.4, 0.2, 0.6), 0, 0.0, 0.0)
     with pytest.raises(ValueError, match="cuts"):
-        prep.release_scenario(p, 80.0, drop_height=0.05, base_height=0.1)
+        prep.release_scenario(p, 80.0, drop_height=0.05, base_height=0.1,
+                              placement="above-slope")
     with pytest.raises(ValueError, match="must exceed"):
-        prep.release_scenario(p, 45.0, drop_height=1.0, base_height=0.5)
+        prep.release_scenario(p, 45.0, drop_height=1.0, base_height=0.5,
+                              placement="above-slope")
+    with pytest.raises(ValueError, match="past the break"):
+        prep.release_scenario(p, 45.0, base_height=0.1, clearance=0.02)
+    with pytest.raises(ValueError, match="placement"):
+        prep.release_scenario(p, 45.0, placement="tilted")
 
 
 def test_scaled_box_keeps_the_fill():
@@ -240,6 +266,7 @@ def _collapse(dt, seed):
     box = (0.08, 0.04, 0.1)
     p = prep.Packing(*prep.drop_column(brick(), 30, box, seed=seed), box, seed, 0.0, 0.0)
     data = prep.release_scenario(p, 45.0, drop_height=0.05, base_height=0.25, dt=dt,
+                                 placement="above-slope",
                                  t_max=1.0, output_interval=0.01, extent_x=(-0.5, 0.5))
     return engine.load_scenario(data)
 
@@ -273,7 +300,8 @@ def test_small_deposit_barely_changes_with_the_larger_time_step(tmp_path):
 
 
 @pytest.mark.slow  # five 6,300-brick and three 600-brick systems built and stepped 40 times
-@pytest.mark.parametrize("name", list(FILES))
+# (the above-slope files are the same states moved: test_the_two_placements_differ_...)
+@pytest.mark.parametrize("name", [n for n in FILES if FILES[n][4] == "on-slope"])
 def test_every_scenario_runs_for_a_short_duration(tmp_path, name):
     import flowpost
 
@@ -290,32 +318,26 @@ def test_every_scenario_runs_for_a_short_duration(tmp_path, name):
     assert -1.001 * g_t < f.velocity[:, 1].mean() < -0.5 * g_t
 
 
-ON_SLOPE = {
-    # file: (bricks, the floor centre's height above the slope, m)
-    "reference-on-slope.toml": (6300, 0.25),
-    "reference-small-on-slope.toml": (600, 0.15),
+PAIRS = {
+    # file on the slope: (the same release 1 m above the slope, bricks)
+    "reference.toml": ("reference-above-slope.toml", 6300),
+    "reference-small.toml": ("reference-small-above-slope.toml", 600),
 }
 
 
-@pytest.mark.parametrize("name", list(ON_SLOPE))
-def test_on_slope_release_stands_on_the_slope(name):
-    """The fifth reading (docs/scenarios.md): the same state and box as the examples' release,
-    standing on the slope with its floor's centre 1 m above the horizontal plane and its upslope
-    edge about 5 cm above the slope; nothing but the placement differs."""
-    count, h = ON_SLOPE[name]
+@pytest.mark.parametrize("name", list(PAIRS))
+def test_the_two_placements_differ_in_the_box_s_place_only(name):
+    """The examples' release stands on the slope (docs/scenarios.md); the files of the earlier
+    reading, 1 m above the slope, release the same state and box, moved as one rigid body;
+    nothing but the placement differs."""
+    other, count = PAIRS[name]
     sc = engine.load_scenario(EXAMPLES / name)
-    base = engine.load_scenario(EXAMPLES / name.replace("-on-slope", ""))
-    assert sc.bricks.count == count
+    base = engine.load_scenario(EXAMPLES / other)
+    assert sc.bricks.count == base.bricks.count == count
     floor = _wall(sc, "box_floor")
-    x0, y0 = floor.centre[0], floor.centre[1]
-    tan = math.tan(math.radians(sc.scene.slope_angle_deg))
-    assert y0 == pytest.approx(1.0)
-    assert y0 + x0 * tan == pytest.approx(h)  # the slope's surface is y = -x tan(theta)
-    upslope = x0 - floor.half_u  # the floor's upslope edge, where it comes nearest the slope
-    assert y0 + upslope * tan == pytest.approx(0.05, abs=0.01)
     assert floor.remove_at == 0.0
-    # the same state, box and walls as the examples' release, moved as one rigid body
     shift = floor.centre - _wall(base, "box_floor").centre
+    assert shift[1] == pytest.approx(-0.6) and shift[0] < 0.0  # lower, and further upslope
     for wall in ("box_floor", "box_back", "box_front", "box_left", "box_right"):
         w, b = _wall(sc, wall), _wall(base, wall)
         np.testing.assert_allclose(w.centre, b.centre + shift, atol=1e-12)

@@ -193,9 +193,13 @@ def test_case_a_packing_leaves_its_box_with_only_the_floor_removed():
     assert removed == ["box_floor"]
     s = build_system(sc)
     floor_y = next(w for w in sc.walls if w.name == "box_floor").centre[1]
-    s.advance(int(round(0.32 / sc.time.dt)))
-    # Free fall from the top of the 0.23 m fill through the floor takes 0.22 s.
-    assert np.mean(s.pos[:, 1] < floor_y) > 0.97
+    s.advance(int(round(0.6 / sc.time.dt)))
+    # Free fall from the top of the 0.23 m fill through the floor takes 0.22 s; the box stands
+    # on the slope (5 to 23 cm below the floor), so the bricks that land first must flow away
+    # downslope before the rest can follow: a draining hopper, not a free fall. A jammed
+    # packing (the slope's mu = 0.6 on the box's walls) kept most of its bricks in the box for
+    # good; this one is out within 0.6 s, under three free-fall times.
+    assert np.mean(s.pos[:, 1] < floor_y) > 0.99
     e = s.energy()
     assert e["dissipated_box_tangential"] > 0
 

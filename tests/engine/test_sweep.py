@@ -205,10 +205,10 @@ def test_seeds_of_a_state_perturb_the_release_rigidly():
         np.testing.assert_allclose(np.linalg.norm(p1 - p1[0], axis=1),
                                    np.linalg.norm(p0 - p0[0], axis=1), atol=1e-12)
         # the turn about the vertical through the box's floor centre (the state's origin, placed
-        # at translate = (-0.6, 1.6, 0)): heights are unchanged
+        # at the scenario's translate): heights are unchanged
         np.testing.assert_allclose(p1[:, 1], p0[:, 1], atol=1e-12)
         # the shift of the floor centre, and the turn from the horizontal offsets about it
-        centre0 = np.array([-0.6, 1.6, 0.0])
+        centre0 = np.array(plain.data["bricks"]["state"]["translate"], float)
         t = np.array(dict(x.split("=") for x in over)["bricks.state.translate"].strip("[]")
                      .split(","), float)
         shift = t - centre0
