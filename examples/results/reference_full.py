@@ -14,7 +14,9 @@ run was made::
 ``reference-above-slope.json`` with ``-o``, ``--command`` and ``--release``.)
 
 ``--wall-time`` is the simulation's wall time in seconds (the run file does not record it),
-``--note`` says on what machine and load it was measured.
+``--note`` says on what machine and load it was measured. ``--impact RUN STATE H`` adds the
+column's "normal impact" share (``fall_height.normal_impact_share``; H the floor centre's height
+above the slope: 0.25 m on the slope, 1 m above it).
 """
 
 from __future__ import annotations
@@ -77,6 +79,9 @@ def main(argv=None):
     ap.add_argument("-o", "--output", default=str(HERE / "reference.json"))
     ap.add_argument("--command", default=COMMAND, help="the commands that made the run")
     ap.add_argument("--release", default=RELEASE, help="how the bricks were released")
+    ap.add_argument("--impact", nargs=3, metavar=("RUN.h5", "STATE.npz", "H"), default=None,
+                    help="also write the column's normal impact (fall_height.py): the run file, "
+                         "its state file and the floor centre's height above the slope, m")
     args = ap.parse_args(argv)
     ds = xr.load_dataset(args.analysis)
     out = {name: value for name, value, _unit, _text in report_metrics(ds)}
@@ -88,6 +93,14 @@ def main(argv=None):
     out["command"] = args.command
     out["release"] = args.release
     out.update(course(ds))
+    if args.impact:
+        import flowpost
+        from fall_height import normal_impact_share
+
+        run_file, state, h = args.impact
+        with flowpost.open_run(run_file) as run:
+            out["normal_impact_share"] = normal_impact_share(pathlib.Path(state), float(h), run,
+                                                             pathlib.Path(args.analysis))
     out["paper"] = [r.as_dict() for r in validate(ds)]
     pathlib.Path(args.output).write_text(json.dumps(out, indent=1, default=float) + "\n")
     print(f"wrote {args.output}")
