@@ -94,8 +94,9 @@ def main(argv=None):
     out["release"] = args.release
     out.update(course(ds))
     if args.impact:
-        import flowpost
         from fall_height import normal_impact_share
+
+        import flowpost
 
         run_file, state, h = args.impact
         with flowpost.open_run(run_file) as run:
