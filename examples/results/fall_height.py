@@ -2,7 +2,7 @@
 
 Runs reference-small from its upright box with the floor's centre h metres vertically above the
 slope at X = -0.6 m, for each h and each packing asked for; nothing else changes (the same
-state, Table 1, the same slope). h = 1 m is the examples' release, so its runs are the
+state, Table 1, the same slope). h = 1 m is the earlier examples' release, so its runs are the
 "floor-vertical" runs of ``readings_small.py`` and are reused from the same WORKDIR. Writes
 ``fall-height-small.json`` beside this script and the Markdown table (mean +- sd over the
 packings) to stdout::

@@ -9,8 +9,8 @@ mean and, with several packings, the standard deviation over them) to stdout::
 
 Packing 0 is the examples' (``packings/state-600-seed0.npz``); another seed's packing is made
 in WORKDIR with ``flowpost prepare`` and the settings of ``examples/make_scenarios.sh`` (a few
-minutes each). A run takes about 2-3 minutes here. The first reading is the examples' own
-placement; "centre of mass 1 m above" uses each packing's own centre-of-mass height. Every
+minutes each). A run takes about 2-3 minutes here. The first reading is the earlier examples'
+placement (``reference-small-above-slope.toml``); "centre of mass 1 m above" uses each packing's own centre-of-mass height. Every
 figure but "below the box" is ``flowpost validate --json``'s; "below the box" is the share of
 all dissipation in the 0.1 m segments that overlap the bricks' X range at t = 0.
 """
@@ -32,7 +32,7 @@ HERE = pathlib.Path(__file__).resolve().parent
 SCENARIO = HERE.parent / "reference-small.toml"
 #: name: (label, rotate_deg about Z, translate of the floor centre, m; None: from the packing)
 READINGS = {
-    "floor-vertical": ("upright, floor 1 m above the slope vertically (the examples)", 0.0,
+    "floor-vertical": ("upright, floor 1 m above the slope vertically (the earlier examples)", 0.0,
                        [-0.6, 1.6, 0.0]),
     "cm-vertical": ("upright, centre of mass 1 m above the slope vertically", 0.0, None),
     "floor-normal": ("upright, floor 1 m from the slope along its normal", 0.0,
