@@ -10,7 +10,8 @@ mean and, with several packings, the standard deviation over them) to stdout::
 Packing 0 is the examples' (``packings/state-600-seed0.npz``); another seed's packing is made
 in WORKDIR with ``flowpost prepare`` and the settings of ``examples/make_scenarios.sh`` (a few
 minutes each). A run takes about 2-3 minutes here. The first reading is the earlier examples'
-placement (``reference-small-above-slope.toml``); "centre of mass 1 m above" uses each packing's own centre-of-mass height. Every
+placement (``reference-small-above-slope.toml``); "centre of mass 1 m above" uses each packing's
+own centre-of-mass height. Every
 figure but "below the box" is ``flowpost validate --json``'s; "below the box" is the share of
 all dissipation in the 0.1 m segments that overlap the bricks' X range at t = 0.
 """
