@@ -466,17 +466,18 @@ def prepare_state(count: int, path, box=None, shape: Shape | None = None, seed: 
     return save_state(system, path, meta=meta)
 
 
-#: The placements of the release box (module docstring): the box standing on the slope, or
-#: held 1 m above it.
-PLACEMENTS = ("on-slope", "above-slope")
-
-#: Default height of the floor centre above the horizontal plane, m, for each placement.
+#: Default height of the floor centre above the horizontal plane, m, for each placement of the
+#: release box (module docstring): standing on the slope, or held 1 m above it.
 BASE_HEIGHT = {"on-slope": 1.0, "above-slope": 1.6}
+#: The placements.
+PLACEMENTS = tuple(BASE_HEIGHT)
+#: Default vertical gap, m, between the floor's upslope edge and the slope, on the slope.
+CLEARANCE = 0.05
 
 
 def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_height: float = 1.0,
                      base_height: float | None = None, transition_x: float = 0.0,
-                     name="reference", placement: str = "on-slope", clearance: float = 0.05,
+                     name="reference", placement: str = "on-slope", clearance: float = CLEARANCE,
                      shape: Shape | None = None, contact=None, dt=5e-6, t_max=3.0,
                      output_interval=0.01, stop_kinetic_energy=0.0, stop_after=0.0,
                      extent_x=(-1.5, 1.5), extent_z=None, box_height=None, digits=8,
@@ -775,7 +776,7 @@ def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float =
                      stop_hold: float = 0.05, state=None, lattice: bool = False,
                      rough=None, overrides=(), cache_dir=None, header: str = "",
                      progress: bool = False, command: str = "", placement: str = "on-slope",
-                     clearance: float = 0.05) -> pathlib.Path:
+                     clearance: float = CLEARANCE) -> pathlib.Path:
     """Write a release scenario (``flowpost prepare``): the bricks of a settled packing's state
     file (made by :func:`prepare_state` unless ``state`` exists) in their box above the slope,
     or, with ``lattice``, the engine's lattice fill.

@@ -37,6 +37,8 @@ def add_parser(sub) -> None:
     p.add_argument("--count", type=int, default=600, help="bricks (default 600)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the packing")
     p.add_argument("--slope", type=float, default=45.0, help="slope angle, degrees")
+    # engine.preparation.PLACEMENTS, written out: importing the engine would slow every command
+    # (tests/flowpost/test_cli_entry_points.py checks that the two agree)
     p.add_argument("--placement", choices=("on-slope", "above-slope"), default="on-slope",
                    help="where the box stands: on the slope, its floor's centre 1 m above the "
                         "horizontal plane (default; docs/scenarios.md), or its floor's centre 1 m "

@@ -193,12 +193,17 @@ def test_case_a_packing_leaves_its_box_with_only_the_floor_removed():
     assert removed == ["box_floor"]
     s = build_system(sc)
     floor_y = next(w for w in sc.walls if w.name == "box_floor").centre[1]
-    s.advance(int(round(0.6 / sc.time.dt)))
-    # Free fall from the top of the 0.23 m fill through the floor takes 0.22 s; the box stands
-    # on the slope (5 to 23 cm below the floor), so the bricks that land first must flow away
-    # downslope before the rest can follow: a draining hopper, not a free fall. A jammed
-    # packing (the slope's mu = 0.6 on the box's walls) kept most of its bricks in the box for
-    # good; this one is out within 0.6 s, under three free-fall times.
+    # The box stands on the slope (5 to 23 cm below its floor), so the bricks that land first
+    # must slide out from under it before the rest can follow: a draining hopper. A bound on the
+    # time it needs, if nothing jams: the top brick's free fall from the 0.23 m fill to the slope
+    # below the floor's downslope edge, 0.46 m, takes sqrt(2 0.46 / g) = 0.31 s; a brick
+    # starting from rest slides the box's whole footprint (0.183 m along X, 0.26 m along the
+    # slope) at g (sin 45 - 0.6 cos 45) = 2.8 m/s^2 in 0.43 s. By 0.75 s every brick is out of
+    # the box unless the packing jams, as it did with the slope's mu = 0.6 on the box's walls.
+    t_drain = math.sqrt(2 * 0.46 / 9.81) + math.sqrt(
+        2 * 0.183 / math.cos(math.radians(45)) / (9.81 * math.sin(math.radians(45)) * 0.4))
+    assert t_drain < 0.75
+    s.advance(int(round(0.75 / sc.time.dt)))
     assert np.mean(s.pos[:, 1] < floor_y) > 0.99
     e = s.energy()
     assert e["dissipated_box_tangential"] > 0

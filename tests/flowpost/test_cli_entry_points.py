@@ -44,6 +44,19 @@ def test_prepare_from_the_shipped_state_writes_the_demo_scenario(tmp_path, capsy
     assert "exactly one" in capsys.readouterr().err
 
 
+def test_prepare_offers_the_engine_s_placements():
+    from engine.preparation import CLEARANCE, PLACEMENTS
+
+    from flowpost.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    prepare = sub.choices["prepare"]
+    option = {a.dest: a for a in prepare._actions}
+    assert tuple(option["placement"].choices) == PLACEMENTS
+    assert option["placement"].default == PLACEMENTS[0]
+    assert option["clearance"].default == CLEARANCE
+
+
 @pytest.mark.parametrize("module, args, made", [
     ("flowpost.data", ["old.h5", "--frames", "2", "--particles", "5"], "old.h5"),
     ("engine.preparation", ["old.toml", "--lattice", "--count", "20"], "old.toml"),
