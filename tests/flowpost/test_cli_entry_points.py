@@ -46,7 +46,6 @@ def test_prepare_from_the_shipped_state_writes_the_demo_scenario(tmp_path, capsy
 
 def test_prepare_offers_the_engine_s_placements():
     from engine.preparation import CLEARANCE, PLACEMENTS
-
     from flowpost.cli import build_parser
 
     sub = next(a for a in build_parser()._actions if a.dest == "command")
