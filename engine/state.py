@@ -40,7 +40,7 @@ from ._contact_kernels import NSLOT, S_C, S_FT, S_N
 from .system import System
 from .walls import compile_walls, moved_table, wall_table
 
-__all__ = ["State", "StateError", "save_state", "read_state", "system_from_state",
+__all__ = ["State", "StateError", "save_state", "write_state", "read_state", "system_from_state",
            "rotation_about", "STATE_VERSION"]
 
 STATE_VERSION = 1
@@ -147,6 +147,46 @@ class State:
             slot=_moved_slots(self.slot, R, t), wall_slot=_moved_slots(self.wall_slot, R, t),
             walls=tuple(moved_table(w, R, t) for w in self.walls))
 
+    def subset(self, keep) -> State:
+        """The bricks ``keep`` selects, with the history of their contacts among themselves and
+        with the walls (a column's lower part, say, to vary its depth alone).
+
+        Bricks are renumbered in their order; the sub-contacts of a pair that loses a brick are
+        dropped, so the forces they carried are gone at the first step (the kept bricks then
+        relax elastically, as under a removed load).
+
+        Parameters
+        ----------
+        keep : (N,) array_like of bool, or of int
+            A mask over the bricks, or the indices of the bricks to keep (kept in increasing
+            order).
+        """
+        n = self.n_bricks
+        k = np.asarray(keep)
+        if k.dtype == bool:
+            if k.shape != (n,):
+                raise ValueError(f"keep is a mask of shape {k.shape}; expected ({n},), one "
+                                 "value a brick")
+            rows = np.flatnonzero(k)
+        else:
+            rows = np.unique(k.astype(np.int64, copy=False).ravel())
+            if len(rows) and (rows[0] < 0 or rows[-1] >= n):
+                raise ValueError(f"keep holds indices {rows[0]}..{rows[-1]}; expected indices "
+                                 f"in 0..{n - 1}")
+        new = np.full(n, -1, dtype=np.int64)
+        new[rows] = np.arange(len(rows))
+        pairs = new[self.pairs] if len(self.pairs) else self.pairs.reshape(0, 2)
+        pk = np.all(pairs >= 0, axis=1)
+        wk = new[self.wall_pairs[:, 0]] >= 0 if len(self.wall_pairs) else np.zeros(0, bool)
+        wall_pairs = self.wall_pairs[wk].copy()
+        wall_pairs[:, 0] = new[wall_pairs[:, 0]]
+        # renumbering in increasing order keeps both lists sorted
+        return replace(
+            self, **{f: getattr(self, f)[rows].copy() for f in _BODY},
+            pairs=pairs[pk], feat=self.feat[pk], slot=self.slot[pk], count=self.count[pk],
+            wall_pairs=wall_pairs, wall_feat=self.wall_feat[wk], wall_slot=self.wall_slot[wk],
+            wall_count=self.wall_count[wk])
+
 
 def rotation_about(axis, angle_deg: float) -> np.ndarray:
     """The rotation matrix of ``angle_deg`` degrees about ``axis`` (right hand).
@@ -200,7 +240,6 @@ def save_state(system: System, path, meta=None) -> pathlib.Path:
     -------
     pathlib.Path
     """
-    path = pathlib.Path(path)
     system.rebuild_lists()
     keep = np.flatnonzero(system.cnt > 0)
     wkeep = np.flatnonzero(system.wcnt > 0)
@@ -212,26 +251,42 @@ def save_state(system: System, path, meta=None) -> pathlib.Path:
     contact = {"brick_brick": system.brick_brick.as_dict(),
                "brick_substrate": system.brick_substrate.as_dict()}
     contact.update({k: v.as_dict() for k, v in system.wall_contacts.items()})
-    arrays = dict(
-        species=system.species, position=system.pos, orientation=system.quat,
-        rotation=system.rot, velocity=system.vel, angular_momentum=system.angmom,
-        angular_velocity=system.omg, force=system.force, torque=system.torque,
-        pairs=system.pairs[keep], count=system.cnt[keep], wall_pairs=wall_pairs,
-        wall_count=system.wcnt[wkeep], shapes=_shape_rows(system.shapes))
-    for prefix, feat, slot, cnt, rows in (("", system.feat, system.slot, system.cnt, keep),
-                                          ("wall_", system.wfeat, system.wslot, system.wcnt,
-                                           wkeep)):
-        used = np.arange(feat.shape[1])[None, :] < cnt[rows, None]
-        arrays[prefix + "feat"] = feat[rows][used]
-        arrays[prefix + "slot"] = slot[rows][used]
     walls = [wall_table(w) for w in system.walls]
     for w in walls:
         w.pop("remove_at", None)
+    state = State(
+        species=system.species, position=system.pos, orientation=system.quat,
+        rotation=system.rot, velocity=system.vel, angular_momentum=system.angmom,
+        angular_velocity=system.omg, force=system.force, torque=system.torque,
+        pairs=system.pairs[keep], feat=system.feat[keep], slot=system.slot[keep],
+        count=system.cnt[keep], wall_pairs=wall_pairs, wall_feat=system.wfeat[wkeep],
+        wall_slot=system.wslot[wkeep], wall_count=system.wcnt[wkeep],
+        shapes=_shape_rows(system.shapes), walls=tuple(walls), contact=contact,
+        meta=meta or {})
+    return write_state(state, path)
+
+
+def write_state(state: State, path) -> pathlib.Path:
+    """Write ``state`` to ``path`` (``.npz``), as :func:`save_state` does for a system.
+
+    The file is written to a temporary name and renamed, so an interrupted write leaves no
+    partial file.
+    """
+    path = pathlib.Path(path)
+    arrays = {k: getattr(state, k) for k in _BODY + ("pairs", "count", "wall_pairs",
+                                                     "wall_count", "shapes")}
+    for prefix in ("", "wall_"):
+        feat = getattr(state, prefix + "feat")
+        cnt = getattr(state, prefix + "count")
+        used = np.arange(feat.shape[1])[None, :] < cnt[:, None]
+        arrays[prefix + "feat"] = feat[used]
+        arrays[prefix + "slot"] = getattr(state, prefix + "slot")[used]
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez_compressed(tmp, state_version=np.int64(STATE_VERSION), walls=np.array(json.dumps(walls)),
-                        contact=np.array(json.dumps(contact)),
-                        meta=np.array(json.dumps(meta or {})), **arrays)
+    np.savez_compressed(tmp, state_version=np.int64(STATE_VERSION),
+                        walls=np.array(json.dumps(list(state.walls))),
+                        contact=np.array(json.dumps(state.contact)),
+                        meta=np.array(json.dumps(state.meta or {})), **arrays)
     os.replace(tmp, path)
     return path
 

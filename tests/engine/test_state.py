@@ -13,7 +13,14 @@ from engine.preparation import BOX_CONTACT, box_walls, drop_column
 from engine.scenario import ScenarioError, TimeSpec
 from engine.shapes import brick
 from engine.simulate import StopRule, build_system
-from engine.state import StateError, read_state, rotation_about, save_state, system_from_state
+from engine.state import (
+    StateError,
+    read_state,
+    rotation_about,
+    save_state,
+    system_from_state,
+    write_state,
+)
 from engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters, System
 from engine.walls import Plane
 
@@ -110,6 +117,47 @@ def test_placement_is_rigid(settled):
     np.testing.assert_array_equal(p.slot[..., 0], st.slot[..., 0])
     with pytest.raises(ValueError, match="rotation"):
         st.placed(np.diag([1.0, 1.0, -1.0]))
+
+
+def test_subset_keeps_the_history_among_the_kept_bricks(tmp_path, settled):
+    _, path = settled
+    st = read_state(path)
+    # the column's lower half, by height: bricks of the upper half lose their contacts
+    keep = st.position[:, 1] < np.median(st.position[:, 1])
+    sub = st.subset(keep)
+    rows = np.flatnonzero(keep)
+    assert sub.n_bricks == len(rows)
+    np.testing.assert_array_equal(sub.position, st.position[rows])
+    np.testing.assert_array_equal(sub.angular_momentum, st.angular_momentum[rows])
+    # the expected pairs, one by one: both bricks kept, renumbered by rank among the kept
+    rank = {int(b): k for k, b in enumerate(rows)}
+    expected = [(rank[i], rank[j], p) for p, (i, j) in enumerate(st.pairs.tolist())
+                if i in rank and j in rank]
+    assert 0 < len(expected) < len(st.pairs)
+    assert sub.pairs.tolist() == [[i, j] for i, j, _ in expected]
+    for q, (_, _, p) in enumerate(expected):
+        c = st.count[p]
+        assert sub.count[q] == c
+        np.testing.assert_array_equal(sub.slot[q, :c], st.slot[p, :c])
+        np.testing.assert_array_equal(sub.feat[q, :c], st.feat[p, :c])
+    wexp = [(rank[b], w, e) for b, w, e in st.wall_pairs.tolist() if b in rank]
+    assert sub.wall_pairs.tolist() == [list(x) for x in wexp]
+    assert len(wexp) < len(st.wall_pairs)  # the upper half touched the walls too
+    # the same subset from indices, in any order
+    same = st.subset(rows[::-1])
+    np.testing.assert_array_equal(same.pairs, sub.pairs)
+    # written and read back unchanged; and it continues as a system
+    back = read_state(write_state(sub, tmp_path / "lower.npz"))
+    for k in ("position", "pairs", "count", "slot", "feat", "wall_pairs", "wall_slot"):
+        np.testing.assert_array_equal(getattr(back, k), getattr(sub, k), err_msg=k)
+    assert back.meta == st.meta and back.walls == st.walls
+    s2 = system_from_state(back, [SHAPE], box_walls(BOX), TABLE1_BRICK_BRICK,
+                           TABLE1_BRICK_SUBSTRATE, DT, wall_contacts={"box": BOX_CONTACT})
+    assert s2.n_contacts()[0] == int(sub.count.sum())
+    with pytest.raises(ValueError, match="keep is a mask of shape"):
+        st.subset(keep[:-1])
+    with pytest.raises(ValueError, match="keep holds indices"):
+        st.subset([0, st.n_bricks])
 
 
 def test_state_file_errors(tmp_path, settled):
