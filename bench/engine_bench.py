@@ -13,6 +13,13 @@ beside the scenario as ``<name>-at-<T0>.state.npz`` (reused later), then ``T0 ->
 from that state, e.g. the reference's flowing phase (0.45-0.8 s) or its piling deposit
 (1.0-1.4 s).
 
+With ``--scenario FILE --run RUN.h5 --at T --order {file,morton,shuffled}`` it restarts the
+scenario's run RUN.h5 from its
+frame nearest ``T`` (positions, orientations, velocities; no contact history, so the first steps
+re-form the contacts: ``--warmup`` steps are run before the ``--steps`` timed ones), with the
+bricks numbered as in the file, along a Morton curve of their positions, or at random: what the
+bodies' numbering (memory locality) is worth on a real flowing or piled state.
+
 Last line: ``brick_steps_per_s: <float>``.
 """
 
@@ -154,53 +161,10 @@ def scenario_stretch(path, t0, t1):
     print(f"brick_steps_per_s: {n * steps / wall:.4g}")
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--bricks", type=int, default=2000)
-    ap.add_argument("--warmup", type=int, default=2000)
-    ap.add_argument("--steps", type=int, default=2000)
-    ap.add_argument("--chunksize", type=int, default=0,
-                    help="numba.set_parallel_chunksize for the parallel loops (0: static halves)")
-    ap.add_argument("--scenario", default=None, help="time a stretch of this scenario instead")
-    ap.add_argument("--from", dest="t0", type=float, default=0.0, help="start of the stretch, s")
-    ap.add_argument("--until", dest="t1", type=float, default=0.01, help="end of the stretch, s")
-    args = ap.parse_args()
-    numba.set_parallel_chunksize(args.chunksize)
-    if args.scenario is not None:
-        if not args.t1 > args.t0 >= 0:
-            ap.error(f"--from {args.t0} --until {args.t1}: expected 0 <= from < until")
-        scenario_stretch(args.scenario, args.t0, args.t1)
-        return
-    shape, pos, ori = sliding_block(args.bricks)
-    n = len(pos)
-    zeros = np.zeros((n, 3))
-    s = System([shape], np.zeros(n, dtype=np.int64), pos, ori, zeros, zeros,
-               list(slope_and_plane(45.0)), TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, 5e-6)
-    t = time.perf_counter()
-    s.advance(args.warmup)
-    print(f"warm-up: {args.warmup} steps in {time.perf_counter() - t:.1f} s (compile included)")
-    r0 = s.rebuilds
-    load = os.getloadavg()[0]
-    t = time.perf_counter()
-    c = time.process_time()
-    res = s.advance(args.steps)
-    wall = time.perf_counter() - t
-    cpu = time.process_time() - c
-    if res.unstable:
-        raise SystemExit("benchmark run unstable")
-    vmean = np.linalg.norm(s.vel, axis=1).mean()
-    bb, bs = s.n_contacts()
-    active = int(np.count_nonzero(s.cnt))
-    print(f"bricks {n}, threads {numba.get_num_threads()}, steps {args.steps}, "
-          f"{wall / args.steps * 1e3:.3f} ms/step wall, {cpu / args.steps * 1e3:.3f} ms/step CPU "
-          f"(all threads); load average {load:.1f} on {os.cpu_count()} cores")
-    print(f"CPU-time rate: {n * args.steps / cpu:.4g} brick-steps per CPU second "
-          "(what one uncontended core would do; spin-waiting threads count as busy)")
-    print(f"mean speed {vmean:.3f} m/s; body pairs in the Verlet list {len(s.pairs)}, "
-          f"touching {active}; sub-contacts brick-brick {bb}, brick-substrate {bs}; "
-          f"rebuilds {s.rebuilds - r0} in {args.steps} steps; overflow {s.overflow}")
-    print(f"pairs the separation bound skips at this step: {skipped_share(s):.1%} of the list")
-    # Time split: each kernel alone on the current state (history buffers are scratch copies).
+def time_split(s, per_step, rebuild_every):
+    """Each kernel alone on the current state of ``s``, best of 5 (history buffers are scratch
+    copies); ``per_step`` the measured s/step, ``rebuild_every`` steps between list builds."""
+    n = len(s.pos)
     wa = s.wall_arrays
     bbp = s.brick_brick.as_array()
     wprm = s.wall_parameters()
@@ -259,8 +223,6 @@ def main():
             accumulate_dissipation(pe, 2, diss, seg, 0.0, 1.0),
             accumulate_wall_dissipation(wpe, s.wpairs, s.wclass, diss, seg, 0.0, 1.0)),
     }
-    per_step = wall / args.steps
-    rebuild_every = args.steps / max(s.rebuilds - r0, 1)
     print(f"time split (best of 5, ms; share of the measured {per_step * 1e3:.3f} ms/step):")
     for name, f in parts.items():
         f()
@@ -270,6 +232,119 @@ def main():
                   f"{ms / rebuild_every:.3f} ms/step ({ms / rebuild_every / per_step / 10:.1f} %)")
         else:
             print(f"  {name}: {ms:.3f} ms ({ms / per_step / 10:.1f} %)")
+
+
+def frame_restart(path, run_file, at, order, warmup, steps, split=False, seed=0):
+    """Time ``steps`` steps from the frame of ``run_file`` nearest ``at`` s, the bricks numbered
+    by ``order`` (see the module docstring)."""
+    import h5py
+
+    import engine
+    from flowpost._alpha_kernels import morton_codes
+
+    with h5py.File(run_file, "r") as f:
+        g = f["particles/bricks"]
+        times = g["position/time"][:]
+        k = int(np.abs(times - at).argmin())
+        pos = g["position/value"][k]
+        ori = g["orientation/value"][k]
+        vel = g["velocity/value"][k]
+        omg = g["angular_velocity/value"][k]
+        species = g["species"][:].astype(np.int64)
+    sc = engine.load_scenario(path)
+    if len(sc.bricks.position) != len(pos):
+        raise SystemExit(f"{run_file} has {len(pos)} bricks; {path} makes another number")
+    if order == "morton":
+        perm = np.argsort(morton_codes(pos), kind="stable")
+    elif order == "shuffled":
+        perm = np.random.default_rng(seed).permutation(len(pos))
+    else:
+        perm = np.arange(len(pos))
+    # the walls the run had removed by then are removed again at the first step
+    s = System(list(sc.shapes), species[perm], pos[perm], ori[perm], vel[perm], omg[perm],
+               list(sc.walls), sc.brick_brick, sc.brick_substrate, sc.time.dt,
+               skin=sc.output.skin, segment_edges=sc.output.segment_edges,
+               wall_contacts=sc.wall_contacts)
+    s.advance(warmup)
+    load = os.getloadavg()[0]
+    t = time.perf_counter()
+    c = time.process_time()
+    res = s.advance(steps)
+    wall = time.perf_counter() - t
+    cpu = time.process_time() - c
+    n = len(pos)
+    gap = np.abs(np.diff(s.pairs, axis=1)).ravel()
+    print(f"{run_file} at {times[k]:.2f} s, order {order}: {n} bricks, threads "
+          f"{numba.get_num_threads()}, {steps} steps after {warmup}, {wall:.1f} s wall, "
+          f"{cpu:.1f} s CPU; load average {load:.1f}; pairs {len(s.pairs)} (median index gap "
+          f"{np.median(gap):.0f}), touching {int(np.count_nonzero(s.cnt))}, rebuilds "
+          f"{res.rebuilds}")
+    if split:
+        print(f"pairs the separation bound skips at this step: {skipped_share(s):.1%} of the "
+              "list")
+        time_split(s, wall / steps, steps / max(res.rebuilds, 1))
+    print(f"brick_steps_per_s: {n * steps / wall:.4g}")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--bricks", type=int, default=2000)
+    ap.add_argument("--warmup", type=int, default=2000)
+    ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--chunksize", type=int, default=0,
+                    help="numba.set_parallel_chunksize for the parallel loops (0: static halves)")
+    ap.add_argument("--scenario", default=None, help="time a stretch of this scenario instead")
+    ap.add_argument("--from", dest="t0", type=float, default=0.0, help="start of the stretch, s")
+    ap.add_argument("--until", dest="t1", type=float, default=0.01, help="end of the stretch, s")
+    ap.add_argument("--run", default=None, help="restart from a frame of this run file instead")
+    ap.add_argument("--at", type=float, default=1.0, help="the frame's time, s (with --run)")
+    ap.add_argument("--order", choices=("file", "morton", "shuffled"), default="file",
+                    help="the bricks' numbering (with --run)")
+    ap.add_argument("--split", action="store_true",
+                    help="with --run: also the time split of the kernels on the final state")
+    args = ap.parse_args()
+    numba.set_parallel_chunksize(args.chunksize)
+    if args.run is not None:
+        if args.scenario is None:
+            ap.error("--run needs --scenario, the scenario file that made the run")
+        frame_restart(args.scenario, args.run, args.at, args.order, args.warmup, args.steps,
+                      split=args.split)
+        return
+    if args.scenario is not None:
+        if not args.t1 > args.t0 >= 0:
+            ap.error(f"--from {args.t0} --until {args.t1}: expected 0 <= from < until")
+        scenario_stretch(args.scenario, args.t0, args.t1)
+        return
+    shape, pos, ori = sliding_block(args.bricks)
+    n = len(pos)
+    zeros = np.zeros((n, 3))
+    s = System([shape], np.zeros(n, dtype=np.int64), pos, ori, zeros, zeros,
+               list(slope_and_plane(45.0)), TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, 5e-6)
+    t = time.perf_counter()
+    s.advance(args.warmup)
+    print(f"warm-up: {args.warmup} steps in {time.perf_counter() - t:.1f} s (compile included)")
+    r0 = s.rebuilds
+    load = os.getloadavg()[0]
+    t = time.perf_counter()
+    c = time.process_time()
+    res = s.advance(args.steps)
+    wall = time.perf_counter() - t
+    cpu = time.process_time() - c
+    if res.unstable:
+        raise SystemExit("benchmark run unstable")
+    vmean = np.linalg.norm(s.vel, axis=1).mean()
+    bb, bs = s.n_contacts()
+    active = int(np.count_nonzero(s.cnt))
+    print(f"bricks {n}, threads {numba.get_num_threads()}, steps {args.steps}, "
+          f"{wall / args.steps * 1e3:.3f} ms/step wall, {cpu / args.steps * 1e3:.3f} ms/step CPU "
+          f"(all threads); load average {load:.1f} on {os.cpu_count()} cores")
+    print(f"CPU-time rate: {n * args.steps / cpu:.4g} brick-steps per CPU second "
+          "(what one uncontended core would do; spin-waiting threads count as busy)")
+    print(f"mean speed {vmean:.3f} m/s; body pairs in the Verlet list {len(s.pairs)}, "
+          f"touching {active}; sub-contacts brick-brick {bb}, brick-substrate {bs}; "
+          f"rebuilds {s.rebuilds - r0} in {args.steps} steps; overflow {s.overflow}")
+    print(f"pairs the separation bound skips at this step: {skipped_share(s):.1%} of the list")
+    time_split(s, wall / args.steps, args.steps / max(s.rebuilds - r0, 1))
     print(f"brick_steps_per_s: {n * args.steps / wall:.4g}")
 
 
