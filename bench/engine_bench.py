@@ -50,7 +50,12 @@ from engine._integrate_kernels import (
     kick_drift,
     reduce_forces,
 )
-from engine._neighbour_kernels import body_pair_index, build_pairs, build_wall_pairs
+from engine._neighbour_kernels import (
+    _obb_separated,
+    body_pair_index,
+    build_pairs,
+    build_wall_pairs,
+)
 from engine.shapes import brick
 from engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
 from engine.walls import slope_and_plane
@@ -100,6 +105,28 @@ def _narrow_only(pairs, pos, rot, species, half, rad, counts):
             counts[p] = box_box(i, j, pos, rot, species[i], species[j], half, rad, sc, cf, cb)
 
 
+@njit(parallel=True, cache=True)
+def _sat_only(pairs, pos, rot, species, half, rad, counts):
+    """The 15-axis separating-axis test alone (the broad phase's, on the boxes grown by their
+    sweep radii): the floor of any narrow phase that picks its features from that test."""
+    P = pairs.shape[0]
+    nch = (P + 63) // 64
+    for ci in prange(nch):
+        ea = np.empty(3)
+        eb = np.empty(3)
+        R = np.empty((3, 3))
+        AR = np.empty((3, 3))
+        t = np.empty(3)
+        for p in range(ci * 64, min(P, (ci + 1) * 64)):
+            i = pairs[p, 0]
+            j = pairs[p, 1]
+            for k in range(3):
+                ea[k] = half[species[i], k] + rad[species[i]]
+                eb[k] = half[species[j], k] + rad[species[j]]
+            counts[p] = 0 if _obb_separated(pos[i], rot[i], ea, pos[j], rot[j], eb, R, AR,
+                                            t) else 1
+
+
 def skipped_share(s):
     """Share of the listed body pairs that the separation bound lets the step skip now."""
     from engine._config import EDGE_MARGIN
@@ -121,7 +148,7 @@ def _best(f, repeat=5):
     return min(ts)
 
 
-def scenario_stretch(path, t0, t1):
+def scenario_stretch(path, t0, t1, split=False):
     """Time ``t0 -> t1`` s of a scenario, from its state at ``t0`` (made once and kept)."""
     import pathlib
 
@@ -158,6 +185,8 @@ def scenario_stretch(path, t0, t1):
     print(f"{sc.name} {t0}-{t1} s: {n} bricks, threads {numba.get_num_threads()}, {steps} steps, "
           f"{wall:.1f} s wall, {cpu:.1f} s CPU; load average {load:.1f}; pairs {len(s.pairs)}, "
           f"sub-contacts {s.n_contacts()}, rebuilds {res.rebuilds}")
+    if split:
+        time_split(s, wall / steps, steps / max(res.rebuilds, 1))
     print(f"brick_steps_per_s: {n * steps / wall:.4g}")
 
 
@@ -199,6 +228,9 @@ def time_split(s, per_step, rebuild_every):
             build_pairs(s.pos, s.brad, s.skin, s.rot, s.bext), body_pair_index(s.pairs, n),
             build_wall_pairs(s.pos, s.brad, s.skin, wa.wtype, wa.wdata, s.wactive, wa.lo,
                              wa.hi)),
+        f"broad phase: the wall list alone ({len(wa.wtype)} wall elements), per rebuild": lambda: (
+            build_wall_pairs(s.pos, s.brad, s.skin, wa.wtype, wa.wdata, s.wactive, wa.lo,
+                             wa.hi)),
         "narrow phase alone (brick-brick detection)": lambda: _narrow_only(
             s.pairs, s.pos, s.rot, s.species, s.half, s.rad, counts),
         "brick-brick detection + contact law": lambda: pair_forces(
@@ -210,6 +242,8 @@ def time_split(s, per_step, rebuild_every):
             wovf),
         f"narrow phase alone, the {int(np.count_nonzero(s.cnt))} touching pairs only": lambda: (
             _narrow_only(tp, s.pos, s.rot, s.species, s.half, s.rad, tcounts)),
+        "separating-axis test alone, the touching pairs only": lambda: (
+            _sat_only(tp, s.pos, s.rot, s.species, s.half, s.rad, tcounts)),
         "detection + contact law, the touching pairs only, their history compact": lambda: (
             pair_forces(tp, s.pos, s.vel, s.omg, s.rot, s.species, s.half, s.rad, bbp, s.dt,
                         tfeat, tslot, tcnt, tf2, ts2, tc2, tpf, tpe, tovf)),
@@ -227,7 +261,7 @@ def time_split(s, per_step, rebuild_every):
     for name, f in parts.items():
         f()
         ms = _best(f) * 1e3
-        if name.startswith("broad"):
+        if name.startswith("broad phase"):
             print(f"  {name}: {ms:.3f} ms, every {rebuild_every:.0f} steps -> "
                   f"{ms / rebuild_every:.3f} ms/step ({ms / rebuild_every / per_step / 10:.1f} %)")
         else:
@@ -301,7 +335,7 @@ def main():
     ap.add_argument("--order", choices=("file", "morton", "shuffled"), default="file",
                     help="the bricks' numbering (with --run)")
     ap.add_argument("--split", action="store_true",
-                    help="with --run: also the time split of the kernels on the final state")
+                    help="with --run or --scenario: also the kernels' time split on the last state")
     args = ap.parse_args()
     numba.set_parallel_chunksize(args.chunksize)
     if args.run is not None:
@@ -313,7 +347,7 @@ def main():
     if args.scenario is not None:
         if not args.t1 > args.t0 >= 0:
             ap.error(f"--from {args.t0} --until {args.t1}: expected 0 <= from < until")
-        scenario_stretch(args.scenario, args.t0, args.t1)
+        scenario_stretch(args.scenario, args.t0, args.t1, split=args.split)
         return
     shape, pos, ori = sliding_block(args.bricks)
     n = len(pos)
