@@ -212,8 +212,9 @@ def time_split(s, per_step, rebuild_every):
                                    s.rot.copy())
     w_c, F_c, T_c = s.omg.copy(), s.force.copy(), s.torque.copy()
     disp2 = np.zeros(n)
-    diss = np.zeros(4)
-    seg = np.zeros((1, 4))
+    # the system's own shapes: a wall class of its own (the release box) books columns 4 and 5
+    diss = np.zeros_like(s.diss)
+    seg = np.zeros_like(s.seg)
     # The touching pairs alone, with their history in arrays of their own: what the narrow
     # phase and the contact law cost where the contacts are, and how much of the law's time is
     # the reach into the full list's history arrays (one block of K slots per listed pair).
@@ -254,8 +255,8 @@ def time_split(s, per_step, rebuild_every):
                        s.xref, s.rref, s.bcore, s.bsweep, disp2),
             kick(vel_c, L_c, R_c, w_c, F_c, T_c, s.invm, s.invI, 0.0)),
         "energy accumulation": lambda: (
-            accumulate_dissipation(pe, 2, diss, seg, 0.0, 1.0),
-            accumulate_wall_dissipation(wpe, s.wpairs, s.wclass, diss, seg, 0.0, 1.0)),
+            accumulate_dissipation(pe, 2, diss, seg, s.seg_x0, s.seg_w),
+            accumulate_wall_dissipation(wpe, s.wpairs, s.wclass, diss, seg, s.seg_x0, s.seg_w)),
     }
     print(f"time split (best of 5, ms; share of the measured {per_step * 1e3:.3f} ms/step):")
     for name, f in parts.items():
