@@ -207,11 +207,22 @@ def _wall_distance(x0, x1, x2, wtype, wd):
     return 1e300
 
 
+#: below this many wall elements the wall list tests every body against every element
+WALL_GRID_FROM = 64
+#: at most this many grid cells along an axis of the bodies' bounding box
+WALL_GRID_CELLS = 64
+
+
 @njit(**JIT)
-def build_wall_pairs(pos, brad, skin, wtype, wdata, wactive, wlo, whi):
+def build_wall_pairs(pos, brad, skin, wtype, wdata, wactive, wlo, whi, grid_from=WALL_GRID_FROM):
     """Body-wall pairs within reach, sorted by body then element; and the CSR offsets per body.
 
-    ``wlo``/``whi`` (W, 3) are the elements' bounding boxes, a cheap first rejection.
+    ``wlo``/``whi`` (W, 3) are the elements' bounding boxes, a cheap first rejection. With
+    ``grid_from`` elements or more (a triangulated slope: thousands), the elements are first
+    binned by their bounding boxes in a uniform grid over the bodies' bounding box, and each body
+    tests only the elements of the cells its reach overlaps (taken a little wider than the
+    reach, so that rounding cannot drop one), in increasing order: the same pairs as testing
+    every element, found in time ~ N + W instead of N W.
     """
     n = pos.shape[0]
     nw = wtype.shape[0]
@@ -219,9 +230,39 @@ def build_wall_pairs(pos, brad, skin, wtype, wdata, wactive, wlo, whi):
     out = np.empty((cap, 2), dtype=np.int64)
     off = np.zeros(n + 1, dtype=np.int64)
     npairs = 0
+    gridded = nw >= grid_from and n > 0
+    cand = np.arange(nw)
+    if gridded:
+        grid = _wall_grid(pos, brad, skin, wtype, wactive, wlo, whi)
+        lo, cell, dims, margin, planes, count, ent = grid
+        seen = np.full(nw, -1, dtype=np.int64)
+        c0 = np.empty(3, dtype=np.int64)
+        c1 = np.empty(3, dtype=np.int64)
+    m = nw
     for b in range(n):
         reach = brad[b] + skin
-        for w in range(nw):
+        if gridded:
+            m = 0
+            for q in range(planes.shape[0]):
+                cand[m] = planes[q]
+                m += 1
+            for k in range(3):
+                c0[k] = max(int(math.floor((pos[b, k] - reach - margin - lo[k]) / cell)), 0)
+                c1[k] = min(int(math.floor((pos[b, k] + reach + margin - lo[k]) / cell)),
+                            dims[k] - 1)
+            for cz in range(c0[2], c1[2] + 1):
+                for cy in range(c0[1], c1[1] + 1):
+                    for cx in range(c0[0], c1[0] + 1):
+                        c = cx + dims[0] * (cy + dims[1] * cz)
+                        for e in range(count[c], count[c + 1]):
+                            w = ent[e]
+                            if seen[w] != b:
+                                seen[w] = b
+                                cand[m] = w
+                                m += 1
+            cand[:m].sort()
+        for q in range(m):
+            w = cand[q]
             if not wactive[w]:
                 continue
             if wtype[w] != WALL_PLANE:
@@ -242,6 +283,69 @@ def build_wall_pairs(pos, brad, skin, wtype, wdata, wactive, wlo, whi):
                 npairs += 1
         off[b + 1] = npairs
     return out[:npairs].copy(), off
+
+
+@njit(**JIT)
+def _wall_grid(pos, brad, skin, wtype, wactive, wlo, whi):
+    """The active bounded elements binned by bounding box in a uniform grid over the bodies'
+    reach (cells at least a body's reach across, at most WALL_GRID_CELLS along an axis); planes,
+    unbounded, are listed apart. Returns (lo, cell, dims, margin, planes, count, ent): cell c
+    holds elements ``ent[count[c]:count[c + 1]]``, in increasing order."""
+    nw = wtype.shape[0]
+    reach = brad.max() + skin
+    margin = 1e-9 + 1e-9 * reach
+    lo = np.empty(3)
+    hi = np.empty(3)
+    dims = np.empty(3, dtype=np.int64)
+    cell = 2.0 * (reach + margin)
+    for k in range(3):
+        lo[k] = pos[:, k].min() - reach - margin
+        hi[k] = pos[:, k].max() + reach + margin
+        cell = max(cell, (hi[k] - lo[k]) / WALL_GRID_CELLS)
+    for k in range(3):
+        dims[k] = int((hi[k] - lo[k]) / cell) + 1
+    ncell = dims[0] * dims[1] * dims[2]
+    planes = np.empty(nw, dtype=np.int64)
+    nplanes = 0
+    first = np.full((nw, 3), -1, dtype=np.int64)
+    last = np.empty((nw, 3), dtype=np.int64)
+    count = np.zeros(ncell + 1, dtype=np.int64)
+    for w in range(nw):
+        if not wactive[w]:
+            continue
+        if wtype[w] == WALL_PLANE:
+            planes[nplanes] = w
+            nplanes += 1
+            continue
+        inside = True
+        for k in range(3):
+            c0 = int(math.floor((wlo[w, k] - lo[k]) / cell))
+            c1 = int(math.floor((whi[w, k] - lo[k]) / cell))
+            if c1 < 0 or c0 >= dims[k]:
+                inside = False  # beyond every body's reach
+            first[w, k] = max(c0, 0)
+            last[w, k] = min(c1, dims[k] - 1)
+        if not inside:
+            first[w, 0] = -1
+            continue
+        for cz in range(first[w, 2], last[w, 2] + 1):
+            for cy in range(first[w, 1], last[w, 1] + 1):
+                for cx in range(first[w, 0], last[w, 0] + 1):
+                    count[cx + dims[0] * (cy + dims[1] * cz) + 1] += 1
+    for c in range(ncell):
+        count[c + 1] += count[c]
+    fill = count[:-1].copy()
+    ent = np.empty(count[ncell], dtype=np.int64)
+    for w in range(nw):  # in increasing order, so each cell's elements are sorted
+        if first[w, 0] < 0:
+            continue
+        for cz in range(first[w, 2], last[w, 2] + 1):
+            for cy in range(first[w, 1], last[w, 1] + 1):
+                for cx in range(first[w, 0], last[w, 0] + 1):
+                    c = cx + dims[0] * (cy + dims[1] * cz)
+                    ent[fill[c]] = w
+                    fill[c] += 1
+    return lo, cell, dims, margin, planes[:nplanes].copy(), count, ent
 
 
 @njit(**JIT)

@@ -98,3 +98,60 @@ def plane_contacts(shape, x, q, point, normal):
             h = shape.sweep_radius - dist
             out[k] = (v[k] - n * (dist + h / 2), n, h)
     return out
+
+
+def _point_segment_distance(p, a, b):
+    d = b - a
+    s = np.clip(np.dot(p - a, d) / np.dot(d, d), 0.0, 1.0)
+    return float(np.linalg.norm(p - a - s * d))
+
+
+def _point_triangle_distance(p, a, b, c):
+    """Distance to a triangle: to its plane where the projection falls inside, else to the
+    nearest of its edges (which then holds the closest point)."""
+    n = np.cross(b - a, c - a)
+    n = n / np.linalg.norm(n)
+    q = p - np.dot(p - a, n) * n
+    lam = np.linalg.solve(np.stack([b - a, c - a, n], axis=1), q - a)[:2]
+    if lam[0] >= 0 and lam[1] >= 0 and lam.sum() <= 1:
+        return abs(float(np.dot(p - a, n)))
+    return min(_point_segment_distance(p, a, b), _point_segment_distance(p, b, c),
+               _point_segment_distance(p, c, a))
+
+
+def wall_pairs(pos, brad, skin, wtype, wdata, wactive):
+    """Body-element pairs whose centre is within ``brad + skin`` of a (finite) element or in
+    front of a plane by less: every body against every active element, distances in NumPy."""
+    from engine._contact_kernels import (
+        WALL_PLANE,
+        WALL_POINT,
+        WALL_RECTANGLE,
+        WALL_SEGMENT,
+        WALL_TRIANGLE,
+    )
+
+    out = []
+    for b, p in enumerate(np.asarray(pos, float)):
+        for w in range(len(wtype)):
+            if not wactive[w]:
+                continue
+            d = wdata[w]
+            if wtype[w] == WALL_PLANE:
+                dist = float(np.dot(p - d[:3], d[3:6]))
+            elif wtype[w] == WALL_TRIANGLE:
+                dist = _point_triangle_distance(p, d[0:3], d[3:6], d[6:9])
+            elif wtype[w] == WALL_SEGMENT:
+                dist = _point_segment_distance(p, d[0:3], d[3:6])
+            elif wtype[w] == WALL_RECTANGLE:
+                # centre, normal, u, v, half sizes: the nearest point clamps p's coordinates
+                e = p - d[:3]
+                q = (d[:3] + np.clip(np.dot(e, d[6:9]), -d[12], d[12]) * d[6:9]
+                     + np.clip(np.dot(e, d[9:12]), -d[13], d[13]) * d[9:12])
+                dist = float(np.linalg.norm(p - q))
+            elif wtype[w] == WALL_POINT:
+                dist = float(np.linalg.norm(p - d[:3]))
+            else:
+                raise ValueError(f"wall type {wtype[w]} is not handled by this twin")
+            if dist < brad[b] + skin:
+                out.append((b, w))
+    return out

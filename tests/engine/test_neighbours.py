@@ -1,3 +1,5 @@
+import pathlib
+
 import numpy as np
 from scipy.optimize import linprog
 
@@ -7,6 +9,8 @@ from engine.shapes import brick
 from engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
 from engine.walls import Plane
 from flowpost import quaternion as quat
+
+EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"
 
 
 def _boxes_intersect_lp(xa, Ra, ea, xb, Rb, eb):
@@ -84,3 +88,38 @@ def test_oriented_list_is_shorter_than_bounding_spheres():
     # Face neighbours (gaps of 1 mm along x and z, 0.5 mm along y) are kept.
     kept = {tuple(p) for p in boxes.tolist()}
     assert (0, 1) in kept  # next along z
+
+
+def test_wall_grid_finds_the_pairs_of_every_body_against_every_element():
+    """Case B's triangulated slope (thousands of elements): the gridded wall list equals the
+    list of every body against every element, and both the NumPy twin's distances."""
+    from engine import load_scenario
+    from engine._neighbour_kernels import build_wall_pairs
+    from engine.walls import compile_walls
+
+    from .naive import wall_pairs
+
+    sc = load_scenario(EXAMPLES / "case-B.toml")
+    wa = compile_walls(sc.walls)
+    assert len(wa.wtype) > 1000
+    rng = np.random.default_rng(4)
+    # bodies over the rough slope and the plane, most within a few mm of the surface
+    n = 3000
+    x = rng.uniform(-1.4, 1.4, n)
+    z = rng.uniform(-0.6, 0.6, n)
+    y = np.where(x < 0, -x, 0.0) + rng.uniform(-0.02, 0.04, n)
+    pos = np.stack([x, y, z], axis=1)
+    brad = np.full(n, brick().bounding_radius)
+    skin = 0.002
+    active = np.ones(len(wa.wtype), dtype=bool)
+    active[rng.choice(len(active), 50, replace=False)] = False  # removed elements stay out
+    grid, goff = build_wall_pairs(pos, brad, skin, wa.wtype, wa.wdata, active, wa.lo, wa.hi, 0)
+    every, eoff = build_wall_pairs(pos, brad, skin, wa.wtype, wa.wdata, active, wa.lo, wa.hi,
+                                   10**9)
+    assert len(every) > 5 * n  # bodies near the mesh reach several elements each
+    np.testing.assert_array_equal(grid, every)
+    np.testing.assert_array_equal(goff, eoff)
+    some = rng.choice(n, 40, replace=False)
+    expect = wall_pairs(pos[some], brad[some], skin, wa.wtype, wa.wdata, active)
+    got = [(int(np.flatnonzero(some == b)[0]), int(w)) for b, w in grid if b in some]
+    assert sorted(got) == sorted(expect) and len(expect) > 40
