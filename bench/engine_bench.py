@@ -232,6 +232,9 @@ def time_split(s, per_step, rebuild_every):
         f"broad phase: the wall list alone ({len(wa.wtype)} wall elements), per rebuild": lambda: (
             build_wall_pairs(s.pos, s.brad, s.skin, wa.wtype, wa.wdata, s.wactive, wa.lo,
                              wa.hi)),
+        "broad phase: the wall list, every body against every element, per rebuild": lambda: (
+            build_wall_pairs(s.pos, s.brad, s.skin, wa.wtype, wa.wdata, s.wactive, wa.lo,
+                             wa.hi, 10**9)),
         "narrow phase alone (brick-brick detection)": lambda: _narrow_only(
             s.pairs, s.pos, s.rot, s.species, s.half, s.rad, counts),
         "brick-brick detection + contact law": lambda: pair_forces(
