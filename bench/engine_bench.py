@@ -20,6 +20,9 @@ re-form the contacts: ``--warmup`` steps are run before the ``--steps`` timed on
 bricks numbered as in the file, along a Morton curve of their positions, or at random: what the
 bodies' numbering (memory locality) is worth on a real flowing or piled state.
 
+``--rest RUN.h5`` only prints the share of bricks at rest in a run file (the bound of the
+"bricks at rest" lever).
+
 Last line: ``brick_steps_per_s: <float>``.
 """
 
@@ -324,6 +327,24 @@ def frame_restart(path, run_file, at, order, warmup, steps, split=False, seed=0)
     print(f"brick_steps_per_s: {n * steps / wall:.4g}")
 
 
+def rest_share(run_file, half_diagonal=0.0179):
+    """Share of (brick, frame) of a run file whose every point moves slower than 1 mm/s and
+    1 cm/s (``|v| + |omega| half_diagonal``, m: 17.9 mm for the paper's brick)."""
+    import h5py
+
+    with h5py.File(run_file, "r") as f:
+        g = f["particles/bricks"]
+        t = g["velocity/time"][:]
+        v = np.linalg.norm(g["velocity/value"][:], axis=2)
+        w = np.linalg.norm(g["angular_velocity/value"][:], axis=2)
+    u = v + w * half_diagonal
+    for thr in (1e-3, 1e-2):
+        rest = (u < thr).mean(axis=1)
+        at = " ".join(f"{tt:.1f} s: {r:.2f}" for tt, r in zip(t[::20], rest[::20], strict=True))
+        print(f"below {thr * 1e3:g} mm/s: {rest.mean():.3f} of (brick, frame) over {len(t)} "
+              f"frames, {rest[t >= 1.0].mean():.3f} after 1.0 s; by time: {at}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bricks", type=int, default=2000)
@@ -340,7 +361,12 @@ def main():
                     help="the bricks' numbering (with --run)")
     ap.add_argument("--split", action="store_true",
                     help="with --run or --scenario: also the kernels' time split on the last state")
+    ap.add_argument("--rest", default=None, metavar="RUN.h5",
+                    help="only print the share of bricks at rest in a run file")
     args = ap.parse_args()
+    if args.rest is not None:
+        rest_share(args.rest)
+        return
     numba.set_parallel_chunksize(args.chunksize)
     if args.run is not None:
         if args.scenario is None:
