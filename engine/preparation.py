@@ -776,7 +776,7 @@ def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float =
                      stop_hold: float = 0.05, state=None, lattice: bool = False,
                      rough=None, overrides=(), cache_dir=None, header: str = "",
                      progress: bool = False, command: str = "", placement: str = "on-slope",
-                     clearance: float = CLEARANCE) -> pathlib.Path:
+                     clearance: float = CLEARANCE, box=REFERENCE_BOX) -> pathlib.Path:
     """Write a release scenario (``flowpost prepare``): the bricks of a settled packing's state
     file (made by :func:`prepare_state` unless ``state`` exists) in their box above the slope,
     or, with ``lattice``, the engine's lattice fill.
@@ -817,6 +817,11 @@ def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float =
         above the horizontal plane; or its floor's centre 1 m above the slope.
     clearance : float, m
         On the slope: vertical gap between the floor's upslope edge and the slope.
+    box : (3,) sequence of float, m
+        The box at the paper's 6,300 bricks, as length along X, width along Z, height (default
+        :data:`REFERENCE_BOX`, the 0.6 m side vertical), scaled to ``count`` bricks by
+        :func:`scaled_box`. ``(0.4, 0.6, 0.2)`` reads the paper's "0.4 x 0.2 x 0.6 m" as X, Y
+        (height), Z: a shallow box (docs/scenarios.md).
 
     Returns
     -------
@@ -827,7 +832,11 @@ def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float =
         raise ValueError("give exactly one of --state STATE.npz and --lattice")
     output = pathlib.Path(output)
     shape = brick()
-    box = scaled_box(count)
+    given = tuple(float(x) for x in box)
+    if len(given) != 3 or not all(math.isfinite(x) and x > 0 for x in given):
+        raise ValueError(f"box is {list(box)}; expected three positive lengths in m (length "
+                         "along X, width along Z, height)")
+    box = scaled_box(count, given)
     common = dict(slope_angle_deg=slope_deg, name=name or output.stem, dt=dt, t_max=t_max,
                   stop_after=stop_after, placement=placement, clearance=clearance)
     if lattice:

@@ -23,7 +23,7 @@ def _cmd_prepare(args) -> int:
         stop_fraction=args.stop_fraction, stop_hold=args.stop_hold, state=args.state,
         lattice=args.lattice, rough=args.rough, overrides=args.set, cache_dir=args.cache,
         header=args.header.replace("\\n", "\n"), progress=progress, command=command,
-        placement=args.placement, clearance=args.clearance)
+        placement=args.placement, clearance=args.clearance, box=args.box)
     print(f"wrote {out}")
     return 0
 
@@ -46,6 +46,11 @@ def add_parser(sub) -> None:
     p.add_argument("--clearance", type=float, default=0.05,
                    help="on the slope: gap between the floor's upslope edge and the slope, m "
                         "(default 0.05)")
+    p.add_argument("--box", nargs=3, type=float, default=(0.4, 0.2, 0.6),
+                   metavar=("LENGTH", "WIDTH", "HEIGHT"),
+                   help="the release box at the paper's 6,300 bricks, m: length along the flow "
+                        "(X), width across it (Z), height; scaled to --count (default 0.4 0.2 "
+                        "0.6, the 0.6 m side vertical)")
     p.add_argument("--name", default=None, help="scenario name (default: OUT's stem)")
     p.add_argument("--dt", type=float, default=5e-6, help="time step, s")
     p.add_argument("--t-max", type=float, default=3.0, help="end time, s")

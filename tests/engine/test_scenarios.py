@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import pathlib
+import tomllib
 
 import numpy as np
 import pytest
@@ -345,3 +346,24 @@ def test_the_two_placements_differ_in_the_box_s_place_only(name):
     np.testing.assert_allclose(sc.bricks.position, base.bricks.position + shift, atol=1e-12)
     assert (sc.brick_brick, sc.brick_substrate, sc.time.dt) == (
         base.brick_brick, base.brick_substrate, base.time.dt)
+
+
+def test_prepare_scenario_takes_the_box_s_sides(tmp_path):
+    """``box`` (flowpost prepare --box): the paper's sides in another order give that box, scaled
+    to the count."""
+
+    def walls_and_fill(box):
+        out = prep.prepare_scenario(tmp_path / "s.toml", count=600, lattice=True, box=box)
+        engine.load_scenario(out)  # a valid scenario
+        fill = tomllib.loads(out.read_text())["bricks"]["fill"]
+        return np.subtract(fill["box_max"], fill["box_min"])
+
+    s = (600 / 6300) ** (1 / 3)
+    upright = walls_and_fill((0.4, 0.2, 0.6))
+    shallow = walls_and_fill((0.4, 0.6, 0.2))
+    # spans of the fill along X, Y (up), Z: the box's length, height and width, less 0.1 mm
+    # clear of each wall on every side
+    np.testing.assert_allclose(upright, np.array([0.4, 0.6, 0.2]) * s - 2e-4, atol=1e-9)
+    np.testing.assert_allclose(shallow, np.array([0.4, 0.2, 0.6]) * s - 2e-4, atol=1e-9)
+    with pytest.raises(ValueError, match="box is"):
+        prep.prepare_scenario(tmp_path / "t.toml", count=600, lattice=True, box=(0.4, -1, 0.2))
