@@ -151,6 +151,19 @@ def _best(f, repeat=5):
     return min(ts)
 
 
+def _timed_advance(s, steps):
+    """Advance ``s`` by ``steps``: (result, wall s, CPU s, load average before)."""
+    load = os.getloadavg()[0]
+    t = time.perf_counter()
+    c = time.process_time()
+    res = s.advance(steps)
+    wall = time.perf_counter() - t
+    cpu = time.process_time() - c
+    if res.unstable:
+        raise SystemExit("the timed stretch became unstable")
+    return res, wall, cpu, load
+
+
 def scenario_stretch(path, t0, t1, split=False):
     """Time ``t0 -> t1`` s of a scenario, from its state at ``t0`` (made once and kept)."""
     import pathlib
@@ -176,14 +189,7 @@ def scenario_stretch(path, t0, t1, split=False):
         print(f"ran to {t0} s in {time.perf_counter() - t:.0f} s; state kept in {cache}")
         save_state(s, cache, meta={"scenario": str(path), "time": t0})
     steps = int(round((t1 - t0) / sc.time.dt))
-    load = os.getloadavg()[0]
-    t = time.perf_counter()
-    c = time.process_time()
-    res = s.advance(steps)
-    wall = time.perf_counter() - t
-    cpu = time.process_time() - c
-    if res.unstable:
-        raise SystemExit("the stretch became unstable")
+    res, wall, cpu, load = _timed_advance(s, steps)
     n = len(s.pos)
     print(f"{sc.name} {t0}-{t1} s: {n} bricks, threads {numba.get_num_threads()}, {steps} steps, "
           f"{wall:.1f} s wall, {cpu:.1f} s CPU; load average {load:.1f}; pairs {len(s.pairs)}, "
@@ -307,12 +313,7 @@ def frame_restart(path, run_file, at, order, warmup, steps, split=False, seed=0)
                skin=sc.output.skin, segment_edges=sc.output.segment_edges,
                wall_contacts=sc.wall_contacts)
     s.advance(warmup)
-    load = os.getloadavg()[0]
-    t = time.perf_counter()
-    c = time.process_time()
-    res = s.advance(steps)
-    wall = time.perf_counter() - t
-    cpu = time.process_time() - c
+    res, wall, cpu, load = _timed_advance(s, steps)
     n = len(pos)
     gap = np.abs(np.diff(s.pairs, axis=1)).ravel()
     print(f"{run_file} at {times[k]:.2f} s, order {order}: {n} bricks, threads "
