@@ -231,7 +231,7 @@ def build_wall_pairs(pos, brad, skin, wtype, wdata, wactive, wlo, whi, grid_from
     off = np.zeros(n + 1, dtype=np.int64)
     npairs = 0
     gridded = nw >= grid_from and n > 0
-    cand = np.arange(nw)
+    cand = np.empty(nw, dtype=np.int64)
     if gridded:
         grid = _wall_grid(pos, brad, skin, wtype, wactive, wlo, whi)
         lo, cell, dims, margin, planes, count, ent = grid
@@ -262,7 +262,8 @@ def build_wall_pairs(pos, brad, skin, wtype, wdata, wactive, wlo, whi, grid_from
                                 m += 1
             cand[:m].sort()
         for q in range(m):
-            w = cand[q]
+            # without the grid every element in order: no reach into cand
+            w = cand[q] if gridded else q
             if not wactive[w]:
                 continue
             if wtype[w] != WALL_PLANE:
