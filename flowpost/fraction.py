@@ -20,10 +20,12 @@ __all__ = ["solid_fraction", "neighbourhoods", "JITTER"]
 JITTER = 1e-9
 
 
-def neighbourhoods(centres: np.ndarray, n_neighbors: int) -> np.ndarray:
+def neighbourhoods(centres: np.ndarray, n_neighbors: int, particles=None) -> np.ndarray:
     """Each particle followed by its ``n_neighbors`` nearest others, by centre distance.
 
-    Returns (N, n_neighbors + 1) int64. Ties at the last distance are broken by the k-d tree.
+    Returns (N, n_neighbors + 1) int64, or one row per entry of ``particles`` (indices into
+    ``centres``; the neighbours are still taken among all particles, and each row is the one the
+    whole computation gives). Ties at the last distance are broken by the k-d tree.
 
     Examples
     --------
@@ -33,10 +35,10 @@ def neighbourhoods(centres: np.ndarray, n_neighbors: int) -> np.ndarray:
            [1, 0],
            [2, 1]])
     """
-    n = len(centres)
-    _, nb = cKDTree(centres).query(centres, k=n_neighbors + 1)
+    own = np.arange(len(centres)) if particles is None else np.asarray(particles, np.int64)
+    n = len(own)
+    _, nb = cKDTree(centres).query(centres[own], k=n_neighbors + 1)
     nb = np.asarray(nb, dtype=np.int64).reshape(n, n_neighbors + 1)
-    own = np.arange(n)
     has_self = (nb == own[:, None]).any(axis=1)
     # coincident centres: the query may list a twin before the particle itself
     nb[~has_self, -1] = own[~has_self]
@@ -49,7 +51,7 @@ def neighbourhoods(centres: np.ndarray, n_neighbors: int) -> np.ndarray:
 
 
 def solid_fraction(corners, centres, particle_volume, n_neighbors: int = 50, alpha: float = 0.05,
-                   method: str = "bowyer-watson") -> np.ndarray:
+                   method: str = "bowyer-watson", *, particles=None) -> np.ndarray:
     """Solid fraction attached to each particle.
 
     Definition (paper, eq. A1): for particle i, let P_i be i and its ``n_neighbors`` nearest
@@ -73,10 +75,15 @@ def solid_fraction(corners, centres, particle_volume, n_neighbors: int = 50, alp
         particles (default), or scipy's Qhull, one particle at a time (slower, for checking).
         A neighbourhood the Numba code cannot triangulate cleanly is redone with Qhull, and
         ``alpha = inf`` (convex hulls) always uses Qhull.
+    particles : (M,) array of int, optional
+        Only these particles' solid fractions (indices into ``centres``), in this order; their
+        neighbourhoods are still drawn from all the particles, so each value is the one the whole
+        computation gives. For maps, which read only the particles at the corners of the
+        tetrahedra they sample (:func:`flowpost.interpolation.interpolation_nodes`).
 
     Returns
     -------
-    s : (N,) ndarray of float
+    s : (N,) ndarray of float, or (M,) with ``particles``
         Solid fraction; NaN where the envelope has no volume (flat neighbourhood).
 
     Notes
@@ -107,7 +114,9 @@ def solid_fraction(corners, centres, particle_volume, n_neighbors: int = 50, alp
     alpha = as_alpha(alpha)
     if method not in ("bowyer-watson", "qhull"):
         raise ValueError(f"method is {method!r}; expected 'bowyer-watson' or 'qhull'")
-    nb = neighbourhoods(centres, n_neighbors)
+    if particles is not None:
+        particles = _as_indices(particles, "particles", n)
+    nb = neighbourhoods(centres, n_neighbors, particles)
     if method == "qhull" or not np.isfinite(alpha):
         # alpha = inf is the convex hull, whose large tetrahedra need a true Delaunay
         # triangulation, not one inside a finite enclosing tetrahedron
@@ -120,6 +129,17 @@ def solid_fraction(corners, centres, particle_volume, n_neighbors: int = 50, alp
     solid = particle_volume[nb].sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(volume > 0, solid / volume, np.nan)
+
+
+def _as_indices(x, name: str, n: int) -> np.ndarray:
+    """x as a 1-D int64 array of indices into n rows, or a ValueError naming it."""
+    a = np.asarray(x)
+    if a.ndim != 1 or not (a.size == 0 or np.issubdtype(a.dtype, np.integer)):
+        raise ValueError(f"{name} has shape {a.shape} and dtype {a.dtype}; expected a 1-D array "
+                         f"of particle indices")
+    if a.size and (a.min() < 0 or a.max() >= n):
+        raise ValueError(f"{name} holds indices from {a.min()} to {a.max()}; expected 0 to {n - 1}")
+    return a.astype(np.int64)
 
 
 def _merged(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:

@@ -151,8 +151,9 @@ def analyse_frame(run, i: int, alpha: float, evict_radius: float, grid=None,
 def plane_fields(run, fr, kept, points, alpha, grid) -> dict:
     """Speed, angular speed and solid fraction of the kept particles, interpolated on the
     symmetry plane z = 0 at the grid points (NaN outside the particles' envelope)."""
+    from flowpost.alpha import alpha_shape
     from flowpost.fraction import solid_fraction
-    from flowpost.interpolation import interpolate
+    from flowpost.interpolation import interpolate, interpolation_nodes
 
     gx, gy = grid
     xx, yy = np.meshgrid(gx, gy)
@@ -167,10 +168,17 @@ def plane_fields(run, fr, kept, points, alpha, grid) -> dict:
     if fr.angular_velocity is not None:
         values["angular_speed"] = np.linalg.norm(fr.angular_velocity[kept], axis=1)
     n_neighbours = min(FIELD_NEIGHBOURS, len(centres) - 1)
-    values["particle_solid_fraction"] = solid_fraction(
-        points[kept], centres, run.particle_volume[kept], n_neighbors=n_neighbours, alpha=alpha)
-    # one interpolation (one point location) for the three fields
+    # the solid fraction (a triangulation per particle) only where the maps read it: at the
+    # corners of the tetrahedra that hold the grid points, a few bricks either side of the plane
+    shape = alpha_shape(centres, alpha)
+    nodes = interpolation_nodes(centres, query, alpha, shape=shape)
+    fraction = np.full(len(centres), np.nan)
+    if len(nodes):
+        fraction[nodes] = solid_fraction(points[kept], centres, run.particle_volume[kept],
+                                         n_neighbors=n_neighbours, alpha=alpha, particles=nodes)
+    values["particle_solid_fraction"] = fraction
+    # one interpolation for the three fields, on the shape already built
     stacked = np.column_stack([values.get(name, np.full(len(centres), np.nan))
                                for name in FIELD_NAMES])
-    maps = np.asarray(interpolate(centres, stacked, query, alpha), dtype=np.float64)
+    maps = np.asarray(interpolate(centres, stacked, query, alpha, shape=shape), dtype=np.float64)
     return {name: maps[:, k].reshape(xx.shape) for k, name in enumerate(FIELD_NAMES)}

@@ -14,7 +14,7 @@ import xarray as xr
 from flowpost.alpha import AlphaShape, alpha_shape
 from flowpost.checks import as_alpha, as_array, as_points, as_positive
 
-__all__ = ["interpolate", "plane_field"]
+__all__ = ["interpolate", "interpolation_nodes", "plane_field"]
 
 _PLANES = {"x": (0, (1, 2)), "y": (1, (0, 2)), "z": (2, (0, 1))}
 _AXES = "xyz"
@@ -59,13 +59,7 @@ def interpolate(centres, values, query_points, alpha: float, shape: AlphaShape |
     vals = as_array(vals, "values", shape=(len(centres),) + vals.shape[1:], finite=False)
     query_points = as_points(query_points, "query_points")
     alpha = as_alpha(alpha)
-    if shape is None:
-        shape = alpha_shape(centres, alpha)
-    elif not isinstance(shape, AlphaShape) or shape.alpha != alpha or not (
-        shape.points.shape == centres.shape and np.array_equal(shape.points, centres)
-    ):
-        raise ValueError("shape was not built from these centres with this alpha; expected "
-                         "alpha_shape(centres, alpha)")
+    shape = _shape_of(centres, alpha, shape)
     simplex, bary = shape.locate_barycentric(query_points)
     inside = simplex >= 0
     out_shape = (len(query_points),) + vals.shape[1:]
@@ -78,6 +72,45 @@ def interpolate(centres, values, query_points, alpha: float, shape: AlphaShape |
         else:
             out[inside] = np.einsum("qi,qik->qk", lam, vals[corners])
     return out
+
+
+def interpolation_nodes(centres, query_points, alpha: float,
+                        shape: AlphaShape | None = None) -> np.ndarray:
+    """The particles whose values :func:`interpolate` reads at ``query_points``.
+
+    They are the corners of the kept tetrahedra that hold the query points: a value that is not
+    among them cannot change the result (not even as NaN), so a costly per-particle value (the
+    solid fraction) need only be computed there. Parameters as :func:`interpolate`.
+
+    Returns
+    -------
+    (M,) ndarray of int64
+        Sorted indices into ``centres``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pts = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [5, 5, 5]])
+    >>> interpolation_nodes(pts, [[0.1, 0.1, 0.1]], alpha=1.0).tolist()
+    [0, 1, 2, 3]
+    """
+    centres = as_points(centres, "centres")
+    query_points = as_points(query_points, "query_points")
+    shape = _shape_of(centres, as_alpha(alpha), shape)
+    simplex = shape.locate(query_points)
+    return np.unique(shape.delaunay_simplices[simplex[simplex >= 0]])
+
+
+def _shape_of(centres: np.ndarray, alpha: float, shape: AlphaShape | None) -> AlphaShape:
+    """``shape`` checked to be ``alpha_shape(centres, alpha)``, or that shape built."""
+    if shape is None:
+        return alpha_shape(centres, alpha)
+    if not isinstance(shape, AlphaShape) or shape.alpha != alpha or not (
+        shape.points.shape == centres.shape and np.array_equal(shape.points, centres)
+    ):
+        raise ValueError("shape was not built from these centres with this alpha; expected "
+                         "alpha_shape(centres, alpha)")
+    return shape
 
 
 def plane_field(centres, values, plane: str = "z", offset: float = 0.0, spacing: float = 0.005,

@@ -16,6 +16,8 @@ from flowpost.analysis import (
 from flowpost.data import make_run_file
 from flowpost.deposit import run_deposit_metrics
 from flowpost.eviction import evict_isolated
+from flowpost.fraction import solid_fraction
+from flowpost.interpolation import interpolate
 from flowpost.io import open_run
 
 
@@ -182,5 +184,19 @@ def test_symmetry_plane_maps(small_run):
     assert np.nanmax(np.abs(ds.speed.values[-1])) == pytest.approx(0.0, abs=1e-12)
     phi = ds.particle_solid_fraction.values
     assert np.nanmin(phi) >= 0 and np.nanmax(phi) <= 1
+    # the solid fraction is computed only at the particles the map reads: the map is the one
+    # interpolated from every particle's value
+    with open_run(small_run) as run:
+        fr = run.frame(4)
+        kept = evict_isolated(fr.position, 0.03)
+        centres = fr.position[kept]
+        every = solid_fraction(run.corners(4)[kept], centres, run.particle_volume[kept],
+                               n_neighbors=min(50, len(centres) - 1), alpha=0.05)
+    xx, yy = np.meshgrid(ds.map_x.values, ds.map_y.values)
+    query = np.column_stack([xx.ravel(), yy.ravel(), np.zeros(xx.size)])
+    # three components, as the analysis interpolates them (einsum sums them in its own order)
+    want = interpolate(centres, np.column_stack([every] * 3), query, 0.05)[:, 2]
+    want = want.reshape(xx.shape)
+    np.testing.assert_array_equal(phi[-1], want)
     # the grid is a regular 0.01 m grid
     np.testing.assert_allclose(np.diff(ds.map_x), 0.01)

@@ -53,6 +53,28 @@ def test_random_brick_cloud_matches_the_naive_loop():
     np.testing.assert_allclose(s, qhull, rtol=1e-7)
 
 
+def test_a_subset_of_particles_gets_the_values_of_the_whole_computation():
+    cloud = make_brick_cloud(150, region=((0, 0.15), (0, 0.1), (0, 0.15)), seed=5)
+    whole = solid_fraction(cloud.corners, cloud.centres, cloud.volume, n_neighbors=20)
+    which = np.array([149, 3, 77, 3, 0])  # any order, repeats allowed
+    part = solid_fraction(cloud.corners, cloud.centres, cloud.volume, n_neighbors=20,
+                          particles=which)
+    np.testing.assert_array_equal(part, whole[which])
+    np.testing.assert_array_equal(neighbourhoods(cloud.centres, 20, which),
+                                  neighbourhoods(cloud.centres, 20)[which])
+    assert solid_fraction(cloud.corners, cloud.centres, cloud.volume, n_neighbors=20,
+                          particles=np.array([], np.int64)).shape == (0,)
+
+
+@pytest.mark.parametrize("particles", [np.array([0, 150]), np.array([-1]), np.array([[1, 2]]),
+                                       np.array([0.5])])
+def test_bad_particles_are_named(particles):
+    cloud = make_brick_cloud(150, region=((0, 0.15), (0, 0.1), (0, 0.15)), seed=5)
+    with pytest.raises(ValueError, match="particles"):
+        solid_fraction(cloud.corners, cloud.centres, cloud.volume, n_neighbors=20,
+                       particles=particles)
+
+
 def test_neighbourhoods_put_the_particle_first_even_with_twins():
     centres = np.array([[0.0, 0, 0], [0.0, 0, 0], [1.0, 0, 0], [5.0, 0, 0]])
     nb = neighbourhoods(centres, 2)

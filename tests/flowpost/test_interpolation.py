@@ -4,7 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from flowpost.alpha import alpha_shape
-from flowpost.interpolation import interpolate, plane_field
+from flowpost.interpolation import interpolate, interpolation_nodes, plane_field
 from tests.flowpost import naive
 
 
@@ -33,6 +33,29 @@ def test_several_components_and_the_naive_twin():
     want = naive.interpolate(pts, shape.simplices, values, q)
     assert got.shape == (400, 3)
     np.testing.assert_allclose(got, want, atol=1e-12)  # NaN where both are NaN
+
+
+def test_interpolation_nodes_are_the_values_the_result_depends_on():
+    # a plane through a cloud: the nodes are the corners of the tetrahedra holding the grid
+    pts = cloud(600, 7)
+    q = np.column_stack([np.random.default_rng(8).uniform(0.0, 1.0, (300, 2)), np.full(300, 0.5)])
+    shape = alpha_shape(pts, 0.2)
+    nodes = interpolation_nodes(pts, q, 0.2, shape=shape)
+    assert 0 < len(nodes) < len(pts) and np.all(np.diff(nodes) > 0)
+    values = np.random.default_rng(9).normal(size=len(pts))
+    full = interpolate(pts, values, q, alpha=0.2, shape=shape)
+    # every other value, even NaN, leaves the result as it was
+    others = values.copy()
+    others[np.setdiff1d(np.arange(len(pts)), nodes)] = np.nan
+    np.testing.assert_array_equal(interpolate(pts, others, q, alpha=0.2, shape=shape), full)
+    # and each node is read by some query point: NaN there turns a finite result into NaN
+    for k in nodes[:: max(1, len(nodes) // 10)]:
+        one = values.copy()
+        one[k] = np.nan
+        got = interpolate(pts, one, q, alpha=0.2, shape=shape)
+        assert np.isnan(got[np.isfinite(full)]).any()
+    # the nodes lie near the plane: a tetrahedron of circumradius < 0.2 spans at most 0.4
+    assert np.all(np.abs(pts[nodes, 2] - 0.5) < 0.4)
 
 
 def test_query_at_the_nodes_returns_their_values():
