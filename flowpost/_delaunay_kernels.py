@@ -21,7 +21,8 @@ from numba import njit
 
 from flowpost._alpha_kernels import morton_codes, tetra_radius
 from flowpost._config import JIT
-from flowpost._predicates_kernels import WORKSPACE, insphere_sos, orient
+from flowpost._predicates_kernels import (WORKSPACE, insphere_filter, insphere_sos, orient,
+                                        orient_filter)
 
 #: tetrahedra per point the buffers start with (Delaunay of random points: ~6.7)
 TETS_PER_POINT = 10
@@ -73,20 +74,22 @@ def delaunay(pts, reach, merge, tets_per_point=TETS_PER_POINT, buf=4096):
     dup = np.full(m, -1, dtype=np.int64)
     merge2 = merge * merge
     cap = tets_per_point * n + 64
-    tets = np.empty((cap, 4), dtype=np.int32)  # int32: half the memory traffic
-    nbr = np.empty((cap, 4), dtype=np.int32)
+    # tn[t, :4] the vertices of tetrahedron t, tn[t, 4:] its neighbours: one 32-byte record a
+    # tetrahedron (int32: half the memory traffic; one cache line where two arrays take two)
+    tn = np.empty((cap, 8), dtype=np.int32)
     alive = np.zeros(cap, dtype=np.bool_)
-    stamp = np.full(cap, -1, dtype=np.int32)
-    incav = np.zeros(cap, dtype=np.bool_)
+    # mark[t]: 2 v + 1 once t is found in point v's cavity, 2 v once found outside it (v only
+    # grows, so anything below 2 v is untested for v)
+    mark = np.zeros(cap, dtype=np.int32)
     free = np.empty(cap, dtype=np.int64)
     n_free = 0
     used = 1
     ws = np.zeros(WORKSPACE)
     if orient(p, 0, 1, 2, 3, ws) > 0:
-        tets[0, 0], tets[0, 1], tets[0, 2], tets[0, 3] = 0, 1, 2, 3
+        tn[0, 0], tn[0, 1], tn[0, 2], tn[0, 3] = 0, 1, 2, 3
     else:
-        tets[0, 0], tets[0, 1], tets[0, 2], tets[0, 3] = 0, 2, 1, 3
-    nbr[0, :] = -1
+        tn[0, 0], tn[0, 1], tn[0, 2], tn[0, 3] = 0, 2, 1, 3
+    tn[0, 4:] = -1
     alive[0] = True
     cav = np.empty(buf, dtype=np.int64)
     bface_t = np.empty(buf, dtype=np.int64)
@@ -115,21 +118,29 @@ def delaunay(pts, reach, merge, tets_per_point=TETS_PER_POINT, buf=4096):
             rnd ^= rnd >> np.uint32(17)
             rnd ^= rnd << np.uint32(5)
             first = np.int64(rnd & np.uint32(3))
-            a, b, c, d = tets[t, 0], tets[t, 1], tets[t, 2], tets[t, 3]
+            a, b, c, d = tn[t, 0], tn[t, 1], tn[t, 2], tn[t, 3]
             for r in range(4):
                 i = (r + first) & 3
                 if i == 0:
-                    o = orient(p, v, b, c, d, ws)
+                    o = orient_filter(p, v, b, c, d)
+                    if o == 0:
+                        o = orient(p, v, b, c, d, ws)
                 elif i == 1:
-                    o = orient(p, a, v, c, d, ws)
+                    o = orient_filter(p, a, v, c, d)
+                    if o == 0:
+                        o = orient(p, a, v, c, d, ws)
                 elif i == 2:
-                    o = orient(p, a, b, v, d, ws)
+                    o = orient_filter(p, a, b, v, d)
+                    if o == 0:
+                        o = orient(p, a, b, v, d, ws)
                 else:
-                    o = orient(p, a, b, c, v, ws)
+                    o = orient_filter(p, a, b, c, v)
+                    if o == 0:
+                        o = orient(p, a, b, c, v, ws)
                 if o == 2:
                     return p, empty, empty, dup, 2
                 if o < 0:
-                    t = nbr[t, i]
+                    t = tn[t, 4 + i]
                     moved = True
                     break
             steps += 1
@@ -140,7 +151,7 @@ def delaunay(pts, reach, merge, tets_per_point=TETS_PER_POINT, buf=4096):
         # a point on (within merge of) a vertex of the tetrahedron holding it is a duplicate
         is_dup = False
         for j in range(4):
-            w = tets[t, j]
+            w = tn[t, j]
             dx = p[w, 0] - p[v, 0]
             dy = p[w, 1] - p[v, 1]
             dz = p[w, 2] - p[v, 2]
@@ -149,32 +160,33 @@ def delaunay(pts, reach, merge, tets_per_point=TETS_PER_POINT, buf=4096):
                 is_dup = True
         if is_dup:
             continue
-        if insphere_sos(p, tets[t, 0], tets[t, 1], tets[t, 2], tets[t, 3], v, ws) != 1:
+        if insphere_sos(p, tn[t, 0], tn[t, 1], tn[t, 2], tn[t, 3], v, ws) != 1:
             return p, empty, empty, dup, 2
         # --- cavity: tetrahedra whose (perturbed) circumsphere holds v, grown through faces
         n_cav = 1
         cav[0] = t
-        stamp[t] = v
-        incav[t] = True
+        mark[t] = 2 * v + 1
         n_b = 0
         head = 0
         while head < n_cav:
             s = cav[head]
             head += 1
             for i in range(4):
-                u = nbr[s, i]
-                if u >= 0 and stamp[u] != v:
-                    stamp[u] = v
-                    side = insphere_sos(p, tets[u, 0], tets[u, 1], tets[u, 2], tets[u, 3], v, ws)
+                u = tn[s, 4 + i]
+                if u >= 0 and mark[u] < 2 * v:
+                    a, b, c, d = tn[u, 0], tn[u, 1], tn[u, 2], tn[u, 3]
+                    side = insphere_filter(p, a, b, c, d, v)
+                    if side == 0:
+                        side = insphere_sos(p, a, b, c, d, v, ws)
                     if side == 2:
                         return p, empty, empty, dup, 2
-                    incav[u] = side > 0
-                    if incav[u]:
+                    mark[u] = 2 * v + 1 if side > 0 else 2 * v
+                    if side > 0:
                         if n_cav >= buf:
                             return p, empty, empty, dup, 1
                         cav[n_cav] = u
                         n_cav += 1
-                if u < 0 or not incav[u]:
+                if u < 0 or mark[u] != 2 * v + 1:
                     if n_b >= buf:
                         return p, empty, empty, dup, 1
                     bface_t[n_b] = s
@@ -185,15 +197,15 @@ def delaunay(pts, reach, merge, tets_per_point=TETS_PER_POINT, buf=4096):
         for k in range(n_b):
             s = bface_t[k]
             i = bface_i[k]
-            out = nbr[s, i]
+            out = tn[s, 4 + i]
             bf_out[k] = out
             bf_j[k] = -1
             if out >= 0:
                 for j in range(4):
-                    if nbr[out, j] == s:
+                    if tn[out, 4 + j] == s:
                         bf_j[k] = j
             for j in range(4):
-                bf_v[k, j] = tets[s, j] if j != i else v
+                bf_v[k, j] = tn[s, j] if j != i else v
         for k in range(n_cav):
             alive[cav[k]] = False
             free[n_free] = cav[k]
@@ -214,14 +226,13 @@ def delaunay(pts, reach, merge, tets_per_point=TETS_PER_POINT, buf=4096):
                 used += 1
             i = bface_i[k]
             for j in range(4):
-                tets[w, j] = bf_v[k, j]
-                nbr[w, j] = -1
-            nbr[w, i] = bf_out[k]
+                tn[w, j] = bf_v[k, j]
+                tn[w, 4 + j] = -1
+            tn[w, 4 + i] = bf_out[k]
             if bf_out[k] >= 0:
-                nbr[bf_out[k], bf_j[k]] = w
+                tn[bf_out[k], 4 + bf_j[k]] = w
             alive[w] = True
-            stamp[w] = v
-            incav[w] = False
+            mark[w] = 2 * v
             # faces through v: keyed by their edge away from v, matched in an open hash table
             for q in range(4):
                 if q == i:
@@ -231,9 +242,9 @@ def delaunay(pts, reach, merge, tets_per_point=TETS_PER_POINT, buf=4096):
                 for j in range(4):
                     if j != i and j != q:
                         if e0 < 0:
-                            e0 = tets[w, j]
+                            e0 = tn[w, j]
                         else:
-                            e1 = tets[w, j]
+                            e1 = tn[w, j]
                 key = min(e0, e1) * n + max(e0, e1)
                 h = (key * 2654435761) & mask
                 while True:
@@ -245,8 +256,8 @@ def delaunay(pts, reach, merge, tets_per_point=TETS_PER_POINT, buf=4096):
                         break
                     if table_key[h] == key:
                         w2 = table_t[h]
-                        nbr[w, q] = w2
-                        nbr[w2, table_q[h]] = w
+                        tn[w, 4 + q] = w2
+                        tn[w2, 4 + table_q[h]] = w
                         break
                     h = (h + 1) & mask
             last = w
@@ -263,8 +274,8 @@ def delaunay(pts, reach, merge, tets_per_point=TETS_PER_POINT, buf=4096):
         if alive[s]:
             k = new[s]
             for j in range(4):
-                out_t[k, j] = tets[s, j]
-                u = nbr[s, j]
+                out_t[k, j] = tn[s, j]
+                u = tn[s, 4 + j]
                 out_n[k, j] = new[u] if u >= 0 else -1
     # the guard: with exact predicates every cavity is star-shaped from its point, so every
     # tetrahedron is positively oriented; checked once at the end rather than at each insertion

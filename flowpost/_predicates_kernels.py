@@ -5,10 +5,14 @@ of the (n, 3) float64 array p (positive: d on the side of the plane (a, b, c) th
 normal of a -> b -> c points to). ``insphere(p, a, b, c, d, e)`` is positive when e lies inside
 the circumsphere of the positively oriented (a, b, c, d), negative outside, zero on it.
 
-Each predicate first evaluates its determinant in floating point and compares it with a static
-error bound proportional to the permanent (the same determinant with every product taken in
-absolute value; Shewchuk 1997, "Adaptive precision floating-point arithmetic and fast robust
-geometric predicates", bounds o3derrboundA and isperrboundA). An in-sphere value within that
+Each predicate first evaluates its determinant in floating point and compares it with an error
+bound built from the largest coordinate difference along each axis (a semi-static filter, in
+the manner of CGAL's static filters): that bound is never below the next stage's, so a sign it
+accepts is one the next stage would accept. Undecided values go on to a static bound
+proportional to the permanent (the same determinant with every product taken in absolute value;
+Shewchuk 1997, "Adaptive precision floating-point arithmetic and fast robust geometric
+predicates", bounds o3derrboundA and isperrboundA), which costs about as much again and decides
+a little more. An in-sphere value within that
 bound is recomputed in double-double arithmetic from the exact coordinate differences and
 accepted beyond 2^-96 times the permanent (:data:`DD_BOUND`). Only a value still within its
 bound is recomputed exactly, with floating-point expansions (sums of non-overlapping doubles,
@@ -41,6 +45,12 @@ _EPS = 2.0**-53
 #: Shewchuk's bounds on the rounding of the floating-point orient3d and insphere
 O3D_BOUND = (7.0 + 56.0 * _EPS) * _EPS
 ISP_BOUND = (16.0 + 224.0 * _EPS) * _EPS
+#: the semi-static bounds: the permanent of orient3d is at most 6 mx my mz and that of insphere
+#: at most 24 (mx^2 + my^2 + mz^2) mx my mz, for mx the largest |difference| along x (and so on);
+#: the factor 1 + 2^-40 covers the rounding of the bound itself and of the permanent in the
+#: static stage, whose bound it must not undercut
+O3D_SEMI = O3D_BOUND * 6.0 * (1.0 + 2.0**-40)
+ISP_SEMI = ISP_BOUND * 24.0 * (1.0 + 2.0**-40)
 #: bound of the double-double in-sphere stage, relative to the permanent (its error is below
 #: 2^-99 of it, see :func:`_insphere_dd`)
 DD_BOUND = 2.0**-96
@@ -287,6 +297,38 @@ def orient_exact(p, a, b, c, d, ws):
 @njit(**JIT)
 def orient(p, a, b, c, d, ws):
     """Sign of det(b - a, c - a, d - a): +1, -1 or 0, exact."""
+    s = orient_filter(p, a, b, c, d)
+    if s != 0:
+        return s
+    return _orient_static(p, a, b, c, d, ws)
+
+
+@njit(**JIT)
+def orient_filter(p, a, b, c, d):
+    """The semi-static stage of :func:`orient` alone: +1 or -1 when it decides, else 0 (see
+    :func:`insphere_filter`)."""
+    ux = p[b, 0] - p[a, 0]
+    uy = p[b, 1] - p[a, 1]
+    uz = p[b, 2] - p[a, 2]
+    vx = p[c, 0] - p[a, 0]
+    vy = p[c, 1] - p[a, 1]
+    vz = p[c, 2] - p[a, 2]
+    wx = p[d, 0] - p[a, 0]
+    wy = p[d, 1] - p[a, 1]
+    wz = p[d, 2] - p[a, 2]
+    det = ux * (vy * wz - vz * wy) - uy * (vx * wz - vz * wx) + uz * (vx * wy - vy * wx)
+    bound = O3D_SEMI * (max(abs(ux), abs(vx), abs(wx)) * max(abs(uy), abs(vy), abs(wy))
+                        * max(abs(uz), abs(vz), abs(wz)))
+    if det > bound:
+        return 1
+    if det < -bound:
+        return -1
+    return 0
+
+
+@njit(**JIT)
+def _orient_static(p, a, b, c, d, ws):
+    """:func:`orient` past the semi-static filter: the permanent's bound, then exact."""
     ux = p[b, 0] - p[a, 0]
     uy = p[b, 1] - p[a, 1]
     uz = p[b, 2] - p[a, 2]
@@ -434,8 +476,63 @@ def _insphere_dd(p, a, b, c, d, e):
 
 
 @njit(**JIT)
+def insphere_filter(p, a, b, c, d, e):
+    """The semi-static stage of :func:`insphere` alone: +1 or -1 when it decides, else 0.
+
+    Small enough for the compiler to inline where it is called, with no workspace: a caller in a
+    hot loop calls it first and :func:`insphere_sos` only on 0.
+    """
+    ax = p[a, 0] - p[e, 0]
+    ay = p[a, 1] - p[e, 1]
+    az = p[a, 2] - p[e, 2]
+    bx = p[b, 0] - p[e, 0]
+    by = p[b, 1] - p[e, 1]
+    bz = p[b, 2] - p[e, 2]
+    cx = p[c, 0] - p[e, 0]
+    cy = p[c, 1] - p[e, 1]
+    cz = p[c, 2] - p[e, 2]
+    dx = p[d, 0] - p[e, 0]
+    dy = p[d, 1] - p[e, 1]
+    dz = p[d, 2] - p[e, 2]
+    ab = ax * by - bx * ay
+    bc = bx * cy - cx * by
+    cd = cx * dy - dx * cy
+    da = dx * ay - ax * dy
+    ac = ax * cy - cx * ay
+    bd = bx * dy - dx * by
+    bcd = bz * cd - cz * bd + dz * bc
+    acd = az * cd + cz * da + dz * ac
+    abd = az * bd + bz * da + dz * ab
+    abc = az * bc - bz * ac + cz * ab
+    al = ax * ax + ay * ay + az * az
+    bl = bx * bx + by * by + bz * bz
+    cl = cx * cx + cy * cy + cz * cz
+    dl = dx * dx + dy * dy + dz * dz
+    det = (al * bcd - bl * acd) + (cl * abd - dl * abc)
+    mx = max(abs(ax), abs(bx), abs(cx), abs(dx))
+    my = max(abs(ay), abs(by), abs(cy), abs(dy))
+    mz = max(abs(az), abs(bz), abs(cz), abs(dz))
+    bound = ISP_SEMI * (mx * mx + my * my + mz * mz) * (mx * my * mz)
+    if det > bound:
+        return 1
+    if det < -bound:
+        return -1
+    return 0
+
+
+@njit(**JIT)
 def insphere(p, a, b, c, d, e, ws):
     """Sign of the in-sphere determinant: +1 inside, -1 outside, 0 on the sphere; exact."""
+    s = insphere_filter(p, a, b, c, d, e)
+    if s != 0:
+        return s
+    return _insphere_static(p, a, b, c, d, e, ws)
+
+
+@njit(**JIT)
+def _insphere_static(p, a, b, c, d, e, ws):
+    """:func:`insphere` past the semi-static filter: the permanent's bound, double-double, then
+    exact."""
     ax = p[a, 0] - p[e, 0]
     ay = p[a, 1] - p[e, 1]
     az = p[a, 2] - p[e, 2]

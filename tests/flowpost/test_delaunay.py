@@ -3,7 +3,7 @@ rational arithmetic and Qhull."""
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
@@ -51,6 +51,54 @@ def test_predicates_are_exact(kind):
         want = naive.insphere_sign(p, 0, 1, 2, 3, 4)
         assert pk.insphere(p, 0, 1, 2, 3, 4, WS) == want
         assert pk.insphere_exact(p, 0, 1, 2, 3, 4, WS) == want
+
+
+@pytest.mark.parametrize("kind", ["random", "box", "lattice", "near", "sphere", "coplanar"])
+def test_filters_decide_only_with_the_exact_sign(kind):
+    rng = np.random.default_rng(11)
+    decided = 0
+    for _ in range(300):
+        p = np.ascontiguousarray(five_points(kind, rng))
+        o = pk.orient_filter(p, 0, 1, 2, 3)
+        assert o == 0 or o == naive.orient_sign(p, 0, 1, 2, 3)
+        s = pk.insphere_filter(p, 0, 1, 2, 3, 4)
+        assert s == 0 or s == naive.insphere_sign(p, 0, 1, 2, 3, 4)
+        decided += s != 0
+    if kind == "random":
+        assert decided == 300
+
+
+def _permanents(d):
+    """Shewchuk's permanents of orient3d (rows d[0..2]) and of insphere (rows d[0..3], the
+    differences to the fifth point), in floating point as the static stage evaluates them."""
+    a = np.abs(d)
+    m = lambda i, j: a[i, 0] * a[j, 1] + a[j, 0] * a[i, 1]  # noqa: E731
+    o3 = (a[0, 0] * (a[1, 1] * a[2, 2] + a[1, 2] * a[2, 1])
+          + a[0, 1] * (a[1, 0] * a[2, 2] + a[1, 2] * a[2, 0])
+          + a[0, 2] * (a[1, 0] * a[2, 1] + a[1, 1] * a[2, 0]))
+    ab, bc, cd, da, ac, bd = m(0, 1), m(1, 2), m(2, 3), m(3, 0), m(0, 2), m(1, 3)
+    bcd = a[1, 2] * cd + a[2, 2] * bd + a[3, 2] * bc
+    acd = a[0, 2] * cd + a[2, 2] * da + a[3, 2] * ac
+    abd = a[0, 2] * bd + a[1, 2] * da + a[3, 2] * ab
+    abc = a[0, 2] * bc + a[1, 2] * ac + a[2, 2] * ab
+    lift = (d * d).sum(axis=1)
+    isp = (lift[0] * bcd + lift[1] * acd) + (lift[2] * abd + lift[3] * abc)
+    return o3, isp
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(-1e3, 1e3, allow_subnormal=False), min_size=12, max_size=12),
+       st.tuples(*[st.integers(-20, 20)] * 3))
+@example([1.0, -1.0, 1.0] * 4, (0, 0, 0))  # every |difference| equal: both bounds are tight
+def test_semi_static_bounds_never_undercut_the_permanents(values, exponents):
+    # the filters are exact because their bound is never below the static stage's bound,
+    # whatever the spread of the differences along each axis
+    d = np.array(values).reshape(4, 3) * 2.0 ** np.array(exponents, float)
+    mx, my, mz = np.abs(d).max(axis=0)
+    o3, isp = _permanents(d)
+    m3x, m3y, m3z = np.abs(d[:3]).max(axis=0)
+    assert pk.O3D_SEMI * (m3x * m3y * m3z) >= pk.O3D_BOUND * o3
+    assert pk.ISP_SEMI * (mx * mx + my * my + mz * mz) * (mx * my * mz) >= pk.ISP_BOUND * isp
 
 
 def test_perturbed_insphere_breaks_ties_consistently():
