@@ -21,8 +21,7 @@ from numba import njit
 
 from flowpost._alpha_kernels import morton_codes, tetra_radius
 from flowpost._config import JIT
-from flowpost._predicates_kernels import (WORKSPACE, insphere_filter, insphere_sos, orient,
-                                        orient_filter)
+from flowpost._predicates_kernels import WORKSPACE, insphere_filter, insphere_sos, orient, orient_filter
 
 #: tetrahedra per point the buffers start with (Delaunay of random points: ~6.7)
 TETS_PER_POINT = 10
