@@ -129,7 +129,9 @@ def _map_pool(task, frames, workers, bar):
 
     # spawn: workers open the HDF5 file themselves, never inheriting the parent's handles
     ctx = multiprocessing.get_context("spawn")
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    threads = max(1, _cpus() // workers)
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_share_cores,
+                                initargs=(threads,)) as pool:
         futures = {pool.submit(task, i): k for k, i in enumerate(frames)}
         out = [None] * len(frames)
         for fut in cf.as_completed(futures):
@@ -156,3 +158,25 @@ def _map_dask(task, frames, scheduler, bar):
     finally:
         if own:
             client.close()
+
+
+def _cpus() -> int:
+    """The CPUs this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _share_cores(threads: int) -> None:
+    """Pool worker start-up: at most ``threads`` Numba threads in this worker.
+
+    Each worker would otherwise start a thread per CPU for the parallel kernels (boundary faces,
+    point location, the solid fraction): with as many workers as CPUs, that is twice as many
+    threads as cores, and OpenMP's threads spin while they wait. On 2 cores, 2 workers of 2
+    threads each took 45.6 s and 87 CPU s for an analysis that 2 workers of 1 thread do in 32.6 s
+    and 61 CPU s (bench/README.md, "Analysis").
+    """
+    import numba
+
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
