@@ -7,17 +7,21 @@ Each figure is the best of ``--repeat`` runs (default 3). Run from the repositor
 
     python bench/appendix_a.py [--repeat 3] [--quick]
 
-``--envelope`` times only the alpha shape (issue 16): ``alpha_shape(points, 0.05)`` with the
-exact kernel against ``kernel="qhull"``, taken in turns (exact, Qhull, exact, ...) so both see the
-same load, on two clouds at 12,600 / 50,400 / 201,600 corners (``--sizes``; 806,400 with
-``--sizes 12600,50400,201600,806400``): randomly oriented bricks at the paper's density (the
-region scaled with the count), and a lattice of axis-aligned bricks 2 mm apart (cospherical
-corners everywhere). It prints the median and the spread of ``--repeat`` turns' wall times, their
-ratio, the median CPU time (``time.process_time``, all threads), the relative difference of the
-two volumes, and the peak memory of one call of each, measured in a fresh process (the peak
-resident size during the call, VmHWM reset before it, less the resident size before it):
+``--envelope`` times only the alpha volume (issue 16) at alpha = 0.05 m: ``alpha_shape`` with
+the exact kernel (the default), with ``kernel="qhull"``, and, where installed, VTK's Delaunay3D
+through pyvista and TetGen (the ``tetgen`` wheel, AGPL: for comparison only; its tetrahedra are
+measured with flowpost's circumradius kernel). The codes take turns (exact, Qhull, VTK, TetGen,
+exact, ...) so all see the same load, on two clouds at 12,600 / 50,400 / 201,600 corners
+(``--sizes``; 806,400 with ``--sizes ...,806400``): randomly oriented bricks at the paper's
+density (the region scaled with the count), and a lattice of axis-aligned bricks 2 mm apart
+(cospherical corners everywhere). It prints the median and the spread of ``--repeat`` turns' wall
+times, the ratio to the exact kernel, the median CPU time (``time.process_time``, all threads),
+the relative difference of each volume from Qhull's, and the peak memory of one call, measured in
+a fresh process (the peak resident size during the call, VmHWM reset before it, less the
+resident size before it):
 
     python bench/appendix_a.py --envelope [--repeat 3] [--sizes 12600,50400,201600]
+                               [--codes exact,qhull,vtk,tetgen] [--kinds random,lattice]
 """
 
 from __future__ import annotations
@@ -72,52 +76,89 @@ def _status_kb(field: str) -> int:
     raise RuntimeError(f"no {field} in /proc/self/status")
 
 
-def _memory_child(kind: str, n: int, kernel: str) -> None:
+def _alpha_volume_vtk(pts: np.ndarray) -> float:
+    import pyvista as pv
+
+    return float(pv.PolyData(pts).delaunay_3d(alpha=0.05).volume)
+
+
+def _alpha_volume_tetgen(pts: np.ndarray) -> float:
+    import tetgen  # AGPL: a comparison only, never a dependency of flowpost
+
+    from flowpost import _alpha_kernels as _k
+
+    # the wrapper wants a surface; "F" writes no faces, so the one triangle is never used
+    node, elem, *_ = tetgen.TetGen(pts, np.array([[0, 1, 2]], np.int32)).tetrahedralize(
+        switches="QF")
+    six_v, radius, flat = _k.tetra_geometry(np.ascontiguousarray(node),
+                                            np.ascontiguousarray(elem, dtype=np.int64))
+    keep = (radius < 0.05) & ~flat
+    return float(np.abs(six_v[keep]).sum() / 6.0)
+
+
+#: the alpha volume (alpha = 0.05 m) of a cloud by each code the envelope bench compares
+ENVELOPE_CODES = {
+    "exact": lambda pts: fp.alpha_shape(pts, 0.05).volume,
+    "qhull": lambda pts: fp.alpha_shape(pts, 0.05, kernel="qhull").volume,
+    "vtk": _alpha_volume_vtk,
+    "tetgen": _alpha_volume_tetgen,
+}
+
+
+def available_codes(names: list[str]) -> list[str]:
+    """The codes among ``names`` whose package imports here (VTK through pyvista, tetgen)."""
+    import importlib.util
+
+    need = {"vtk": "pyvista", "tetgen": "tetgen"}
+    return [k for k in names if k not in need or importlib.util.find_spec(need[k]) is not None]
+
+
+def _memory_child(kind: str, n: int, code: str) -> None:
     pts = envelope_cloud(kind, n)
-    fp.alpha_shape(pts[:2000], 0.05, kernel=kernel)  # compile / load outside the measure
+    ENVELOPE_CODES[code](pts[:2000])  # compile / load outside the measure
     # Linux: writing 5 to clear_refs resets the peak resident size (VmHWM) to the current one,
     # so the peak read after the call is the call's, not the cloud generation's
     with open("/proc/self/clear_refs", "w") as f:
         f.write("5")
     before = _status_kb("VmRSS")
-    fp.alpha_shape(pts, 0.05, kernel=kernel)
+    ENVELOPE_CODES[code](pts)
     print(json.dumps({"peak_mb": (_status_kb("VmHWM") - before) / 1024}))
 
 
-def peak_memory_mb(kind: str, n: int, kernel: str) -> float:
-    out = subprocess.run([sys.executable, __file__, "--memory-child", kind, str(n), kernel],
+def peak_memory_mb(kind: str, n: int, code: str) -> float:
+    out = subprocess.run([sys.executable, __file__, "--memory-child", kind, str(n), code],
                          capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])["peak_mb"]
 
 
-def envelope(sizes: list[int], repeat: int) -> None:
+def envelope(sizes: list[int], repeat: int, codes: list[str], kinds: list[str]) -> None:
     print(f"# load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores",
           flush=True)
-    fp.alpha_shape(envelope_cloud("random", 12600)[:2000], 0.05)
-    print("| cloud | corners | exact s (median, range) | qhull s (median, range) | qhull / exact "
-          "| CPU s exact / qhull | volume rel. diff | peak MB exact / qhull |")
+    for code in codes:
+        ENVELOPE_CODES[code](envelope_cloud("random", 12600)[:2000])  # compiled, imported
+    print("| cloud | corners | code | s (median, range) | / exact | CPU s | volume rel. diff "
+          "from qhull | peak MB |")
     print("|---|---|---|---|---|---|---|---|")
     for n in sizes:
-        for kind in ("random", "lattice"):
+        for kind in kinds:
             pts = envelope_cloud(kind, n)
-            times = {"exact": [], "qhull": []}
-            cpu = {"exact": [], "qhull": []}
+            times = {k: [] for k in codes}
+            cpu = {k: [] for k in codes}
             vol = {}
-            for _ in range(repeat):
-                for kernel in times:
+            for _ in range(repeat):  # in turns, so that every code sees the same load
+                for code in codes:
                     c0, t0 = time.process_time(), time.perf_counter()
-                    vol[kernel] = fp.alpha_shape(pts, 0.05, kernel=kernel).volume
-                    times[kernel].append(time.perf_counter() - t0)
-                    cpu[kernel].append(time.process_time() - c0)
+                    vol[code] = ENVELOPE_CODES[code](pts)
+                    times[code].append(time.perf_counter() - t0)
+                    cpu[code].append(time.process_time() - c0)
             med = {k: float(np.median(v)) for k, v in times.items()}
-            mcpu = {k: float(np.median(v)) for k, v in cpu.items()}
-            mem = {k: peak_memory_mb(kind, n, k) for k in times}
-            diff = abs(vol["exact"] - vol["qhull"]) / vol["qhull"]
-            print(f"| {kind} | {len(pts)} | {med['exact']:.3f} ({min(times['exact']):.3f}-"
-                  f"{max(times['exact']):.3f}) | {med['qhull']:.3f} ({min(times['qhull']):.3f}-"
-                  f"{max(times['qhull']):.3f}) | {med['qhull'] / med['exact']:.2f} "
-                  f"| {mcpu['exact']:.3f} / {mcpu['qhull']:.3f} | {diff:.1e} "
-                  f"| {mem['exact']:.0f} / {mem['qhull']:.0f} |", flush=True)
+            for code in codes:
+                ratio = f"{med[code] / med['exact']:.2f}" if "exact" in med else ""
+                diff = (f"{abs(vol[code] - vol['qhull']) / vol['qhull']:.1e}" if "qhull" in vol
+                        else "")
+                print(f"| {kind} | {len(pts)} | {code} | {med[code]:.3f} ({min(times[code]):.3f}-"
+                      f"{max(times[code]):.3f}) | {ratio} | {np.median(cpu[code]):.3f} | {diff} "
+                      f"| {peak_memory_mb(kind, n, code):.0f} |", flush=True)
     print(f"# load average at end: {os.getloadavg()[0]:.2f}", flush=True)
 
 
@@ -129,6 +170,10 @@ def main(argv=None) -> None:
                         help="only the alpha shape, exact kernel against Qhull (issue 16)")
     parser.add_argument("--sizes", default="12600,50400,201600",
                         help="corner counts for --envelope (from 12600, 50400, 201600, 806400)")
+    parser.add_argument("--codes", default="exact,qhull,vtk,tetgen",
+                        help="codes for --envelope, those of them installed (vtk: pyvista; "
+                             "tetgen: the AGPL tetgen wheel, never a flowpost dependency)")
+    parser.add_argument("--kinds", default="random,lattice", help="clouds for --envelope")
     parser.add_argument("--memory-child", nargs=3, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     r = args.repeat
@@ -137,7 +182,8 @@ def main(argv=None) -> None:
         _memory_child(kind, int(n), kernel)
         return
     if args.envelope:
-        envelope([int(x) for x in args.sizes.split(",")], r)
+        envelope([int(x) for x in args.sizes.split(",")], r,
+                 available_codes(args.codes.split(",")), args.kinds.split(","))
         return
     print(f"# load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores", flush=True)
 

@@ -17,10 +17,10 @@ triangulation per call; callers run several in threads (the kernel releases the 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from flowpost._alpha_kernels import morton_codes, tetra_radius
-from flowpost._config import JIT
+from flowpost._config import JIT, JIT_PARALLEL
 from flowpost._predicates_kernels import WORKSPACE, insphere_filter, insphere_sos, orient, orient_filter
 
 #: tetrahedra per point the buffers start with (Delaunay of random points: ~6.7)
@@ -284,7 +284,7 @@ def delaunay(pts, reach, merge, tets_per_point=TETS_PER_POINT, buf=4096):
     return p, out_t, out_n, dup, 0
 
 
-@njit(**JIT)
+@njit(**JIT_PARALLEL)
 def finish(p, tets, nbr, order):
     """:func:`delaunay`'s result in the caller's numbering, with each tetrahedron's geometry.
 
@@ -321,7 +321,7 @@ def finish(p, tets, nbr, order):
     six_v = np.empty(k)
     radius = np.empty(k)
     flat = np.zeros(k, dtype=np.bool_)
-    for s in range(k):
+    for s in prange(k):  # each tetrahedron writes its own row: threads need no coordination
         t = new[s]
         for j in range(4):
             simplices[t, j] = to_input[tets[s, j]]
