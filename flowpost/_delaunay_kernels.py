@@ -9,9 +9,15 @@ the result is one Delaunay triangulation of the input doubles as given.
 
 Conventions: ``p`` holds the 4 enclosing vertices in rows 0-3 and the inserted points from row 4;
 every tetrahedron is positively oriented (det(b - a, c - a, d - a) > 0); ``nbr[t, i]`` is the
-tetrahedron across the face opposite vertex i, -1 on the enclosing tetrahedron's faces. A point
+tetrahedron across the face opposite vertex i, -1 on the enclosing tetrahedron's faces (during
+the insertion both live in one record a tetrahedron, ``tn[t, :4]`` and ``tn[t, 4:]``). A point
 equal to a vertex already inserted is not inserted (``dup[k]`` names that vertex). Serial: one
 triangulation per call; callers run several in threads (the kernel releases the GIL).
+
+Speed: every predicate is first the semi-static filter (``orient_filter``, ``insphere_filter``),
+which the compiler inlines into the loops; only the values it leaves call the full predicate,
+whose size keeps it a function call. Calling the full predicate for every test, as this kernel
+first did, made it 1.4 times slower (bench/README.md).
 """
 
 from __future__ import annotations
