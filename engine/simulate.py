@@ -216,11 +216,23 @@ def simulate(scenario, output, progress: bool = True, resume: bool = False,
     >>> flowpost.open_run(path).n_frames
     3
     """
-    from flowpost.io import RunWriter
+    from flowpost.io import run_lock
 
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     output = pathlib.Path(output)
+    # one writer a run: a second simulate of the same file (a --resume while the first still
+    # runs) would replace it under the first
+    with run_lock(output):
+        _run(scenario, output, progress, resume, overwrite, stop_requested)
+    return output
+
+
+def _run(scenario: Scenario, output: pathlib.Path, progress, resume, overwrite,
+         stop_requested) -> None:
+    """:func:`simulate`'s work, under its run lock."""
+    from flowpost.io import RunWriter
+
     ckpt = checkpoint_path(output)
     dt = scenario.time.dt
     per_frame = int(round(scenario.output.interval / dt))
@@ -308,7 +320,6 @@ def simulate(scenario, output, progress: bool = True, resume: bool = False,
         writer.close()
         if bar is not None:
             bar.close()
-    return output
 
 
 def _write_frame(writer, system: System):

@@ -19,7 +19,7 @@ from flowpost.io.schema import (
     ShapeRecord,
     box_shape,
 )
-from flowpost.io.writer import RunWriter
+from flowpost.io.writer import RunFileBusy, RunWriter, run_lock
 
 __all__ = [
     "CONTACT_CLASSES",
@@ -31,6 +31,8 @@ __all__ = [
     "Run",
     "RunFileError",
     "RunWriter",
+    "RunFileBusy",
+    "run_lock",
     "ShapeRecord",
     "box_shape",
     "open_run",

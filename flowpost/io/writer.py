@@ -12,6 +12,7 @@ counts frames by the shortest ``time`` dataset, so a half-written frame is never
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pathlib
 from collections.abc import Mapping, Sequence
@@ -32,10 +33,60 @@ from flowpost.io.schema import (
     ShapeRecord,
 )
 
-__all__ = ["RunWriter"]
+__all__ = ["RunWriter", "RunFileBusy", "run_lock"]
 
 _ENERGY_GROUP = "/observables/energy"
 _SEGMENT_GROUP = "/observables/dissipation_by_segment"
+
+
+class RunFileBusy(FileExistsError):
+    """The run file is being written by another process (see :func:`run_lock`)."""
+
+
+@contextlib.contextmanager
+def run_lock(path):
+    """Hold ``<path>.lock`` exclusively while this process writes the run file ``path``.
+
+    A second writer of the same run, ``flowpost simulate --resume`` while the first run still
+    goes, gets :class:`RunFileBusy` at once, naming the first one's PID. Without it the second
+    would replace the file under the first, whose later frames would go to a deleted file.
+
+    The lock is an advisory ``flock``: it dies with its process, so a killed run leaves no stale
+    lock, and the lock file is removed on release. Where ``fcntl`` is missing (Windows) nothing
+    is locked.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not on POSIX
+        yield
+        return
+    lock = pathlib.Path(str(path) + ".lock")
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    while True:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            pid = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
+            os.close(fd)
+            raise RunFileBusy(f"{path} is being written by another process (PID {pid}); wait "
+                              f"for it to end, or stop it (kill -TERM {pid}), before writing "
+                              "it") from None
+        try:  # the holder may have removed the file just before this lock was taken
+            same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(lock)
+        os.close(fd)
 
 
 def _fixed(text: str) -> np.bytes_:

@@ -153,6 +153,39 @@ def test_sigterm_stops_the_command_at_a_frame_with_a_checkpoint(tmp_path):
         assert np.all(np.diff(r.time) > 0)
 
 
+def test_a_second_writer_of_a_running_run_is_refused(tmp_path):
+    """``--resume`` (or ``--force``) of a run another process is still writing: refused at once,
+    naming that process, and the running one goes on unharmed to its last frame."""
+    import time
+
+    from flowpost.io import RunFileBusy
+
+    run = tmp_path / "run.h5"
+    cmd = [sys.executable, "-m", "flowpost.cli", "simulate", DATA, "-o", str(run),
+           "--threads", "1", "--no-progress", "--set", "time.t_max=0.4",
+           "--set", "output.checkpoint_every=2"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if checkpoint_path(run).exists():
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before a second writer could try"
+    sc = load_scenario(DATA, overrides=["time.t_max=0.4", "output.checkpoint_every=2"])
+    with pytest.raises(RunFileBusy, match=f"PID {proc.pid}"):
+        simulate(sc, run, progress=False, resume=True)
+    with pytest.raises(RunFileBusy):
+        simulate(sc, run, progress=False, overwrite=True)
+    # the command line says so in one line, with the bad-input status
+    second = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=120)
+    assert second.returncode == 2 and "being written by another process" in second.stderr
+    _out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    with flowpost.open_run(run) as r:
+        assert r.n_frames == 41  # 0 to 0.4 s every 0.01 s: nothing lost
+    assert not (tmp_path / "run.h5.lock").exists()
+
+
 def test_resume_needs_a_checkpoint(tmp_path):
     sc = load_scenario(DATA, overrides=["time.t_max=0.01"])
     with pytest.raises(SimulationError, match="checkpoint"):
