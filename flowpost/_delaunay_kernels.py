@@ -16,8 +16,8 @@ triangulation per call; callers run several in threads (the kernel releases the 
 
 Speed: every predicate is first the semi-static filter (``orient_filter``, ``insphere_filter``),
 which the compiler inlines into the loops; only the values it leaves call the full predicate,
-whose size keeps it a function call. Calling the full predicate for every test, as this kernel
-first did, made it 1.4 times slower (bench/README.md).
+whose size keeps it a function call. This kernel first called the full predicate for every
+test; the inlined filters made the envelope about 1.4 times faster (bench/README.md).
 """
 
 from __future__ import annotations
