@@ -117,27 +117,35 @@ def test_stop_request_saves_a_checkpoint_before_the_first_one_is_due(tmp_path):
                                a.energy["dissipated_bb_tangential"].values, rtol=1e-9)
 
 
+def _start_until(cmd, ready, timeout=120.0):
+    """Start ``cmd`` and return its process once ``ready()`` holds (or it ended, or timed out)."""
+    import time
+
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None and not ready():
+        time.sleep(0.05)
+    return proc
+
+
 def test_sigterm_stops_the_command_at_a_frame_with_a_checkpoint(tmp_path):
     """``kill -TERM`` of a real ``flowpost simulate`` process: it ends with status 143 at the
     end of a frame, says how to resume, and ``--resume`` finishes the run."""
     import os
     import signal
-    import time
 
     run = tmp_path / "run.h5"
     cmd = [sys.executable, "-m", "flowpost.cli", "simulate", DATA, "-o", str(run),
            "--threads", "1", "--no-progress", "--set", "time.t_max=0.6",
            "--set", "output.checkpoint_every=1000"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
+    def two_frames_written():
         try:
             with flowpost.open_run(run) as r:
-                if r.n_frames >= 2:
-                    break
+                return r.n_frames >= 2
         except Exception:  # not written yet
-            pass
-        time.sleep(0.05)
+            return False
+
+    proc = _start_until(cmd, two_frames_written)
     assert proc.poll() is None, "the run ended before it could be stopped"
     os.kill(proc.pid, signal.SIGTERM)
     _out, err = proc.communicate(timeout=120)
@@ -156,7 +164,6 @@ def test_sigterm_stops_the_command_at_a_frame_with_a_checkpoint(tmp_path):
 def test_a_second_writer_of_a_running_run_is_refused(tmp_path):
     """``--resume`` (or ``--force``) of a run another process is still writing: refused at once,
     naming that process, and the running one goes on unharmed to its last frame."""
-    import time
 
     from flowpost.io import RunFileBusy
 
@@ -164,12 +171,7 @@ def test_a_second_writer_of_a_running_run_is_refused(tmp_path):
     cmd = [sys.executable, "-m", "flowpost.cli", "simulate", DATA, "-o", str(run),
            "--threads", "1", "--no-progress", "--set", "time.t_max=0.4",
            "--set", "output.checkpoint_every=2"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if checkpoint_path(run).exists():
-            break
-        time.sleep(0.05)
+    proc = _start_until(cmd, checkpoint_path(run).exists)
     assert proc.poll() is None, "the run ended before a second writer could try"
     sc = load_scenario(DATA, overrides=["time.t_max=0.4", "output.checkpoint_every=2"])
     with pytest.raises(RunFileBusy, match=f"PID {proc.pid}"):
