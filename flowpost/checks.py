@@ -20,6 +20,7 @@ import numpy as np
 __all__ = [
     "as_alpha",
     "as_array",
+    "as_indices",
     "as_points",
     "as_quaternions",
     "as_positive",
@@ -203,6 +204,21 @@ def as_int(x, name: str, minimum: int | None = None, maximum: int | None = None)
     if maximum is not None and value > maximum:
         raise ValueError(f"{name} is {value}; expected an integer <= {maximum}")
     return value
+
+
+def as_indices(x, name: str, n: int) -> np.ndarray:
+    """A 1-D int64 array of row indices into ``n`` rows (empty allowed).
+
+    >>> as_indices([2, 0], "particles", 3).tolist()
+    [2, 0]
+    """
+    a = np.asarray(x)
+    if a.ndim != 1 or not (a.size == 0 or np.issubdtype(a.dtype, np.integer)):
+        raise ValueError(f"{name} has shape {a.shape} and dtype {a.dtype}; expected a 1-D array "
+                         f"of indices")
+    if a.size and (a.min() < 0 or a.max() >= n):
+        raise ValueError(f"{name} holds indices from {a.min()} to {a.max()}; expected 0 to {n - 1}")
+    return a.astype(np.int64)
 
 
 def check_same_length(**arrays) -> int:

@@ -12,7 +12,7 @@ from scipy.spatial import cKDTree
 
 from flowpost import _fraction_kernels as _k
 from flowpost.alpha import triangulate
-from flowpost.checks import as_alpha, as_array, as_int, as_points
+from flowpost.checks import as_alpha, as_array, as_indices, as_int, as_points
 
 __all__ = ["solid_fraction", "neighbourhoods", "JITTER"]
 
@@ -115,7 +115,7 @@ def solid_fraction(corners, centres, particle_volume, n_neighbors: int = 50, alp
     if method not in ("bowyer-watson", "qhull"):
         raise ValueError(f"method is {method!r}; expected 'bowyer-watson' or 'qhull'")
     if particles is not None:
-        particles = _as_indices(particles, "particles", n)
+        particles = as_indices(particles, "particles", n)
     nb = neighbourhoods(centres, n_neighbors, particles)
     if method == "qhull" or not np.isfinite(alpha):
         # alpha = inf is the convex hull, whose large tetrahedra need a true Delaunay
@@ -129,17 +129,6 @@ def solid_fraction(corners, centres, particle_volume, n_neighbors: int = 50, alp
     solid = particle_volume[nb].sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(volume > 0, solid / volume, np.nan)
-
-
-def _as_indices(x, name: str, n: int) -> np.ndarray:
-    """x as a 1-D int64 array of indices into n rows, or a ValueError naming it."""
-    a = np.asarray(x)
-    if a.ndim != 1 or not (a.size == 0 or np.issubdtype(a.dtype, np.integer)):
-        raise ValueError(f"{name} has shape {a.shape} and dtype {a.dtype}; expected a 1-D array "
-                         f"of particle indices")
-    if a.size and (a.min() < 0 or a.max() >= n):
-        raise ValueError(f"{name} holds indices from {a.min()} to {a.max()}; expected 0 to {n - 1}")
-    return a.astype(np.int64)
 
 
 def _merged(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
