@@ -7,17 +7,17 @@ the circumsphere of the positively oriented (a, b, c, d), negative outside, zero
 
 Each predicate first evaluates its determinant in floating point and compares it with an error
 bound built from the largest coordinate difference along each axis (a semi-static filter, in
-the manner of CGAL's static filters): that bound is never below the next stage's, so a sign it
-accepts is one the next stage would accept. Undecided values go on to a static bound
-proportional to the permanent (the same determinant with every product taken in absolute value;
-Shewchuk 1997, "Adaptive precision floating-point arithmetic and fast robust geometric
-predicates", bounds o3derrboundA and isperrboundA), which costs about as much again and decides
-a little more. An in-sphere value within that
-bound is recomputed in double-double arithmetic from the exact coordinate differences and
-accepted beyond 2^-96 times the permanent (:data:`DD_BOUND`). Only a value still within its
-bound is recomputed exactly, with floating-point expansions (sums of non-overlapping doubles,
-Shewchuk's Two-Sum, Two-Product and Compress), so the sign returned is always the exact sign of
-the determinant of the input doubles.
+the manner of CGAL's static filters). The rounding error is below Shewchuk's static bound
+(Shewchuk 1997, "Adaptive precision floating-point arithmetic and fast robust geometric
+predicates", o3derrboundA and isperrboundA times the permanent, the same determinant with every
+product taken in absolute value), and the permanent is below the maxima's product
+(:data:`O3D_SEMI`, :data:`ISP_SEMI`), so a sign the filter accepts is exact. It costs a dozen
+maxima where the permanent costs some fifty operations. An orientation it leaves is computed
+exactly. An in-sphere value it leaves is recomputed in double-double arithmetic from the exact
+coordinate differences and accepted beyond 2^-96 times the same product (:data:`DD_BOUND`). Only
+a value still within that bound is recomputed exactly, with floating-point expansions (sums of
+non-overlapping doubles, Shewchuk's Two-Sum, Two-Product and Compress), so the sign returned is
+always the exact sign of the determinant of the input doubles.
 
 ``insphere_sos`` never returns zero: an exact tie (five cospherical points) is broken by
 symbolic perturbation (Edelsbrunner & Muecke 1990): the lifted coordinate |x|^2 of point i is
@@ -47,8 +47,8 @@ O3D_BOUND = (7.0 + 56.0 * _EPS) * _EPS
 ISP_BOUND = (16.0 + 224.0 * _EPS) * _EPS
 #: the semi-static bounds: the permanent of orient3d is at most 6 mx my mz and that of insphere
 #: at most 24 (mx^2 + my^2 + mz^2) mx my mz, for mx the largest |difference| along x (and so on);
-#: the factor 1 + 2^-40 covers the rounding of the bound itself and of the permanent in the
-#: static stage, whose bound it must not undercut
+#: the factor 1 + 2^-40 covers the rounding of the bound itself and of the permanent in
+#: Shewchuk's static bound, which this one must not undercut
 O3D_SEMI = O3D_BOUND * 6.0 * (1.0 + 2.0**-40)
 ISP_SEMI = ISP_BOUND * 24.0 * (1.0 + 2.0**-40)
 #: bound of the double-double in-sphere stage, relative to the permanent (its error is below
@@ -300,7 +300,7 @@ def orient(p, a, b, c, d, ws):
     s = orient_filter(p, a, b, c, d)
     if s != 0:
         return s
-    return _orient_static(p, a, b, c, d, ws)
+    return orient_exact(p, a, b, c, d, ws)
 
 
 @njit(**JIT)
@@ -324,35 +324,6 @@ def orient_filter(p, a, b, c, d):
     if det < -bound:
         return -1
     return 0
-
-
-@njit(**JIT)
-def _orient_static(p, a, b, c, d, ws):
-    """:func:`orient` past the semi-static filter: the permanent's bound, then exact."""
-    ux = p[b, 0] - p[a, 0]
-    uy = p[b, 1] - p[a, 1]
-    uz = p[b, 2] - p[a, 2]
-    vx = p[c, 0] - p[a, 0]
-    vy = p[c, 1] - p[a, 1]
-    vz = p[c, 2] - p[a, 2]
-    wx = p[d, 0] - p[a, 0]
-    wy = p[d, 1] - p[a, 1]
-    wz = p[d, 2] - p[a, 2]
-    t0 = vy * wz
-    t1 = vz * wy
-    t2 = vx * wz
-    t3 = vz * wx
-    t4 = vx * wy
-    t5 = vy * wx
-    det = ux * (t0 - t1) - uy * (t2 - t3) + uz * (t4 - t5)
-    perm = (abs(ux) * (abs(t0) + abs(t1)) + abs(uy) * (abs(t2) + abs(t3))
-            + abs(uz) * (abs(t4) + abs(t5)))
-    bound = O3D_BOUND * perm
-    if det > bound:
-        return 1
-    if det < -bound:
-        return -1
-    return orient_exact(p, a, b, c, d, ws)
 
 
 @njit(**JIT)
@@ -407,11 +378,14 @@ def _dd_minor(ax, axl, ay, ayl, bx, bxl, by, byl):
 
 @njit(**JIT)
 def _insphere_dd(p, a, b, c, d, e):
-    """The in-sphere determinant in double-double arithmetic from the exact differences.
+    """The in-sphere determinant in double-double arithmetic from the exact differences, and
+    the scale its error is bounded by.
 
     Every operation has a relative error below 8 u^2 = 2^-103 and no path through the
     expression has more than 8 of them, so the result is within 2^-99 of the permanent of the
-    exact differences (:data:`DD_BOUND` leaves a wide margin).
+    exact differences. The scale returned, 24 (mx^2 + my^2 + mz^2) mx my mz of the rounded
+    differences (:data:`ISP_SEMI`'s product), is at least that permanent but for a factor
+    (1 + 2^-52)^5, so :data:`DD_BOUND` times the scale still leaves a margin of nearly 8.
     """
     r = np.empty(24)
     for k in range(4):
@@ -454,6 +428,10 @@ def _insphere_dd(p, a, b, c, d, e):
     h3, l3 = _dd_mul(cz, czl, ab, abl)
     h1, l1 = _dd_add(h1, l1, -h2, -l2)
     abc, abcl = _dd_add(h1, l1, h3, l3)
+    mx = max(abs(ax), abs(bx), abs(cx), abs(dx))
+    my = max(abs(ay), abs(by), abs(cy), abs(dy))
+    mz = max(abs(az), abs(bz), abs(cz), abs(dz))
+    scale = 24.0 * (mx * mx + my * my + mz * mz) * (mx * my * mz)
     det_h = 0.0
     det_l = 0.0
     for k in range(4):
@@ -472,7 +450,7 @@ def _insphere_dd(p, a, b, c, d, e):
         else:
             th, tl = _dd_mul(lh, ll, -abc, -abcl)
         det_h, det_l = _dd_add(det_h, det_l, th, tl)
-    return det_h
+    return det_h, scale
 
 
 @njit(**JIT)
@@ -526,64 +504,12 @@ def insphere(p, a, b, c, d, e, ws):
     s = insphere_filter(p, a, b, c, d, e)
     if s != 0:
         return s
-    return _insphere_static(p, a, b, c, d, e, ws)
-
-
-@njit(**JIT)
-def _insphere_static(p, a, b, c, d, e, ws):
-    """:func:`insphere` past the semi-static filter: the permanent's bound, double-double, then
-    exact."""
-    ax = p[a, 0] - p[e, 0]
-    ay = p[a, 1] - p[e, 1]
-    az = p[a, 2] - p[e, 2]
-    bx = p[b, 0] - p[e, 0]
-    by = p[b, 1] - p[e, 1]
-    bz = p[b, 2] - p[e, 2]
-    cx = p[c, 0] - p[e, 0]
-    cy = p[c, 1] - p[e, 1]
-    cz = p[c, 2] - p[e, 2]
-    dx = p[d, 0] - p[e, 0]
-    dy = p[d, 1] - p[e, 1]
-    dz = p[d, 2] - p[e, 2]
-    # 2 x 2 minors of the (x, y) columns, and their absolute parts for the permanent
-    ab = ax * by - bx * ay
-    bc = bx * cy - cx * by
-    cd = cx * dy - dx * cy
-    da = dx * ay - ax * dy
-    ac = ax * cy - cx * ay
-    bd = bx * dy - dx * by
-    abp = abs(ax * by) + abs(bx * ay)
-    bcp = abs(bx * cy) + abs(cx * by)
-    cdp = abs(cx * dy) + abs(dx * cy)
-    dap = abs(dx * ay) + abs(ax * dy)
-    acp = abs(ax * cy) + abs(cx * ay)
-    bdp = abs(bx * dy) + abs(dx * by)
-    # det(b, c, d), det(a, c, d), det(a, b, d), det(a, b, c) of the relative vectors
-    bcd = bz * cd - cz * bd + dz * bc
-    acd = az * cd + cz * da + dz * ac
-    abd = az * bd + bz * da + dz * ab
-    abc = az * bc - bz * ac + cz * ab
-    bcdp = abs(bz) * cdp + abs(cz) * bdp + abs(dz) * bcp
-    acdp = abs(az) * cdp + abs(cz) * dap + abs(dz) * acp
-    abdp = abs(az) * bdp + abs(bz) * dap + abs(dz) * abp
-    abcp = abs(az) * bcp + abs(bz) * acp + abs(cz) * abp
-    al = ax * ax + ay * ay + az * az
-    bl = bx * bx + by * by + bz * bz
-    cl = cx * cx + cy * cy + cz * cz
-    dl = dx * dx + dy * dy + dz * dz
-    det = (al * bcd - bl * acd) + (cl * abd - dl * abc)
-    perm = (al * bcdp + bl * acdp) + (cl * abdp + dl * abcp)
-    bound = ISP_BOUND * perm
-    if det > bound:
-        return 1
-    if det < -bound:
-        return -1
     # a near tie: double-double settles those broken by rounding (five corners of a rotated
     # brick, cospherical but for the rounding of their coordinates), ~10 x cheaper than the
     # exact expansions, which remain for true ties (a lattice) and underflow
-    if perm > 1e-250:
-        det = _insphere_dd(p, a, b, c, d, e)
-        bound = DD_BOUND * perm
+    det, scale = _insphere_dd(p, a, b, c, d, e)
+    if scale > 1e-250:
+        bound = DD_BOUND * scale
         if det > bound:
             return 1
         if det < -bound:

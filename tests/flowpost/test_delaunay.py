@@ -70,7 +70,7 @@ def test_filters_decide_only_with_the_exact_sign(kind):
 
 def _permanents(d):
     """Shewchuk's permanents of orient3d (rows d[0..2]) and of insphere (rows d[0..3], the
-    differences to the fifth point), in floating point as the static stage evaluates them."""
+    differences to the fifth point), in floating point as Shewchuk's static bound takes them."""
     a = np.abs(d)
     m = lambda i, j: a[i, 0] * a[j, 1] + a[j, 0] * a[i, 1]  # noqa: E731
     o3 = (a[0, 0] * (a[1, 1] * a[2, 2] + a[1, 2] * a[2, 1])
@@ -91,7 +91,7 @@ def _permanents(d):
        st.tuples(*[st.integers(-20, 20)] * 3))
 @example([1.0, -1.0, 1.0] * 4, (0, 0, 0))  # every |difference| equal: both bounds are tight
 def test_semi_static_bounds_never_undercut_the_permanents(values, exponents):
-    # the filters are exact because their bound is never below the static stage's bound,
+    # the filters are exact because their bound is never below Shewchuk's static bound,
     # whatever the spread of the differences along each axis
     d = np.array(values).reshape(4, 3) * 2.0 ** np.array(exponents, float)
     mx, my, mz = np.abs(d).max(axis=0)
