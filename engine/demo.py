@@ -2,7 +2,7 @@
 
 ``flowpost demo`` is :func:`simulate_demo` followed by :func:`flowpost.report.write_report`; the
 command only parses its arguments. The demo scenario (``examples/reference-small.toml``, 600 bricks
-released above the 45 degree slope) and the packing it starts from ship with the package
+in a box lying on the 45 degree slope) and the packing it starts from ship with the package
 (:func:`demo_scenario`), so the demo also runs from an installed wheel.
 """
 

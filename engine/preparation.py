@@ -15,27 +15,33 @@ does the same in three steps:
    :func:`prepare_state` saves it with its contact history in a state file
    (:mod:`engine.state`);
 4. :func:`state_release_scenario` writes a complete scenario that places the state and its box
-   above the slope (``[bricks.state]``) and removes the box's floor at ``t = 0``, only the floor,
-   as the paper. (:func:`release_scenario` does the same from positions alone, without the
-   history.)
+   on the scene (``[bricks.state]``) and removes the release's walls at ``t = 0``.
+   (:func:`release_scenario` does the same from positions alone, without the history.)
 
 :func:`prepare` runs steps 1-2 once per (count, box, shape, contact, seed) and keeps the result
 in a cache directory, so that later calls reuse it.
 
 Placement (the paper says only "this box was then moved to its correct position on the inclined
 plane" and "positioned at a height of 1 m above the inclined plane"; docs/scenarios.md, "The
-release"): the box keeps the orientation it was filled in, walls vertical and floor horizontal,
-because it was *moved*, not tilted, and a packing settled under gravity stays at rest only if
-gravity keeps its direction relative to the box. Its long side (0.4 m) runs along X (the flow
-direction), its short side (0.2 m) along Z. Two placements (``placement``):
+release"). The packing settles in the box with its floor horizontal; the box is then placed,
+with the packing as one rigid body, in one of three ways (``placement``, :func:`box_placement`),
+each at the same launch height for every slope angle (the paper's Sect. 5):
 
-- ``"on-slope"`` (the default, the reading the paper's statements support): the box stands on
-  the inclined plane. Its floor's centre is ``base_height`` (1 m) above the horizontal plane, the
-  same for every slope angle (the paper's "same launch height", Sect. 5), and the floor's
-  upslope edge ``clearance`` (5 cm) vertically above the slope, so the floor centre is at
-  ``x = transition_x + length / 2 - (base_height - clearance) / tan(theta)``;
-- ``"above-slope"``: the floor's centre ``drop_height`` (1 m) vertically above the slope and
-  ``base_height`` (1.6 m) above the horizontal plane, so at
+- ``"lying"`` (the default): the box lies on the inclined plane, turned by minus the slope
+  angle about Z, its floor parallel to the slope and ``clearance`` (5 mm) from it along the
+  normal (from the crests of an undulating slope), its floor's centre ``base_height`` (1 m)
+  above the horizontal plane, so at ``x = transition_x + (clearance - base_height cos(theta)) /
+  sin(theta)``. The experiment the paper models released its material "from a wooden
+  container on the tilting panel" (Manzella and Labiouse 2009), and this start gives the
+  paper's dissipation shares at full size (docs/validation.md). It is released by removing all
+  walls at t = 0 (``release="all"``) or the floor and the downslope face (``"gate"``).
+- ``"upright"``: the box keeps the orientation it was filled in, walls vertical, long side
+  (0.4 m) along X, and stands on the inclined plane: its floor's centre ``base_height`` (1 m)
+  above the horizontal plane, its floor's upslope edge ``clearance`` (5 cm) vertically above
+  the slope, so at ``x = transition_x + length / 2 - (base_height - clearance) / tan(theta)``;
+  only its floor is removed (``release="floor"``, the text's "its lower face removed at t = 0").
+- ``"above-slope"``: upright, the floor's centre ``drop_height`` (1 m) vertically above the
+  slope and ``base_height`` (1.6 m) above the horizontal plane, so at
   ``x = transition_x - (base_height - drop_height) / tan(theta)``: a 1 m free fall onto the slope.
 """
 
@@ -46,12 +52,13 @@ import json
 import math
 import os
 import pathlib
+import textwrap
 from dataclasses import dataclass
 
 import numpy as np
 
 from flowpost import quaternion as quat
-from flowpost.checks import as_int, as_positive
+from flowpost.checks import as_int, as_nonnegative, as_positive
 
 from .scenario import dump_toml
 from .shapes import Shape, brick
@@ -62,7 +69,8 @@ __all__ = ["Packing", "drop_column", "settle", "prepare", "release_scenario", "s
            "REFERENCE_BOX", "REFERENCE_COUNT", "default_cache_dir", "write_scenario",
            "lattice_release_scenario", "undulating_slope", "box_walls", "settle_state",
            "prepare_state", "state_release_scenario", "prepare_scenario", "BOX_CONTACT",
-           "BOX_WALLS", "PLACEMENTS"]
+           "BOX_WALLS", "PLACEMENTS", "RELEASES", "DEFAULT_RELEASE", "Placement",
+           "box_placement", "release_walls", "undulation_crest"]
 
 #: The paper's box, m: 0.4 (X, along the flow) x 0.2 (Z, lateral) x 0.6 (Y, height).
 REFERENCE_BOX = (0.4, 0.2, 0.6)
@@ -466,23 +474,208 @@ def prepare_state(count: int, path, box=None, shape: Shape | None = None, seed: 
     return save_state(system, path, meta=meta)
 
 
-#: Default height of the floor centre above the horizontal plane, m, for each placement of the
-#: release box (module docstring): standing on the slope, or held 1 m above it.
-BASE_HEIGHT = {"on-slope": 1.0, "above-slope": 1.6}
-#: The placements.
+#: Height of the floor centre above the horizontal plane, m, for each placement of the release
+#: box (module docstring): lying on the slope, standing on it, or held 1 m above it. The first
+#: is the default.
+BASE_HEIGHT = {"lying": 1.0, "upright": 1.0, "above-slope": 1.6}
+#: The placements, the default first.
 PLACEMENTS = tuple(BASE_HEIGHT)
-#: Default vertical gap, m, between the floor's upslope edge and the slope, on the slope.
-CLEARANCE = 0.05
+#: Default gap, m, between the box's floor and the slope: lying, along the slope's normal
+#: (5 mm, the floor parallel to the slope); upright, vertically below the floor's upslope edge.
+CLEARANCE = {"lying": 0.005, "upright": 0.05}
+#: The releases: the walls removed at t = 0. ``all``: the box lifted off the mass; ``gate``: the
+#: floor and the downslope face (+X in the box's frame), the box opened at its lower end;
+#: ``floor``: only the floor, the paper's words ("its lower face removed at t = 0").
+RELEASES = {"all": BOX_WALLS, "gate": ("box_floor", "box_front"), "floor": ("box_floor",)}
+#: The release of each placement unless one is given. Lying, the floor holds nothing up (the
+#: slope does), so all walls go, as in the full-size run that meets the paper's shares
+#: (docs/validation.md); upright and above the slope, the floor, as the paper says.
+DEFAULT_RELEASE = {"lying": "all", "upright": "floor", "above-slope": "floor"}
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where the release box is put: the rigid motion ``x -> R x + origin`` from the box's own
+    frame (floor centre at the origin, floor horizontal, long side along +X, the downslope
+    face at +X) to the lab.
+
+    Attributes
+    ----------
+    name : str
+        One of :data:`PLACEMENTS`.
+    rotate_deg : float, degrees
+        The turn about +Z (0 upright and above the slope; minus the slope angle lying, so that
+        the floor is parallel to the slope).
+    origin : (3,) ndarray of float, m
+        The floor centre in the lab.
+    gap : float, m
+        Lying: the floor's distance from the slope (its crests on an undulating one) along the
+        normal; upright: the vertical gap under the floor's upslope edge; above the slope: the
+        floor centre's height above the slope.
+    standoff : float, m
+        Lying: the height of the surface the floor clears (an undulating slope's crests) above
+        the mean slope plane, along its normal; 0 on a plane.
+    """
+
+    name: str
+    rotate_deg: float
+    origin: np.ndarray
+    gap: float
+    standoff: float = 0.0
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """(3, 3) rotation matrix, box frame -> lab."""
+        from .state import rotation_about
+
+        return rotation_about((0.0, 0.0, 1.0), self.rotate_deg)
+
+    def along_slope(self, slope_angle_deg: float, transition_x: float = 0.0) -> float:
+        """Distance up the slope, m, from the break in slope to the floor centre's foot."""
+        theta = math.radians(slope_angle_deg)
+        x, y = self.origin[0] - transition_x, self.origin[1]
+        return float(-x * math.cos(theta) + y * math.sin(theta))
+
+    def describe(self, slope_angle_deg: float, release: str) -> str:
+        """The placement and the release in words, for a scenario file's header."""
+        x, y = self.origin[0], self.origin[1]
+        if self.name == "lying":
+            off = (f"{self.gap * 1e3:g} mm from it along the normal" if not self.standoff else
+                   f"{self.gap * 1e3:g} mm from its crests along the normal "
+                   f"({(self.gap + self.standoff) * 1e3:g} mm from the mean plane)")
+            where = (f"the box is turned by {self.rotate_deg:g} degrees about Z to lie on the "
+                     f"{slope_angle_deg:g} degree slope, its floor parallel to the slope and "
+                     f"{off}, its floor's centre {y:g} m above the horizontal plane "
+                     f"(X = {x:.5f} m)")
+        elif self.name == "upright":
+            where = (f"the box, upright, long side along X, stands on the {slope_angle_deg:g} "
+                     f"degree slope: its floor's centre {y:g} m above the horizontal plane "
+                     f"(X = {x:.5f} m), its floor's upslope edge {self.gap * 1e2:g} cm above "
+                     "the slope")
+        else:
+            where = (f"the box, upright, long side along X, is held with its floor's centre "
+                     f"{self.gap:g} m vertically above the {slope_angle_deg:g} degree slope and "
+                     f"{y:g} m above the horizontal plane (X = {x:.5f} m)")
+        gone = ("all five walls are removed at t = 0" if release == "all" else
+                "the floor and the downslope face are removed at t = 0 (a gate)"
+                if release == "gate" else "only the floor is removed at t = 0")
+        return (f"Placement {self.name} (flowpost prepare --placement {self.name}): {where}. "
+                f"Release {release} (--release {release}): {gone}.")
+
+
+def box_placement(placement: str, box, slope_angle_deg: float = 45.0,
+                  base_height: float | None = None, clearance: float | None = None,
+                  drop_height: float = 1.0, transition_x: float = 0.0,
+                  standoff: float = 0.0) -> Placement:
+    """Place the release box on the scene, for any slope angle (module docstring).
+
+    Parameters
+    ----------
+    placement : {"lying", "upright", "above-slope"}
+    box : (3,) sequence of float, m
+        Inner length (X), width (Z) and height (Y) of the box.
+    slope_angle_deg : float, degrees
+    base_height : float, m, optional
+        Height of the floor centre above the horizontal plane (default :data:`BASE_HEIGHT`).
+    clearance : float, m, optional
+        Lying: the floor's distance from the slope along its normal; upright: the vertical gap
+        under the floor's upslope edge (default :data:`CLEARANCE`). Not above the slope.
+    drop_height : float, m
+        Above the slope only: the floor centre's height above the slope below it.
+    transition_x : float, m
+        X of the break in slope (the slope is ``y = -(x - transition_x) tan(theta)``).
+    standoff : float, m
+        Lying only: how far the surface the floor must clear stands above the mean slope plane
+        along its normal (an undulating slope's crests: :func:`undulation_crest`).
+
+    Returns
+    -------
+    Placement
+
+    Raises
+    ------
+    ValueError
+        An unknown placement, or a box that would reach past the break in slope or cut it.
+
+    Examples
+    --------
+    >>> p = box_placement("lying", (0.4, 0.6, 0.2), 45.0)
+    >>> p.rotate_deg, [round(float(c), 5) for c in p.origin]
+    (-45.0, [-0.99293, 1.0, 0.0])
+    >>> [round(float(c), 4) for c in box_placement("upright", (0.4, 0.2, 0.6), 45.0).origin]
+    [-0.75, 1.0, 0.0]
+    """
+    if placement not in PLACEMENTS:
+        raise ValueError(f"placement is {placement!r}; expected one of {PLACEMENTS}")
+    theta = math.radians(float(slope_angle_deg))
+    if not 0.0 < theta < math.pi / 2:
+        raise ValueError(f"slope_angle_deg is {slope_angle_deg}; expected in (0, 90)")
+    lx = float(box[0])
+    height = as_positive(BASE_HEIGHT[placement] if base_height is None else base_height,
+                         "base_height")
+    tan = math.tan(theta)
+    if placement == "lying":
+        gap = as_positive(CLEARANCE["lying"] if clearance is None else clearance, "clearance")
+        standoff = as_nonnegative(standoff, "standoff")
+        # the floor centre (x, h) at distance gap + standoff from y = -(x - xt) tan(theta)
+        # along the unit normal (sin, cos): (x - xt) sin + h cos = gap + standoff. Written to
+        # 10 um (the 5 mm gap to 0.2 %), as the scenario files give it.
+        x0 = round(transition_x + (gap + standoff - height * math.cos(theta)) / math.sin(theta), 5)
+        out = Placement("lying", -float(slope_angle_deg), np.array([x0, height, 0.0]), gap,
+                        standoff)
+        if out.along_slope(slope_angle_deg, transition_x) - lx / 2 <= 0.0:
+            raise ValueError(f"the box ({lx} m long) lying on the {slope_angle_deg} degree "
+                             f"slope at {height} m reaches past the break in slope; raise "
+                             "base_height")
+        return out
+    if placement == "upright":
+        gap = as_positive(CLEARANCE["upright"] if clearance is None else clearance, "clearance")
+        if height <= gap:
+            raise ValueError(f"base_height ({height} m) must exceed clearance ({gap} m): the "
+                             "floor stands above the slope")
+        x0 = transition_x + lx / 2 - (height - gap) / tan
+        if x0 + lx / 2 > transition_x:
+            raise ValueError(f"the box ({lx} m long) standing on the {slope_angle_deg} degree "
+                             f"slope at {height} m reaches past the break in slope; raise "
+                             "base_height")
+    else:
+        if clearance is not None:
+            raise ValueError("clearance is for the lying and upright placements; above the "
+                             "slope the floor's height is drop_height")
+        gap = as_positive(drop_height, "drop_height")
+        if height <= gap:
+            raise ValueError(f"base_height ({height} m) must exceed drop_height ({gap} m): the "
+                             "floor is above the slope")
+        x0 = transition_x - (height - gap) / tan
+    # The box's upslope end must stay clear of the slope.
+    if height <= -(x0 - lx / 2 - transition_x) * tan:
+        raise ValueError(f"the box ({lx} m long) cuts the {slope_angle_deg} degree slope; raise "
+                         "drop_height or base_height")
+    return Placement(placement, 0.0, np.array([x0, height, 0.0]), gap)
+
+
+def release_walls(release: str, placement: str) -> tuple:
+    """The box walls removed at t = 0 by ``release`` (:data:`RELEASES`; None: the placement's
+    :data:`DEFAULT_RELEASE`), checked against the placement."""
+    release = DEFAULT_RELEASE[placement] if release is None else release
+    if release not in RELEASES:
+        raise ValueError(f"release is {release!r}; expected one of {tuple(RELEASES)}")
+    if placement == "lying" and release == "floor":
+        raise ValueError("release 'floor' keeps the downslope face of a lying box, which then "
+                         "holds the mass on the slope; expected 'all' or 'gate'")
+    return release, RELEASES[release]
 
 
 def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_height: float = 1.0,
                      base_height: float | None = None, transition_x: float = 0.0,
-                     name="reference", placement: str = "on-slope", clearance: float = CLEARANCE,
+                     name="reference", placement: str = "lying", clearance: float | None = None,
+                     release: str | None = None, standoff: float = 0.0,
                      shape: Shape | None = None, contact=None, dt=5e-6, t_max=3.0,
                      output_interval=0.01, stop_kinetic_energy=0.0, stop_after=0.0,
                      extent_x=(-1.5, 1.5), extent_z=None, box_height=None, digits=8,
-                     remove_side_walls=False, box_contact=BOX_CONTACT) -> dict:
-    """A scenario dict: the packing's box placed on or above the slope, removed at t = 0.
+                     box_contact=BOX_CONTACT) -> dict:
+    """A scenario dict: the packing's box placed on the scene (:func:`box_placement`), some of
+    its walls removed at t = 0 (``release``).
 
     Parameters
     ----------
@@ -496,12 +689,16 @@ def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_heigh
         (default :data:`BASE_HEIGHT` of the placement: 1 m on the slope, 1.6 m above it).
     transition_x : float, m
     name : str
-    placement : {"on-slope", "above-slope"}
-        Where the box stands (module docstring): on the slope, its floor's upslope edge
-        ``clearance`` above it; or with its floor's centre ``drop_height`` above it.
-    clearance : float, m
-        ``placement="on-slope"`` only: vertical gap between the floor's upslope edge and the
-        slope (5 cm).
+    placement : {"lying", "upright", "above-slope"}
+        Where the box is (module docstring): lying on the slope, standing on it, or held with
+        its floor's centre ``drop_height`` above it.
+    clearance : float, m, optional
+        Lying: the floor's distance from the slope along its normal (5 mm); upright: the
+        vertical gap under the floor's upslope edge (5 cm).
+    release : {"all", "gate", "floor"}, optional
+        The walls removed at t = 0 (:data:`RELEASES`; default :data:`DEFAULT_RELEASE`).
+    standoff : float, m
+        Lying: the height of the surface the floor clears above the mean slope plane.
     shape : Shape, optional
         The packing's brick shape (default the paper's brick).
     contact : dict, optional
@@ -509,15 +706,12 @@ def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_heigh
     dt, t_max, output_interval, stop_kinetic_energy, stop_after : float
         The scenario's ``[time]`` and ``[output]`` keys.
     extent_x, extent_z : (2,) sequence of float, m
-        Substrate extent drawn in plots (``extent_z`` defaults to 2.5 box widths each side).
+        Substrate extent drawn in plots (``extent_z`` defaults to 3 box widths each side).
     box_height : float, m, optional
         Height of the side walls (default the packing's box height).
     digits : int
         Decimals kept for positions (m) and quaternions; 8 keeps rounding (10 nm) far below the
         contact overlaps (about 1 um under the bricks' weight).
-    remove_side_walls : bool
-        Remove the four side walls at t = 0 too (default False: the paper removes only the
-        floor).
     box_contact : ContactParameters
         The box walls' contact class ``box`` (:data:`BOX_CONTACT`).
 
@@ -531,72 +725,48 @@ def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_heigh
     >>> import engine
     >>> p = Packing(np.array([[0.0, 0.005, 0.0]]), np.array([[1.0, 0, 0, 0]]),
     ...             (0.1, 0.05, 0.2), 0, 0.0, 0.0)
-    >>> sc = engine.load_scenario(release_scenario(p, 45.0))
+    >>> sc = engine.load_scenario(release_scenario(p, 45.0, placement="upright"))
     >>> [round(float(x), 4) for x in sc.bricks.position[0]]  # floor centre at (-0.9, 1.0, 0)
     [-0.9, 1.005, 0.0]
     >>> sc = engine.load_scenario(release_scenario(p, 45.0, placement="above-slope"))
     >>> [round(float(x), 4) for x in sc.bricks.position[0]]  # floor centre at (-0.6, 1.6, 0)
     [-0.6, 1.605, 0.0]
     """
-    theta = math.radians(float(slope_angle_deg))
-    if not 0.0 < theta < math.pi / 2:
-        raise ValueError(f"slope_angle_deg is {slope_angle_deg}; expected in (0, 90)")
-    if placement not in PLACEMENTS:
-        raise ValueError(f"placement is {placement!r}; expected one of {PLACEMENTS}")
-    if base_height is None:
-        base_height = BASE_HEIGHT[placement]
-    base_height = as_positive(base_height, "base_height")
-    shape = brick() if shape is None else shape
     lx, lz, ly = packing.box
     ly = float(box_height) if box_height is not None else ly
-    if placement == "on-slope":
-        clearance = as_positive(clearance, "clearance")
-        if base_height <= clearance:
-            raise ValueError(f"base_height ({base_height} m) must exceed clearance "
-                             f"({clearance} m): the floor stands above the slope")
-        x0 = transition_x + lx / 2 - (base_height - clearance) / math.tan(theta)
-        if x0 + lx / 2 > transition_x:
-            raise ValueError(f"the box ({lx} m long) standing on the {slope_angle_deg} degree "
-                             f"slope at {base_height} m reaches past the break in slope; "
-                             "raise base_height")
-    else:
-        drop_height = as_positive(drop_height, "drop_height")
-        if base_height <= drop_height:
-            raise ValueError(f"base_height ({base_height} m) must exceed drop_height "
-                             f"({drop_height} m): the floor is above the slope")
-        x0 = transition_x - (base_height - drop_height) / math.tan(theta)
-    origin = np.array([x0, base_height, 0.0])
-    pos = packing.position + origin
-    q = quat.normalise(packing.orientation)
-    # The highest point of the box must stay clear of the slope, upslope side included.
-    up_x = x0 - lx / 2
-    if base_height <= -(up_x - transition_x) * math.tan(theta):
-        raise ValueError(f"the box ({lx} m long) cuts the {slope_angle_deg} degree slope; raise "
-                         "drop_height or base_height")
+    where = box_placement(placement, (lx, lz, ly), slope_angle_deg, base_height, clearance,
+                          drop_height, transition_x, standoff)
+    _, removed = release_walls(release, placement)
+    shape = brick() if shape is None else shape
+    R = where.rotation
+    pos = packing.position @ R.T + where.origin
+    q = quat.normalise(quat.multiply(quat.from_matrix(R)[None, :], packing.orientation)) \
+        if where.rotate_deg else quat.normalise(packing.orientation)
     bl = [{"position": [round(float(v), digits) for v in p],
            "orientation": [round(float(v), digits) for v in qq]} for p, qq in zip(pos, q,
                                                                                   strict=True)]
-    mid = base_height + ly / 2
 
-    def rect(nm, centre, normal, u, hu, hv, **kw):
-        d = {"type": "rectangle", "name": nm, "centre": [float(c) for c in centre],
-             "normal": [float(c) for c in normal], "u": [float(c) for c in u],
-             "half_u": float(hu), "half_v": float(hv)}
-        d.update(kw)
+    def rect(nm, centre, normal, u, hu, hv):
+        # a wall of the box in its own frame, placed with the bricks
+        d = {"type": "rectangle", "name": nm,
+             "centre": [float(c) for c in R @ np.asarray(centre, float) + where.origin],
+             "normal": [float(c) for c in R @ np.asarray(normal, float)],
+             "u": [float(c) for c in R @ np.asarray(u, float)],
+             "half_u": float(hu), "half_v": float(hv), "contact": "box"}
+        if nm in removed:
+            d["remove_at"] = 0.0
         return d
 
     # The box's walls touch the bricks with their own class: with the slope's friction on them
     # (0.46, 0.6 in case 8 and case A) the packing jammed in its box (the 600-brick box of
     # case 8 never emptied).
-    side = {"remove_at": 0.0, "contact": "box"} if remove_side_walls else {"contact": "box"}
+    mid = ly / 2
     walls = [
-        rect("box_floor", (x0, base_height, 0.0), (0, 1, 0), (1, 0, 0), lx / 2, lz / 2,
-             remove_at=0.0, contact="box"),
-        rect("box_back", (x0 - lx / 2, mid, 0.0), (1, 0, 0), (0, 1, 0), ly / 2, lz / 2, **side),
-        rect("box_front", (x0 + lx / 2, mid, 0.0), (-1, 0, 0), (0, 1, 0), ly / 2, lz / 2,
-             **side),
-        rect("box_left", (x0, mid, -lz / 2), (0, 0, 1), (1, 0, 0), lx / 2, ly / 2, **side),
-        rect("box_right", (x0, mid, lz / 2), (0, 0, -1), (1, 0, 0), lx / 2, ly / 2, **side),
+        rect("box_floor", (0, 0, 0), (0, 1, 0), (1, 0, 0), lx / 2, lz / 2),
+        rect("box_back", (-lx / 2, mid, 0), (1, 0, 0), (0, 1, 0), ly / 2, lz / 2),
+        rect("box_front", (lx / 2, mid, 0), (-1, 0, 0), (0, 1, 0), ly / 2, lz / 2),
+        rect("box_left", (0, mid, -lz / 2), (0, 0, 1), (1, 0, 0), lx / 2, ly / 2),
+        rect("box_right", (0, mid, lz / 2), (0, 0, -1), (1, 0, 0), lx / 2, ly / 2),
     ]
     ez = extent_z if extent_z is not None else (-3 * lz, 3 * lz)
     o = shape.outer_dimensions
@@ -652,10 +822,14 @@ def lattice_release_scenario(count: int = REFERENCE_COUNT, box=REFERENCE_BOX, se
     Examples
     --------
     >>> import engine
-    >>> sc = engine.load_scenario(lattice_release_scenario(60, (0.1, 0.05, 0.3)))
+    >>> sc = engine.load_scenario(lattice_release_scenario(60, (0.1, 0.05, 0.3),
+    ...                                                    placement="upright"))
     >>> sc.bricks.count
     60
     """
+    if kwargs.get("placement", "lying") == "lying":
+        raise ValueError("the lattice fill is an axis-aligned box: expected placement "
+                         "'upright' or 'above-slope', not 'lying'")
     stub = Packing(np.zeros((0, 3)), np.zeros((0, 4)), tuple(float(x) for x in box), seed,
                    0.0, 0.0)
     data = release_scenario(stub, **kwargs)
@@ -674,10 +848,10 @@ def lattice_release_scenario(count: int = REFERENCE_COUNT, box=REFERENCE_BOX, se
 def state_release_scenario(state_file, box, relative_to=None, stop_fraction=1e-3,
                            stop_hold=0.05, box_contact=BOX_CONTACT, **kwargs) -> dict:
     """Like :func:`release_scenario`, with the bricks continuing a state file
-    (``[bricks.state]``): the state and its closed box are placed as one rigid body, translated
-    so that the floor centre is where :func:`release_scenario` puts it, and only the floor is
-    removed at t = 0, as in the paper ("its lower face removed at t = 0"). The box's walls
-    keep their own contact class (``[contact.box]``, :data:`BOX_CONTACT`).
+    (``[bricks.state]``): the state and its closed box are placed as one rigid body, turned
+    and translated as :func:`box_placement` puts the box, and the release's walls are removed
+    at t = 0. The box's walls keep their own contact class (``[contact.box]``,
+    :data:`BOX_CONTACT`).
 
     Parameters
     ----------
@@ -690,29 +864,53 @@ def state_release_scenario(state_file, box, relative_to=None, stop_fraction=1e-3
         (after ``stop_after``).
     box_contact : ContactParameters
     **kwargs
-        As :func:`release_scenario` (slope, heights, contact, time and output keys).
+        As :func:`release_scenario` (placement, release, slope, heights, contact, time and
+        output keys).
 
     Examples
     --------
-    >>> d = state_release_scenario("packings/state.npz", (0.1, 0.05, 0.2), slope_angle_deg=45.0)
+    >>> d = state_release_scenario("packings/state.npz", (0.1, 0.05, 0.2), slope_angle_deg=45.0,
+    ...                            placement="upright")
     >>> d["bricks"]["state"]["translate"], d["bricks"]["state"]["remove_at"]
     ([-0.9, 1.0, 0.0], {'box_floor': 0.0})
+    >>> d = state_release_scenario("packings/state.npz", (0.4, 0.6, 0.2), slope_angle_deg=45.0)
+    >>> s = d["bricks"]["state"]
+    >>> s["translate"], s["rotate_deg"], sorted(s["remove_at"]) == sorted(BOX_WALLS)
+    ([-0.99293, 1.0, 0.0], -45.0, True)
     """
     stub = Packing(np.zeros((0, 3)), np.zeros((0, 4)), tuple(float(x) for x in box), 0, 0.0, 0.0)
     data = release_scenario(stub, box_contact=box_contact, **kwargs)
     floor = next(w for w in data["walls"] if w["name"] == "box_floor")
+    removed = [w["name"] for w in data["walls"] if w.get("remove_at") == 0.0]
+    # the turn about Z that laid the floor's +X axis along u (0 unless lying)
+    turn = float(np.degrees(np.arctan2(-floor["u"][1], floor["u"][0])))
     # The box's walls come with the state (placed with it).
     data["walls"] = [w for w in data["walls"] if w["name"] not in BOX_WALLS]
     f = pathlib.Path(state_file)
     if relative_to is not None:
         f = pathlib.Path(os.path.relpath(f, relative_to))
-    data["bricks"] = {"state": {"file": f.as_posix(),
-                                "translate": [round(float(c), 12) for c in floor["centre"]],
-                                "remove_at": {"box_floor": 0.0}}}
+    table = {"file": f.as_posix(),
+             "translate": [round(float(c), 12) for c in floor["centre"]]}
+    if turn:
+        table.update(rotate_axis=[0.0, 0.0, 1.0], rotate_deg=round(-turn, 9))
+    table["remove_at"] = {name: 0.0 for name in removed}
+    data["bricks"] = {"state": table}
     data["time"]["stop_fraction"] = float(stop_fraction)
     data["time"]["stop_hold"] = float(stop_hold)
     data["time"].pop("stop_kinetic_energy", None)
     return data
+
+
+def undulation_crest(amplitude: float, clearance: float = 0.001) -> float:
+    """Height, m, of an :func:`undulating_slope`'s crests above its mean plane, along the
+    normal: ``clearance + 2 amplitude``.
+
+    Examples
+    --------
+    >>> round(undulation_crest(0.008), 6)
+    0.017
+    """
+    return float(clearance + 2.0 * amplitude)
 
 
 def undulating_slope(slope_angle_deg: float = 45.0, amplitude: float = 0.008,
@@ -775,11 +973,13 @@ def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float =
                      stop_after: float = 1.0, stop_fraction: float = 1e-3,
                      stop_hold: float = 0.05, state=None, lattice: bool = False,
                      rough=None, overrides=(), cache_dir=None, header: str = "",
-                     progress: bool = False, command: str = "", placement: str = "on-slope",
-                     clearance: float = CLEARANCE, box=REFERENCE_BOX) -> pathlib.Path:
+                     progress: bool = False, command: str = "", placement: str = "lying",
+                     clearance: float | None = None, release: str | None = None,
+                     box=REFERENCE_BOX) -> pathlib.Path:
     """Write a release scenario (``flowpost prepare``): the bricks of a settled packing's state
-    file (made by :func:`prepare_state` unless ``state`` exists) in their box above the slope,
-    or, with ``lattice``, the engine's lattice fill.
+    file (made by :func:`prepare_state` unless ``state`` exists) in their box on the scene, or,
+    with ``lattice``, the engine's lattice fill. The header ends with the placement and the
+    release in words (:meth:`Placement.describe`).
 
     Parameters
     ----------
@@ -801,7 +1001,9 @@ def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float =
     lattice : bool
         The lattice fill instead of a settled packing.
     rough : (float, float), optional
-        ``(amplitude, wavelength)``, m: an undulating slope (:func:`undulating_slope`).
+        ``(amplitude, wavelength)``, m: an undulating slope (:func:`undulating_slope`), as wide
+        as the scene and reaching a wavelength past the box's upslope end; a lying box's floor
+        clears its crests by ``clearance``.
     overrides : sequence of str
         ``KEY=VALUE`` overrides of the written scenario.
     cache_dir : path-like, optional
@@ -812,11 +1014,15 @@ def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float =
         Progress bars while a state is made.
     command : str
         The command line, kept in a new state file's ``meta``.
-    placement : {"on-slope", "above-slope"}
-        Where the box stands (:func:`release_scenario`): on the slope, its floor's centre 1 m
-        above the horizontal plane; or its floor's centre 1 m above the slope.
-    clearance : float, m
-        On the slope: vertical gap between the floor's upslope edge and the slope.
+    placement : {"lying", "upright", "above-slope"}
+        Where the box is (:func:`box_placement`): lying on the slope, its floor parallel to it;
+        standing on it; both with the floor's centre 1 m above the horizontal plane; or, upright,
+        its floor's centre 1 m above the slope.
+    clearance : float, m, optional
+        Lying: the floor's distance from the slope (its crests) along the normal (5 mm);
+        upright: the vertical gap under the floor's upslope edge (5 cm).
+    release : {"all", "gate", "floor"}, optional
+        The walls removed at t = 0 (:data:`RELEASES`; default :data:`DEFAULT_RELEASE`).
     box : (3,) sequence of float, m
         The box at the paper's 6,300 bricks, as length along X, width along Z, height (default
         :data:`REFERENCE_BOX`, the 0.6 m side vertical), scaled to ``count`` bricks by
@@ -837,8 +1043,12 @@ def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float =
         raise ValueError(f"box is {list(box)}; expected three positive lengths in m (length "
                          "along X, width along Z, height)")
     box = scaled_box(count, given)
+    standoff = undulation_crest(rough[0]) if rough and placement == "lying" else 0.0
+    where = box_placement(placement, box, slope_deg, clearance=clearance, standoff=standoff)
+    release, _ = release_walls(release, placement)
     common = dict(slope_angle_deg=slope_deg, name=name or output.stem, dt=dt, t_max=t_max,
-                  stop_after=stop_after, placement=placement, clearance=clearance)
+                  stop_after=stop_after, placement=placement, clearance=clearance,
+                  release=release, standoff=standoff)
     if lattice:
         data = lattice_release_scenario(count, box, seed=seed, **common)
         data["time"].pop("stop_kinetic_energy", None)
@@ -852,13 +1062,18 @@ def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float =
                                       stop_fraction=stop_fraction, stop_hold=stop_hold,
                                       **common)
     if rough:
+        # up the slope a wavelength past the box's upslope end, across the whole scene, so
+        # that the mass meets the undulations wherever it goes
+        reach = where.along_slope(slope_deg) + box[0] / 2 + rough[1]
         data["walls"].append(undulating_slope(slope_deg, amplitude=rough[0],
-                                              wavelength=rough[1]))
+                                              wavelength=rough[1], length=max(1.5, reach),
+                                              extent_z=data["scene"]["extent_z"]))
     if overrides:
         from .scenario import apply_overrides
 
         data = apply_overrides(data, list(overrides))
-    return write_scenario(data, output, header=header)
+    said = textwrap.fill(where.describe(slope_deg, release), 96)
+    return write_scenario(data, output, header=f"{header.rstrip()}\n{said}" if header else said)
 
 
 def _main(argv=None) -> int:

@@ -21,8 +21,9 @@ The runs are every case on every base, named ``<case>-<base>`` (just ``<case>`` 
 as its fill seed (``bricks.fill.seed``, a new random packing); a scenario that starts from a
 packing state (``bricks.state``) cannot re-settle its packing cheaply, so the seed draws a small
 rigid perturbation of the release instead: the packing and its box shifted by up to
-:data:`SEED_SHIFT` (2 mm) along the lab X and Z and turned by up to :data:`SEED_TURN_DEG`
-(0.2 degree) about the box's vertical axis (uniform draws of ``numpy.random.default_rng([20120215,
+:data:`SEED_SHIFT` (2 mm) along the box's own X and Z (the lab's for an upright box, along and
+across the slope for one lying on it) and turned by up to :data:`SEED_TURN_DEG` (0.2 degree)
+about the box's vertical axis (uniform draws of ``numpy.random.default_rng([20120215,
 seed])``), applied through ``bricks.state.translate``, ``rotate_axis`` and ``rotate_deg``. A state
 ``file`` whose name holds ``{seed}`` (``packings/state-600-seed{seed}.npz``) takes each seed's own
 packing as well.
@@ -171,12 +172,13 @@ def seed_overrides(scenario, seed: int, overrides=()) -> tuple[str, ...]:
     picked = "{seed}" in str(table.get("file", ""))
     if picked:       # one settled packing per seed: packings/state-600-seed{seed}.npz
         table["file"] = str(table["file"]).replace("{seed}", str(seed))
-    translate = np.asarray(table.get("translate", (0.0, 0.0, 0.0)), dtype=np.float64)
-    translate = translate + [dx, 0.0, dz]
-    # the placement x -> R x + t becomes x -> R R_y(turn) x + t + shift: the packing turns about
-    # its own (the box's) vertical axis first, then is placed as before
     placed = rotation_about(table.get("rotate_axis", (0.0, 1.0, 0.0)),
                             float(table.get("rotate_deg", 0.0)))
+    # the placement x -> R x + t becomes x -> R R_y(turn) x + t + R (dx, 0, dz): the packing
+    # turns about its own (the box's) vertical axis and shifts in the plane of its floor, then
+    # is placed as before; a box lying on the slope keeps its gap to the slope
+    translate = np.asarray(table.get("translate", (0.0, 0.0, 0.0)), dtype=np.float64)
+    translate = translate + placed @ [dx, 0.0, dz]
     q = quat.from_matrix(placed @ rotation_about((0.0, 1.0, 0.0), turn))
     sin_half = float(np.linalg.norm(q[1:]))
     axis = q[1:] / sin_half if sin_half > 0 else np.array([0.0, 1.0, 0.0])

@@ -1,13 +1,16 @@
 """Front and tail of a flow from its x-density surface (Mollon et al. 2012, Appendix A1).
 
 ``X_min(t)`` and ``X_max(t)`` are where the (smoothed) x-density first and last reaches a threshold
-along x; their time derivatives are the tail and front velocities.
+along x; their time derivatives are the tail and front velocities. :func:`front_on_plane` reads
+from the per-frame front the curve of Fig. 5b: the front's velocity against its position on the
+horizontal plane, non-decreasing in X and never negative.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import xarray as xr
+from scipy.optimize import isotonic_regression
 from statsmodels.nonparametric.smoothers_lowess import lowess as _sm_lowess
 
 from flowpost.checks import as_array, as_fraction, as_int, as_nonnegative, as_positive
@@ -15,7 +18,10 @@ from flowpost.density import as_frames, kept_frames
 from flowpost.lowess import lowess_2d
 
 __all__ = ["track_front", "particle_front", "window_crossings", "smooth_curve",
-           "threshold_crossings"]
+           "threshold_crossings", "front_on_plane", "PLANE_BANDWIDTH"]
+
+#: default half-width in time of the local line of :func:`front_on_plane`, s (docs/algorithms.md)
+PLANE_BANDWIDTH = 0.05
 
 
 def threshold_crossings(values, x, threshold: float) -> tuple[np.ndarray, np.ndarray]:
@@ -299,10 +305,139 @@ def particle_front(x_by_frame, time, threshold: float = 5.0, width: float = 0.01
                           iterations, {"width": width})
 
 
-def _finite(value, name: str) -> float:
-    value = float(value)
-    if not np.isfinite(value):
-        raise ValueError(f"{name} is {value}; expected a finite number")
+def front_on_plane(time, x_front, transition_x: float = 0.0, stop_time: float | None = None,
+                   bandwidth: float = PLANE_BANDWIDTH) -> xr.Dataset:
+    """The front's velocity against its position on the horizontal plane (Fig. 5b).
+
+    Definition: the curve's frames run from the front's arrival, the first frame whose
+    ``x_front`` is at or beyond ``transition_x``, to the stop, the last frame at or before
+    ``stop_time``; frames without a front (NaN) are left out. Over those frames the position
+    ``x`` is the least-squares fit of ``x_front - transition_x`` that is non-decreasing and
+    >= 0 (isotonic regression by pool adjacent violators, clipped at 0), and the velocity at t0
+    is the slope of the straight line fitted by weighted least squares to ``x`` over
+    ``|t - t0| < bandwidth``, with tricube weights ``(1 - (|t - t0| / bandwidth)^3)^3``. So ``x``
+    never steps back and stays tied to the per-frame front (a mean of its values over a few
+    frames wherever it steps back; within E of a non-decreasing truth that the front follows to
+    within E); and the velocity is >= 0 exactly: the weighted covariance of two sequences that
+    both increase (t and x) is non-negative (Chebyshev's sum inequality), summed here as terms
+    that are each >= 0, so rounding cannot flip its sign.
+
+    Parameters
+    ----------
+    time : (F,) ndarray of float, s
+        Increasing frame times.
+    x_front : (F,) ndarray of float, m
+        Front position at each frame, unsmoothed (``x_max_raw`` of :func:`particle_front`; NaN:
+        no front at that frame).
+    transition_x : float, m
+        X of the transition line between the slope and the horizontal plane.
+    stop_time : float, s, optional
+        When the motion stops (e.g. :func:`flowpost.report.stop_time`); None or NaN: the run's
+        last frame.
+    bandwidth : float, s
+        Half-width in time of each local line; more than the median frame interval, so that a
+        line holds two frames. Default :data:`PLANE_BANDWIDTH` (0.05 s: 4 frames either side at
+        0.01 s; its bias is in docs/algorithms.md).
+
+    Returns
+    -------
+    xarray.Dataset over ``time`` (the curve's frames; none when the front never reaches the
+    plane before the stop)
+        ``x`` (m from the transition line, non-decreasing), ``velocity`` (m/s, >= 0; NaN at a
+        frame whose window holds no other frame, e.g. a curve of one frame) and ``x_raw`` (m
+        from the transition line, the per-frame front); attributes ``transition_x`` (m),
+        ``bandwidth``, ``arrival_time`` and ``stop_time`` (s; NaN without a curve).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0.0, 0.5, 0.01)
+    >>> x = -0.1 + 2.0 * t + 0.015 * (-1.0) ** np.arange(50)   # 2 m/s, steps -1, 5, -1 cm
+    >>> curve = front_on_plane(t, x)
+    >>> bool(np.all(np.diff(curve.x) >= 0)), float(curve.arrival_time)
+    (True, 0.06)
+    >>> round(float(curve.velocity[10:-10].mean()), 9)
+    2.0
+    """
+    time = as_array(time, "time", shape=(None,))
+    if len(time) > 1 and not np.all(np.diff(time) > 0):
+        raise ValueError("time is not strictly increasing; expected sorted frame times")
+    x_front = as_array(x_front, "x_front", shape=(len(time),), finite=False)
+    if np.isinf(x_front).any():
+        raise ValueError(f"x_front has {int(np.isinf(x_front).sum())} infinite values; expected "
+                         "finite positions, m, or NaN where a frame has no front")
+    transition_x = _finite(transition_x, "transition_x")
+    stop = np.inf if stop_time is None else _finite(stop_time, "stop_time", nan=True)
+    if np.isnan(stop):
+        stop = np.inf                                   # motion did not stop: every frame
+    elif len(time) and stop < time[0]:
+        raise ValueError(f"stop_time is {stop} s; expected a time at or after the first frame "
+                         f"({time[0]} s)")
+    bandwidth = as_positive(bandwidth, "bandwidth")
+    if len(time) > 1 and bandwidth <= (step := float(np.median(np.diff(time)))):
+        raise ValueError(f"bandwidth is {bandwidth} s; expected more than the frame interval "
+                         f"({step:.6g} s, median) so that each local line holds two frames")
+    on = np.flatnonzero(x_front >= transition_x)         # NaN compares False
+    keep = np.zeros(len(time), bool)
+    if len(on):
+        keep[on[0]:] = np.isfinite(x_front[on[0]:]) & (time[on[0]:] <= stop)
+    t, x_raw = time[keep], x_front[keep] - transition_x
+    # clipping the unbounded fit at X = 0 is the least-squares fit bounded below (Barlow et al.
+    # 1972); the running maximum only guards the fit's block means against rounding
+    x = np.maximum.accumulate(np.maximum(isotonic_regression(x_raw).x, 0.0)) if len(t) else x_raw
+    velocity = _local_slope(t, x, bandwidth)
+    arrival = float(t[0]) if len(t) else np.nan
+    return xr.Dataset(
+        {
+            "x": ("time", x, {"units": "m", "long_name": "front position on the horizontal "
+                              "plane, non-decreasing fit"}),
+            "velocity": ("time", velocity, {"units": "m/s", "long_name": "front velocity"}),
+            "x_raw": ("time", x_raw, {"units": "m", "long_name": "front position on the "
+                                      "horizontal plane, per frame"}),
+        },
+        coords={"time": ("time", t, {"units": "s"})},
+        attrs={"transition_x": transition_x, "bandwidth": bandwidth, "arrival_time": arrival,
+               "stop_time": float(t[-1]) if len(t) else np.nan},
+    )
+
+
+def _local_slope(t: np.ndarray, y: np.ndarray, bandwidth: float) -> np.ndarray:
+    """Slope of the tricube-weighted least-squares line over ``|t - t0| < bandwidth`` at each
+    ``t0`` of increasing ``t``; NaN where the window holds a single frame.
+
+    For ``y`` non-decreasing the slope is >= 0 in floating point too: the covariance
+    ``sum w (t - tbar) (y - c)`` is the same for any constant c (``sum w (t - tbar) = 0``), and
+    with c the ``y`` of the first frame at or after ``tbar`` every term is a product of factors of
+    one sign.
+    """
+    n = len(t)
+    if n == 0:
+        return np.empty(0)
+    lo = np.searchsorted(t, t - bandwidth, side="right")
+    hi = np.searchsorted(t, t + bandwidth, side="left")
+    # every window as one row of a band (n, k): a few hundred frames by a few each
+    cols = lo[:, None] + np.arange(int((hi - lo).max()))[None, :]
+    inside = cols < hi[:, None]
+    cols = np.minimum(cols, n - 1)
+    dt = t[cols] - t[:, None]
+    w = np.where(inside, (1.0 - np.minimum(np.abs(dt) / bandwidth, 1.0) ** 3) ** 3, 0.0)
+    u = dt - (w * dt).sum(axis=1, keepdims=True) / w.sum(axis=1, keepdims=True)
+    pivot = np.argmax(inside & (u >= 0), axis=1)
+    c = y[cols[np.arange(n), pivot]]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slope = (w * u * (y[cols] - c[:, None])).sum(axis=1) / (w * u * u).sum(axis=1)
+    slope[(hi - lo) < 2] = np.nan
+    return slope
+
+
+def _finite(value, name: str, nan: bool = False) -> float:
+    """``value`` as a float; finite, or also NaN with ``nan``."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} is {value!r}; expected a number") from None
+    if np.isinf(value) or (np.isnan(value) and not nan):
+        raise ValueError(f"{name} is {value}; expected a finite number{' or NaN' if nan else ''}")
     return value
 
 

@@ -2,7 +2,7 @@
 
 Writes, into WORKDIR, the full-size reference's settled packing cut to its lower part (the
 bricks whose centres are lowest in the box, ``--fraction`` of them, with the contact history
-among them: ``engine.State.subset``) and a copy of ``examples/reference.toml`` that releases it.
+among them: ``engine.State.subset``) and a copy of ``examples/reference-upright.toml`` that releases it.
 Nothing else changes: the same box on the slope, the same place, Table 1, the stop rule. The
 cut packing relaxes elastically at the first steps, as under a removed load, while the floor
 opens. Then run, analyse and collect as for the full run::
@@ -58,12 +58,12 @@ def main(argv=None):
     name = f"state-6300-seed0-{tag}.npz"
     args.workdir.mkdir(parents=True, exist_ok=True)
     write_state(replace(part, meta=meta), args.workdir / name)
-    toml = (EXAMPLES / "reference.toml").read_text()
-    if f'file = "{STATE}"' not in toml or 'name = "reference"' not in toml:
-        raise SystemExit("examples/reference.toml no longer names its state and itself as "
+    toml = (EXAMPLES / "reference-upright.toml").read_text()
+    if f'file = "{STATE}"' not in toml or 'name = "reference-upright"' not in toml:
+        raise SystemExit("examples/reference-upright.toml no longer names its state and itself as "
                          "this script expects")
     toml = toml.replace(f'file = "{STATE}"', f'file = "{name}"')
-    toml = toml.replace('name = "reference"', f'name = "reference-{tag}"')
+    toml = toml.replace('name = "reference-upright"', f'name = "reference-{tag}"')
     header = (f"# The full-size reference with only the lowest {args.fraction:g} of its bricks "
               f"({part.n_bricks}), written by examples/results/column_depth.py.\n")
     (args.workdir / f"reference-{tag}.toml").write_text(header + toml)

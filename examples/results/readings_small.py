@@ -1,6 +1,6 @@
 """Readings of the release at reduced scale (docs/scenarios.md, "Readings of the release").
 
-Runs reference-small from its state placed four ways, for each packing asked for, analyses
+Runs reference-small-upright from its state placed four ways, for each packing asked for, analyses
 each run, and writes ``readings-small.json`` beside this script and the Markdown table (the
 mean and, with several packings, the standard deviation over them) to stdout::
 
@@ -31,7 +31,7 @@ from engine.state import read_state
 from flowpost.report import report_metrics
 
 HERE = pathlib.Path(__file__).resolve().parent
-SCENARIO = HERE.parent / "reference-small.toml"
+SCENARIO = HERE.parent / "reference-small-upright.toml"
 #: name: (label, rotate_deg about Z, translate of the floor centre, m; None: from the packing)
 READINGS = {
     "floor-vertical": ("upright, floor 1 m above the slope vertically (the earlier examples)", 0.0,
@@ -43,7 +43,7 @@ READINGS = {
                [-0.29289, 1.70711, 0.0]),
 }
 SMALL = ["--count", "600", "--dt", "2e-5", "--t-max", "1.5", "--stop-after", "1.0",
-         "--slope", "45"]
+         "--slope", "45", "--placement", "upright"]
 BUDGET = ("n_particles", "dissipated_final", "travel_angle_deg", "x_cm", "share_box_normal",
           "share_box_tangential")
 KEYS = ("volume_ratio_max", "volume_ratio_max_time", "volume_ratio_final", "front_arrival_time",

@@ -3,15 +3,17 @@
 Reads an analysis of the full-size run (``flowpost analyse reference.h5 -o reference.nc``) and
 writes the report's metrics (keyed as ``metrics.json`` keys them), the deposit volume in L, the
 flow's course (V/V0 and the brick-brick share of the dissipation so far at a few times, the
-dissipation by zone), the paper's values beside ours (``flowpost validate``'s rows) and how the
+dissipation by zone, the front's velocity on the plane as figure 5b draws it:
+``front_on_plane``), the paper's values beside ours (``flowpost validate``'s rows) and how the
 run was made::
 
     flowpost simulate examples/reference.toml -o reference.h5 --threads 2
     flowpost analyse reference.h5 -o reference.nc --workers 2
     python examples/results/reference_full.py reference.nc --wall-time S --note TEXT
 
-(The earlier reading, ``examples/reference-above-slope.toml``, went to
-``reference-above-slope.json`` with ``-o``, ``--command`` and ``--release``.)
+(The other readings, ``examples/reference-upright.toml`` and ``reference-above-slope.toml``,
+went to ``reference-upright.json`` and ``reference-above-slope.json`` with ``-o``,
+``--command`` and ``--release``.)
 
 ``--wall-time`` is the simulation's wall time in seconds (the run file does not record it),
 ``--note`` says on what machine and load it was measured. ``--impact RUN STATE H`` adds the
@@ -33,9 +35,10 @@ from flowpost.validate import validate
 HERE = pathlib.Path(__file__).resolve().parent
 COMMAND = ("flowpost simulate examples/reference.toml -o reference.h5 --threads 2 && "
            "flowpost analyse reference.h5 -o reference.nc --workers 2")
-RELEASE = ("state packings/state-6300-seed0.npz, box upright on the slope, floor centre 1 m above "
-           "the horizontal plane and 0.25 m above the slope (upslope edge 5 cm above it), only "
-           "the floor removed at t = 0; envelope on the bricks' outer corners")
+RELEASE = ("state packings/state-6300-shallow-seed0.npz (the box 0.4 m along X, 0.6 m across, "
+           "0.2 m high), the box lying on the slope (turned by -45 degrees about Z), its floor "
+           "parallel to the slope and 5 mm from it, its centre 1 m above the horizontal plane, "
+           "all five walls removed at t = 0; envelope on the bricks' outer corners")
 
 
 #: times (s) at which the envelope's V/V0 and the brick-brick share of the dissipation so far
@@ -71,6 +74,22 @@ def course(ds: xr.Dataset) -> dict:
     return out
 
 
+def front_curve(ds: xr.Dataset, stop: float | None) -> dict:
+    """The curve figure 5b draws (:func:`flowpost.front.front_on_plane` of the per-frame front
+    ``x_max_raw``): time (s), X on the plane (m, non-decreasing) and velocity (m/s, >= 0) from
+    the front's arrival at the break to the stop."""
+    from flowpost.front import front_on_plane
+
+    curve = front_on_plane(ds.time.values, ds.x_max_raw.values,
+                           float(ds.attrs.get("transition_x", 0.0)), stop_time=stop)
+    return {"time": [round(float(v), 6) for v in curve.time.values],
+            "x": [round(float(v), 6) for v in curve.x.values],
+            "velocity": [round(float(v), 6) for v in curve.velocity.values],
+            "x_raw": [round(float(v), 6) for v in curve.x_raw.values],
+            "bandwidth_s": float(curve.attrs["bandwidth"]),
+            "units": {"time": "s", "x": "m from the break in slope", "velocity": "m/s"}}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("analysis", help="analysis of the full-size run (.nc)")
@@ -93,6 +112,7 @@ def main(argv=None):
     out["command"] = args.command
     out["release"] = args.release
     out.update(course(ds))
+    out["front_on_plane"] = front_curve(ds, out.get("stop_time"))
     if args.impact:
         from fall_height import normal_impact_share
 

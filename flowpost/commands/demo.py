@@ -41,7 +41,7 @@ def _cmd_demo(args) -> int:
 def add_parser(sub) -> None:
     p = sub.add_parser("demo", help="simulate a small avalanche, analyse it, write its report",
                        description="Run the bundled DEM on examples/reference-small.toml (600 "
-                                   "bricks released above the 45 degree slope), analyse the run "
+                                   "bricks in a box lying on the 45 degree slope), analyse the run "
                                    "and write its report (figures, metrics, index.html).")
     p.add_argument("-o", "--output", metavar="DIR", default="flowpost-demo",
                    help="folder for the run file and the report (default ./flowpost-demo)")

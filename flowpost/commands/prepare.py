@@ -23,7 +23,7 @@ def _cmd_prepare(args) -> int:
         stop_fraction=args.stop_fraction, stop_hold=args.stop_hold, state=args.state,
         lattice=args.lattice, rough=args.rough, overrides=args.set, cache_dir=args.cache,
         header=args.header.replace("\\n", "\n"), progress=progress, command=command,
-        placement=args.placement, clearance=args.clearance, box=args.box)
+        placement=args.placement, clearance=args.clearance, release=args.release, box=args.box)
     print(f"wrote {out}")
     return 0
 
@@ -37,15 +37,20 @@ def add_parser(sub) -> None:
     p.add_argument("--count", type=int, default=600, help="bricks (default 600)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the packing")
     p.add_argument("--slope", type=float, default=45.0, help="slope angle, degrees")
-    # engine.preparation.PLACEMENTS, written out: importing the engine would slow every command
-    # (tests/flowpost/test_cli_entry_points.py checks that the two agree)
-    p.add_argument("--placement", choices=("on-slope", "above-slope"), default="on-slope",
-                   help="where the box stands: on the slope, its floor's centre 1 m above the "
-                        "horizontal plane (default; docs/scenarios.md), or its floor's centre 1 m "
-                        "above the slope (a 1 m free fall)")
-    p.add_argument("--clearance", type=float, default=0.05,
-                   help="on the slope: gap between the floor's upslope edge and the slope, m "
-                        "(default 0.05)")
+    # engine.preparation.PLACEMENTS and RELEASES, written out: importing the engine would slow
+    # every command (tests/flowpost/test_cli_entry_points.py checks that they agree)
+    p.add_argument("--placement", choices=("lying", "upright", "above-slope"), default="lying",
+                   help="where the box is, its floor's centre 1 m above the horizontal plane: "
+                        "lying on the slope, its floor parallel to it (default); upright, "
+                        "standing on the slope; or upright with its floor's centre 1 m above "
+                        "the slope (a 1 m free fall) (docs/scenarios.md)")
+    p.add_argument("--release", choices=("all", "gate", "floor"), default=None,
+                   help="the walls removed at t = 0: all five, the floor and the downslope face "
+                        "(a gate), or only the floor (default: all lying, the floor upright)")
+    p.add_argument("--clearance", type=float, default=None,
+                   help="lying: the floor's distance from the slope (its crests) along the "
+                        "normal, m (default 0.005); upright: the gap under the floor's upslope "
+                        "edge, m (default 0.05)")
     p.add_argument("--box", nargs=3, type=float, default=(0.4, 0.2, 0.6),
                    metavar=("LENGTH", "WIDTH", "HEIGHT"),
                    help="the release box at the paper's 6,300 bricks, m: length along the flow "

@@ -44,7 +44,8 @@ def _silhouette(ax, points, faces, i, j, colour):
 
 def fig_5(results, measured=None, fig=None):
     """Fig. 5: (a) top and side views of the deposit contour, with an optional measured contour;
-    (b) front velocity against front position on the horizontal plane.
+    (b) front velocity against front position on the horizontal plane
+    (:func:`flowpost.front.front_on_plane` of ``x_max_raw``: non-decreasing in X, never negative).
 
     Parameters
     ----------
@@ -88,25 +89,39 @@ def fig_5(results, measured=None, fig=None):
     side.set_ylabel("Y (m)")
     side.set_xlabel("X (m)")
 
-    xt = float(results.attrs.get("transition_x", 0.0))
-    if "x_max" in results and np.isfinite(results.v_front.values).any():
-        x, v = results.x_max.values, results.v_front.values
-        on_plane = (x >= xt) & np.isfinite(v)
-        if on_plane.any():
-            vel.plot(x[on_plane] - xt, v[on_plane], "o-", ms=3, color="#c0392b",
-                     label="simulated front")
-            vel.set_xlim(left=0.0)
-            vel.set_ylim(bottom=min(0.0, float(np.nanmin(v[on_plane]))))
-            vel.legend(fontsize=8)
-        else:
-            no_data(vel, "the front never reached the horizontal plane")
-    else:
-        no_data(vel, "no front velocity\n(fewer than two frames)")
+    _front_velocity(vel, results)
     vel.set_xlabel("front position on the horizontal plane, X (m)")
     vel.set_ylabel("front velocity (m/s)")
     vel.set_title("(b) front velocity", fontsize=10, loc="left")
     vel.grid(alpha=0.3)
     return fig
+
+
+def _front_velocity(ax, results) -> None:
+    """Panel (b): :func:`flowpost.front.front_on_plane` of the per-frame front, from its arrival
+    on the plane to the last frame (the analysis holds no stop time)."""
+    from flowpost.front import PLANE_BANDWIDTH, front_on_plane
+
+    t = results.time.values
+    if "x_max_raw" not in results or len(t) < 2:
+        no_data(ax, "no front velocity\n(fewer than two frames)" if len(t) < 2 else
+                "no front (no kept particle)")
+        return
+    # the default half-width, or two frame intervals where frames are sparser than that
+    bandwidth = max(PLANE_BANDWIDTH, 2.0 * float(np.median(np.diff(t))))
+    curve = front_on_plane(t, results.x_max_raw.values,
+                           float(results.attrs.get("transition_x", 0.0)), bandwidth=bandwidth)
+    drawn = np.isfinite(curve.velocity.values)
+    if not len(curve.time):
+        no_data(ax, "the front never reached the horizontal plane")
+    elif drawn.sum() < 2:
+        no_data(ax, "the front reached the horizontal plane\nin fewer than two frames")
+    else:
+        ax.plot(curve.x.values[drawn], curve.velocity.values[drawn], "o-", ms=3,
+                color="#c0392b", label=f"simulated front (local slope over +-{bandwidth:g} s)")
+        ax.set_xlim(left=0.0)
+        ax.set_ylim(bottom=0.0)
+        ax.legend(fontsize=8)
 
 
 def fig_7(results, ax=None, paper: bool = True):

@@ -235,7 +235,7 @@ def test_stop_rule():
 def test_case_a_packing_leaves_its_box_with_only_the_floor_removed():
     # mu_BS = 0.6 (case A): the box's walls have their own class (mu 0.2), so the packing falls
     # out of the open floor instead of jamming, as in the paper.
-    sc = engine.load_scenario(EXAMPLES / "reference-small.toml",
+    sc = engine.load_scenario(EXAMPLES / "reference-small-upright.toml",
                               overrides=["contact.brick_substrate.mu=0.6"])
     removed = [w.name for w in sc.walls if w.remove_at == 0.0]
     assert removed == ["box_floor"]

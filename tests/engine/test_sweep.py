@@ -184,16 +184,21 @@ def test_bad_seeds_name_the_key(tmp_path, value, match):
         load_sweep(sweep, check_scenarios=False)
 
 
-def test_seeds_of_a_state_perturb_the_release_rigidly():
-    """reference-small starts from a packing: each seed shifts it by <= 2 mm along X and Z and
-    turns it by <= 0.2 degree about its vertical axis, packing and box together."""
+@pytest.mark.parametrize("name", ["reference-small.toml", "reference-small-upright.toml"])
+def test_seeds_of_a_state_perturb_the_release_rigidly(name):
+    """reference-small starts from a packing: each seed shifts it by <= 2 mm along the box's own
+    X and Z and turns it by <= 0.2 degree about the box's vertical axis, packing and box
+    together; lying on the slope or standing on it, the box keeps its height above the slope."""
     import pathlib
 
+    from engine.state import rotation_about
     from engine.sweep import SEED_SHIFT, SEED_TURN_DEG, seed_overrides
     from flowpost import quaternion as quat
 
-    path = pathlib.Path(__file__).parents[2] / "examples" / "reference-small.toml"
+    path = pathlib.Path(__file__).parents[2] / "examples" / name
     plain = load_scenario(path)
+    placed = plain.data["bricks"]["state"]
+    R = rotation_about(placed.get("rotate_axis", (0, 1, 0)), placed.get("rotate_deg", 0.0))
     seen = []
     for seed in (0, 1, 2):
         over = seed_overrides(path, seed)
@@ -204,22 +209,24 @@ def test_seeds_of_a_state_perturb_the_release_rigidly():
         # a rigid motion: distances between bricks are kept (to rounding)
         np.testing.assert_allclose(np.linalg.norm(p1 - p1[0], axis=1),
                                    np.linalg.norm(p0 - p0[0], axis=1), atol=1e-12)
-        # the turn about the vertical through the box's floor centre (the state's origin, placed
-        # at the scenario's translate): heights are unchanged
-        np.testing.assert_allclose(p1[:, 1], p0[:, 1], atol=1e-12)
-        # the shift of the floor centre, and the turn from the horizontal offsets about it
-        centre0 = np.array(plain.data["bricks"]["state"]["translate"], float)
+        # in the box's frame (its floor centre, the state's origin placed at the scenario's
+        # translate, and its axes R): heights above the floor are unchanged by the turn about
+        # the box's vertical and the shift in the floor's plane
+        centre0 = np.array(placed["translate"], float)
         t = np.array(dict(x.split("=") for x in over)["bricks.state.translate"].strip("[]")
                      .split(","), float)
-        shift = t - centre0
-        assert abs(shift[0]) <= SEED_SHIFT and abs(shift[2]) <= SEED_SHIFT and shift[1] == 0
-        r0, r1 = (p0 - centre0)[:, [0, 2]], (p1 - t)[:, [0, 2]]
+        b0, b1 = (p0 - centre0) @ R, (p1 - t) @ R
+        np.testing.assert_allclose(b1[:, 1], b0[:, 1], atol=1e-12)
+        shift = R.T @ (t - centre0)
+        assert abs(shift[0]) <= SEED_SHIFT and abs(shift[2]) <= SEED_SHIFT
+        assert shift[1] == pytest.approx(0.0, abs=1e-15)
+        r0, r1 = b0[:, [0, 2]], b1[:, [0, 2]]
         ang = np.degrees(np.arctan2(r0[:, 0] * r1[:, 1] - r0[:, 1] * r1[:, 0],
                                     np.sum(r0 * r1, axis=1)))
         turn = float(np.median(ang))
         assert 0 < abs(turn) <= SEED_TURN_DEG
         np.testing.assert_allclose(ang[np.linalg.norm(r0, axis=1) > 0.02], turn, atol=1e-6)
-        # orientations turned by the same angle about Y
+        # orientations turned by the same angle
         dq = quat.multiply(sc.bricks.orientation[:1], quat.conjugate(plain.bricks.orientation[:1]))
         assert abs(np.degrees(2 * np.arccos(min(1.0, abs(dq[0, 0]))))) == pytest.approx(
             abs(turn), abs=1e-6)

@@ -238,6 +238,34 @@ def window_crossings(frames, width, threshold):
     return np.array(x_min), np.array(x_max)
 
 
+def isotonic_regression(y):
+    """Least-squares non-decreasing fit by pooling adjacent violators: merge neighbouring blocks
+    while a block's mean exceeds the next one's, every value replaced by its block's mean."""
+    blocks = [[float(v)] for v in y]
+    i = 0
+    while i < len(blocks) - 1:
+        if np.mean(blocks[i]) > np.mean(blocks[i + 1]):
+            blocks[i:i + 2] = [blocks[i] + blocks[i + 1]]
+            i = max(i - 1, 0)
+        else:
+            i += 1
+    return np.concatenate([np.full(len(b), np.mean(b)) for b in blocks]) if blocks else np.empty(0)
+
+
+def local_slope(t, y, bandwidth):
+    """At each t0, numpy.polyfit of a line to the points with |t - t0| < bandwidth, weighted by
+    the tricube of |t - t0| / bandwidth (polyfit's w weights residuals: sqrt of the weights);
+    NaN with a single point."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    out = np.full(len(t), np.nan)
+    for i, t0 in enumerate(t):
+        near = np.abs(t - t0) < bandwidth
+        if near.sum() >= 2:
+            w = (1 - (np.abs(t[near] - t0) / bandwidth) ** 3) ** 3
+            out[i] = np.polyfit(t[near] - t0, y[near], 1, w=np.sqrt(w))[0]
+    return out
+
+
 # ---------------------------------------------------------------------------------------------
 # Deposit and energies
 # ---------------------------------------------------------------------------------------------

@@ -29,23 +29,28 @@ def test_synth_writes_a_run_file(tmp_path, capsys):
 def test_prepare_from_the_shipped_state_writes_the_demo_scenario(tmp_path, capsys):
     # the arguments of examples/make_scenarios.sh for reference-small.toml
     (tmp_path / "packings").mkdir()
-    shutil.copy(ROOT / "examples" / "packings" / "state-600-seed0.npz", tmp_path / "packings")
+    shutil.copy(ROOT / "examples" / "packings" / "state-600-shallow-seed0.npz",
+                tmp_path / "packings")
     out = tmp_path / "reference-small.toml"
-    args = ["--count", "600", "--seed", "0", "--state", str(tmp_path / "packings" /
-            "state-600-seed0.npz"), "--dt", "2e-5", "--t-max", "1.5", "--stop-after", "1.0",
-            "--slope", "45"]
+    args = ["--count", "600", "--seed", "0", "--box", "0.4", "0.6", "0.2", "--state",
+            str(tmp_path / "packings" / "state-600-shallow-seed0.npz"), "--dt", "2e-5",
+            "--t-max", "1.5", "--stop-after", "1.0", "--slope", "45"]
     assert main(["prepare", str(out), *args]) == 0
 
     def body(p):
         return [line for line in p.read_text().splitlines() if not line.startswith("#")]
 
     assert body(out) == body(ROOT / "examples" / "reference-small.toml")
+    # the header says where the box is and how it is opened
+    said = " ".join(line.lstrip("# ") for line in out.read_text().splitlines()
+                    if line.startswith("#"))
+    assert "Placement lying" in said and "all five walls are removed at t = 0" in said
     assert main(["prepare", str(tmp_path / "x.toml")]) == 2   # neither --state nor --lattice
     assert "exactly one" in capsys.readouterr().err
 
 
 def test_prepare_offers_the_engine_s_placements():
-    from engine.preparation import CLEARANCE, PLACEMENTS
+    from engine.preparation import PLACEMENTS, RELEASES
     from flowpost.cli import build_parser
 
     sub = next(a for a in build_parser()._actions if a.dest == "command")
@@ -53,12 +58,15 @@ def test_prepare_offers_the_engine_s_placements():
     option = {a.dest: a for a in prepare._actions}
     assert tuple(option["placement"].choices) == PLACEMENTS
     assert option["placement"].default == PLACEMENTS[0]
-    assert option["clearance"].default == CLEARANCE
+    assert option["clearance"].default is None      # each placement's own default
+    assert tuple(option["release"].choices) == tuple(RELEASES)
+    assert option["release"].default is None        # each placement's own default
 
 
 @pytest.mark.parametrize("module, args, made", [
     ("flowpost.data", ["old.h5", "--frames", "2", "--particles", "5"], "old.h5"),
-    ("engine.preparation", ["old.toml", "--lattice", "--count", "20"], "old.toml"),
+    ("engine.preparation", ["old.toml", "--lattice", "--count", "20", "--placement", "upright"],
+     "old.toml"),
 ])
 def test_deprecated_module_entry_points_still_work(tmp_path, module, args, made):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(

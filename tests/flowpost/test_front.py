@@ -5,6 +5,8 @@ import xarray as xr
 from flowpost.data import make_moving_front
 from flowpost.density import x_density
 from flowpost.front import (
+    PLANE_BANDWIDTH,
+    front_on_plane,
     particle_front,
     smooth_curve,
     threshold_crossings,
@@ -194,3 +196,142 @@ def test_bad_smoothing_arguments_are_refused():
         smooth_curve(np.array([0.0, 1, 1]), np.arange(3.0), bandwidth=0.5)
     with pytest.raises(ValueError, match="kept"):
         window_crossings([np.zeros(3)], kept=[np.ones(2, bool)])
+
+
+# ---------------------------------------------------------------------------------------------
+# The front on the horizontal plane (Fig. 5b, issue 27)
+# ---------------------------------------------------------------------------------------------
+
+FRAMES = np.arange(-10, 51) * 0.01            # 0.01 s frames, t = 0 exactly at index 10
+
+
+def test_front_at_constant_speed_gives_that_speed_at_every_frame():
+    # x = v t is non-decreasing, so the monotone fit is x itself, and a weighted least-squares
+    # line through points on a line is that line, one-sided windows included: slope v exactly
+    v = 1.7
+    curve = front_on_plane(FRAMES, v * FRAMES - 0.2, transition_x=-0.2)
+    np.testing.assert_allclose(curve.velocity, v, rtol=1e-9)
+    np.testing.assert_allclose(curve.x, v * curve.time, atol=1e-12)
+    assert curve.velocity.attrs["units"] == "m/s" and curve.x.attrs["units"] == "m"
+
+
+def test_uniform_deceleration_gives_v0_minus_a_t_within_a_h():
+    # x = v0 t - a t^2 / 2 up to the stop at t_s = v0 / a = 0.5 s. Around t0, x(t0 + s) =
+    # x(t0) + v(t0) s - a s^2 / 2, so the fitted slope is v(t0) - (a / 2) b, b the weighted
+    # least-squares slope of s^2 against s: a weighted mean of the secant slopes s_i + s_j of
+    # the window's pairs, so |b| < 2 h, and b = 0 where the window is symmetric (a full window
+    # of evenly spaced frames): exact in the interior, within a h at the ends
+    v0, a, h = 2.0, 4.0, PLANE_BANDWIDTH
+    x = np.where(FRAMES < 0, v0 * FRAMES, v0 * FRAMES - 0.5 * a * FRAMES ** 2)
+    curve = front_on_plane(FRAMES, x, stop_time=v0 / a, bandwidth=h)
+    t = curve.time.values
+    err = curve.velocity.values - (v0 - a * t)
+    assert np.all(np.abs(err) < a * h)
+    full = (t - t[0] >= h) & (t[-1] - t >= h)
+    assert full.sum() > 30
+    np.testing.assert_allclose(err[full], 0.0, atol=1e-9)
+    assert np.abs(err[~full]).max() > 0.01       # the ends do carry the one-sided bias
+
+
+def test_jittery_front_never_steps_back_and_never_moves_backwards():
+    rng = np.random.default_rng(4)
+    truth = np.where(FRAMES < 0, 2.0 * FRAMES, 2.0 * FRAMES - 2.0 * FRAMES ** 2)
+    jitter = rng.uniform(-0.015, 0.015, len(FRAMES))
+    jitter -= np.where(rng.random(len(FRAMES)) < 0.2, 0.02, 0.0)    # dips back by 2 cm
+    raw = truth + jitter
+    curve = front_on_plane(FRAMES, raw)
+    assert np.any(np.diff(curve.x_raw) < -0.01)                     # the input does step back
+    assert np.all(np.diff(curve.x) >= 0) and np.all(curve.x >= 0)
+    assert np.all(curve.velocity >= 0)
+    # the least-squares non-decreasing fit is max_j min_k of the means of raw[j..k] (j <= i <= k):
+    # with raw = truth + e, truth non-decreasing and |e| <= E, each such mean lies within E of
+    # truth[i] from the side that bounds the max-min, so the fit is within E of the truth
+    k = np.searchsorted(FRAMES, curve.time.values)
+    assert np.abs(curve.x.values - truth[k]).max() <= np.abs(jitter).max()
+
+
+def test_velocity_sign_survives_rounding():
+    # a front at rest 7.4 m out with rare 1e-13 m creeps: the textbook weighted covariance
+    # sum w (t - tbar)(x - xbar) comes out slightly negative at 25 of these 400 frames (the
+    # rounding of xbar); summed as terms of one sign it cannot
+    rng = np.random.default_rng(1)
+    t = np.cumsum(rng.uniform(0.005, 0.015, 400))
+    raw = 7.4 + np.cumsum(rng.random(400) < 0.05) * 1e-13
+    curve = front_on_plane(t, raw, transition_x=7.1, bandwidth=0.04)
+    assert np.all(curve.velocity >= 0.0)
+
+
+def test_monotone_fit_and_slope_match_their_slow_twins():
+    rng = np.random.default_rng(8)
+    t = np.cumsum(rng.uniform(0.005, 0.015, 120))                  # uneven frames
+    raw = 0.1 + 1.5 * (t - t[0]) + rng.normal(0.0, 0.01, len(t))
+    curve = front_on_plane(t, raw, transition_x=0.1, bandwidth=0.04)
+    on = t >= t[np.flatnonzero(raw >= 0.1)[0]]
+    np.testing.assert_allclose(curve.x, np.maximum(naive.isotonic_regression(raw[on] - 0.1), 0),
+                               atol=1e-12)
+    np.testing.assert_allclose(curve.velocity, naive.local_slope(curve.time, curve.x, 0.04),
+                               rtol=1e-9, atol=1e-9)
+
+
+def test_curve_runs_from_the_arrival_to_the_stop():
+    raw = np.array([-0.3, -0.1, 0.0, 0.05, -0.02, 0.2, 0.3, 0.35, 0.4, 0.4])
+    t = np.arange(10) * 0.01
+    curve = front_on_plane(t, raw, stop_time=0.075, bandwidth=0.02)
+    # the first frame at or beyond X = 0 is the third (exactly at it); the stop falls between
+    # the 8th and 9th frames; the dip behind the line after the arrival stays in the curve
+    np.testing.assert_allclose(curve.time, t[2:8])
+    assert curve.attrs["arrival_time"] == t[2] and curve.attrs["stop_time"] == t[7]
+    np.testing.assert_allclose(curve.x_raw, raw[2:8])
+    # 0.05 then -0.02 is the one violation: pooled into their mean, below which 0 stays
+    np.testing.assert_allclose(curve.x[:3], [0.0, 0.015, 0.015])
+    assert len(front_on_plane(t, raw, stop_time=np.nan, bandwidth=0.02).time) == 8
+
+
+def test_frames_without_a_front_are_left_out_and_short_curves_have_no_velocity():
+    t = np.arange(6) * 0.01
+    raw = np.array([-0.1, 0.0, np.nan, 0.04, 0.06, 0.08])
+    curve = front_on_plane(t, raw, bandwidth=0.015)
+    np.testing.assert_allclose(curve.time, t[[1, 3, 4, 5]])
+    # the window of 0.01 s holds no other frame once the 0.02 s frame is gone: no slope there
+    assert np.isnan(curve.velocity[0]) and np.all(curve.velocity[1:] >= 0)
+    never = front_on_plane(t, raw - 1.0)
+    assert len(never.time) == 0 and np.isnan(never.attrs["arrival_time"])
+    last = front_on_plane(t, np.where(t < 0.05, -1.0, 0.1))
+    assert len(last.time) == 1 and np.isnan(last.velocity[0])
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    ({"time": [0.0, 0.02, 0.01]}, "time"),
+    ({"x_front": np.zeros(4)}, "x_front"),
+    ({"x_front": [0.0, np.inf, 0.1]}, "x_front"),
+    ({"transition_x": np.nan}, "transition_x"),
+    ({"transition_x": "plane"}, "transition_x"),
+    ({"stop_time": -1.0}, "stop_time"),
+    ({"stop_time": "end"}, "stop_time"),
+    ({"bandwidth": 0.0}, "bandwidth"),
+    ({"bandwidth": 0.01}, "bandwidth"),              # no more than the frame interval
+])
+def test_bad_plane_arguments_are_refused(kwargs, name):
+    args = {"time": [0.0, 0.01, 0.02], "x_front": [0.0, 0.02, 0.04], **kwargs}
+    with pytest.raises(ValueError, match=f"^{name} "):
+        front_on_plane(**args)
+
+
+def test_fig_5b_draws_a_non_decreasing_non_negative_curve():
+    from flowpost import plots
+
+    rng = np.random.default_rng(2)
+    t = np.arange(0.0, 1.2, 0.01)
+    truth = 0.5 + np.minimum(2.0 * (t - 0.4) - 1.25 * (t - 0.4) ** 2, 0.8)
+    raw = truth + rng.uniform(-0.015, 0.015, len(t)) - 0.02 * (rng.random(len(t)) < 0.2)
+    results = xr.Dataset({"x_max_raw": ("time", raw)}, coords={"time": t},
+                         attrs={"transition_x": 0.5})
+    assert np.any(np.diff(raw[t > 0.4]) < 0)
+    line = plots.fig_5(results).axes[2].lines[0]
+    x, v = line.get_xdata(), line.get_ydata()
+    assert len(x) == np.sum(t >= t[np.flatnonzero(raw >= 0.5)[0]])
+    assert np.all(np.diff(x) >= 0) and x[0] >= 0 and np.all(v >= 0)
+    far = xr.Dataset({"x_max_raw": ("time", raw - 2.0)}, coords={"time": t},
+                     attrs={"transition_x": 0.5})
+    texts = " ".join(a.get_text() for ax in plots.fig_5(far).axes for a in ax.texts)
+    assert "never reached the horizontal plane" in texts
