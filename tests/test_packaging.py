@@ -2,9 +2,9 @@
 folder.
 
 The slow test builds the wheel from a copy of the source tree, installs it without its
-dependencies into a fresh virtual environment that sees this interpreter's packages
-(``--system-site-packages``: nothing is downloaded but the build backend), and runs the
-``flowpost`` script from a temporary folder with no ``PYTHONPATH``.
+dependencies into a fresh virtual environment that sees this interpreter's packages (a ``.pth``
+file naming them: nothing is downloaded but the build backend), and runs the ``flowpost`` script
+from a temporary folder with no ``PYTHONPATH``.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import pathlib
 import shutil
+import site as _site
 import subprocess
 import sys
 import tomllib
@@ -72,9 +73,18 @@ def test_wheel_installs_and_runs_from_another_folder(tmp_path):
     assert built.returncode == 0, built.stderr
     wheel = next((tmp_path / "dist").glob("flowpost-*.whl"))
     venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)],
-                   check=True, env=env, timeout=300)
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, env=env, timeout=300)
     python = venv / "bin" / "python"
+    # This interpreter's packages, after the new environment's own. Not --system-site-packages:
+    # run from a virtual environment, that gives the base interpreter's packages, not the
+    # environment's. A path named in a .pth file is not a site directory, so the editable
+    # install's finder (a .pth of this interpreter's) does not follow, and flowpost and engine
+    # come from the wheel.
+    purelib = subprocess.run([str(python), "-c", "import sysconfig; "
+                              "print(sysconfig.get_paths()['purelib'])"], check=True, env=env,
+                             capture_output=True, text=True, timeout=60).stdout.strip()
+    (pathlib.Path(purelib) / "outer-packages.pth").write_text(
+        "\n".join(_site.getsitepackages()) + "\n")
     subprocess.run([str(python), "-m", "pip", "install", "--no-deps", "--no-index", "-q",
                     str(wheel)], check=True, env=env, timeout=300)
     work = tmp_path / "elsewhere"
