@@ -12,6 +12,8 @@ for a code that books every joule.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import xarray as xr
 
@@ -22,7 +24,7 @@ from flowpost.quaternion import conjugate, rotate
 __all__ = ["GRAVITY", "KINETIC_NAMES", "DISSIPATION_NAMES", "MECHANISM_LABELS", "MECHANISM_WORDS",
            "dissipation_names",
            "frame_energies", "energy_series", "with_budget", "balance_residual",
-           "dissipation_shares", "segment_dissipation"]
+           "dissipation_shares", "segment_dissipation", "stop_time", "STOP_FRACTION"]
 
 _CLASS = {"bs": "brick_substrate", "bb": "brick_brick"}
 #: What each dissipation column means, in words (figures and the report), in the order of the
@@ -35,6 +37,8 @@ MECHANISM_LABELS = {
 }
 #: The kinetic energies of the schema (``flowpost.io.schema.ENERGY_NAMES``), J.
 KINETIC_NAMES = tuple(n for n in ENERGY_NAMES if n.startswith("kinetic_"))
+#: Motion has stopped once the kinetic energy stays below this fraction of its peak.
+STOP_FRACTION = 0.01
 #: The paper's four dissipations, in the order of :data:`MECHANISM_LABELS`, J.
 DISSIPATION_NAMES = tuple(f"dissipated_{m}" for m in MECHANISM_LABELS)
 #: A further wall class's mechanisms, in words.
@@ -291,3 +295,27 @@ def segment_dissipation(by_segment) -> xr.DataArray | None:
                   "segment_edges": edges}
     last.segment.attrs["units"] = "m"
     return last
+
+
+def stop_time(ds, fraction: float = STOP_FRACTION) -> float:
+    """When motion stops: the first time after the kinetic energy's peak from which the total
+    kinetic energy (translation and rotation) stays below ``fraction`` of that peak to the last
+    frame, s; NaN when it does not (the run ends in motion) or there is no kinetic energy.
+
+    Examples
+    --------
+    >>> import xarray as xr
+    >>> e = [0.0, 10.0, 4.0, 0.05, 0.2, 0.01]
+    >>> ds = xr.Dataset({k: ("time", e if k == "kinetic_x" else [0.0] * 6) for k in KINETIC_NAMES},
+    ...                 coords={"time": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]})
+    >>> stop_time(ds)   # 0.05 at 0.3 s is below 1 % of 10 J, but 0.2 J at 0.4 s is not
+    0.5
+    """
+    t = ds.time.values
+    e = sum(np.asarray(ds[k].values, dtype=np.float64) for k in KINETIC_NAMES)
+    if not np.isfinite(e).any() or np.nanmax(e) <= 0:
+        return math.nan
+    peak = int(np.nanargmax(e))
+    above = np.flatnonzero(~(e[peak:] < fraction * e[peak]))      # NaN counts as moving
+    last = peak + int(above[-1])
+    return float(t[last + 1]) if last + 1 < len(t) else math.nan

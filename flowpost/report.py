@@ -18,7 +18,7 @@ import sys
 
 import numpy as np
 
-from flowpost.energy import KINETIC_NAMES
+from flowpost.energy import KINETIC_NAMES, STOP_FRACTION, stop_time
 
 __all__ = ["write_report", "report_metrics", "MissingFiguresError", "ANALYSIS_NAME",
            "front_arrival_time", "stop_time", "share_away_from_break", "STOP_FRACTION",
@@ -77,8 +77,6 @@ def _scalar(ds, name):
     return v if math.isfinite(v) else None
 
 
-STOP_FRACTION = 0.01
-"""Motion has stopped once the kinetic energy stays below this fraction of its peak."""
 AWAY_FROM_BREAK = 0.2
 """Segments centred farther than this from the break in slope are "away" from it, m (the
 paper's first stage on the horizontal plane ends at X = 0.2 m, Sect. 3.3 [24])."""
@@ -104,30 +102,6 @@ def front_arrival_time(ds) -> float:
     if k == 0 or not np.isfinite(x[k - 1]):
         return float(t[k])
     return float(t[k - 1] + (t[k] - t[k - 1]) * (0 - x[k - 1]) / (x[k] - x[k - 1]))
-
-
-def stop_time(ds, fraction: float = STOP_FRACTION) -> float:
-    """When motion stops: the first time after the kinetic energy's peak from which the total
-    kinetic energy (translation and rotation) stays below ``fraction`` of that peak to the last
-    frame, s; NaN when it does not (the run ends in motion) or there is no kinetic energy.
-
-    Examples
-    --------
-    >>> import xarray as xr
-    >>> e = [0.0, 10.0, 4.0, 0.05, 0.2, 0.01]
-    >>> ds = xr.Dataset({k: ("time", e if k == "kinetic_x" else [0.0] * 6) for k in KINETIC_NAMES},
-    ...                 coords={"time": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]})
-    >>> stop_time(ds)   # 0.05 at 0.3 s is below 1 % of 10 J, but 0.2 J at 0.4 s is not
-    0.5
-    """
-    t = ds.time.values
-    e = sum(np.asarray(ds[k].values, dtype=np.float64) for k in KINETIC_NAMES)
-    if not np.isfinite(e).any() or np.nanmax(e) <= 0:
-        return math.nan
-    peak = int(np.nanargmax(e))
-    above = np.flatnonzero(~(e[peak:] < fraction * e[peak]))      # NaN counts as moving
-    last = peak + int(above[-1])
-    return float(t[last + 1]) if last + 1 < len(t) else math.nan
 
 
 def share_away_from_break(ds, distance: float = AWAY_FROM_BREAK) -> float | None:

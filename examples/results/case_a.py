@@ -1,4 +1,5 @@
-"""Case A (Sect. 6) at full size beside the full-size reference: ``case-A.json`` beside this script.
+"""Case A (Sect. 6) at full size beside the full-size reference: ``case-A.json`` beside this script
+(``-o case-A-upright.json`` for the run from the upright box, ``examples/case-A-upright.toml``).
 
 Case A is the reference with the brick-substrate mu* raised from 0.46 to 0.6 on the smooth slope
 (``examples/case-A.toml``). The paper compares it with the reference qualitatively (Sect. 6): a
@@ -14,7 +15,8 @@ of those beside our two runs::
         --wall-time S --note TEXT
 
 (``reference.nc`` / ``reference.h5``: the full-size reference run of ``examples/reference.toml``,
-whose headline numbers are ``reference.json``.)
+whose headline numbers are ``reference.json``; beside the upright case A, the upright reference's,
+``reference-upright.json``.)
 """
 
 from __future__ import annotations

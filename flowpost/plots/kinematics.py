@@ -99,7 +99,10 @@ def fig_5(results, measured=None, fig=None):
 
 def _front_velocity(ax, results) -> None:
     """Panel (b): :func:`flowpost.front.front_on_plane` of the per-frame front, from its arrival
-    on the plane to the last frame (the analysis holds no stop time)."""
+    on the plane to the stop (:func:`flowpost.energy.stop_time`; the last frame when the
+    results have no kinetic energies or the run ends in motion), as the report's metrics and
+    ``examples/results/reference.json``'s ``front_on_plane`` give it."""
+    from flowpost.energy import KINETIC_NAMES, stop_time
     from flowpost.front import PLANE_BANDWIDTH, front_on_plane
 
     t = results.time.values
@@ -109,8 +112,10 @@ def _front_velocity(ax, results) -> None:
         return
     # the default half-width, or two frame intervals where frames are sparser than that
     bandwidth = max(PLANE_BANDWIDTH, 2.0 * float(np.median(np.diff(t))))
+    stop = stop_time(results) if all(k in results for k in KINETIC_NAMES) else None
     curve = front_on_plane(t, results.x_max_raw.values,
-                           float(results.attrs.get("transition_x", 0.0)), bandwidth=bandwidth)
+                           float(results.attrs.get("transition_x", 0.0)), stop_time=stop,
+                           bandwidth=bandwidth)
     drawn = np.isfinite(curve.velocity.values)
     if not len(curve.time):
         no_data(ax, "the front never reached the horizontal plane")
