@@ -192,6 +192,21 @@ def plane_table(seeds=range(10), bandwidths=(0.02, 0.03, 0.04, 0.05, 0.06, 0.08,
     print()
     print(f"Position X (the monotone fit, whatever the bandwidth), the same {len(runs)} runs: "
           f"error max {np.abs(ex).max():.4f} m, r.m.s. {np.sqrt(np.mean(ex ** 2)):.4f} m.")
+    # the decelerating fit (what fig_5 draws as its main curve): no bandwidth
+    dv, dx, inner = [], [], []
+    for r in runs:
+        _, _, mid, curve = plane_errors(*r, PLANE_BANDWIDTH)
+        k = np.searchsorted(r[0], curve.time.values)
+        dv.append(curve.velocity_decelerating.values - r[3][k])
+        dx.append(curve.x_decelerating.values - r[2][k])
+        inner.append(mid)
+    dv, dx, inner = np.concatenate(dv), np.concatenate(dx), np.concatenate(inner)
+    print(f"The decelerating fit (`decelerating_fit`: non-decreasing and concave), the same "
+          f"{len(runs)} runs: velocity error max {np.abs(dv).max():.2f} m/s "
+          f"({100 * np.abs(dv).max() / PLANE_V0:.1f} %; {np.abs(dv[inner]).max():.2f} m/s more than "
+          f"{PLANE_BANDWIDTH:g} s from the ends), r.m.s. {np.sqrt(np.mean(dv ** 2)):.2f} "
+          f"m/s ({100 * np.sqrt(np.mean(dv ** 2)) / PLANE_V0:.1f} %); position error max "
+          f"{np.abs(dx).max():.4f} m, r.m.s. {np.sqrt(np.mean(dx ** 2)):.4f} m.")
     # what fig_5 drew before: the raw front smoothed over 3 frames, numpy.gradient
     back = neg = frames = 0
     err = []

@@ -17,7 +17,7 @@ from flowpost.checks import as_array, as_fraction, as_int, as_nonnegative, as_po
 from flowpost.density import as_frames, kept_frames
 from flowpost.lowess import lowess_2d
 
-__all__ = ["track_front", "particle_front", "window_crossings", "smooth_curve",
+__all__ = ["track_front", "particle_front", "window_crossings", "smooth_curve", "decelerating_fit",
            "threshold_crossings", "front_on_plane", "PLANE_BANDWIDTH"]
 
 #: default half-width in time of the local line of :func:`front_on_plane`, s (docs/algorithms.md)
@@ -344,8 +344,10 @@ def front_on_plane(time, x_front, transition_x: float = 0.0, stop_time: float | 
     xarray.Dataset over ``time`` (the curve's frames; none when the front never reaches the
     plane before the stop)
         ``x`` (m from the transition line, non-decreasing), ``velocity`` (m/s, >= 0; NaN at a
-        frame whose window holds no other frame, e.g. a curve of one frame) and ``x_raw`` (m
-        from the transition line, the per-frame front); attributes ``transition_x`` (m),
+        frame whose window holds no other frame, e.g. a curve of one frame), ``x_decelerating``
+        and ``velocity_decelerating`` (m, m/s: :func:`decelerating_fit` of ``x_raw``, what
+        Fig. 5b draws as its main curve) and ``x_raw`` (m from the transition line, the
+        per-frame front); attributes ``transition_x`` (m),
         ``bandwidth``, ``arrival_time`` and ``stop_time`` (s; NaN without a curve).
 
     Examples
@@ -386,12 +388,17 @@ def front_on_plane(time, x_front, transition_x: float = 0.0, stop_time: float | 
     # 1972); the running maximum only guards the fit's block means against rounding
     x = np.maximum.accumulate(np.maximum(isotonic_regression(x_raw).x, 0.0)) if len(t) else x_raw
     velocity = _local_slope(t, x, bandwidth)
+    x_dec, v_dec = decelerating_fit(t, x_raw)
     arrival = float(t[0]) if len(t) else np.nan
     return xr.Dataset(
         {
             "x": ("time", x, {"units": "m", "long_name": "front position on the horizontal "
                               "plane, non-decreasing fit"}),
             "velocity": ("time", velocity, {"units": "m/s", "long_name": "front velocity"}),
+            "x_decelerating": ("time", x_dec, {"units": "m", "long_name": "front position on "
+                                               "the horizontal plane, decelerating fit"}),
+            "velocity_decelerating": ("time", v_dec, {"units": "m/s", "long_name": "front "
+                                                      "velocity, decelerating fit"}),
             "x_raw": ("time", x_raw, {"units": "m", "long_name": "front position on the "
                                       "horizontal plane, per frame"}),
         },
@@ -399,6 +406,63 @@ def front_on_plane(time, x_front, transition_x: float = 0.0, stop_time: float | 
         attrs={"transition_x": transition_x, "bandwidth": bandwidth, "arrival_time": arrival,
                "stop_time": float(t[-1]) if len(t) else np.nan},
     )
+
+
+def decelerating_fit(t, x) -> tuple[np.ndarray, np.ndarray]:
+    """The least-squares fit of a front's positions ``x`` at increasing times ``t`` by a
+    non-decreasing, concave curve: a front that never moves back and never speeds up, the
+    reading of the paper's Fig. 5b (a front decelerating on the horizontal plane in stages).
+
+    Definition: the fit is piecewise linear between the frames, its slope on each interval
+    ``d_j = sum_{k >= j} e_k`` with every ``e_k >= 0`` (so ``d`` is non-increasing and >= 0),
+    ``f_i = f_0 + sum_k e_k (t_min(i, k + 1) - t_0)``; ``f_0`` and ``e`` minimise
+    ``sum (f_i - x_i)^2`` (bounded linear least squares, :func:`scipy.optimize.lsq_linear`).
+    The velocity at a frame is the mean of the slopes of the intervals on either side (one
+    side at the ends), so it is non-increasing and >= 0 too. Where the front really decelerates
+    in stages the fit follows it; where it surges (the mass behind pushing it), the fit spreads
+    the surge over the stage around it, and :func:`front_on_plane`'s local slope shows it.
+
+    Parameters
+    ----------
+    t : (n,) ndarray of float, s
+        Strictly increasing.
+    x : (n,) ndarray of float, m
+
+    Returns
+    -------
+    x_fit : (n,) ndarray of float, m
+    velocity : (n,) ndarray of float, m/s
+        NaN for a single frame.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 0.4, 41)
+    >>> x = 2.0 * t - 2.5 * t ** 2          # 2 m/s decelerating at 5 m/s^2: already concave
+    >>> fit, v = decelerating_fit(t, x)
+    >>> float(np.abs(fit - x).max()) < 1e-9, round(float(v[20]), 6)
+    (True, 1.0)
+    """
+    from scipy.optimize import lsq_linear
+
+    t = np.asarray(t, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
+    n = len(t)
+    if n < 2:
+        return x.copy(), np.full(n, np.nan)
+    # column 0: f_0; column 1 + k: e_k, which adds (t_min(i, k + 1) - t_0) to f_i
+    a = np.empty((n, n))
+    a[:, 0] = 1.0
+    a[:, 1:] = t[np.minimum(np.arange(n)[:, None], np.arange(1, n)[None, :])] - t[0]
+    lower = np.r_[-np.inf, np.zeros(n - 1)]
+    sol = lsq_linear(a, x, bounds=(lower, np.inf), method="bvls")
+    e = np.maximum(sol.x[1:], 0.0)
+    slopes = np.cumsum(e[::-1])[::-1]          # d_j = sum_{k >= j} e_k, non-increasing
+    fit = sol.x[0] + np.r_[0.0, np.cumsum(slopes * np.diff(t))]
+    velocity = np.empty(n)
+    velocity[0], velocity[-1] = slopes[0], slopes[-1]
+    velocity[1:-1] = 0.5 * (slopes[:-1] + slopes[1:])
+    return fit, velocity
 
 
 def _local_slope(t: np.ndarray, y: np.ndarray, bandwidth: float) -> np.ndarray:

@@ -75,17 +75,22 @@ def course(ds: xr.Dataset) -> dict:
 
 
 def front_curve(ds: xr.Dataset, stop: float | None) -> dict:
-    """The curve figure 5b draws (:func:`flowpost.front.front_on_plane` of the per-frame front
-    ``x_max_raw``): time (s), X on the plane (m, non-decreasing) and velocity (m/s, >= 0) from
-    the front's arrival at the break to the stop."""
+    """The curves figure 5b draws (:func:`flowpost.front.front_on_plane` of the per-frame front
+    ``x_max_raw``) from the front's arrival at the break to the stop: time (s); ``x`` and
+    ``velocity``, the decelerating fit (its main curve: X non-decreasing, velocity
+    non-increasing and >= 0); ``x_monotone`` and ``velocity_local``, the non-decreasing fit and
+    its local slope over +-``bandwidth_s`` (the thin curve); ``x_raw``, the per-frame front."""
     from flowpost.front import front_on_plane
 
     curve = front_on_plane(ds.time.values, ds.x_max_raw.values,
                            float(ds.attrs.get("transition_x", 0.0)), stop_time=stop)
-    return {"time": [round(float(v), 6) for v in curve.time.values],
-            "x": [round(float(v), 6) for v in curve.x.values],
-            "velocity": [round(float(v), 6) for v in curve.velocity.values],
-            "x_raw": [round(float(v), 6) for v in curve.x_raw.values],
+
+    def listed(name):
+        return [round(float(v), 6) for v in curve[name].values]
+
+    return {"time": listed("time"), "x": listed("x_decelerating"),
+            "velocity": listed("velocity_decelerating"), "x_monotone": listed("x"),
+            "velocity_local": listed("velocity"), "x_raw": listed("x_raw"),
             "bandwidth_s": float(curve.attrs["bandwidth"]),
             "units": {"time": "s", "x": "m from the break in slope", "velocity": "m/s"}}
 

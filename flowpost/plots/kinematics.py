@@ -122,8 +122,12 @@ def _front_velocity(ax, results) -> None:
     elif drawn.sum() < 2:
         no_data(ax, "the front reached the horizontal plane\nin fewer than two frames")
     else:
-        ax.plot(curve.x.values[drawn], curve.velocity.values[drawn], "o-", ms=3,
-                color="#c0392b", label=f"simulated front (local slope over +-{bandwidth:g} s)")
+        # the decelerating fit (the front never moves back nor speeds up: the paper's stages),
+        # and the local slope beside it, which shows the surges that fit smooths over
+        ax.plot(curve.x_decelerating.values, curve.velocity_decelerating.values, "o-", ms=3,
+                color="#c0392b", label="simulated front, decelerating fit")
+        ax.plot(curve.x.values[drawn], curve.velocity.values[drawn], "-", lw=0.8,
+                color="0.55", label=f"local slope over +-{bandwidth:g} s")
         ax.set_xlim(left=0.0)
         ax.set_ylim(bottom=0.0)
         ax.legend(fontsize=8)

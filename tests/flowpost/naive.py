@@ -271,6 +271,24 @@ def local_slope(t, y, bandwidth):
 # ---------------------------------------------------------------------------------------------
 
 
+def decelerating_fit(t, x):
+    """The least-squares non-decreasing concave fit by a general constrained solver (SLSQP) over
+    the fitted values themselves: chord slopes non-increasing, the last one >= 0."""
+    from scipy.optimize import minimize
+
+    t, x = np.asarray(t, float), np.asarray(x, float)
+
+    def slopes(f):
+        return np.diff(f) / np.diff(t)
+
+    cons = [{"type": "ineq", "fun": lambda f: -np.diff(slopes(f))},   # d_j - d_{j+1} >= 0
+            {"type": "ineq", "fun": lambda f: slopes(f)[-1:]}]        # d_last >= 0
+    res = minimize(lambda f: np.sum((f - x) ** 2), np.full_like(x, x.mean()), jac=lambda f:
+                   2 * (f - x), constraints=cons, method="SLSQP",
+                   options={"ftol": 1e-14, "maxiter": 1000})
+    return res.x
+
+
 def main_mass(centres, radius, kept=None):
     """Largest group linked by distances <= radius: breadth-first search on the full distance
     matrix; ties go to the group holding the lowest index."""

@@ -6,6 +6,7 @@ from flowpost.data import make_moving_front
 from flowpost.density import x_density
 from flowpost.front import (
     PLANE_BANDWIDTH,
+    decelerating_fit,
     front_on_plane,
     particle_front,
     smooth_curve,
@@ -317,6 +318,33 @@ def test_bad_plane_arguments_are_refused(kwargs, name):
         front_on_plane(**args)
 
 
+def test_decelerating_fit_matches_a_general_constrained_solver():
+    # a three-stage front (decelerations 5, 1 and 5 m/s^2 from 2.2 m/s) with jitter and dips:
+    # the fit never moves back and never speeds up, and its squared error is the constrained
+    # minimum (SLSQP over the fitted values, tests/flowpost/naive.py)
+    rng = np.random.default_rng(7)
+    t = np.arange(0.0, 0.6, 0.01)
+    v = np.maximum(2.2 - 5.0 * np.minimum(t, 0.1) - 1.0 * np.clip(t - 0.1, 0, 0.3)
+                   - 5.0 * np.clip(t - 0.4, 0, None), 0.0)
+    truth = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * 0.01)])
+    raw = truth + rng.uniform(-0.01, 0.01, len(t)) - 0.02 * (rng.random(len(t)) < 0.15)
+    fit, vel = decelerating_fit(t, raw)
+    chords = np.diff(fit) / np.diff(t)
+    assert np.all(np.diff(chords) <= 1e-9) and chords[-1] >= -1e-12
+    assert np.all(np.diff(vel) <= 1e-9) and np.all(vel >= -1e-12)
+    twin = naive.decelerating_fit(t, raw)
+    assert np.sum((fit - raw) ** 2) <= np.sum((twin - raw) ** 2) * (1 + 1e-6) + 1e-12
+    np.testing.assert_allclose(fit, twin, atol=2e-4)
+    # the truth is itself concave and non-decreasing, so the fit is no further from it than the
+    # data's error allows: within the largest jitter (3 cm) everywhere
+    assert np.abs(fit - truth).max() < 0.03
+    # already concave data is returned as it is; one frame has no velocity
+    exact = 2.0 * t - 1.5 * t ** 2
+    np.testing.assert_allclose(decelerating_fit(t, exact)[0], exact, atol=1e-10)
+    f1, v1 = decelerating_fit([0.0], [0.3])
+    assert f1.tolist() == [0.3] and np.isnan(v1).all()
+
+
 def test_fig_5b_draws_a_non_decreasing_non_negative_curve():
     from flowpost import plots
 
@@ -327,10 +355,13 @@ def test_fig_5b_draws_a_non_decreasing_non_negative_curve():
     results = xr.Dataset({"x_max_raw": ("time", raw)}, coords={"time": t},
                          attrs={"transition_x": 0.5})
     assert np.any(np.diff(raw[t > 0.4]) < 0)
-    line = plots.fig_5(results).axes[2].lines[0]
-    x, v = line.get_xdata(), line.get_ydata()
-    assert len(x) == np.sum(t >= t[np.flatnonzero(raw >= 0.5)[0]])
-    assert np.all(np.diff(x) >= 0) and x[0] >= 0 and np.all(v >= 0)
+    main, local = plots.fig_5(results).axes[2].lines[:2]
+    for line in (main, local):
+        x, v = line.get_xdata(), line.get_ydata()
+        assert len(x) == np.sum(t >= t[np.flatnonzero(raw >= 0.5)[0]])
+        assert np.all(np.diff(x) >= 0) and x[0] >= 0 and np.all(v >= 0)
+    # the main curve, the decelerating fit, never speeds up
+    assert np.all(np.diff(main.get_ydata()) <= 1e-9)
     far = xr.Dataset({"x_max_raw": ("time", raw - 2.0)}, coords={"time": t},
                      attrs={"transition_x": 0.5})
     texts = " ".join(a.get_text() for ax in plots.fig_5(far).axes for a in ax.texts)
