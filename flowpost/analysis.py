@@ -315,6 +315,7 @@ def _conclude(run, params: AnalysisParameters, results, fields_at, grid) -> xr.D
     """The Dataset from the per-frame results and what needs every frame."""
     from flowpost.deposit import METRIC_UNITS, run_deposit_metrics
     from flowpost.energy import dissipation_shares, segment_dissipation
+    from flowpost.layering import layering_correlation
     from flowpost.version import __version__
 
     alpha, evict_radius = params.alpha, params.evict_radius
@@ -349,6 +350,7 @@ def _conclude(run, params: AnalysisParameters, results, fields_at, grid) -> xr.D
                           {"units": "1", "long_name": "connected regions of the envelope"})
 
     _add_fronts(ds, run, kept, params.bin_width, params.threshold, params.smooth)
+    _add_slope_flow(ds, results)
     energy = _energy(run, results)
     for name, var in energy.data_vars.items():
         ds[name] = ("time", var.values, dict(var.attrs))
@@ -375,6 +377,9 @@ def _conclude(run, params: AnalysisParameters, results, fields_at, grid) -> xr.D
     metrics = run_deposit_metrics(run, radius=evict_radius)
     for name, value in metrics.as_dict().items():
         ds[name] = ((), value, {"units": METRIC_UNITS[name]})
+    ds["layering_correlation"] = ((), layering_correlation(run), {
+        "units": "1", "long_name": "Spearman correlation of the initial height above the slope "
+                                   "with the height above the substrate at the last frame"})
 
     scene = run.scene
     ds.attrs.update(run_fingerprint(run))
@@ -426,6 +431,25 @@ def _add_fronts(ds, run, kept, bin_width, threshold, smooth):
     for name in ("x_min", "x_max", "v_tail", "v_front", "x_min_raw", "x_max_raw"):
         ds[name] = ("time", rows(front[name].values), dict(front[name].attrs))
     ds.attrs.update(smooth_dx=dx, smooth_dt=dt)
+
+
+def _add_slope_flow(ds, results):
+    """The per-frame means of :mod:`flowpost.slope_flow` (NaN rows for frames without
+    velocities)."""
+    if not any(r.slope is not None for r in results):
+        return
+    nan = (np.nan, np.nan, np.nan, 0)
+    rows = np.array([nan if r.slope is None else tuple(r.slope) for r in results],
+                    dtype=np.float64)
+    for k, (name, unit, text) in enumerate((
+            ("angular_speed_mean", "rad/s", "mean angular speed of the kept particles"),
+            ("angular_speed_slope", "rad/s",
+             "mean angular speed of the kept particles on the slope, away from the break"),
+            ("velocity_gradient", "1/s",
+             "vertical gradient of the along-slope velocity on the slope (flowing particles)"))):
+        ds[name] = ("time", rows[:, k], {"units": unit, "long_name": text})
+    ds["n_flowing_slope"] = ("time", rows[:, 3].astype(np.int64),
+                             {"units": "1", "long_name": "flowing particles on the slope"})
 
 
 def _energy(run, results) -> xr.Dataset:

@@ -1,8 +1,9 @@
 """The per-frame part of :func:`flowpost.analyse`: what is computed on one frame alone.
 
 On frame ``i``: isolated-particle eviction (A1), the alpha envelope of the kept particles' corners
-and its volume (A2, Fig. 7), the kept particles' volume, the kinetic energies and, on the frames
-that ask for them, the symmetry-plane maps of speed, angular speed and per-particle solid fraction
+and its volume (A2, Fig. 7), the kept particles' volume, the kinetic energies, the mean angular
+speeds and the vertical velocity gradient on the slope (:mod:`flowpost.slope_flow`) and, on the
+frames that ask for them, the symmetry-plane maps of speed, angular speed and per-particle solid fraction
 (A3-A4, Fig. 8) and the envelope's surface. :class:`FrameTask` holds the settings and is the
 picklable frame function that :func:`flowpost._frames.map_frames` maps over the frames; each call
 returns a :class:`FrameResult` of small arrays.
@@ -48,6 +49,9 @@ class FrameResult:
         The envelope's boundary vertices (m) and triangles, when asked for.
     fields : dict of str to (Y, X) ndarray, optional
         The symmetry-plane maps (:data:`FIELD_NAMES`), when asked for.
+    slope : flowpost.slope_flow.SlopeFlow, optional
+        The kept particles' mean angular speeds and vertical velocity gradient on the slope
+        (when the run has velocities).
     """
 
     i: int
@@ -60,6 +64,7 @@ class FrameResult:
     energy: dict | None = None
     surface: tuple | None = None
     fields: dict | None = None
+    slope: object | None = None
 
 
 @dataclass(frozen=True)
@@ -119,6 +124,7 @@ def analyse_frame(run, i: int, alpha: float, evict_radius: float, grid=None,
     from flowpost.alpha import alpha_shape
     from flowpost.energy import frame_energies
     from flowpost.eviction import evict_isolated
+    from flowpost.slope_flow import slope_flow
 
     fr = run.frame(i)
     # particles absent from this frame (another code's dump whose atom count changes) are
@@ -139,6 +145,11 @@ def analyse_frame(run, i: int, alpha: float, evict_radius: float, grid=None,
         spin = [None if a is None else a[present] for a in (fr.angular_velocity, fr.orientation)]
         out.energy = frame_energies(run.mass[present], run.inertia[present],
                                     fr.position[present], fr.velocity[present], *spin)
+        scene = run.scene
+        omega = None if fr.angular_velocity is None else fr.angular_velocity[kept]
+        out.slope = slope_flow(fr.position[kept], fr.velocity[kept], omega,
+                               float(scene.get("slope_angle_deg", np.nan)),
+                               float(scene.get("transition_x", 0.0)))
     if surface:
         faces = envelope.boundary_faces
         used, inverse = np.unique(faces, return_inverse=True)

@@ -17,7 +17,8 @@ The rules:
 4. No library module (anything but ``flowpost.cli`` and ``flowpost.commands.*``; all of ``engine``)
    imports ``flowpost.cli`` or ``flowpost.commands``.
 5. The engine imports of flowpost only the shared layer.
-5b. The analysis (flowpost outside the figures, the report, ``flowpost.validate`` and the command
+5b. The analysis (flowpost outside the figures, the report, ``flowpost.validate``,
+   ``flowpost.claims`` and the command
    line) never imports the figures or the report.
 6. No private name crosses a module: ``from m import _x`` is refused (``__dunder__`` names are not
    private), and a private module ``p._m`` (a kernel module ``_*_kernels``, ``_config``,
@@ -42,7 +43,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGES = ("flowpost", "engine")
 SHARED = ("flowpost.io", "flowpost.checks", "flowpost.quaternion", "flowpost.version")
 CLI = ("flowpost.cli", "flowpost.commands")
-ABOVE_ANALYSIS = ("flowpost.plots", "flowpost.report", "flowpost.validate") + CLI
+ABOVE_ANALYSIS = ("flowpost.plots", "flowpost.report", "flowpost.validate",
+                  "flowpost.claims") + CLI
 
 # (importer prefix, imported prefix, rule) -> why it is allowed for now
 EXCEPTIONS = {

@@ -37,6 +37,24 @@ def parse_smooth(text: str | None) -> tuple[float, float] | None:
     return dx, dt
 
 
+def parse_times(text: str) -> list[float]:
+    """``--field-times T1,T2,...`` as a list of times, s.
+
+    Examples
+    --------
+    >>> parse_times("0.4, 0.8,1.2")
+    [0.4, 0.8, 1.2]
+    """
+    try:
+        times = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise ValueError(f"--field-times is {text!r}; expected times in s separated by commas, "
+                         "e.g. 0.4,0.8,1.2") from None
+    if not all(math.isfinite(t) and t >= 0 for t in times):
+        raise ValueError(f"--field-times is {text!r}; expected finite times >= 0 s")
+    return times
+
+
 def _cmd_analyse(args) -> int:
     from flowpost.analysis import analyse, default_field_frames, save_analysis
 
@@ -48,12 +66,15 @@ def _cmd_analyse(args) -> int:
     smooth = parse_smooth(args.smooth)
     if args.fields < 0:
         raise ValueError(f"--fields is {args.fields}; expected 0 or more field times")
+    field_times = parse_times(args.field_times) if args.field_times else None
     with open_input(args) as run:
-        frames = default_field_frames(run.n_frames, args.fields) if args.fields else []
+        if field_times is None:
+            frames = default_field_frames(run.n_frames, args.fields) if args.fields else []
+            field_times = run.time[frames] if len(frames) else []
         ds = analyse(run, alpha=args.alpha, evict_radius=args.evict_radius,
                      bin_width=args.bin_width, threshold=args.threshold, workers=args.workers,
                      scheduler=args.scheduler, progress=None, smooth=smooth,
-                     field_times=run.time[frames] if len(frames) else [])
+                     field_times=field_times)
     save_analysis(ds, out, force=args.force)
     print(f"wrote {out}: {ds.sizes['time']} frames, runout {float(ds.runout):.3f} m, "
           f"V/V0 max {float(ds.volume_ratio.max()):.2f}")
@@ -86,6 +107,9 @@ def add_parser(sub) -> None:
                         "the run file at the same path")
     p.add_argument("--fields", type=int, default=6, metavar="N",
                    help="symmetry-plane maps at N evenly spaced frames (6; 0: none)")
+    p.add_argument("--field-times", metavar="T1,T2,...", default=None,
+                   help="symmetry-plane maps at the frames nearest these times, s (instead of "
+                        "--fields; the same times for runs to compare, Fig. 15)")
     p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
     add_input_options(p)
     p.set_defaults(handler=_cmd_analyse)

@@ -1,5 +1,6 @@
 """``flowpost validate RUN_OR_ANALYSIS [--json] [--tolerance 0.15] [--strict]``: our numbers beside
-the paper's reference simulation, with the difference and a verdict per row."""
+the paper's reference simulation, with the difference and a verdict per row; ``flowpost validate
+--section 6 REF A B``: the claims of Sect. 6 about three runs, with a verdict per claim."""
 
 from __future__ import annotations
 
@@ -9,11 +10,62 @@ import pathlib
 from flowpost.commands._input import add_input_options, is_analysis, open_input
 
 
+def _record(args, path: pathlib.Path) -> tuple[dict, str]:
+    """The comparison record of a results file, an analysis or a run (analysed here)."""
+    from flowpost.claims import comparison_record, read_record
+
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such results, analysis or run file")
+    if path.suffix == ".json":
+        return read_record(path), "results"
+    if is_analysis(path):
+        return read_record(path), "analysis"
+    from flowpost.analysis import analyse
+
+    with open_input(args, path) as run:
+        ds = analyse(run, workers=args.workers, field_times=[], progress=None)
+    return comparison_record(ds), "run"
+
+
+def _cmd_claims(args) -> int:
+    from flowpost.claims import check_claims, format_claims, section_claims
+
+    meta = section_claims(args.section)
+    if len(args.input) != len(meta["runs"]):
+        raise ValueError(f"--section {args.section} compares {len(meta['runs'])} runs, "
+                         f"{', '.join(meta['run_words'])}; got {len(args.input)} file(s)")
+    paths = [pathlib.Path(p) for p in args.input]
+    loaded = [_record(args, p) for p in paths]
+    rows = check_claims([r for r, _ in loaded], section=args.section)
+    counts = {v: sum(r.verdict == v for r in rows) for v in ("pass", "FAIL", "n/a")}
+    if args.json:
+        from flowpost.reference import paper_citation
+
+        print(json.dumps({"section": args.section, "title": meta["title"],
+                          "paper": paper_citation(),
+                          "runs": [{"role": role, "input": str(p), "input_kind": kind}
+                                   for role, p, (_, kind) in zip(meta["runs"], paths, loaded,
+                                                                 strict=True)],
+                          "counts": counts, "rows": [r.as_dict() for r in rows]}, indent=2))
+    else:
+        print(f"Sect. {args.section}, {meta['title']}: the paper's claims against")
+        for words, p, (_, kind) in zip(meta["run_words"], paths, loaded, strict=True):
+            print(f"  {words}: {p} ({kind})")
+        print(format_claims(rows, meta["runs"]))
+        print(f"{counts['pass']} pass, {counts['FAIL']} fail, {counts['n/a']} n/a")
+    return 1 if args.strict and counts["FAIL"] else 0
+
+
 def _cmd_validate(args) -> int:
     from flowpost.analysis import analyse, load_analysis
     from flowpost.validate import format_table, validate
 
-    path = pathlib.Path(args.input)
+    if args.section != "4":
+        return _cmd_claims(args)
+    if len(args.input) != 1:
+        raise ValueError(f"validate compares one run with the paper's reference simulation; got "
+                         f"{len(args.input)} files (--section 6 compares three)")
+    path = pathlib.Path(args.input[0])
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such run or analysis file")
     if not 0 <= args.tolerance < 10:
@@ -51,10 +103,19 @@ def add_parser(sub) -> None:
                                    "state for their reference simulation (each with its section "
                                    "or figure), with the difference and a verdict per row. A "
                                    "run file is analysed first with the defaults of flowpost "
-                                   "analyse (no field maps). Exit status 0, or 1 with --strict "
-                                   "when a row fails.")
-    p.add_argument("input", metavar="RUN_OR_ANALYSIS",
-                   help="run file, or an analysis written by flowpost analyse (.nc or .h5)")
+                                   "analyse (no field maps). With --section 6: the claims the "
+                                   "paper makes comparing its reference with cases A and B, in "
+                                   "its words (flowpost/paper_claims.toml), each measured on "
+                                   "the three runs. Exit status 0, or 1 with --strict when a "
+                                   "row fails.")
+    p.add_argument("input", metavar="RUN_OR_ANALYSIS", nargs="+",
+                   help="run file, or an analysis written by flowpost analyse (.nc or .h5); "
+                        "with --section 6 three of them (or results files, .json): the "
+                        "reference, case A, case B")
+    p.add_argument("--section", choices=("4", "6"), default="4",
+                   help="4 (default): one run against the reference simulation's numbers "
+                        "(Sects. 3-4); 6: the claims of Sect. 6 about the reference, case A "
+                        "(mu_BS = 0.6) and case B (undulating slope), one row per claim")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.add_argument("--tolerance", type=float, default=0.15, metavar="FRACTION",
                    help="relative tolerance of a verdict (0.15 = 15 %%)")

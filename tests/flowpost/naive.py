@@ -324,3 +324,29 @@ def rotational_energy(inertia, angular_velocity, orientation):
         body = to_matrix(np.asarray(q)[None])[0].T @ np.asarray(w)
         total += 0.5 * body @ np.diag(inert) @ body
     return total
+
+
+# ---------------------------------------------------------------------------------------------
+# Sect. 6: the flow on the slope
+# ---------------------------------------------------------------------------------------------
+
+
+def velocity_gradient(position, velocity, slope_angle_deg, transition_x=0.0, margin=0.2,
+                      flowing_speed=0.1, segment=0.1):
+    """The slope of ``u ~ h + C(segment)``, fitted by statsmodels' OLS on a data frame of the
+    flowing particles of the slope zone, one loop per particle to build it."""
+    import pandas as pd
+    import statsmodels.formula.api as smf
+
+    theta = np.radians(slope_angle_deg)
+    s = np.array([np.cos(theta), -np.sin(theta), 0.0])
+    n = np.array([np.sin(theta), np.cos(theta), 0.0])
+    rows = []
+    for p, v in zip(np.asarray(position, float), np.asarray(velocity, float), strict=True):
+        if p[0] < transition_x - margin and np.linalg.norm(v) > flowing_speed:
+            rows.append({"u": v @ s, "h": (p - [transition_x, 0.0, 0.0]) @ n,
+                         "segment": int(np.floor(-(p - [transition_x, 0.0, 0.0]) @ s
+                                                 / segment))})
+    frame = pd.DataFrame(rows)
+    formula = "u ~ h + C(segment)" if frame.segment.nunique() > 1 else "u ~ h"
+    return float(smf.ols(formula, data=frame).fit().params["h"])
