@@ -28,12 +28,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from flowpost.slope_flow import FLOW_WINDOW
+
 __all__ = ["ClaimRow", "comparison_record", "read_record", "record_measures", "check_claims",
            "format_claims", "section_claims", "SECTIONS", "SERIES", "FLOW_WINDOW", "SIMILAR",
            "SAME_DENSITY", "MARGIN", "MUCH", "LARGE_PART", "MOST", "SURVIVES"]
 
-FLOW_WINDOW = (0.4, 1.8)
-"""The flow on the slope, s: "t between 0.4 s and 1.8 s" ([39])."""
 SIMILAR = 0.15
 """Two values are similar (almost identical) when they differ by at most this fraction of
 their mean (of the larger, for curves)."""

@@ -23,7 +23,7 @@ from flowpost.quaternion import from_axis_angle, multiply, normalise, rotate
 
 __all__ = ["BrickCloud", "MovingFront", "BRICK_SIZE", "DENSITY", "make_brick_cloud",
            "make_packing", "make_moving_front", "make_run_file", "make_sphere_run",
-           "brick_corners"]
+           "make_rough_slope", "brick_corners"]
 
 BRICK_SIZE = (0.031, 0.008, 0.015)
 """Outer size of the paper's brick along body x, y, z (length, height, width), m."""
@@ -267,9 +267,77 @@ def _scene(slope_angle_deg: float = 45.0) -> dict:
             "substrate_vertices": v, "substrate_triangles": tri}
 
 
+def make_rough_slope(amplitude: float, wavelength: float, slope_angle_deg: float = 45.0,
+                     s_range=(-1.5, 0.0), z_range=(-0.5, 0.5), per_wave: int = 12,
+                     clearance: float = 0.001) -> tuple[np.ndarray, np.ndarray]:
+    """A triangulated sinusoidal relief across a slope (the macro-roughness of case B, Sect. 6,
+    Fig. 11a), as the engine's mesh walls are: a profile extruded across Z.
+
+    At distance s along the slope (downslope positive, 0 at the transition line X = 0) the relief
+    lies ``h(s) = clearance + amplitude (1 - cos(2 pi s / wavelength)) / 2`` above the slope
+    plane, along its upward normal: troughs ``clearance`` above it, peaks ``amplitude`` higher.
+    The vertices are at the multiples of ``wavelength / per_wave`` in ``s_range``, so that, for
+    an even ``per_wave``, every trough and peak is one.
+
+    Parameters
+    ----------
+    amplitude : float, m
+        Peak to trough.
+    wavelength : float, m
+    slope_angle_deg : float, degree
+    s_range : (float, float), m
+        Extent along the slope (default 1.5 m upslope of the transition line to it).
+    z_range : (float, float), m
+        Extent across.
+    per_wave : int
+        Segments per wavelength.
+    clearance : float, m
+        Height of the troughs above the slope plane.
+
+    Returns
+    -------
+    vertices : (V, 3) ndarray of float, m
+    triangles : (T, 3) ndarray of int
+
+    Examples
+    --------
+    >>> v, tri = make_rough_slope(0.016, 0.062, s_range=(-0.62, 0.0))
+    >>> v.shape, tri.shape        # 10 waves of 12 segments, two vertices and triangles each
+    ((242, 3), (240, 3))
+    """
+    amplitude = as_positive(amplitude, "amplitude")
+    wavelength = as_positive(wavelength, "wavelength")
+    clearance = as_nonnegative(clearance, "clearance")
+    per_wave = as_int(per_wave, "per_wave", minimum=2)
+    lo, hi = (float(v) for v in s_range)
+    if not hi > lo:
+        raise ValueError(f"s_range is {s_range!r}; expected (low, high) with low < high, m")
+    # samples at multiples of wavelength / per_wave from the transition line: for an even
+    # per_wave every trough and every peak is a vertex
+    d = wavelength / per_wave
+    k = np.arange(math.ceil(lo / d - 1e-9), math.floor(hi / d + 1e-9) + 1)
+    if len(k) < 2:
+        raise ValueError(f"s_range is {s_range!r}; expected at least one segment of "
+                         f"{d:.4g} m (wavelength / per_wave)")
+    s = k * d
+    n = len(s) - 1
+    h = clearance + 0.5 * amplitude * (1.0 - np.cos(2.0 * np.pi * s / wavelength))
+    th = math.radians(as_positive(slope_angle_deg, "slope_angle_deg"))
+    # downslope direction (cos, -sin), upward normal (sin, cos)
+    x = s * math.cos(th) + h * math.sin(th)
+    y = -s * math.sin(th) + h * math.cos(th)
+    z0, z1 = (float(v) for v in z_range)
+    vertices = np.empty((2 * len(s), 3))
+    vertices[0::2] = np.column_stack([x, y, np.full(len(s), z0)])
+    vertices[1::2] = np.column_stack([x, y, np.full(len(s), z1)])
+    k = 2 * np.arange(n)[:, None]
+    triangles = np.concatenate([k + [0, 2, 1], k + [1, 2, 3]]).astype(np.int64)
+    return vertices, triangles
+
+
 def make_run_file(path, n_frames: int = 20, n_particles: int = 200, seed: int = 0,
                   dt: float = 0.01, overwrite: bool = False, energy: bool = True,
-                  nominal_volume: float | None = None):
+                  nominal_volume: float | None = None, relief=None, name: str = "synthetic"):
     """Write a schema-valid synthetic run file through :class:`flowpost.io.RunWriter`.
 
     Bricks start in a 0.2 x 0.1 x 0.2 m block centred on (-0.3, 0.4, 0) and move along +X with
@@ -290,6 +358,12 @@ def make_run_file(path, n_frames: int = 20, n_particles: int = 200, seed: int = 
         Write ``/observables/energy`` and the segment dissipation (False: a file without energies).
     nominal_volume : float, m^3, optional
         Record this nominal release volume in ``/parameters/scene`` (as the engine does).
+    relief : (float, float), optional
+        ``(amplitude, wavelength)`` in m: add a sinusoidal relief (:func:`make_rough_slope`) on
+        the slope to the scene's substrate mesh, as the engine adds a scenario's mesh wall
+        (case B). The bricks' motion is the same.
+    name : str
+        The scenario's ``name`` (what comparison figures label the run with).
 
     Returns
     -------
@@ -302,6 +376,7 @@ def make_run_file(path, n_frames: int = 20, n_particles: int = 200, seed: int = 
     >>> p.suffix
     '.h5'
     """
+    import json
     import pathlib
 
     from flowpost.io.writer import RunWriter
@@ -324,13 +399,23 @@ def make_run_file(path, n_frames: int = 20, n_particles: int = 200, seed: int = 
 
     edges = np.round(np.arange(-1.0, 1.0 + 1e-9, 0.1), 10)
     shares = {"bs_tangential": 0.60, "bb_tangential": 0.20, "bs_normal": 0.15, "bb_normal": 0.05}
-    scenario = (f'# synthetic run written by flowpost.data.make_run_file\nname = "synthetic"\n'
+    # a JSON string is a TOML basic string
+    scenario = ("# synthetic run written by flowpost.data.make_run_file\n"
+                f"name = {json.dumps(str(name))}\n"
                 f"seed = {seed}\nn_particles = {n_particles}\nn_frames = {n_frames}\n")
     parameters = {
         "contact": {"brick_brick": {"kn": 1e5, "en2": 0.13, "kt": 0.27e5, "mu": 0.86},
                     "brick_substrate": {"kn": 1e5, "en2": 0.53, "kt": 0.42e5, "mu": 0.46}},
         "scene": _scene(),
     }
+    if relief is not None:
+        if np.ndim(relief) != 1 or len(relief) != 2:
+            raise ValueError(f"relief is {relief!r}; expected (amplitude, wavelength) in m")
+        rv, rt = make_rough_slope(*relief)
+        scene = parameters["scene"]
+        scene["substrate_triangles"] = np.concatenate(
+            [scene["substrate_triangles"], rt + len(scene["substrate_vertices"])])
+        scene["substrate_vertices"] = np.concatenate([scene["substrate_vertices"], rv])
     if nominal_volume is not None:
         parameters["scene"]["nominal_volume"] = as_positive(nominal_volume, "nominal_volume")
         parameters["scene"]["nominal_volume_source"] = "given to make_run_file"

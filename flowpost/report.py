@@ -20,7 +20,8 @@ import numpy as np
 
 from flowpost.energy import KINETIC_NAMES, STOP_FRACTION, stop_time
 
-__all__ = ["write_report", "report_metrics", "MissingFiguresError", "ANALYSIS_NAME",
+__all__ = ["write_report", "write_comparison", "report_metrics", "MissingFiguresError",
+           "ANALYSIS_NAME", "COMPARE_CAPTIONS",
            "front_arrival_time", "stop_time", "share_away_from_break", "STOP_FRACTION",
            "AWAY_FROM_BREAK"]
 
@@ -44,8 +45,8 @@ _CAPTIONS = {
 
 
 class MissingFiguresError(RuntimeError):
-    """Figures of a report could not be drawn. The report was written without them; its page
-    and ``metrics.json`` (``missing_figures``) say why.
+    """Figures of a report (or a comparison) could not be drawn. It was written without them;
+    its page (and a report's ``metrics.json``, ``missing_figures``) says why.
 
     Attributes
     ----------
@@ -59,7 +60,7 @@ class MissingFiguresError(RuntimeError):
         self.index = pathlib.Path(index)
         self.failures = dict(failures)
         why = "; ".join(f"{name}: {reason}" for name, reason in self.failures.items())
-        super().__init__(f"{len(self.failures)} figure(s) could not be drawn ({why}); the report "
+        super().__init__(f"{len(self.failures)} figure(s) could not be drawn ({why}); the page "
                          f"{self.index} was written without them (pass --allow-missing, "
                          "allow_missing=True, to accept that)")
 
@@ -343,16 +344,19 @@ def _fmt(value) -> str:
     return str(value)
 
 
+_STYLE = ("<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;"
+          "color:#222}img{max-width:100%;border:1px solid #ddd}table{border-collapse:collapse}"
+          "td,th{border:1px solid #ccc;padding:3px 8px;text-align:left}"
+          "pre{background:#f6f6f6;padding:1em;overflow-x:auto}figure{margin:2em 0}"
+          ".err{color:#a00}</style></head><body>")
+
+
 def _html(run_path, ds, rows, figures, failures, summary, scenario, how) -> str:
     e = html.escape
     parts = [
         "<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
         f"<title>flowpost report: {e(run_path.name)}</title>",
-        "<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;"
-        "color:#222}img{max-width:100%;border:1px solid #ddd}table{border-collapse:collapse}"
-        "td,th{border:1px solid #ccc;padding:3px 8px;text-align:left}"
-        "pre{background:#f6f6f6;padding:1em;overflow-x:auto}figure{margin:2em 0}"
-        ".err{color:#a00}</style></head><body>",
+        _STYLE,
         f"<h1>Report of {e(run_path.name)}</h1>",
         f"<p>Analysis {e(how)} with alpha = {e(_fmt(ds.attrs.get('alpha')))} m, eviction "
         f"radius {e(_fmt(ds.attrs.get('evict_radius')))} m, x-density segments of "
@@ -387,5 +391,153 @@ def _html(run_path, ds, rows, figures, failures, summary, scenario, how) -> str:
                      "</details>")
     else:
         parts.append("<p>(the run records none)</p>")
+    parts.append("</body></html>")
+    return "\n".join(parts) + "\n"
+
+
+# -- comparison of runs (Sect. 6, Figs. 11-16) -------------------------------------------------
+
+COMPARE_CAPTIONS = {
+    "fig11": "(a) The substrate's relief in the plane of symmetry, with the amplitude (peak to "
+             "trough) and wavelength of its undulations, or the planar slope; (b) side views of "
+             "the flow at several times, particles coloured by speed (Fig. 11; the first run).",
+    "fig12": "Top and side views of the final deposit envelopes, coloured by altitude on one "
+             "scale (Fig. 12).",
+    "fig13": "The particles of the release and of the deposit, coloured by their initial layer "
+             "from black (bottom) to white (top), with Spearman's rank correlation of the "
+             "initial and final heights (Fig. 13).",
+    "fig14": "Overall solid fraction of the granular mass against time; the paper's flow on the "
+             "slope, 0.4-1.8 s, shaded (Fig. 14).",
+    "fig15": "Velocity magnitude, angular velocity magnitude and solid fraction in the plane of "
+             "symmetry, the runs side by side at the same times (Fig. 15).",
+    "fig16": "(a) Energies and dissipations against time; (b) cumulative dissipation per X "
+             "segment by mechanism (Fig. 16).",
+}
+
+
+def _check_names(names) -> list[str]:
+    from flowpost.plots import COMPARE_FIGURES
+
+    names = list(COMPARE_FIGURES) if names is None else [str(n) for n in names]
+    bad = [n for n in names if n not in COMPARE_FIGURES]
+    if bad or not names:
+        raise ValueError(f"figures has {', '.join(map(repr, bad)) or 'no names'}; expected "
+                         f"some of {', '.join(COMPARE_FIGURES)}")
+    return list(dict.fromkeys(names))
+
+
+def write_comparison(analyses, out_dir, names=None, labels=None, runs=None, inputs=None,
+                     force: bool = False, allow_missing: bool = False) -> pathlib.Path:
+    """Draw the comparison figures of several runs (Sect. 6, Figs. 11-16) as PNG into a folder,
+    with an ``index.html`` listing the runs (labels, files) and the figures; return its path.
+
+    As in :func:`write_report`, a figure that cannot be drawn does not stop the others: the
+    page says why in its place, a warning of this module's logger names it and, unless
+    ``allow_missing``, :class:`MissingFiguresError` is raised once everything else is written.
+    A figure whose data a run lacks is drawn with panels that say so and is not a failure.
+
+    Parameters
+    ----------
+    analyses : sequence of xarray.Dataset
+        One analysis per run (:func:`flowpost.analyse`, or loaded with
+        :func:`flowpost.analysis.load_analysis`).
+    out_dir : path-like
+        The folder; one that exists and is not empty is refused unless ``force`` (its files of
+        the same names are then replaced, the others kept).
+    names : sequence of str, optional
+        Figures to draw, keys of :data:`flowpost.plots.COMPARE_FIGURES` (default all:
+        fig11 .. fig16).
+    labels : sequence of str, optional
+        One per analysis (default :func:`flowpost.plots.runs.run_labels`).
+    runs : sequence of flowpost.io.Run or None, optional
+        The open run of each analysis, for fig11 (the first) and fig13; default (or None
+        entries) the run file each analysis records.
+    inputs : sequence of path-like, optional
+        The file each analysis was read or made from, for the page (default its run file).
+    force : bool
+    allow_missing : bool
+        Return normally when figures could not be drawn (they are still logged and listed).
+
+    Returns
+    -------
+    pathlib.Path
+        ``out_dir/index.html``.
+
+    Raises
+    ------
+    MissingFiguresError
+        When figures could not be drawn and not ``allow_missing`` (after the page is written).
+    """
+    from flowpost.plots import COMPARE_FIGURES, DPI
+    from flowpost.plots.runs import as_analyses, run_labels
+
+    analyses = as_analyses(analyses)
+    names = _check_names(names)
+    labels = run_labels(analyses, labels)
+    if runs is not None and len(runs) != len(analyses):
+        raise ValueError(f"runs has {len(runs)} runs for {len(analyses)} analyses; expected one "
+                         "per analysis")
+    inputs = ([ds.attrs.get("run_path", "") for ds in analyses] if inputs is None
+              else [str(p) for p in inputs])
+    if len(inputs) != len(analyses):
+        raise ValueError(f"inputs has {len(inputs)} files for {len(analyses)} analyses; "
+                         "expected one per analysis")
+    out_dir = pathlib.Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise FileExistsError(f"{out_dir} exists and is not a folder; expected a folder for the "
+                              "figures")
+    if out_dir.exists() and any(out_dir.iterdir()) and not force:
+        raise FileExistsError(f"{out_dir} exists and is not empty; pass --force (force=True) to "
+                              "write into it")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figures, failures = [], {}
+    for name in names:
+        kwargs = {}
+        if name == "fig11" and runs is not None:
+            kwargs["run"] = runs[0]
+        elif name == "fig13" and runs is not None:
+            kwargs["runs"] = list(runs)
+        try:
+            fig = COMPARE_FIGURES[name](analyses, labels=labels, **kwargs)
+            fig.savefig(out_dir / f"{name}.png", dpi=DPI)
+            figures.append(name)
+        except Exception as exc:  # one broken figure must not lose the others
+            failures[name] = _reason(exc)
+            logger.warning("%s could not be drawn: %s", name, failures[name],
+                           exc_info=logger.isEnabledFor(logging.DEBUG))
+    index = out_dir / "index.html"
+    index.write_text(_comparison_html(analyses, labels, inputs, names, figures, failures))
+    if failures and not allow_missing:
+        raise MissingFiguresError(index, failures)
+    return index
+
+
+def _comparison_html(analyses, labels, inputs, names, figures, failures) -> str:
+    e = html.escape
+    title = "Comparison of " + ", ".join(labels)
+    parts = ["<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
+             f"<title>flowpost: {e(title)}</title>", _STYLE, f"<h1>{e(title)}</h1>",
+             "<p>Figures of Mollon et al. (2012), Sect. 6, drawn by <code>flowpost compare "
+             "--figures</code> from one analysis per run.</p>",
+             "<h2>Runs</h2>", "<table><tr><th>label</th><th>input</th><th>run file</th>"
+                              "<th>frames</th><th>particles</th><th>slope (deg)</th></tr>"]
+    for ds, label, given in zip(analyses, labels, inputs, strict=True):
+        theta = ds.attrs.get("slope_angle_deg")
+        parts.append(f"<tr><td>{e(label)}</td><td>{e(str(given))}</td>"
+                     f"<td>{e(str(ds.attrs.get('run_path', '')))}</td>"
+                     f"<td>{e(_fmt(ds.attrs.get('run_n_frames', ds.sizes.get('time'))))}</td>"
+                     f"<td>{e(_fmt(ds.attrs.get('run_n_particles')))}</td>"
+                     f"<td>{e(_fmt(None if theta is None else float(theta)))}</td></tr>")
+    parts.append("</table><h2>Figures</h2>")
+    if failures:
+        parts.append(f"<p class='err'>{len(failures)} figure(s) could not be drawn: "
+                     f"{e(', '.join(failures))} (the reason is in each one's place below).</p>")
+    for name in names:
+        if name in figures:
+            parts.append(f"<figure><img src='{name}.png' alt='{name}'><figcaption><b>{name}</b>: "
+                         f"{e(COMPARE_CAPTIONS[name])}</figcaption></figure>")
+        else:
+            parts.append(f"<p class='err'><b>{name}</b> could not be drawn: "
+                         f"{e(failures.get(name, ''))}</p>")
     parts.append("</body></html>")
     return "\n".join(parts) + "\n"

@@ -33,7 +33,11 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = ["SlopeFlow", "slope_flow", "slope_axes", "SLOPE_MARGIN", "FLOWING_SPEED",
-           "GRADIENT_SEGMENT", "MIN_FLOWING"]
+           "GRADIENT_SEGMENT", "MIN_FLOWING", "FLOW_WINDOW"]
+
+FLOW_WINDOW = (0.4, 1.8)
+"""The flow on the slope, s: "t between 0.4 s and 1.8 s" (Sect. 6 [39]); the claims average
+over it and Fig. 14 shades it."""
 
 SLOPE_MARGIN = 0.2
 """Distance upslope of the break in slope where the slope zone ends, m (the report's

@@ -1,8 +1,105 @@
-"""``flowpost compare RUN.h5 ... [-o FILE] [--band]``: Figure 10 across runs, or seed bands."""
+"""``flowpost compare RUN.h5 ... [-o FILE] [--band]``: Figure 10 across runs, or seed bands;
+``flowpost compare RUN_OR_ANALYSIS ... --figures fig12,... -o DIR``: Sect. 6's comparison
+figures (Figs. 11-16) and an index.html."""
 
 from __future__ import annotations
 
+import contextlib
 import pathlib
+
+from flowpost.commands._input import add_input_options, open_input
+
+_READ_OPTIONS = ("dt", "axes", "radius", "box", "density")
+
+
+def figure_names(text: str) -> list[str]:
+    """The figures of ``--figures``: ``all`` (fig11 .. fig16) or a comma-separated list.
+
+    Examples
+    --------
+    >>> figure_names("fig12, fig14"), len(figure_names("all"))
+    (['fig12', 'fig14'], 6)
+    """
+    from flowpost.plots import COMPARE_FIGURES
+
+    parts = [p.strip() for p in str(text).split(",") if p.strip()]
+    if parts == ["all"]:
+        return list(COMPARE_FIGURES)
+    bad = [p for p in parts if p not in COMPARE_FIGURES]
+    if bad or not parts:
+        what = (f"names an unknown figure {', '.join(map(repr, bad))}" if bad
+                else "names no figure")
+        raise ValueError(f"--figures {what}; expected 'all' or a comma-separated list of "
+                         f"{', '.join(COMPARE_FIGURES)}")
+    return list(dict.fromkeys(parts))
+
+
+def _open(args, path):
+    """A run file, read with the reading options when it is another code's (a flowpost run
+    file records what they say, and refuses them)."""
+    from flowpost.io import open_run
+    from flowpost.io.detect import detect
+
+    if pathlib.Path(path).exists() and detect(path) == "flowpost":
+        return open_run(path)
+    return open_input(args, path)
+
+
+def _figures(args) -> int:
+    from flowpost.analysis import analyse, check_matches, from_first_particles, load_analysis
+    from flowpost.commands._input import is_analysis
+    from flowpost.plots import COMPARE_NEEDS_RUN
+    from flowpost.report import write_comparison
+
+    if args.band:
+        raise ValueError("--band and --figures are two forms of compare; expected one of them")
+    names = figure_names(args.figures)
+    out = pathlib.Path(args.output or "compare")
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(f"{out} exists and is not a folder; with --figures, -o names the "
+                              "folder of the figures")
+    if out.exists() and any(out.iterdir()) and not args.force:
+        raise FileExistsError(f"{out} exists and is not empty; pass --force to write into it")
+    labels = None
+    if args.labels is not None:
+        labels = [v.strip() for v in args.labels.split(",")]
+        if len(labels) != len(args.runs) or not all(labels):
+            raise ValueError(f"--labels is {args.labels!r}: {len(labels)} names for "
+                             f"{len(args.runs)} inputs; expected one non-empty name per input")
+    needing = [n for n in names if n in COMPARE_NEEDS_RUN]
+    analyses, runs = [], []
+    with contextlib.ExitStack() as stack:
+        for path in map(pathlib.Path, args.runs):
+            if not path.exists():
+                raise FileNotFoundError(f"{path}: no such run or analysis file")
+            run = None
+            if is_analysis(path):
+                ds = load_analysis(path)
+                if needing:
+                    run_path = ds.attrs.get("run_path")
+                    if not run_path or not pathlib.Path(run_path).exists():
+                        raise FileNotFoundError(
+                            f"{path}: its run file {run_path or '(none recorded)'} is missing; "
+                            f"{' and '.join(needing)} {'draw' if len(needing) > 1 else 'draws'}"
+                            " the run's particles (give the run file, or leave "
+                            f"{'those figures' if len(needing) > 1 else 'it'} out)")
+                    run = stack.enter_context(_open(args, run_path))
+                    try:
+                        check_matches(ds, run)
+                    except ValueError as exc:
+                        raise ValueError(f"{path}: {exc}") from None
+            else:
+                run = stack.enter_context(_open(args, path))
+                # maps only for Fig. 15 (they are the slow part of an analysis)
+                ds = analyse(run, evict_radius=args.evict_radius, workers=args.workers,
+                             progress=None, field_times=None if "fig15" in names else [])
+            analyses.append(from_first_particles(ds))
+            runs.append(run)
+        index = write_comparison(analyses, out, names=names, labels=labels,
+                                 runs=runs if needing else None, inputs=args.runs,
+                                 force=args.force, allow_missing=args.allow_missing)
+    print(f"comparison: {index}")
+    return 0
 
 
 def _band(args, out, table) -> int:
@@ -46,6 +143,14 @@ def _cmd_compare(args) -> int:
 
     from flowpost.plots import DPI, compare_table, fig_10
 
+    if args.figures is not None:
+        return _figures(args)
+    given = [f"--{k}" for k in _READ_OPTIONS if getattr(args, k, None) is not None]
+    given += ["--labels"] * (args.labels is not None) + ["--allow-missing"] * args.allow_missing
+    if given:
+        raise ValueError(f"{', '.join(given)} apply only with --figures; expected them with "
+                         "--figures FIG,... -o DIR")
+
     out = pathlib.Path(args.output or ("band.png" if args.band else "fig10.png"))
     table = out.with_suffix(".csv")
     for path in (out, table):
@@ -70,24 +175,44 @@ def _cmd_compare(args) -> int:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("compare", help="compare the deposits of several runs (Fig. 10)",
+    p = sub.add_parser("compare", help="compare several runs (Fig. 10, seed bands, Figs. 11-16)",
                        description="Deposit runout, width, travel angle and fahrboeschung of "
                                    "several runs, grouped by case (from each run's scenario) "
                                    "and slope angle; writes the figure and a CSV beside it. "
                                    "With --band: the spread of several runs of one case (e.g. "
-                                   "the seeds of a sweep).")
-    p.add_argument("runs", nargs="+", metavar="RUN.h5", help="run files (with --band also "
-                                                             "analyses from flowpost analyse)")
-    p.add_argument("-o", "--output", metavar="FILE", default=None,
-                   help="figure (default fig10.png, band.png with --band; the table goes to FILE "
-                        "with .csv)")
+                                   "the seeds of a sweep). With --figures: the comparison "
+                                   "figures of Sect. 6 (fig11 .. fig16) of runs or analyses "
+                                   "into a folder with an index.html; a figure that cannot be "
+                                   "drawn is named with its reason on stderr and in the page, "
+                                   "and the exit status is then 1 unless --allow-missing.")
+    p.add_argument("runs", nargs="+", metavar="RUN_OR_ANALYSIS",
+                   help="run files (with --band and --figures also analyses from flowpost "
+                        "analyse; a run file is analysed with the defaults)")
+    p.add_argument("-o", "--output", metavar="OUT", default=None,
+                   help="the figure (default fig10.png, band.png with --band; the table goes "
+                        "to OUT with .csv); with --figures the folder (default compare)")
     p.add_argument("--band", action="store_true",
                    help="seed bands instead of Fig. 10: mean +- sd across the runs of V/V0(t), "
                         "the tail and front and the dissipation shares, and each headline "
                         "number's mean and sd (runs are analysed with the defaults)")
+    p.add_argument("--figures", metavar="FIG,...", default=None,
+                   help="Sect. 6's comparison figures instead of Fig. 10: 'all' or some of "
+                        "fig11 (substrate relief and side views of the first run), fig12 "
+                        "(deposit envelopes), fig13 (layering of release and deposit), fig14 "
+                        "(solid fraction over time), fig15 (symmetry-plane maps), fig16 "
+                        "(energies and dissipation); fig11 and fig13 read the run files that "
+                        "analyses record")
+    p.add_argument("--labels", metavar="NAME,...", default=None,
+                   help="labels of the inputs in the figures, one per input, comma-separated "
+                        "(--figures; default each run's scenario name, else its file name)")
+    p.add_argument("--allow-missing", action="store_true",
+                   help="exit with status 0 even when figures could not be drawn (--figures)")
     p.add_argument("--workers", type=int, default=None,
-                   help="processes of the analysis of each run (--band)")
+                   help="processes of the analysis of each run (--band, --figures)")
     p.add_argument("--evict-radius", type=float, default=0.03,
                    help="link distance of the deposit's main mass, m (0.03)")
-    p.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
+    p.add_argument("--force", action="store_true",
+                   help="overwrite OUT if it exists; with --figures write into a folder that "
+                        "is not empty")
+    add_input_options(p)
     p.set_defaults(handler=_cmd_compare)

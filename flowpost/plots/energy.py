@@ -13,7 +13,7 @@ from flowpost.plots._style import (
     no_data,
 )
 
-__all__ = ["fig_9"]
+__all__ = ["fig_9", "draw_energies", "draw_segment_dissipation", "has_energies"]
 
 
 def _paper_shares(ax, results) -> None:
@@ -70,57 +70,104 @@ def fig_9(results, fig=None, paper: bool = True):
     """
     fig = new_figure(fig, (14.0, 4.8))
     a, b = fig.subplots(1, 2, gridspec_kw={"width_ratios": (1.0, 0.9)})
-    t = results.time.values
-    source = results.attrs.get("energy_source", "none")
-    if "potential" not in results and "kinetic_x" not in results:
-        no_data(a, "this run file has no energies\n(and no velocities to recompute them)")
-    else:
-        if "potential" in results:
-            a.plot(t, results.potential, color="k", lw=2, label="potential")
-        styles = {"kinetic_x": "-", "kinetic_y": "--", "kinetic_z": ":", "kinetic_rotation": "-."}
-        for name, label in KINETIC_LABELS.items():
-            if name in results and np.isfinite(results[name].values).any():
-                a.plot(t, results[name], styles[name], color="#2ca02c", lw=1.5, label=label)
-        for m in MECHANISMS:
-            name = f"dissipated_{m}"
-            if name in results:
-                a.plot(t, results[name], color=MECHANISM_COLOURS[m], lw=1.5,
-                       label=f"dissipated: {MECHANISM_LABELS[m]}")
-        if "elastic" in results and float(np.abs(results.elastic).max()) > 0:
-            a.plot(t, results.elastic, color="0.6", lw=1, label="elastic")
-        note = {"file": "", "recomputed": " (recomputed from velocities; no dissipation "
-                                          "recorded)"}.get(source, "")
-        if paper and any(name.startswith("dissipated_") for name in results.data_vars):
-            _paper_shares(a, results)
-        a.set_title("(a) energies" + note, fontsize=10, loc="left")
-        a.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-        a.set_xlabel("time t (s)")
-        a.set_ylabel("energy (J)")
-        a.grid(alpha=0.3)
-    if "segment_dissipation" not in results:
-        no_data(b, "no dissipation per segment in this run file")
-    else:
-        seg = results.segment_dissipation
-        edges = results.segment_edge.values
-        widths = np.diff(edges)
-        left = edges[:-1]
-        bottom = np.zeros(len(left))
-        mechs = [str(m) for m in seg.mechanism.values]
-        for m in MECHANISMS:
-            if m not in mechs:
-                continue
-            val = seg.sel(mechanism=m).values
-            b.bar(left, val, width=widths, bottom=bottom, align="edge",
-                  color=MECHANISM_COLOURS[m], edgecolor="white", lw=0.3,
-                  label=MECHANISM_LABELS[m])
-            bottom = bottom + val
-        used = np.flatnonzero(bottom > 0)
-        if len(used):
-            b.set_xlim(edges[used[0]] - widths[0], edges[used[-1] + 1] + widths[0])
-        b.axvline(float(results.attrs.get("transition_x", 0.0)), color="0.4", ls="--", lw=1)
-        b.set_xlabel(f"X (m), segments of {float(np.median(widths)):.2g} m")
-        b.set_ylabel("cumulative dissipation (J)")
-        b.set_title("(b) dissipation per X segment, end of the flow", fontsize=10, loc="left")
-        b.legend(fontsize=7)
-        b.grid(alpha=0.3, axis="y")
+    draw_energies(a, results, paper=paper)
+    draw_segment_dissipation(b, results)
     return fig
+
+
+_KINETIC_STYLES = {"kinetic_x": "-", "kinetic_y": "--", "kinetic_z": ":", "kinetic_rotation": "-."}
+
+
+def has_energies(results) -> bool:
+    """Whether an analysis has energies to draw (the potential or a kinetic energy)."""
+    return "potential" in results or "kinetic_x" in results
+
+
+def draw_energies(ax, results, paper: bool = False, legend: bool = True,
+                  title: str = "(a) energies") -> None:
+    """Panel (a) of Fig. 9 on ``ax``: the potential energy, the kinetic energies (X, Y, Z,
+    rotation), the four cumulative dissipations and the elastic energy against time, J; a
+    :func:`no_data` panel for a run without energies.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    results : xarray.Dataset
+        From :func:`flowpost.analyse`.
+    paper : bool
+        The paper's dissipation shares beside this run's, in a box right of the panel.
+    legend : bool
+        A legend right of the panel.
+    title : str
+        The panel's title (a note follows when the energies were recomputed).
+    """
+    t = results.time.values
+    if not has_energies(results):
+        no_data(ax, "this run file has no energies\n(and no velocities to recompute them)")
+        return
+    if "potential" in results:
+        ax.plot(t, results.potential, color="k", lw=2, label="potential")
+    for name, label in KINETIC_LABELS.items():
+        if name in results and np.isfinite(results[name].values).any():
+            ax.plot(t, results[name], _KINETIC_STYLES[name], color="#2ca02c", lw=1.5,
+                    label=label)
+    for m in MECHANISMS:
+        name = f"dissipated_{m}"
+        if name in results:
+            ax.plot(t, results[name], color=MECHANISM_COLOURS[m], lw=1.5,
+                    label=f"dissipated: {MECHANISM_LABELS[m]}")
+    if "elastic" in results and float(np.abs(results.elastic).max()) > 0:
+        ax.plot(t, results.elastic, color="0.6", lw=1, label="elastic")
+    source = results.attrs.get("energy_source", "none")
+    note = {"file": "", "recomputed": " (recomputed from velocities; no dissipation "
+                                      "recorded)"}.get(source, "")
+    if paper and any(str(name).startswith("dissipated_") for name in results.data_vars):
+        _paper_shares(ax, results)
+    ax.set_title(title + note, fontsize=10, loc="left")
+    if legend:
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("energy (J)")
+    ax.grid(alpha=0.3)
+
+
+def draw_segment_dissipation(ax, results, legend: bool = True,
+                             title: str = "(b) dissipation per X segment, end of the flow") -> None:
+    """Panel (b) of Fig. 9 on ``ax``: the cumulative dissipation by mechanism in each X segment
+    at the end of the flow, stacked bars, J; a :func:`no_data` panel for a run without it.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    results : xarray.Dataset
+        From :func:`flowpost.analyse` (``segment_dissipation``, ``segment_edge``).
+    legend : bool
+    title : str
+    """
+    if "segment_dissipation" not in results:
+        no_data(ax, "no dissipation per segment in this run file")
+        return
+    seg = results.segment_dissipation
+    edges = results.segment_edge.values
+    widths = np.diff(edges)
+    left = edges[:-1]
+    bottom = np.zeros(len(left))
+    mechs = [str(m) for m in seg.mechanism.values]
+    for m in MECHANISMS:
+        if m not in mechs:
+            continue
+        val = seg.sel(mechanism=m).values
+        ax.bar(left, val, width=widths, bottom=bottom, align="edge",
+               color=MECHANISM_COLOURS[m], edgecolor="white", lw=0.3,
+               label=MECHANISM_LABELS[m])
+        bottom = bottom + val
+    used = np.flatnonzero(bottom > 0)
+    if len(used):
+        ax.set_xlim(edges[used[0]] - widths[0], edges[used[-1] + 1] + widths[0])
+    ax.axvline(float(results.attrs.get("transition_x", 0.0)), color="0.4", ls="--", lw=1)
+    ax.set_xlabel(f"X (m), segments of {float(np.median(widths)):.2g} m")
+    ax.set_ylabel("cumulative dissipation (J)")
+    ax.set_title(title, fontsize=10, loc="left")
+    if legend:
+        ax.legend(fontsize=7)
+    ax.grid(alpha=0.3, axis="y")

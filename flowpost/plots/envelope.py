@@ -8,7 +8,7 @@ import numpy as np
 from flowpost.plots._style import new_figure, no_data, plan_views, substrate_profile, to_scale
 
 __all__ = ["fig_6", "fig_A2", "particle_polygons", "sphere_radius", "present_particles",
-           "open_results_run"]
+           "open_results_run", "draw_projected_faces", "drawn_as_spheres"]
 
 
 def open_results_run(results, run=None):
@@ -37,6 +37,18 @@ def sphere_radius(run) -> np.ndarray:
     radius = np.array([float(s.sweep_radius) if len(s.vertices) == 1 and s.sweep_radius > 0
                        else np.nan for s in run.shapes])
     return radius[run.species]
+
+
+def drawn_as_spheres(run) -> tuple[np.ndarray, np.ndarray]:
+    """Which particles the figures draw as spheres, and their radius: ``(as_sphere, radius)``,
+    (N,) bool and (N,) m. Spheres are drawn as themselves; polyhedra of a run without
+    orientations (whose faces cannot be placed) as spheres of the same volume; the radius of the
+    other polyhedra is that equal-volume radius too."""
+    radius = sphere_radius(run)
+    as_sphere = np.isfinite(radius) | (not run.has_corners)
+    radius = np.where(np.isfinite(radius), radius,
+                      np.cbrt(3.0 * run.particle_volume / (4.0 * np.pi)))
+    return as_sphere, radius
 
 
 def present_particles(frame, n: int) -> np.ndarray:
@@ -132,16 +144,20 @@ def _particle_nouns(run, which) -> tuple[str, str]:
     return "bricks", "corners of the bricks"
 
 
-def _projected(ax, points, faces, i, j, depth_axis, colour_values, norm, cmap, reverse=False):
-    """Painter's algorithm: faces drawn from far to near along ``depth_axis``."""
+def draw_projected_faces(ax, points, faces, i, j, depth_axis, colour_values, norm, cmap,
+                         reverse=False):
+    """Triangles ``faces`` ((M, 3) indices into ``points`` (P, 3), m) projected on the plane of
+    axes ``i`` and ``j`` (0 X, 1 Y, 2 Z), each coloured by ``cmap(norm(colour_values))`` (the
+    collection keeps ``norm``, so that panels can share it), drawn
+    from far to near along ``depth_axis`` (the painter's algorithm: seen from +depth, or from
+    -depth when ``reverse``)."""
     from matplotlib.collections import PolyCollection
 
     depth = points[faces][:, :, depth_axis].mean(axis=1)
     order = np.argsort(-depth if reverse else depth)
     polys = points[faces[order]][:, :, [i, j]]
-    values = colour_values[order]
-    colours = cmap(norm(values))
-    ax.add_collection(PolyCollection(polys, facecolors=colours, edgecolors=colours, lw=0.2))
+    ax.add_collection(PolyCollection(polys, array=np.asarray(colour_values)[order], cmap=cmap,
+                                     norm=norm, edgecolors="face", lw=0.2))
 
 
 def fig_6(results, fig=None):
@@ -172,8 +188,8 @@ def fig_6(results, fig=None):
     cmap = mpl.colormaps["jet"]
     norm = mpl.colors.Normalize(float(pts[:, 1].min()), float(pts[:, 1].max()) or 1e-9)
     # top view seen from +Y: highest faces last; side view seen from +Z: nearest (largest z) last
-    _projected(top, pts, faces, 0, 2, 1, alt, norm, cmap)
-    _projected(side, pts, faces, 0, 1, 2, alt, norm, cmap)
+    draw_projected_faces(top, pts, faces, 0, 2, 1, alt, norm, cmap)
+    draw_projected_faces(side, pts, faces, 0, 1, 2, alt, norm, cmap)
     lo, hi = pts[:, 0].min(), pts[:, 0].max()
     pad = 0.05 * (hi - lo + 1e-9)
     substrate_profile(side, results, (lo - pad, hi + pad))
@@ -231,12 +247,9 @@ def fig_A2(results, run=None, frame: int | None = None, fig=None):
         which = np.flatnonzero(kept)
         points = run.corners(i) if run.has_corners else fr.position[:, None, :]
         cloud = points[kept].reshape(-1, 3)
-        radius = sphere_radius(run)
         # spheres, and polyhedra whose orientation the run lacks, are drawn as spheres (of the
         # same volume for the latter)
-        as_sphere = np.isfinite(radius) | (not run.has_corners)
-        radius = np.where(np.isfinite(radius), radius,
-                          np.cbrt(3.0 * run.particle_volume / (4.0 * np.pi)))
+        as_sphere, radius = drawn_as_spheres(run)
         polys = (particle_polygons(run, i, which[~as_sphere[which]])[0] if run.has_corners
                  else np.zeros((0, 3, 3)))
         balls = which[as_sphere[which]]

@@ -7,11 +7,12 @@ from matplotlib.ticker import MaxNLocator
 
 from flowpost.plots._style import new_figure, no_data, substrate_profile
 
-__all__ = ["fig_8"]
+__all__ = ["fig_8", "MAP_FIELDS"]
 
-_PANELS = (("speed", 1.0, "velocity magnitude (m/s)", "viridis"),
+MAP_FIELDS = (("speed", 1.0, "velocity magnitude (m/s)", "viridis"),
            ("angular_speed", 180.0 / np.pi, "angular velocity (deg/s)", "magma"),
            ("particle_solid_fraction", 100.0, "solid fraction (%)", "cividis"))
+"""The symmetry-plane maps: (variable, factor to the unit shown, label with the unit, colour map)."""
 
 
 def fig_8(results, fig=None):
@@ -47,7 +48,7 @@ def fig_8(results, fig=None):
     def panel(k, field):
         return grid[k, field] if wide else grid[field, k]
 
-    for field, (name, scale, label, cmap) in enumerate(_PANELS):
+    for field, (name, scale, label, cmap) in enumerate(MAP_FIELDS):
         data = results[name].values * scale if name in results else np.full((n, 1, 1), np.nan)
         finite = data[np.isfinite(data)]
         vmax = float(np.percentile(finite, 99.5)) if finite.size else 1.0

@@ -18,17 +18,14 @@ def _particle_meshes(run, i: int) -> list:
     orientation the run lacks are drawn as spheres of the same volume."""
     import pyvista as pv
 
-    from flowpost.plots.envelope import particle_polygons, present_particles, sphere_radius
+    from flowpost.plots.envelope import drawn_as_spheres, particle_polygons, present_particles
 
     fr = run.frame(i)
     present = present_particles(fr, run.n_particles)
     speed = (np.linalg.norm(fr.velocity, axis=1) if fr.velocity is not None
              else np.zeros(run.n_particles))
     speed = np.where(np.isfinite(speed), speed, 0.0)
-    radius = sphere_radius(run)
-    as_sphere = np.isfinite(radius) | (not run.has_corners)
-    radius = np.where(np.isfinite(radius), radius,
-                      np.cbrt(3.0 * run.particle_volume / (4.0 * np.pi)))
+    as_sphere, radius = drawn_as_spheres(run)
     meshes = []
     polyhedra = np.flatnonzero(present & ~as_sphere)
     if len(polyhedra):
