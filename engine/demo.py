@@ -93,7 +93,7 @@ def simulate_demo(out_dir, scenario=None, overrides=(), progress: bool = False,
     force : bool
         Simulate even when a finished run is there.
     threads : int, optional
-        Engine threads (default: :func:`engine.threads.idle_cpus`).
+        Engine threads (default: :func:`engine.threads.default_threads`, every CPU).
     """
     import time
 

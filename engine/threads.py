@@ -1,39 +1,45 @@
 """How many threads the engine's parallel kernels use (Numba's thread count).
 
-The engine's parallel kernels synchronise their threads several times per step; on a machine
-whose cores are taken by other processes every synchronisation waits for a time slice, and two
-threads run several times slower than one. So the default is the CPUs the 1-minute load average
-leaves idle (:func:`idle_cpus`). ``flowpost simulate``, ``flowpost demo`` and the runs of a sweep
-set it through :func:`set_threads`.
+The default is every CPU the process may run on (:func:`flowpost.cpus.available_cpus`), or
+``NUMBA_NUM_THREADS`` when the environment sets it, as NumPy, Numba and OpenMP programs count
+them. ``flowpost simulate``, ``flowpost demo`` and the runs of a sweep set it through
+:func:`set_threads`; ``--threads`` overrides it.
+
+The parallel kernels synchronise their threads several times per step: beside other jobs that
+keep the cores busy, every synchronisation waits for a time slice and two threads can run
+slower than one. On a busy machine pass ``--threads 1`` (a sweep's workers share the CPUs among
+themselves already).
 """
 
 from __future__ import annotations
 
 import os
 
-__all__ = ["idle_cpus", "set_threads"]
+from flowpost.cpus import available_cpus
+
+__all__ = ["default_threads", "set_threads"]
 
 
-def idle_cpus() -> int:
-    """CPUs not busy with other work (from the 1-minute load average), at least one; all of
-    them where the load average is not available.
+def default_threads() -> int:
+    """``NUMBA_NUM_THREADS`` where the environment sets it, else :func:`available_cpus`.
 
     Examples
     --------
-    >>> 1 <= idle_cpus() <= (os.cpu_count() or 1)
+    >>> 1 <= default_threads()
     True
     """
-    n = os.cpu_count() or 1
-    try:
-        load = os.getloadavg()[0]
-    except (AttributeError, OSError):
-        return n
-    return max(1, min(n, int(n - load + 0.5)))
+    env = os.environ.get("NUMBA_NUM_THREADS", "").strip()
+    if env:
+        try:
+            return max(1, int(env))
+        except ValueError:
+            pass     # Numba itself refuses a bad value when it starts
+    return available_cpus()
 
 
 def set_threads(threads: int | None = None) -> int:
-    """Set Numba's thread count and return it: ``threads`` (``None``: :func:`idle_cpus`), at
-    most Numba's ``NUMBA_NUM_THREADS``.
+    """Set Numba's thread count and return it: ``threads`` (``None``: :func:`default_threads`),
+    at most Numba's ``NUMBA_NUM_THREADS``.
 
     Raises
     ------
@@ -42,7 +48,7 @@ def set_threads(threads: int | None = None) -> int:
     """
     import numba
 
-    n = idle_cpus() if threads is None else int(threads)
+    n = default_threads() if threads is None else int(threads)
     if n < 1:
         raise ValueError(f"--threads is {n}; expected at least 1")
     n = min(n, numba.config.NUMBA_NUM_THREADS)

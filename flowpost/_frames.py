@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import os
 
+from flowpost.cpus import available_cpus
+
 __all__ = ["map_frames", "OpenRuns", "OPEN_RUNS"]
 
 
@@ -129,7 +131,7 @@ def _map_pool(task, frames, workers, bar):
 
     # spawn: workers open the HDF5 file themselves, never inheriting the parent's handles
     ctx = multiprocessing.get_context("spawn")
-    threads = max(1, _cpus() // workers)
+    threads = max(1, available_cpus() // workers)
     with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_share_cores,
                                 initargs=(threads,)) as pool:
         futures = {pool.submit(task, i): k for k, i in enumerate(frames)}
@@ -158,14 +160,6 @@ def _map_dask(task, frames, scheduler, bar):
     finally:
         if own:
             client.close()
-
-
-def _cpus() -> int:
-    """The CPUs this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
 
 
 def _share_cores(threads: int) -> None:

@@ -199,7 +199,8 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
         Times of the symmetry-plane maps (each snapped to the nearest frame); default 6 evenly
         spaced frames.
     workers : int, optional
-        Processes of the pool (default ``os.cpu_count()``); 1 runs in this process.
+        Processes of the pool (default :func:`flowpost.cpus.available_cpus`); 1 runs in this
+        process.
     scheduler : str or distributed.Client, optional
         A Dask scheduler address (or client): the frames are computed on that cluster, whose
         workers must be able to read the run file at the same path.
@@ -237,7 +238,9 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
     params = AnalysisParameters.checked(alpha, evict_radius, bin_width, threshold, field_times,
                                         field_spacing, smooth)
     if workers is None:
-        workers = os.cpu_count() or 1
+        from flowpost.cpus import available_cpus
+
+        workers = available_cpus()
     workers = as_int(workers, "workers", minimum=1)
     if progress is None:
         progress = sys.stderr.isatty()

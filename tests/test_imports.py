@@ -41,7 +41,8 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGES = ("flowpost", "engine")
-SHARED = ("flowpost.io", "flowpost.checks", "flowpost.quaternion", "flowpost.version")
+SHARED = ("flowpost.io", "flowpost.checks", "flowpost.quaternion", "flowpost.version",
+          "flowpost.cpus")
 CLI = ("flowpost.cli", "flowpost.commands")
 ABOVE_ANALYSIS = ("flowpost.plots", "flowpost.report", "flowpost.validate",
                   "flowpost.claims") + CLI

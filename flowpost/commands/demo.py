@@ -51,7 +51,7 @@ def add_parser(sub) -> None:
                    help="override a scenario key (repeatable)")
     p.add_argument("--workers", type=int, default=None, help="processes of the analysis")
     p.add_argument("--threads", type=int, default=None,
-                   help="engine threads (default: the CPUs the load average leaves idle)")
+                   help="engine threads (default: every CPU this process may use, or NUMBA_NUM_THREADS)")
     p.add_argument("--force", action="store_true",
                    help="simulate again even if DIR holds a finished run")
     g = p.add_mutually_exclusive_group()

@@ -84,7 +84,7 @@ def add_parser(sub) -> None:
                    help="override a scenario key, e.g. --set contact.brick_substrate.mu=0.6 "
                         "(repeatable; values are TOML)")
     p.add_argument("--threads", type=int, default=None,
-                   help="engine threads (default: the CPUs the load average leaves idle)")
+                   help="engine threads (default: every CPU this process may use, or NUMBA_NUM_THREADS)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--progress", dest="progress", action="store_true", default=None,
                    help="show a progress bar (default: on a terminal)")
