@@ -1,6 +1,8 @@
 """``flowpost compare RUN.h5 ... [-o FILE] [--band]``: Figure 10 across runs, or seed bands;
-``flowpost compare RUN_OR_ANALYSIS ... --figures fig12,... -o DIR``: Sect. 6's comparison
-figures (Figs. 11-16) and an index.html."""
+``flowpost compare RESULTS.json [-o FILE] [--band]``: Fig. 10 of a sweep's rows with the seeds'
+error bars, or each case's effect in units of the seed scatter; ``flowpost compare
+RUN_OR_ANALYSIS ... --figures fig12,... -o DIR``: Sect. 6's comparison figures (Figs. 11-16)
+and an index.html."""
 
 from __future__ import annotations
 
@@ -138,9 +140,82 @@ def _band(args, out, table) -> int:
     return 0
 
 
-def _cmd_compare(args) -> int:
-    import csv
+def sweep_results(inputs) -> pathlib.Path | None:
+    """The results file of a sweep when the inputs are one: a ``.json`` file, or a sweep's
+    folder holding ``results.json``; None otherwise (run files).
 
+    Examples
+    --------
+    >>> sweep_results(["s/results.json"]), sweep_results(["a.h5", "b.h5"])
+    (PosixPath('s/results.json'), None)
+    """
+    if len(inputs) != 1:
+        return None
+    path = pathlib.Path(inputs[0])
+    if path.is_dir() and (path / "results.json").exists():
+        return path / "results.json"
+    return path if path.suffix == ".json" else None
+
+
+def _write_csv(path, rows, keys) -> None:
+    import csv
+    import math
+
+    def cell(v):
+        return "" if isinstance(v, float) and not math.isfinite(v) else v
+
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
+        w.writeheader()
+        w.writerows({k: cell(v) for k, v in r.items()} for r in rows)
+
+
+def _f(v, spec) -> str:
+    import math
+
+    return "-" if v is None or not math.isfinite(v) else format(v, spec)
+
+
+def _results(args, path, out, table) -> int:
+    """Fig. 10 (or, with --band, the case effects) of a sweep's rows."""
+    from flowpost.claims import LITTLE_SD
+    from flowpost.plots import DPI, fig_10
+    from flowpost.plots.compare import fig_10_band
+    from flowpost.sensitivity import case_effects, cell_table, read_rows
+
+    rows = read_rows(path)
+    done = [r for r in rows if r.get("status", "done") == "done"]
+    print(f"{path}: {len(rows)} rows, {len(done)} done")
+    if args.band:
+        effects = case_effects(done)
+        fig_10_band(done, limit=LITTLE_SD).savefig(out, dpi=DPI)
+        _write_csv(table, effects, ["quantity", "slope_deg", "case", "n", "mean", "sd",
+                                    "reference_mean", "effect", "seed_sd", "z", "share"])
+        print(f"{'quantity':<20}{'slope':>7}{'case':>8}{'effect':>10}{'seed sd':>10}"
+              f"{'z (sd)':>9}{'share':>7}")
+        for e in effects:
+            print(f"{e['quantity']:<20}{e['slope_deg']:>7.4g}{e['case']:>8}"
+                  f"{_f(e['effect'], '.4g'):>10}{_f(e['seed_sd'], '.3g'):>10}"
+                  f"{_f(e['z'], '+.1f'):>9}{_f(e['share'], '.2f'):>7}")
+    else:
+        cells = cell_table(done)
+        fig_10(done).savefig(out, dpi=DPI)
+        keys = ["case", "slope_deg", "n", *[k for k in cells[0] if k.endswith(("_mean", "_sd"))]] \
+            if cells else ["case", "slope_deg", "n"]
+        _write_csv(table, cells, keys)
+        print(f"{'case':<12}{'slope':>7}{'n':>4}{'R (m)':>16}{'W (m)':>16}{'phi_CM':>14}"
+              f"{'phi_ap':>14}")
+        for c in cells:
+            pm = [f"{_f(c[q + '_mean'], fmt)} +- {_f(c[q + '_sd'], fmt)}"
+                  for q, fmt in (("runout", ".3f"), ("width", ".3f"),
+                                 ("travel_angle_deg", ".1f"), ("fahrboeschung_deg", ".1f"))]
+            print(f"{c['case']:<12}{c['slope_deg']:>7.4g}{c['n']:>4}{pm[0]:>16}{pm[1]:>16}"
+                  f"{pm[2]:>14}{pm[3]:>14}")
+    print(f"wrote {out} and {table}")
+    return 0
+
+
+def _cmd_compare(args) -> int:
     from flowpost.plots import DPI, compare_table, fig_10
 
     if args.figures is not None:
@@ -156,16 +231,16 @@ def _cmd_compare(args) -> int:
     for path in (out, table):
         if path.exists() and not args.force:
             raise FileExistsError(f"{path} exists; pass --force to overwrite it")
+    results = sweep_results(args.runs)
+    if results is not None:
+        return _results(args, results, out, table)
     if args.band:
         return _band(args, out, table)
     rows = compare_table(args.runs, radius=args.evict_radius)
     fig_10(rows).savefig(out, dpi=DPI)
-    keys = ["case", "slope_angle_deg", "runout", "length", "width", "height", "x_cm",
-            "travel_angle_deg", "fahrboeschung_deg", "n_deposit", "path"]
-    with open(table, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
-        w.writeheader()
-        w.writerows(rows)
+    keys = ["case", "base", "seed", "slope_angle_deg", "runout", "length", "width", "height",
+            "x_cm", "travel_angle_deg", "fahrboeschung_deg", "n_deposit", "path"]
+    _write_csv(table, rows, keys)
     print(f"{'case':<12}{'slope':>7}{'R (m)':>9}{'W (m)':>9}{'phi_CM':>9}{'phi_ap':>9}")
     for r in rows:
         print(f"{str(r['case']):<12}{r['slope_angle_deg']:>7.4g}{r['runout']:>9.3f}"
@@ -177,8 +252,10 @@ def _cmd_compare(args) -> int:
 def add_parser(sub) -> None:
     p = sub.add_parser("compare", help="compare several runs (Fig. 10, seed bands, Figs. 11-16)",
                        description="Deposit runout, width, travel angle and fahrboeschung of "
-                                   "several runs, grouped by case (from each run's scenario) "
-                                   "and slope angle; writes the figure and a CSV beside it. "
+                                   "several runs, grouped by case (from each run's scenario, or "
+                                   "the sweep.json beside a sweep's runs) and slope angle, or "
+                                   "of a sweep's results.json: the mean +- sd over each case's "
+                                   "seeds; writes the figure and a CSV beside it. "
                                    "With --band: the spread of several runs of one case (e.g. "
                                    "the seeds of a sweep). With --figures: the comparison "
                                    "figures of Sect. 6 (fig11 .. fig16) of runs or analyses "
@@ -187,14 +264,17 @@ def add_parser(sub) -> None:
                                    "and the exit status is then 1 unless --allow-missing.")
     p.add_argument("runs", nargs="+", metavar="RUN_OR_ANALYSIS",
                    help="run files (with --band and --figures also analyses from flowpost "
-                        "analyse; a run file is analysed with the defaults)")
+                        "analyse; a run file is analysed with the defaults), or one sweep's "
+                        "results (DIR/results.json from flowpost sweep, or DIR)")
     p.add_argument("-o", "--output", metavar="OUT", default=None,
                    help="the figure (default fig10.png, band.png with --band; the table goes "
                         "to OUT with .csv); with --figures the folder (default compare)")
     p.add_argument("--band", action="store_true",
                    help="seed bands instead of Fig. 10: mean +- sd across the runs of V/V0(t), "
                         "the tail and front and the dissipation shares, and each headline "
-                        "number's mean and sd (runs are analysed with the defaults)")
+                        "number's mean and sd (runs are analysed with the defaults); of a "
+                        "sweep's results: how far each case moves R, W, phi_CM and phi_ap from "
+                        "case 0, in units of the pooled seed sd of each slope")
     p.add_argument("--figures", metavar="FIG,...", default=None,
                    help="Sect. 6's comparison figures instead of Fig. 10: 'all' or some of "
                         "fig11 (substrate relief and side views of the first run), fig12 "

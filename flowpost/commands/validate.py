@@ -1,6 +1,7 @@
 """``flowpost validate RUN_OR_ANALYSIS [--json] [--tolerance 0.15] [--strict]``: our numbers beside
 the paper's reference simulation, with the difference and a verdict per row; ``flowpost validate
---section 6 REF A B``: the claims of Sect. 6 about three runs, with a verdict per claim."""
+--section 6 REF A B``: the claims of Sect. 6 about three runs, with a verdict per claim;
+``flowpost validate --section 5 RESULTS.json``: the claims of Sect. 5 about a sweep's rows."""
 
 from __future__ import annotations
 
@@ -32,10 +33,18 @@ def _cmd_claims(args) -> int:
 
     meta = section_claims(args.section)
     if len(args.input) != len(meta["runs"]):
+        if args.section == "5":
+            raise ValueError(f"--section 5 reads one file, {meta['run_words'][0]}; got "
+                             f"{len(args.input)} files")
         raise ValueError(f"--section {args.section} compares {len(meta['runs'])} runs, "
                          f"{', '.join(meta['run_words'])}; got {len(args.input)} file(s)")
     paths = [pathlib.Path(p) for p in args.input]
-    loaded = [_record(args, p) for p in paths]
+    if args.section == "5":
+        from flowpost.sensitivity import read_rows
+
+        loaded = [(read_rows(p), "results") for p in paths]
+    else:
+        loaded = [_record(args, p) for p in paths]
     rows = check_claims([r for r, _ in loaded], section=args.section)
     counts = {v: sum(r.verdict == v for r in rows) for v in ("pass", "FAIL", "n/a")}
     if args.json:
@@ -51,6 +60,10 @@ def _cmd_claims(args) -> int:
         print(f"Sect. {args.section}, {meta['title']}: the paper's claims against")
         for words, p, (_, kind) in zip(meta["run_words"], paths, loaded, strict=True):
             print(f"  {words}: {p} ({kind})")
+        if args.section == "5":
+            n = len(loaded[0][0])
+            print(f"  {n} rows; 'study' is the effect that decides each claim, in units of the "
+                  "pooled seed sd (docs/validation.md, Section 5)")
         print(format_claims(rows, meta["runs"]))
         print(f"{counts['pass']} pass, {counts['FAIL']} fail, {counts['n/a']} n/a")
     return 1 if args.strict and counts["FAIL"] else 0
@@ -106,16 +119,22 @@ def add_parser(sub) -> None:
                                    "analyse (no field maps). With --section 6: the claims the "
                                    "paper makes comparing its reference with cases A and B, in "
                                    "its words (flowpost/paper_claims.toml), each measured on "
-                                   "the three runs. Exit status 0, or 1 with --strict when a "
+                                   "the three runs. With --section 5: the claims of the "
+                                   "sensitivity study ([34]) about a sweep's results file "
+                                   "(flowpost sweep's results.json), each effect in units of "
+                                   "the seed scatter. Exit status 0, or 1 with --strict when a "
                                    "row fails.")
     p.add_argument("input", metavar="RUN_OR_ANALYSIS", nargs="+",
                    help="run file, or an analysis written by flowpost analyse (.nc or .h5); "
                         "with --section 6 three of them (or results files, .json): the "
-                        "reference, case A, case B")
-    p.add_argument("--section", choices=("4", "6"), default="4",
+                        "reference, case A, case B; with --section 5 a sweep's results file "
+                        "(DIR/results.json)")
+    p.add_argument("--section", choices=("4", "5", "6"), default="4",
                    help="4 (default): one run against the reference simulation's numbers "
-                        "(Sects. 3-4); 6: the claims of Sect. 6 about the reference, case A "
-                        "(mu_BS = 0.6) and case B (undulating slope), one row per claim")
+                        "(Sects. 3-4); 5: the claims of Sect. 5 about the sensitivity study "
+                        "(Table 2's cases on three slopes, with seeds), one row per claim; 6: "
+                        "the claims of Sect. 6 about the reference, case A (mu_BS = 0.6) and "
+                        "case B (undulating slope), one row per claim")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.add_argument("--tolerance", type=float, default=0.15, metavar="FRACTION",
                    help="relative tolerance of a verdict (0.15 = 15 %%)")

@@ -10,7 +10,7 @@ import numpy as np
 
 from flowpost.plots._style import new_figure, no_data
 
-__all__ = ["fig_10", "run_summary", "compare_table", "fig_band", "band_series"]
+__all__ = ["fig_10", "fig_10_band", "run_summary", "compare_table", "fig_band", "band_series"]
 
 _PANELS = (("runout", "$R$, deposit runout (m)"), ("width", "$W$, deposit width (m)"),
            ("travel_angle_deg", r"$\varphi_{CM}$, travel angle (deg)"),
@@ -29,18 +29,25 @@ def _case_name(scenario: dict, fallback: str) -> str:
 
 
 def run_summary(run, radius: float = 0.03) -> dict:
-    """The row of one run in the comparison: ``case`` (from the scenario), ``slope_angle_deg``
-    (from the scene), ``path`` and the :class:`flowpost.DepositMetrics` fields."""
+    """The row of one run in the comparison: ``case`` (from the scenario, or for a run of a
+    sweep from the ``sweep.json`` beside it, with its ``seed`` and ``base``),
+    ``slope_angle_deg`` (from the scene), ``path`` and the :class:`flowpost.DepositMetrics`
+    fields."""
     from flowpost.deposit import run_deposit_metrics
+    from flowpost.sensitivity import identity_from_sweep
 
     metrics = run_deposit_metrics(run, radius=radius)
     try:
         scenario = run.scenario_dict
     except ValueError:
         scenario = {}
-    return {"path": str(run.path), "case": _case_name(scenario, pathlib.Path(run.path).stem),
-            "slope_angle_deg": float(run.scene.get("slope_angle_deg", math.nan)),
-            **metrics.as_dict()}
+    row = {"path": str(run.path), "case": _case_name(scenario, pathlib.Path(run.path).stem),
+           "slope_angle_deg": float(run.scene.get("slope_angle_deg", math.nan)),
+           **metrics.as_dict()}
+    ident = identity_from_sweep(run.path)
+    if ident.get("case") is not None:
+        row.update(case=ident["case"], base=ident.get("base"), seed=ident.get("seed"))
+    return row
 
 
 def compare_table(paths, radius: float = 0.03) -> list[dict]:
@@ -55,20 +62,45 @@ def compare_table(paths, radius: float = 0.03) -> list[dict]:
 
 
 def _case_key(case: str):
+    from flowpost.sensitivity import case_number
+
     try:
         return (0, float(case), case)
     except ValueError:
-        return (1, 0.0, case)
+        k = case_number(case)
+        return (1, k, case) if k is not None else (2, 0, case)
+
+
+def _groups(rows, key) -> dict:
+    """(case, slope rounded to 0.01 degree, or None when unknown) -> the finite values of
+    ``key`` of its rows."""
+    from flowpost.sensitivity import slope_of
+
+    out: dict = {}
+    for r in rows:
+        try:
+            v = float(r.get(key))
+        except (TypeError, ValueError):
+            continue
+        if not np.isfinite(v):
+            continue
+        s = slope_of(r)
+        out.setdefault((str(r["case"]), round(s, 2) if np.isfinite(s) else None), []).append(v)
+    return out
 
 
 def fig_10(results, fig=None):
     """Fig. 10: R, W, phi_CM and phi_ap across runs, one panel each, cases along the horizontal
-    axis and one series per slope angle.
+    axis and one series (marker) per slope angle. Where a case has several runs on a slope (the
+    seeds of a sweep), the point is their mean and the error bar +- one sample standard
+    deviation (ddof = 1); the series of the slopes are then set a little apart along the axis.
 
     Parameters
     ----------
     results : list of dict
-        Rows from :func:`compare_table` (keys ``case``, ``slope_angle_deg`` and the metrics).
+        Rows with ``case``, the slope (``slope_angle_deg`` as from :func:`compare_table`, or
+        ``slope_deg`` as in a sweep's ``results.json``) and the metrics; a row whose ``status``
+        is not ``done``, or a missing value, is left out.
     fig : matplotlib.figure.Figure, optional
 
     Returns
@@ -81,36 +113,120 @@ def fig_10(results, fig=None):
     ...          "travel_angle_deg": 30.0, "fahrboeschung_deg": 35.0} for c in ("0", "1")]
     >>> len(fig_10(rows).axes)
     4
+    >>> seeds = [{"case": "case0", "slope_deg": 45.0, "runout": r, "width": 0.5,
+    ...           "travel_angle_deg": 30.0, "fahrboeschung_deg": 35.0} for r in (0.7, 0.9)]
+    >>> bars = fig_10(seeds).axes[0].containers[0]     # the mean +- sd of the two seeds
+    >>> [round(float(y), 3) for y in bars.lines[2][0].get_segments()[0][:, 1]]
+    [0.659, 0.941]
     """
     fig = new_figure(fig, (11.0, 7.5))
     axes = fig.subplots(2, 2, sharex=True).ravel()
-    rows = list(results)
+    rows = [r for r in results if r.get("status", "done") == "done"]
     if not rows:
         for ax in axes:
             no_data(ax, "no run to compare")
         return fig
     cases = sorted({str(r["case"]) for r in rows}, key=_case_key)
     where = {c: k for k, c in enumerate(cases)}
-    slopes = sorted({float(r["slope_angle_deg"]) for r in rows},
-                    key=lambda s: (math.isnan(s), s))
+    groups = {key: _groups(rows, key) for key, _ in _PANELS}
+    counts = sorted({len(v) for g in groups.values() for v in g.values()})
+    seeded = bool(counts) and counts[-1] > 1
+    slopes = sorted({s for g in groups.values() for _, s in g},
+                    key=lambda s: (s is None, s or 0.0))
     markers = "osD^v<>ph*"
     for ax, (key, label) in zip(axes, _PANELS, strict=True):
         for n, slope in enumerate(slopes):
-            mine = [r for r in rows if (float(r["slope_angle_deg"]) == slope or
-                                        (math.isnan(slope) and
-                                         math.isnan(float(r["slope_angle_deg"]))))]
-            mine.sort(key=lambda r: where[str(r["case"])])
-            x = [where[str(r["case"])] for r in mine]
-            y = [r[key] for r in mine]
-            name = f"slope {slope:g} deg" if np.isfinite(slope) else "slope unknown"
-            ax.plot(x, y, marker=markers[n % len(markers)], ls="-", lw=1, label=name)
+            mine = sorted(((case, np.asarray(v)) for (case, s), v in groups[key].items()
+                           if s == slope), key=lambda x: where[x[0]])
+            if not mine:
+                continue
+            shift = (n - (len(slopes) - 1) / 2) * 0.08 if seeded else 0.0
+            x = [where[case] + shift for case, _ in mine]
+            y = [float(v.mean()) for _, v in mine]
+            sd = [float(v.std(ddof=1)) if len(v) > 1 else 0.0 for _, v in mine]
+            name = f"slope {slope:g} deg" if slope is not None else "slope unknown"
+            style = {"marker": markers[n % len(markers)], "ls": "-", "lw": 1, "label": name}
+            if seeded:
+                ax.errorbar(x, y, yerr=sd, capsize=3, **style)
+            else:
+                ax.plot(x, y, **style)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     for ax in axes[2:]:
         ax.set_xticks(range(len(cases)), cases)
         ax.set_xlabel("case")
     axes[0].legend(fontsize=8)
-    fig.suptitle(f"Deposit metrics of {len(rows)} runs", fontsize=11)
+    title = f"Deposit metrics of {len(rows)} runs"
+    if seeded:
+        title += (f", mean +- sd over the {counts[0]} seeds of each case and slope"
+                  if counts[0] == counts[-1] else
+                  f", mean +- sd over {counts[0]} to {counts[-1]} runs (seeds) a case and slope")
+    fig.suptitle(title, fontsize=11)
+    return fig
+
+
+def fig_10_band(results, fig=None, limit: float | None = None):
+    """How far each case moves each quantity of Fig. 10 from case 0, in units of the seed
+    scatter: (case mean - case 0 mean) / pooled seed sd of the slope
+    (:func:`flowpost.sensitivity.case_effects`), one panel per quantity, one marker per slope;
+    the band +-1 sd shaded.
+
+    Parameters
+    ----------
+    results : list of dict
+        A sweep's rows (``results.json``) with case 0 and at least two seeds a cell.
+    fig : matplotlib.figure.Figure, optional
+    limit : float, optional
+        Draw dashed lines at +-``limit`` seed sds (``flowpost compare --band`` draws Sect. 5's
+        "within the seed scatter", :data:`flowpost.claims.LITTLE_SD`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> rows = [{"case": c, "slope_deg": 45.0, "runout": r + d, "width": 0.5 + d,
+    ...          "travel_angle_deg": 30.0 + d, "fahrboeschung_deg": 35.0 + d}
+    ...         for c, r in (("case0", 1.0), ("case7", 1.5)) for d in (0.0, 0.1)]
+    >>> ax = fig_10_band(rows).axes[0]
+    >>> [round(float(v), 3) for line in ax.lines if line.get_label() == "slope 45 deg"
+    ...  for v in line.get_ydata()]                       # 0.5 m over a seed sd of 0.0707 m
+    [7.071]
+    """
+    from flowpost.sensitivity import case_effects
+
+    fig = new_figure(fig, (11.0, 7.5))
+    axes = fig.subplots(2, 2, sharex=True).ravel()
+    rows = [r for r in results if r.get("status", "done") == "done"]
+    effects = [e for e in case_effects(rows) if np.isfinite(e["z"])]
+    if not effects:
+        for ax in axes:
+            no_data(ax, "no case effect in seed units: needs case 0 and two seeds a cell")
+        return fig
+    cases = sorted({e["case"] for e in effects}, key=_case_key)
+    where = {c: k for k, c in enumerate(cases)}
+    slopes = sorted({e["slope_deg"] for e in effects})
+    markers = "osD^v<>ph*"
+    for ax, (key, label) in zip(axes, _PANELS, strict=True):
+        ax.axhspan(-1.0, 1.0, color="0.85", lw=0, zorder=0, label="+-1 seed sd")
+        for y in () if limit is None else (-limit, limit):
+            ax.axhline(y, color="0.4", ls="--", lw=0.8,
+                       label=f"+-{limit:g} sd (within the scatter)" if y > 0 else None)
+        ax.axhline(0.0, color="0.2", lw=0.8)
+        for n, slope in enumerate(slopes):
+            mine = sorted((e for e in effects if e["quantity"] == key and e["slope_deg"] == slope),
+                          key=lambda e: where[e["case"]])
+            shift = (n - (len(slopes) - 1) / 2) * 0.1
+            ax.plot([where[e["case"]] + shift for e in mine], [e["z"] for e in mine],
+                    marker=markers[n % len(markers)], ls="none", label=f"slope {slope:g} deg")
+        ax.set_ylabel(label.split(",")[0] + ": (case - case 0) / seed sd")
+        ax.grid(alpha=0.3)
+    for ax in axes[2:]:
+        ax.set_xticks(range(len(cases)), cases)
+        ax.set_xlabel("case")
+    axes[0].legend(fontsize=7)
+    fig.suptitle("Case effects against case 0, in units of the seed scatter", fontsize=11)
     return fig
 
 

@@ -59,7 +59,8 @@ def test_every_claim_of_the_data_file_has_a_measure_and_the_paper_s_words():
         assert c["paragraph"] in ("[37]", "[38]", "[39]", "[40]") and c["words"] and c["rule"]
 
 
-def test_the_claims_quote_the_paper():
+@pytest.mark.parametrize("section", ["5", "6"])
+def test_the_claims_quote_the_paper(section):
     import pathlib
     import re
 
@@ -67,11 +68,15 @@ def test_the_claims_quote_the_paper():
              / "mollon-2012-rock-avalanches.md")
     if not paper.exists():
         pytest.skip("the paper's text is not beside the repository")
-    # the markdown's inline maths ($\\mu^*$, $t$) as the data file writes it (mu*, t)
-    text = re.sub(r"\$\s*([^$]*?)\s*\$", lambda m: m.group(1).replace("\\mu^*", "mu*"),
-                  paper.read_text())
+    # the markdown's inline maths as the data file writes it: $\\mu^*$ -> mu*,
+    # $e_n^2_{BB}$ -> en2_BB, $\\mu^*_{BS}$ -> mu*_BS, $37.5^\\circ$ -> 37.5°, $t$ -> t
+    def plain(m):
+        maths = m.group(1).replace("\\mu^*", "mu*").replace("^\\circ", "°")
+        return re.sub(r"_\{(\w+)\}", r"_\1", maths.replace("e_n^2_", "en2_"))
+
+    text = re.sub(r"\$\s*([^$]*?)\s*\$", plain, paper.read_text())
     text = " ".join(text.split()).replace("( ", "(").replace(" )", ")").replace(" ,", ",")
-    for c in section_claims("6")["claims"]:
+    for c in section_claims(section)["claims"]:
         for piece in c["words"].split(" ... "):
             assert " ".join(piece.split()) in text, (c["id"], piece)
 

@@ -1,0 +1,162 @@
+"""Fig. 10 with the seeds' error bars and the case-effect band (flowpost.plots.compare,
+``flowpost compare RESULTS.json [--band]``), and a sweep's rows (flowpost.sensitivity): on
+hand-made rows whose means and sds are known."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from flowpost import plots, sensitivity
+from flowpost.data import make_run_file
+from flowpost.plots.compare import fig_10_band
+
+from .test_claims_sensitivity import study_rows
+from .test_plots import assert_not_blank
+
+# (case, slope) -> runout of its seeds; the other panels get runout + 1, x 10, x 20
+VALUES = {("case0", 37.5): [1.0, 1.2, 1.4], ("case0", 45.0): [2.0, 2.5, 3.0],
+          ("case1", 37.5): [0.0, 0.0, 2.0, 2.0], ("case1", 45.0): [1.5],
+          ("case2", 37.5): [0.7, 0.8, 1.2], ("case2", 45.0): [1.1, 1.3, 1.2]}
+PANEL = {"runout": lambda v: v, "width": lambda v: v + 1.0,
+         "travel_angle_deg": lambda v: 10 * v, "fahrboeschung_deg": lambda v: 20 * v}
+
+
+def _rows():
+    rows = [{"case": case, "slope_deg": slope, "seed": k, "status": "done",
+             **{q: f(v) for q, f in PANEL.items()}}
+            for (case, slope), values in VALUES.items() for k, v in enumerate(values)]
+    rows.append({"case": "case2", "slope_deg": 45.0, "seed": 9, "status": "failed",
+                 "runout": None})            # a failed run: left out
+    return rows
+
+
+def _bars(ax):
+    """label -> (x of the points, y of the points, half-lengths of the error bars)."""
+    out = {}
+    for c in ax.containers:
+        line, _caps, (bars,) = c.lines
+        half = [(seg[1, 1] - seg[0, 1]) / 2 for seg in bars.get_segments()]
+        out[c.get_label()] = (np.asarray(line.get_xdata(), dtype=float),
+                              np.asarray(line.get_ydata(), dtype=float), np.asarray(half))
+    return out
+
+
+def test_fig10_draws_the_seed_mean_and_sd_of_each_cell():
+    fig = plots.fig_10(_rows())
+    assert len(fig.axes) == 4
+    for ax, f in zip(fig.axes, PANEL.values(), strict=True):
+        bars = _bars(ax)
+        assert set(bars) == {"slope 37.5 deg", "slope 45 deg"}
+        for slope in (37.5, 45.0):
+            x, y, half = bars[f"slope {slope:g} deg"]
+            values = [np.array([f(v) for v in VALUES[(c, slope)]]) for c in
+                      ("case0", "case1", "case2")]
+            np.testing.assert_allclose(y, [v.mean() for v in values])
+            # the bar is +- the sample sd (ddof 1) of the cell's seeds; 0 for a single run
+            np.testing.assert_allclose(half, [v.std(ddof=1) if len(v) > 1 else 0.0
+                                              for v in values], atol=1e-12)
+            # cases in order, the two slopes set a little apart
+            assert np.all(np.diff(x) == pytest.approx(1.0))
+        assert bars["slope 37.5 deg"][0][0] < bars["slope 45 deg"][0][0] < 0.5
+    _, _, half = _bars(fig.axes[0])["slope 45 deg"]
+    assert half[0] == pytest.approx(0.5) and half[1] == 0.0          # hand values
+    assert "mean +- sd" in fig._suptitle.get_text()
+    assert_not_blank(fig)
+
+
+def test_fig10_band_plots_each_case_effect_in_seed_sds():
+    rows = study_rows()
+    fig = fig_10_band(rows)
+    effects = sensitivity.case_effects(rows)
+    for ax, q in zip(fig.axes, sensitivity.FIG10_QUANTITIES, strict=True):
+        for slope in (37.5, 45.0, 65.0):
+            (line,) = [ln for ln in ax.lines if ln.get_label() == f"slope {slope:g} deg"]
+            want = [e["z"] for e in effects if e["quantity"] == q and e["slope_deg"] == slope]
+            np.testing.assert_allclose(line.get_ydata(), want)
+            assert len(want) == 8                                   # cases 1 .. 8
+    # case 7's runout: 0.30 m over a seed sd of 0.01 m
+    (line,) = [ln for ln in fig.axes[0].lines if ln.get_label() == "slope 45 deg"]
+    assert line.get_ydata()[6] == pytest.approx(30.0)
+    assert_not_blank(fig)
+
+
+def test_compare_on_a_sweep_s_results_writes_fig10_and_the_band(tmp_path, capsys):
+    from flowpost.cli import main
+
+    results = tmp_path / "results.json"
+    results.write_text(json.dumps({"name": "s", "rows": _rows()}))
+    out = tmp_path / "fig10.png"
+    assert main(["compare", str(results), "-o", str(out)]) == 0
+    assert out.exists() and "18 rows, 17 done" in capsys.readouterr().out
+    with open(out.with_suffix(".csv")) as f:
+        cells = {(r["case"], float(r["slope_deg"])): r for r in csv.DictReader(f)}
+    assert set(cells) == set(VALUES)
+    c = cells[("case0", 45.0)]
+    assert int(c["n"]) == 3 and float(c["runout_mean"]) == pytest.approx(2.5)
+    assert float(c["runout_sd"]) == pytest.approx(0.5)
+    assert cells[("case1", 45.0)]["runout_sd"] == ""                # one run: no sd
+    # the folder of the sweep does as well as its results file; --band: the case effects
+    band = tmp_path / "band.png"
+    assert main(["compare", str(tmp_path), "--band", "-o", str(band)]) == 0
+    text = capsys.readouterr().out
+    assert "z (sd)" in text
+    with open(band.with_suffix(".csv")) as f:
+        effects = list(csv.DictReader(f))
+    # case 2 at 45 deg: (1.2 - 2.5) over the pooled sd of the 45 deg cells (case 0 and 2)
+    pooled = np.sqrt((2 * 0.5 ** 2 + 2 * 0.1 ** 2) / 4)
+    (e,) = [e for e in effects if e["quantity"] == "runout" and e["case"] == "case2"
+            and float(e["slope_deg"]) == 45.0]
+    assert float(e["seed_sd"]) == pytest.approx(pooled)
+    assert float(e["z"]) == pytest.approx((1.2 - 2.5) / pooled)
+    assert main(["compare", str(results), "-o", str(out)]) == 2       # exists: --force
+
+
+def test_compare_groups_the_seeds_of_a_sweep_s_run_files(tmp_path):
+    """Run files of a sweep: the case and seed come from the sweep.json beside them."""
+    paths, runs = [], {}
+    for seed in range(3):
+        name = f"case0-seed{seed}"
+        paths.append(make_run_file(tmp_path / f"{name}.h5", n_frames=3, n_particles=40,
+                                   seed=seed))
+        runs[name] = {"name": name, "case": "case0", "base": "", "seed": seed,
+                      "output": f"{name}.h5"}
+    (tmp_path / "sweep.json").write_text(json.dumps({"name": "s", "runs": runs}))
+    rows = plots.compare_table(paths, radius=0.1)
+    assert [(r["case"], r["seed"]) for r in rows] == [("case0", 0), ("case0", 1), ("case0", 2)]
+    _, y, half = _bars(plots.fig_10(rows).axes[0])["slope 45 deg"]
+    runout = np.array([r["runout"] for r in rows])
+    assert y[0] == pytest.approx(runout.mean()) and half[0] == pytest.approx(runout.std(ddof=1))
+    assert half[0] > 0
+
+
+def test_run_row_is_the_run_s_metrics_and_shares(tmp_path):
+    import flowpost
+    from flowpost.deposit import run_deposit_metrics
+
+    path = make_run_file(tmp_path / "r.h5", n_frames=4, n_particles=60)
+    row = sensitivity.run_row(path, radius=0.1)
+    with flowpost.open_run(path) as run:
+        metrics = run_deposit_metrics(run, radius=0.1).as_dict()
+    assert {k: row[k] for k in metrics} == pytest.approx(metrics)
+    # the synthetic run books 60/20/15/5 % BS friction/BB friction/BS normal/BB normal
+    assert [row[k] for k in sensitivity.SHARE_KEYS] == pytest.approx([0.6, 0.15, 0.2, 0.05])
+    assert row["slope_deg"] == 45.0 and row["n_frames"] == 4 and row["engine_version"]
+    json.dumps(row, allow_nan=False)                                # None, never NaN
+
+
+def test_read_rows_says_what_is_wrong(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no such results file"):
+        sensitivity.read_rows(tmp_path / "gone.json")
+    bad = tmp_path / "bad.json"
+    for text, match in (("{not json", "is not JSON"), ('{"rows": []}', "holds no rows"),
+                        ('[{"case": "case0"}]', "row 0 .* has no slope_deg"),
+                        ('[{"slope_deg": 45}]', "has no case")):
+        bad.write_text(text)
+        with pytest.raises(ValueError, match=match):
+            sensitivity.read_rows(bad)
+    bad.write_text(json.dumps([{"case": "case0", "slope_deg": 45.0, "runout": 1.0}]))
+    assert sensitivity.read_rows(bad)[0]["runout"] == 1.0
