@@ -2,7 +2,8 @@
 
 import numba
 
-from flowpost._frames import _cpus, map_frames
+from flowpost._frames import map_frames
+from flowpost.cpus import available_cpus
 
 
 def numba_threads(i):
@@ -16,7 +17,7 @@ def test_pool_workers_share_the_cores():
     workers = 2
     out = map_frames(numba_threads, [3, 1, 2], workers=workers)
     assert [i for i, _ in out] == [3, 1, 2]
-    want = max(1, min(_cpus() // workers, numba.config.NUMBA_NUM_THREADS))
+    want = max(1, min(available_cpus() // workers, numba.config.NUMBA_NUM_THREADS))
     assert {n for _, n in out} == {want}
 
 
