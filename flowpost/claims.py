@@ -84,7 +84,8 @@ SLIGHT_SHARE = 0.5
 """*Slightly* larger: larger in every case, by at most this share of the largest case effect."""
 
 SERIES = ("volume_ratio", "solid_fraction", "kinetic", "dissipated", "share_bs_so_far",
-          "share_bb_so_far", "angular_speed_mean", "angular_speed_slope", "velocity_gradient")
+          "share_bb_so_far", "angular_speed_mean", "angular_speed_slope", "velocity_gradient",
+          "n_flowing_slope")
 """Per-frame series a record keeps (units: docs/analysis.md; shares so far: the mechanism's
 dissipation / all dissipation up to the frame)."""
 
@@ -196,7 +197,8 @@ def comparison_record(ds) -> dict:
         out["layering_correlation"] = rho if math.isfinite(rho) else None
     series = {"time": _listed(ds.time.values)}
     for name in ("volume_ratio", "solid_fraction", "kinetic", "dissipated",
-                 "angular_speed_mean", "angular_speed_slope", "velocity_gradient"):
+                 "angular_speed_mean", "angular_speed_slope", "velocity_gradient",
+                 "n_flowing_slope"):
         if name in ds:
             series[name] = _listed(ds[name].values)
     if "dissipated" in ds:
@@ -238,14 +240,23 @@ def read_record(path) -> dict:
     return comparison_record(load_analysis(path))
 
 
-def _window_mean(series: dict, name: str, window=FLOW_WINDOW):
+def _window_mean(series: dict, name: str, window=FLOW_WINDOW, weights=None):
+    """Mean of a series over the frames in ``window`` where it is finite; with ``weights`` (the
+    name of another series) each frame weighs as much as that series' value (None if it is
+    missing)."""
     t, v = series.get("time"), series.get(name)
     if t is None or v is None:
         return None
     t = np.asarray(t, dtype=np.float64)
     v = np.array([np.nan if x is None else x for x in v], dtype=np.float64)
-    inside = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9) & np.isfinite(v)
-    return float(v[inside].mean()) if inside.any() else None
+    w = np.ones_like(v)
+    if weights is not None:
+        if series.get(weights) is None:
+            return None
+        w = np.array([np.nan if x is None else x for x in series[weights]], dtype=np.float64)
+    inside = ((t >= window[0] - 1e-9) & (t <= window[1] + 1e-9) & np.isfinite(v)
+              & np.isfinite(w) & (w > 0))
+    return float((w[inside] * v[inside]).sum() / w[inside].sum()) if inside.any() else None
 
 
 def record_measures(record: dict) -> dict:
@@ -254,8 +265,9 @@ def record_measures(record: dict) -> dict:
     Scalars: ``runout``, ``length``, ``width``, ``height`` (m), ``volume_ratio_max``,
     ``solid_fraction_final``, ``share_left_on_slope``, ``share_bs_tangential``, ``share_bb``
     (friction and normal damping), ``layering_correlation``; means over :data:`FLOW_WINDOW`:
-    ``solid_fraction_flow``, ``angular_speed_slope_flow`` (rad/s), ``velocity_gradient_flow``
-    (1/s); curves: ``kinetic`` and ``dissipated`` as ``(time, values)``.
+    ``solid_fraction_flow``, ``angular_speed_slope_flow`` (rad/s) and, each frame weighted by
+    its flowing bricks (``n_flowing_slope``), ``velocity_gradient_flow`` (1/s); curves:
+    ``kinetic`` and ``dissipated`` as ``(time, values)``.
 
     Examples
     --------
@@ -277,8 +289,12 @@ def record_measures(record: dict) -> dict:
     if out["solid_fraction_final"] is None and series.get("solid_fraction"):
         last = series["solid_fraction"][-1]
         out["solid_fraction_final"] = None if last is None else float(last)
-    for name in ("solid_fraction", "angular_speed_slope", "velocity_gradient"):
+    for name in ("solid_fraction", "angular_speed_slope"):
         out[f"{name}_flow"] = _window_mean(series, name)
+    # weighted by the frame's flowing bricks: a frame with a few dozen still moving reads a
+    # gradient of tens of 1/s (case A at 1.2 s: 36 bricks, 38.7 /s) and would move a plain mean
+    out["velocity_gradient_flow"] = _window_mean(series, "velocity_gradient",
+                                                 weights="n_flowing_slope")
     for name in ("kinetic", "dissipated"):
         if series.get(name) and series.get("time"):
             out[name] = (np.asarray(series["time"], dtype=np.float64),

@@ -25,7 +25,8 @@ def _records():
     ref = {"runout": 1.0, "length": 1.0, "width": 1.5, "height": 0.10, "volume_ratio_max": 1.7,
            "solid_fraction_final": 0.40, "share_left_on_slope": 0.05,
            "share_bs_tangential": 0.67, "share_bb_tangential": 0.22, "share_bb_normal": 0.09,
-           "series": {"time": t, "velocity_gradient": [NAN, 1.0, 1.0, NAN]}}
+           "series": {"time": t, "velocity_gradient": [NAN, 1.0, 1.0, NAN],
+                      "n_flowing_slope": [0, 500, 400, 0]}}
     a = {"runout": 0.6, "length": 0.8, "width": 1.3, "height": 0.15,
          "volume_ratio_max": 1.8,                     # +5.9 % on the reference: slightly
          "solid_fraction_final": 0.41, "share_left_on_slope": 0.35,
@@ -33,6 +34,7 @@ def _records():
          "layering_correlation": 0.9,
          "series": {"time": t, "solid_fraction": [0.55, 0.40, 0.40, 0.41],
                     "velocity_gradient": [NAN, 1.1, 1.1, NAN],        # <= 1.0 + 20 %
+                    "n_flowing_slope": [0, 500, 400, 0],
                     "angular_speed_slope": [0.0, 2.0, 2.0, 0.5],
                     "kinetic": [0.0, 100.0, 50.0, 0.0], "dissipated": [0.0, 100.0, 300.0, 400.0]}}
     b = {"runout": 0.62, "length": 0.82, "width": 1.25, "height": 0.15,
@@ -42,6 +44,7 @@ def _records():
          "layering_correlation": 0.8,
          "series": {"time": t, "solid_fraction": [0.55, 0.33, 0.33, 0.40],  # 0.33 < 0.38
                     "velocity_gradient": [NAN, 3.0, 3.0, NAN],
+                    "n_flowing_slope": [0, 500, 400, 0],
                     "angular_speed_slope": [0.0, 3.0, 3.0, 0.5],
                     "kinetic": [0.0, 105.0, 52.0, 0.0], "dissipated": [0.0, 98.0, 305.0, 410.0]}}
     return ref, a, b
@@ -137,6 +140,16 @@ def test_the_flow_window_mean_takes_the_frames_from_0_4_to_1_8_s():
     rec = {"series": {"time": [0.3, 0.4, 1.0, 1.8, 1.9],
                       "solid_fraction": [9.0, 0.3, None, 0.5, 9.0]}}
     assert claims.record_measures(rec)["solid_fraction_flow"] == pytest.approx(0.4)
+
+
+def test_the_flow_gradient_weighs_each_frame_by_its_flowing_bricks():
+    # 36 bricks still moving at 1.2 s read 38 /s; beside 5000 at 4 /s they hardly count
+    rec = {"series": {"time": [0.5, 1.0, 1.2], "velocity_gradient": [4.0, 4.0, 38.0],
+                      "n_flowing_slope": [5000, 4000, 36]}}
+    expected = (9000 * 4.0 + 36 * 38.0) / 9036
+    assert claims.record_measures(rec)["velocity_gradient_flow"] == pytest.approx(expected)
+    del rec["series"]["n_flowing_slope"]
+    assert claims.record_measures(rec)["velocity_gradient_flow"] is None
 
 
 def test_the_wrong_number_of_runs_is_refused():
