@@ -32,6 +32,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from flowpost.substrate import slope_coordinates
+
 __all__ = ["SlopeFlow", "slope_flow", "slope_axes", "SLOPE_MARGIN", "FLOWING_SPEED",
            "GRADIENT_SEGMENT", "MIN_FLOWING", "FLOW_WINDOW"]
 
@@ -133,17 +135,17 @@ def slope_flow(position, velocity, angular_velocity, slope_angle_deg: float,
     mean_spin = float(spin.mean()) if spin is not None and len(spin) else math.nan
     if not math.isfinite(float(slope_angle_deg)):
         return SlopeFlow(mean_spin, math.nan, math.nan, 0)
-    s, n = slope_axes(slope_angle_deg)
+    s, _ = slope_axes(slope_angle_deg)
     zone = p[:, 0] < transition_x - margin
     zone_spin = (float(spin[zone].mean()) if spin is not None and zone.any() else math.nan)
     flowing = zone & (np.linalg.norm(v, axis=1) > flowing_speed)
     count = int(flowing.sum())
     if count < MIN_FLOWING:
         return SlopeFlow(mean_spin, zone_spin, math.nan, count)
-    origin = np.array([transition_x, 0.0, 0.0])
     u = v[flowing] @ s
-    h = (p[flowing] - origin) @ n
-    seg = np.floor(-((p[flowing] - origin) @ s) / segment).astype(np.int64)
+    # along the slope (downslope positive, 0 at the break) and the height above it
+    along, h = slope_coordinates(p[flowing, 0], p[flowing, 1], slope_angle_deg, transition_x)
+    seg = np.floor(-along / segment).astype(np.int64)
     _, which = np.unique(seg, return_inverse=True)
     size = np.bincount(which).astype(np.float64)
     dh = h - (np.bincount(which, h) / size)[which]
