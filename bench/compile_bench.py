@@ -16,7 +16,8 @@ Steps (the demo's: ``flowpost demo`` simulates, analyses and reports):
 
 Usage::
 
-    python bench/compile_bench.py [--t-max 0.02] [--threads 2] [--json OUT.json]
+    python bench/compile_bench.py [--t-max 0.02] [--threads 2] [--steps simulate,analyse,report]
+                                  [--warmup] [--json OUT.json]
 
 Prints, per step, the wall time, the compile time and a table of the jitted functions by
 compile time; ``--json`` writes the tables.
@@ -78,9 +79,9 @@ print(json.dumps({"step": step, "wall_s": wall, "functions": rows}))
 """
 
 
-def run_step(step: str, work: str, t_max: float, threads: int) -> dict:
+def run_step(step: str, work: str, t_max: float, threads: int, cache: str | None = None) -> dict:
     env = dict(os.environ)
-    env["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="numba-cold-")
+    env["NUMBA_CACHE_DIR"] = cache or tempfile.mkdtemp(prefix="numba-cold-")
     env["MPLBACKEND"] = "Agg"
     t0 = time.perf_counter()
     out = subprocess.run([sys.executable, "-c", CHILD, step, work, str(t_max), str(threads)],
@@ -98,14 +99,35 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, default=2, help="engine threads (2)")
     ap.add_argument("--top", type=int, default=15, help="functions listed per step (15)")
     ap.add_argument("--json", default=None, help="write the tables here")
+    ap.add_argument("--steps", default="simulate,analyse,report",
+                    help="comma-separated steps, in the demo's order, from simulate on "
+                         "(simulate,analyse,report)")
+    ap.add_argument("--warmup", action="store_true",
+                    help="first run the demo's kernel warm-up (python -m flowpost.warmup) in a "
+                         "cold cache, and give analyse and report that cache: what they still "
+                         "compile is what the warm-up misses")
     args = ap.parse_args(argv)
+    steps = [s for s in args.steps.split(",") if s]
+    known = ("simulate", "analyse", "report")
+    # Each step reads what the one before it wrote (the run, then its analysis).
+    if not steps or any(s not in known for s in steps) or steps != list(known[:len(steps)]):
+        ap.error(f"--steps: got {args.steps!r}; expected the first one, two or three of "
+                 f"{','.join(known)} (each step reads what the one before it wrote)")
     load = os.getloadavg()[0]
     print(f"# load average at start: {load:.2f} on {os.cpu_count()} cores; cold Numba cache "
           f"per step; demo scenario to {args.t_max:g} s on {args.threads} thread(s)")
     results = []
+    warm_cache = None
+    if args.warmup:
+        warm_cache = tempfile.mkdtemp(prefix="numba-warm-")
+        env = dict(os.environ, NUMBA_CACHE_DIR=warm_cache, MPLBACKEND="Agg", NUMBA_NUM_THREADS="1")
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "flowpost.warmup"], env=env, check=True)
+        print(f"\n## warm-up (python -m flowpost.warmup, cold cache): {time.perf_counter() - t0:.1f} s")
     with tempfile.TemporaryDirectory() as work:
-        for step in ("simulate", "analyse", "report"):
-            res = run_step(step, work, args.t_max, args.threads)
+        for step in steps:
+            res = run_step(step, work, args.t_max, args.threads,
+                           cache=warm_cache if step != "simulate" else None)
             results.append(res)
             rows = res["functions"]
             total_self = sum(r["self"] for r in rows.values())
@@ -126,7 +148,7 @@ def main(argv=None):
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"load": load, "t_max": args.t_max, "threads": args.threads,
-                       "steps": results}, f, indent=1)
+                       "warmup": args.warmup, "steps": results}, f, indent=1)
 
 
 if __name__ == "__main__":

@@ -8,12 +8,26 @@ Coulomb cap) and the energy balance is checked to 0.5 %, so reassociation is not
 
 from __future__ import annotations
 
+from numba import types as nt
+
 from flowpost.io.schema import GRAVITY_VECTOR
 
 JIT = {"cache": True, "nogil": True, "fastmath": False}
 JIT_PARALLEL = {"cache": True, "nogil": True, "fastmath": False, "parallel": True}
 #: The former name of :data:`JIT_PARALLEL`, kept for code written against it.
 PARALLEL = JIT_PARALLEL
+
+# Types for explicit kernel signatures. A helper called from several places with literal
+# constants (``m = 0``, feature 20), int64 loop indices and uint64 ``prange`` indices compiles a
+# specialisation for each combination; with an explicit signature the arguments are converted at
+# the call and the helper compiles once (issue 30). The state arrays are C-ordered.
+I64 = nt.int64
+F64 = nt.float64
+F1 = nt.float64[::1]
+F2 = nt.float64[:, ::1]
+F3 = nt.float64[:, :, ::1]
+I1 = nt.int64[::1]
+I2 = nt.int64[:, ::1]
 
 #: Gravity, m/s^2, lab frame (Y up): the shared layer's (flowpost.io.schema).
 GRAVITY = GRAVITY_VECTOR

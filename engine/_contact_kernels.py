@@ -22,8 +22,10 @@ import math
 
 import numpy as np
 from numba import njit, prange
+from numba import types as nt
 
-from ._config import EDGE_MARGIN, EN2, JIT, JIT_PARALLEL, KN, KT, MAX_SUBCONTACTS, MU
+from ._config import (EDGE_MARGIN, EN2, F1, F2, F3, F64, I1, I2, I64, JIT, JIT_PARALLEL, KN, KT,
+                      MAX_SUBCONTACTS, MU)
 from ._geometry_kernels import (
     CB_COLS,
     CB_NORMAL,
@@ -431,7 +433,7 @@ def pair_gaps(pairs, pos, rot, species, half, rad, gap):
         gap[p] = best
 
 
-@njit(**JIT)
+@njit(nt.void(I64, I64, I1, F2, I2, F3, I1, I2, F3, I1, F1, F1, F1, F1, F1, F1, F1, F64, F2, F2), **JIT)
 def contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
                 xA, vA, wA, xB, vB, wB, prm, dt, pf, pe):
     """Forces of the ``m`` sub-contacts of pair ``p`` (eqs. 1-2) and their energy increments.

@@ -16,7 +16,7 @@ from numba import njit
 
 from flowpost.io.schema import BOX_CORNER_SIGNS
 
-from ._config import INTERIOR_EPS, JIT, MAX_SUBCONTACTS, PARALLEL_EPS
+from ._config import F2, F64, I1, I64, INTERIOR_EPS, JIT, MAX_SUBCONTACTS, PARALLEL_EPS
 
 K = MAX_SUBCONTACTS
 
@@ -41,7 +41,7 @@ EDGES = np.array(
 )
 
 
-@njit(**JIT)
+@njit(I64(I64, I64, I1, F2, F64, F64, F64, F64, F64, F64, F64), **JIT)
 def add_contact(m, feat, cf, cb, c0, c1, c2, n0, n1, n2, h):
     """Store candidate ``m`` (point c, normal n, overlap h) if there is room; return m + 1."""
     if m >= K:

@@ -14,8 +14,9 @@ import math
 
 import numpy as np
 from numba import njit, prange
+from numba import types as nt
 
-from ._config import JIT, JIT_PARALLEL
+from ._config import F1, F2, F3, F64, I1, I64, JIT, JIT_PARALLEL
 
 
 @njit(**JIT)
@@ -66,28 +67,7 @@ def lab_omega(R, L, invI, out):
     out[2] = R[2, 0] * w0 + R[2, 1] * w1 + R[2, 2] * w2
 
 
-@njit(**JIT)
-def _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, rref, bcore, bsweep,
-                disp2, Rm):
-    """Drift body b by dt: position, orientation (midpoint rule), half-step lab omega."""
-    for k in range(3):
-        pos[b, k] += dt * vel[b, k]
-    q0, q1, q2, q3 = quat[b, 0], quat[b, 1], quat[b, 2], quat[b, 3]
-    w0, w1, w2 = _body_omega(rot[b], angmom[b], invI[b])
-    m0, m1, m2, m3 = _rotate_quat(q0, q1, q2, q3, w0, w1, w2, 0.5 * dt)
-    quat_to_matrix(m0, m1, m2, m3, Rm)
-    w0, w1, w2 = _body_omega(Rm, angmom[b], invI[b])
-    q0, q1, q2, q3 = _rotate_quat(q0, q1, q2, q3, w0, w1, w2, dt)
-    quat[b, 0] = q0
-    quat[b, 1] = q1
-    quat[b, 2] = q2
-    quat[b, 3] = q3
-    quat_to_matrix(q0, q1, q2, q3, rot[b])
-    lab_omega(rot[b], angmom[b], invI[b], omg[b])
-    disp2[b] = _moved2(b, pos, rot, xref, rref, bcore, bsweep)
-
-
-@njit(**JIT)
+@njit(F64(I64, F2, F3, F2, F3, F2, F1), **JIT)
 def _moved2(b, pos, rot, xref, rref, bcore, bsweep):
     """Squared bound on how far any point of body b moved since (xref, rref): the largest
     displacement of a core vertex (the maximum of a convex function over the box) plus the
@@ -110,6 +90,27 @@ def _moved2(b, pos, rot, xref, rref, bcore, bsweep):
             best = m2
     d = math.sqrt(best) + bsweep[b] * math.sqrt(fro)
     return d * d
+
+
+@njit(nt.void(I64, F2, F2, F2, F2, F3, F2, F2, F64, F2, F3, F2, F1, F1, F2), **JIT)
+def _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, rref, bcore, bsweep,
+                disp2, Rm):
+    """Drift body b by dt: position, orientation (midpoint rule), half-step lab omega."""
+    for k in range(3):
+        pos[b, k] += dt * vel[b, k]
+    q0, q1, q2, q3 = quat[b, 0], quat[b, 1], quat[b, 2], quat[b, 3]
+    w0, w1, w2 = _body_omega(rot[b], angmom[b], invI[b])
+    m0, m1, m2, m3 = _rotate_quat(q0, q1, q2, q3, w0, w1, w2, 0.5 * dt)
+    quat_to_matrix(m0, m1, m2, m3, Rm)
+    w0, w1, w2 = _body_omega(Rm, angmom[b], invI[b])
+    q0, q1, q2, q3 = _rotate_quat(q0, q1, q2, q3, w0, w1, w2, dt)
+    quat[b, 0] = q0
+    quat[b, 1] = q1
+    quat[b, 2] = q2
+    quat[b, 3] = q3
+    quat_to_matrix(q0, q1, q2, q3, rot[b])
+    lab_omega(rot[b], angmom[b], invI[b], omg[b])
+    disp2[b] = _moved2(b, pos, rot, xref, rref, bcore, bsweep)
 
 
 @njit(**JIT_PARALLEL)
@@ -139,7 +140,7 @@ def kick(vel, angmom, rot, omg, force, torque, invm, invI, dt):
         lab_omega(rot[b], angmom[b], invI[b], omg[b])
 
 
-@njit(**JIT)
+@njit(nt.void(I64, F1, F1, I1, I1, F2, I1, F2, F2, F2), **JIT)
 def _reduce_body(b, mass, gravity, boff, bent, pf, woff, wpf, force, torque):
     f0 = mass[b] * gravity[0]
     f1 = mass[b] * gravity[1]
@@ -202,7 +203,7 @@ def reduce_kick_drift(mass, gravity, boff, bent, pf, woff, wpf, force, torque,
                     disp2, Rm)
 
 
-@njit(**JIT)
+@njit(nt.void(F2, I64, I64, F1, F2, F64, F64), **JIT)
 def _add_dissipation(pe, p, column, diss, seg, x0, width):
     diss[column] += pe[p, 0]
     diss[column + 1] += pe[p, 1]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
+from numba import types as nt
 
 from flowpost._config import FLAT_TOL, JIT, JIT_PARALLEL
 
@@ -105,7 +106,9 @@ def tetra_geometry(points, simplices):
     return six_v, radius, flat
 
 
-@njit(**JIT)
+# One signature each (issue 30): callers pass literal rows (0, 1, 2, 3; -1 for the query point)
+# and int64 ones, which would otherwise compile a specialisation per combination.
+@njit(nt.float64(nt.float64[:, ::1], nt.int64, nt.int64, nt.int64, nt.int64), **JIT)
 def orient(p, a, b, c, d):
     """det(b - a, c - a, d - a) for rows a, b, c, d of p (6 x signed volume)."""
     ux = p[b, 0] - p[a, 0]
@@ -271,7 +274,8 @@ def boundary_faces(points, simplices, neighbors, filled, flat, six_v):
     return faces, area
 
 
-@njit(**JIT)
+@njit(nt.float64(nt.float64[:, ::1], nt.float64[::1], nt.int64, nt.int64, nt.int64, nt.int64),
+      **JIT)
 def _orient4(p, q, a, b, c, d):
     """Signed 6 x volume of (a, b, c, d) where an index of -1 stands for the query point q."""
     ax = q[0] if a < 0 else p[a, 0]

@@ -38,8 +38,19 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from numba import types as nt
 
 from flowpost._config import JIT
+
+# One signature per predicate and helper (issue 30): the callers pass int32 indices (the
+# triangulation's int32 arrays), int64 ones and literal constants, each of which would compile a
+# specialisation of its own (seven of ``orient``); with an explicit signature they are converted
+# at the call instead. Points are C-ordered (n, 3) float64, workspaces C-ordered float64.
+_PTS = nt.float64[:, ::1]
+_WS = nt.float64[::1]
+_IDX = nt.int64[::1]
+_I = nt.int64
+_I3 = nt.UniTuple(nt.int64, 3)
 
 _EPS = 2.0**-53
 #: Shewchuk's bounds on the rounding of the floating-point orient3d and insphere
@@ -128,7 +139,7 @@ def _compress(ws, off, n):
     return top + 1 - off
 
 
-@njit(**JIT)
+@njit(_I3(_WS, _I, _I, _I, _I, _I, nt.boolean), **JIT)
 def _sum(ws, top, eo, en, fo, fn, negate_f):
     """e + f (or e - f): Shewchuk's Fast-Expansion-Sum with zero elimination, then compressed.
     Returns (offset, length, new top); length 0 is the value 0."""
@@ -220,7 +231,7 @@ def _mul(ws, top, eo, en, fo, fn):
     return ao, an, top
 
 
-@njit(**JIT)
+@njit(_I(_WS, _I, _I), **JIT)
 def _sign(ws, off, n):
     if ws[0] != 0.0:
         return 2  # overflow: unknown
@@ -233,7 +244,7 @@ def _sign(ws, off, n):
     return 0
 
 
-@njit(**JIT)
+@njit(_I(_WS, _PTS, _IDX, _I, _IDX, _IDX), **JIT)
 def _diffs(ws, p, rows, origin, co, cn):
     """Exact p[rows[k], j] - p[origin, j] as expansions: component 3k + j at ws[co[3k + j]],
     of length cn[3k + j] (1 where the floating-point difference is exact, else 2)."""
@@ -252,7 +263,7 @@ def _diffs(ws, p, rows, origin, co, cn):
     return 1 + 6 * rows.shape[0]
 
 
-@njit(**JIT)
+@njit(_I3(_WS, _I, _IDX, _IDX, _I, _I, _I), **JIT)
 def _det3_exact(ws, top, co, cn, u, v, w):
     """det of the difference vectors u, v, w (indices k of :func:`_diffs`)."""
     u, v, w = 3 * u, 3 * v, 3 * w
@@ -272,7 +283,7 @@ def _det3_exact(ws, top, co, cn, u, v, w):
     return _sum(ws, top, ao, an, bo, bn, False)
 
 
-@njit(**JIT)
+@njit(_I3(_WS, _I, _IDX, _IDX, _I), **JIT)
 def _lift(ws, top, co, cn, u):
     """|u|^2 of the difference vector u."""
     u = 3 * u
@@ -283,7 +294,7 @@ def _lift(ws, top, co, cn, u):
     return _sum(ws, top, ao, an, bo, bn, False)
 
 
-@njit(**JIT)
+@njit(_I(_PTS, _I, _I, _I, _I, _WS), **JIT)
 def orient_exact(p, a, b, c, d, ws):
     """Exact sign of det(b - a, c - a, d - a); 2 if the workspace ``ws`` overflowed."""
     ws[0] = 0.0
@@ -294,16 +305,7 @@ def orient_exact(p, a, b, c, d, ws):
     return _sign(ws, o, n)
 
 
-@njit(**JIT)
-def orient(p, a, b, c, d, ws):
-    """Sign of det(b - a, c - a, d - a): +1, -1 or 0, exact."""
-    s = orient_filter(p, a, b, c, d)
-    if s != 0:
-        return s
-    return orient_exact(p, a, b, c, d, ws)
-
-
-@njit(**JIT)
+@njit(_I(_PTS, _I, _I, _I, _I), **JIT)
 def orient_filter(p, a, b, c, d):
     """The semi-static stage of :func:`orient` alone: +1 or -1 when it decides, else 0 (see
     :func:`insphere_filter`)."""
@@ -326,7 +328,16 @@ def orient_filter(p, a, b, c, d):
     return 0
 
 
-@njit(**JIT)
+@njit(_I(_PTS, _I, _I, _I, _I, _WS), **JIT)
+def orient(p, a, b, c, d, ws):
+    """Sign of det(b - a, c - a, d - a): +1, -1 or 0, exact."""
+    s = orient_filter(p, a, b, c, d)
+    if s != 0:
+        return s
+    return orient_exact(p, a, b, c, d, ws)
+
+
+@njit(_I(_PTS, _I, _I, _I, _I, _I, _WS), **JIT)
 def insphere_exact(p, a, b, c, d, e, ws):
     """Exact sign of the in-sphere determinant (positive: e inside the sphere of the positively
     oriented a, b, c, d); 2 if the workspace ``ws`` overflowed."""
@@ -376,7 +387,7 @@ def _dd_minor(ax, axl, ay, ayl, bx, bxl, by, byl):
     return _dd_add(ph, pl, -qh, -ql)
 
 
-@njit(**JIT)
+@njit(nt.UniTuple(nt.float64, 2)(_PTS, _I, _I, _I, _I, _I), **JIT)
 def _insphere_dd(p, a, b, c, d, e):
     """The in-sphere determinant in double-double arithmetic from the exact differences, and
     the scale its error is bounded by.
@@ -453,7 +464,7 @@ def _insphere_dd(p, a, b, c, d, e):
     return det_h, scale
 
 
-@njit(**JIT)
+@njit(_I(_PTS, _I, _I, _I, _I, _I), **JIT)
 def insphere_filter(p, a, b, c, d, e):
     """The semi-static stage of :func:`insphere` alone: +1 or -1 when it decides, else 0.
 
@@ -498,7 +509,7 @@ def insphere_filter(p, a, b, c, d, e):
     return 0
 
 
-@njit(**JIT)
+@njit(_I(_PTS, _I, _I, _I, _I, _I, _WS), **JIT)
 def insphere(p, a, b, c, d, e, ws):
     """Sign of the in-sphere determinant: +1 inside, -1 outside, 0 on the sphere; exact."""
     s = insphere_filter(p, a, b, c, d, e)
@@ -517,7 +528,7 @@ def insphere(p, a, b, c, d, e, ws):
     return insphere_exact(p, a, b, c, d, e, ws)
 
 
-@njit(**JIT)
+@njit(_I(_PTS, _I, _I, _I, _I, _I, _WS), **JIT)
 def insphere_sos(p, a, b, c, d, e, ws):
     """:func:`insphere` with ties broken by the symbolic perturbation (never 0).
 

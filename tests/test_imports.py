@@ -18,7 +18,7 @@ The rules:
    imports ``flowpost.cli`` or ``flowpost.commands``.
 5. The engine imports of flowpost only the shared layer.
 5b. The analysis (flowpost outside the figures, the report, ``flowpost.validate``,
-   ``flowpost.claims`` and the command
+   ``flowpost.claims``, ``flowpost.warmup`` (it draws a small report) and the command
    line) never imports the figures or the report.
 6. No private name crosses a module: ``from m import _x`` is refused (``__dunder__`` names are not
    private), and a private module ``p._m`` (a kernel module ``_*_kernels``, ``_config``,
@@ -45,7 +45,7 @@ SHARED = ("flowpost.io", "flowpost.checks", "flowpost.quaternion", "flowpost.ver
           "flowpost.cpus")
 CLI = ("flowpost.cli", "flowpost.commands")
 ABOVE_ANALYSIS = ("flowpost.plots", "flowpost.report", "flowpost.validate",
-                  "flowpost.claims") + CLI
+                  "flowpost.claims", "flowpost.warmup") + CLI
 
 # (importer prefix, imported prefix, rule) -> why it is allowed for now
 EXCEPTIONS = {

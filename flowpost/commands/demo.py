@@ -9,6 +9,10 @@ import pathlib
 import sys
 import time
 
+#: longest wait, s, for the kernel warm-up to finish before the analysis starts (on a quiet 2-core
+#: machine it takes about a minute from cold; past this the analysis compiles what is missing)
+WARMUP_WAIT = 300.0
+
 
 def run_demo(out_dir, scenario=None, overrides=(), progress=None, force=False,
              workers=None, threads=None) -> pathlib.Path:
@@ -16,13 +20,24 @@ def run_demo(out_dir, scenario=None, overrides=(), progress=None, force=False,
     (:func:`flowpost.report.write_report`); returns the report's ``index.html``."""
     from engine.demo import simulate_demo
     from flowpost.report import write_report
+    from flowpost.warmup import start_warmup
 
     if progress is None:
         progress = sys.stderr.isatty()
-    demo = simulate_demo(out_dir, scenario=scenario, overrides=overrides, progress=progress,
-                         force=force, threads=threads)
+    # The analysis kernels compile (or load from Numba's cache) in a child process while the
+    # simulation compiles on one core and runs: on a first demo that is about a minute saved.
+    warmup = start_warmup()
+    try:
+        demo = simulate_demo(out_dir, scenario=scenario, overrides=overrides, progress=progress,
+                             force=force, threads=threads)
+    except BaseException:
+        if warmup is not None:
+            warmup.stop()
+        raise
     print(f"analysing and reporting {demo.path}", file=sys.stderr)
     t1 = time.perf_counter()
+    if warmup is not None:
+        warmup.wait(timeout=WARMUP_WAIT)
     index = write_report(demo.path, pathlib.Path(out_dir) / "report", force=True,
                          progress=progress, workers=workers)
     print(f"simulation {demo.seconds:.0f} s, analysis and report {time.perf_counter() - t1:.0f} s",

@@ -1,0 +1,73 @@
+"""The kernel warm-up of ``flowpost demo`` (flowpost.warmup): a cache filler that can fail or be
+stopped without consequence, and that leaves nothing behind.
+
+Whether it covers the kernels a report needs is measured, not asserted here: a cold cache costs
+about a minute of compiling (``python bench/compile_bench.py --warmup`` lists what the analysis and
+the report still compile after it; bench/README.md has the table).
+"""
+
+from __future__ import annotations
+
+import logging
+import subprocess
+import sys
+import tempfile
+
+import pytest
+
+from flowpost.warmup import Warmup, start_warmup, warm_kernels
+
+
+def _child(code: str) -> Warmup:
+    log = tempfile.TemporaryFile(mode="w+")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=log)
+    return Warmup(proc, log)
+
+
+def test_a_failed_warmup_reports_false_and_logs_why(caplog):
+    w = _child("import sys; sys.stderr.write('no kernels today'); sys.exit(3)")
+    with caplog.at_level(logging.INFO, logger="flowpost.warmup"):
+        assert w.wait(timeout=60) is False
+    assert "exit status 3" in caplog.text and "no kernels today" in caplog.text
+
+
+def test_a_successful_warmup_reports_true():
+    assert _child("pass").wait(timeout=60) is True
+
+
+def test_a_warmup_past_its_time_is_stopped():
+    w = _child("import time; time.sleep(60)")
+    assert w.wait(timeout=0.5) is False
+    assert w.process.poll() is not None        # stopped, not left running
+
+
+def test_stop_after_the_end_is_harmless():
+    w = _child("pass")
+    assert w.wait(timeout=60)
+    w.stop()
+    assert w.process.returncode == 0
+
+
+@pytest.mark.parametrize("env", [{"FLOWPOST_NO_WARMUP": "1"}, {"NUMBA_DISABLE_JIT": "1"}])
+def test_no_warmup_when_switched_off_or_without_jit(monkeypatch, env):
+    for k, v in env.items():
+        monkeypatch.setenv(k, v)
+    assert start_warmup() is None
+
+
+def test_no_warmup_when_the_cache_folder_is_not_writable(monkeypatch, tmp_path):
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o500)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(folder))
+    monkeypatch.delenv("FLOWPOST_NO_WARMUP", raising=False)
+    import os
+    if os.access(folder, os.W_OK):                     # root writes anywhere
+        pytest.skip("this user can write to a read-only folder")
+    assert start_warmup() is None
+
+
+@pytest.mark.slow  # a small analysis and report in this process (kernels cached: about 10 s)
+def test_warm_kernels_leaves_nothing_behind(tmp_path):
+    warm_kernels(folder=tmp_path)
+    assert list(tmp_path.iterdir()) == []
