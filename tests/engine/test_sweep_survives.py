@@ -81,6 +81,17 @@ def test_rows_are_written_as_runs_finish_and_a_rerun_keeps_them(tmp_path, client
     assert measured["ref"]["runout"] == rows["ref"]["runout"]
     assert measured["ref"]["wall_s"] == rows["ref"]["wall_s"]   # the simulation's, kept
 
+    # A new machine: only the committed results.json, no run files, no index. The runs with
+    # done rows are skipped, not simulated again, and their rows stay as they were.
+    fresh = tmp_path / "fresh"
+    fresh.mkdir()
+    shutil.copy(out / RESULTS_NAME, fresh / RESULTS_NAME)
+    fourth = run_sweep(sweep, fresh, client=client, metrics=run_row)["runs"]
+    assert fourth["ref"]["action"] == fourth["lowmu"]["action"] == "skipped"
+    assert not (fresh / "ref.h5").exists() and not (fresh / "lowmu.h5").exists()
+    kept = _rows(fresh)
+    assert kept["ref"] == measured["ref"] and kept["lowmu"] == measured["lowmu"]
+
 
 def test_a_metrics_function_that_fails_keeps_the_run(tmp_path, client):  # noqa: F811
     sweep = load_sweep(_write(tmp_path, {"ref": []}), check_scenarios=False)
