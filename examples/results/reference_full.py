@@ -1,14 +1,16 @@
 """The full-size reference's headline numbers: ``reference.json`` beside this script.
 
 Reads an analysis of the full-size run (``flowpost analyse reference.h5 -o reference.nc``) and
-writes the report's metrics (keyed as ``metrics.json`` keys them), the deposit volume in L, the
+writes the report's metrics (keyed as ``metrics.json`` keys them) with the record of Sect. 6's
+claims (:func:`flowpost.claims.comparison_record`: the share left on the slope, the final solid
+fraction, the layering's correlation and the per-frame series), the deposit volume in L, the
 flow's course (V/V0 and the brick-brick share of the dissipation so far at a few times, the
 dissipation by zone, the front's velocity on the plane as figure 5b draws it:
 ``front_on_plane``), the paper's values beside ours (``flowpost validate``'s rows) and how the
 run was made::
 
     flowpost simulate examples/reference.toml -o reference.h5 --threads 2
-    flowpost analyse reference.h5 -o reference.nc --workers 2
+    flowpost analyse reference.h5 -o reference.nc --workers 2 --field-times 0.4,0.8,1.2
     python examples/results/reference_full.py reference.nc --wall-time S --note TEXT
 
 (The other readings, ``examples/reference-upright.toml`` and ``reference-above-slope.toml``,
@@ -29,12 +31,13 @@ import pathlib
 
 import xarray as xr
 
-from flowpost.report import report_metrics
+from flowpost.claims import comparison_record
 from flowpost.validate import validate
 
 HERE = pathlib.Path(__file__).resolve().parent
 COMMAND = ("flowpost simulate examples/reference.toml -o reference.h5 --threads 2 && "
-           "flowpost analyse reference.h5 -o reference.nc --workers 2")
+           "flowpost analyse reference.h5 -o reference.nc --workers 2 "
+           "--field-times 0.4,0.8,1.2")
 RELEASE = ("state packings/state-6300-shallow-seed0.npz (the box 0.4 m along X, 0.6 m across, "
            "0.2 m high), the box lying on the slope (turned by -45 degrees about Z), its floor "
            "parallel to the slope and 5 mm from it, its centre 1 m above the horizontal plane, "
@@ -108,7 +111,11 @@ def main(argv=None):
                          "its state file and the floor centre's height above the slope, m")
     args = ap.parse_args(argv)
     ds = xr.load_dataset(args.analysis)
-    out = {name: value for name, value, _unit, _text in report_metrics(ds)}
+    # The report's metrics plus what Sect. 6's claims read (the share left on the slope, the
+    # final solid fraction, the layering's correlation and the per-frame series), as cases.py
+    # writes them for cases A and B.
+    out = comparison_record(ds)
+    series = out.pop("series")
     if out.get("volume_final") is not None:
         out["deposit_volume_l"] = 1000.0 * out["volume_final"]
     out["engine_version"] = ds.attrs.get("flowpost_version")
@@ -128,6 +135,7 @@ def main(argv=None):
             out["normal_impact_share"] = normal_impact_share(pathlib.Path(state), float(h), run,
                                                              pathlib.Path(args.analysis))
     out["paper"] = [r.as_dict() for r in validate(ds)]
+    out["series"] = series
     pathlib.Path(args.output).write_text(json.dumps(out, indent=1, default=float) + "\n")
     print(f"wrote {args.output}")
 
