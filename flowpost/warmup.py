@@ -11,8 +11,8 @@ compile the same analysis kernels again, at once.
 report in a temporary folder. That calls the analysis and figure kernels with the argument types
 of a real run's, so it compiles and caches the signatures a real report needs, while the parent
 compiles and runs its simulation. :meth:`Warmup.wait` is called before the real analysis: a
-kernel the child has cached is then loaded, not compiled. With the kernels already cached the
-child only loads them and draws a small report (a few seconds of one core).
+kernel the child has cached is then loaded, not compiled. With the kernels already cached
+(:func:`kernels_cached`) the child only imports the kernel modules and ends.
 
 The child's work is a cache and nothing else: whatever happens to it (failure, kill), the
 parent's analysis compiles what it finds missing, as it would without a warm-up.
@@ -28,9 +28,18 @@ import sys
 import tempfile
 import time
 
-__all__ = ["warm_kernels", "start_warmup", "Warmup"]
+__all__ = ["warm_kernels", "kernels_cached", "start_warmup", "Warmup"]
 
 logger = logging.getLogger(__name__)
+
+#: kernels (module, name) of the analysis and the report: when Numba's cache holds a fresh
+#: entry for each of them, the analysis has been compiled before and the warm-up stops there
+#: (it would otherwise draw a small report for nothing: about 25 s of a core)
+SENTINELS = (("flowpost._delaunay_kernels", "delaunay"),
+             ("flowpost._fraction_kernels", "neighbourhood_volumes"),
+             ("flowpost._alpha_kernels", "boundary_faces"),
+             ("flowpost._alpha_kernels", "locate"),
+             ("flowpost._lowess_kernels", "local_linear_fit"))
 
 #: size of the synthetic run: enough particles for every stage to run (the eviction, the fronts'
 #: LOWESS, the envelopes, the solid fraction, the fields), small enough to analyse in a second
@@ -38,13 +47,35 @@ WARMUP_PARTICLES = 300
 WARMUP_FRAMES = 12
 
 
-def warm_kernels(folder=None) -> None:
+def kernels_cached() -> bool:
+    """True when Numba's cache holds a fresh entry (one made from today's source) for every
+    kernel of :data:`SENTINELS`.
+
+    Reads the cache's index through Numba's own cache object (``Dispatcher._cache``, not a public
+    API): any surprise there answers False, which only costs a warm-up.
+    """
+    import importlib
+
+    try:
+        for module, name in SENTINELS:
+            kernel = getattr(importlib.import_module(module), name)
+            if not kernel._cache._cache_file._load_index():
+                return False
+    except Exception:  # an internal of Numba changed: warm up rather than guess
+        return False
+    return True
+
+
+def warm_kernels(folder=None, force: bool = False) -> bool:
     """Compile and cache the kernels of :func:`flowpost.analyse` and of the report's figures.
 
     Analyses a synthetic run of :data:`WARMUP_PARTICLES` bricks and :data:`WARMUP_FRAMES` frames
     and writes its report, in ``folder`` (default: a temporary folder, removed afterwards), in
-    this process (``workers=1``).
+    this process (``workers=1``). Does nothing when :func:`kernels_cached` says they are
+    compiled already, unless ``force``. Returns whether it analysed.
     """
+    if not force and kernels_cached():
+        return False
     import matplotlib
 
     matplotlib.use("Agg")
@@ -57,6 +88,7 @@ def warm_kernels(folder=None) -> None:
                             n_particles=WARMUP_PARTICLES, nominal_volume=0.004)
         write_report(run, pathlib.Path(tmp) / "report", workers=1, progress=False,
                      allow_missing=True)
+    return True
 
 
 class Warmup:

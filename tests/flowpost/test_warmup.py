@@ -15,7 +15,7 @@ import tempfile
 
 import pytest
 
-from flowpost.warmup import Warmup, start_warmup, warm_kernels
+from flowpost.warmup import Warmup, kernels_cached, start_warmup, warm_kernels
 
 
 def _child(code: str) -> Warmup:
@@ -67,7 +67,31 @@ def test_no_warmup_when_the_cache_folder_is_not_writable(monkeypatch, tmp_path):
     assert start_warmup() is None
 
 
-@pytest.mark.slow  # a small analysis and report in this process (kernels cached: about 10 s)
+@pytest.mark.slow  # a small analysis and report in this process (kernels cached: about 25 s)
 def test_warm_kernels_leaves_nothing_behind(tmp_path):
-    warm_kernels(folder=tmp_path)
+    assert warm_kernels(folder=tmp_path, force=True) is True
     assert list(tmp_path.iterdir()) == []
+    # after that analysis the kernels are in the cache, so a second warm-up does nothing
+    assert kernels_cached()
+    assert warm_kernels(folder=tmp_path) is False
+
+
+def test_kernels_not_in_the_cache_are_not_cached(monkeypatch):
+    import flowpost._lowess_kernels as lk
+
+    class NoIndex:
+        def _load_index(self):
+            return {}
+
+    class Cache:
+        _cache_file = NoIndex()
+
+    monkeypatch.setattr(lk.local_linear_fit, "_cache", Cache())
+    assert kernels_cached() is False
+
+
+def test_a_surprise_in_numbas_internals_means_not_cached(monkeypatch):
+    import flowpost._lowess_kernels as lk
+
+    monkeypatch.setattr(lk.local_linear_fit, "_cache", object())
+    assert kernels_cached() is False
