@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from ._config import JIT, MAX_SUBCONTACTS
-from ._contact_kernels import NPE, NPF, NSLOT, all_forces, pair_forces, pair_gaps, wall_forces
+from ._contact_kernels import NPE, NPF, NSLOT, all_forces, pair_gaps
 from ._integrate_kernels import (
     accumulate_dissipation,
     accumulate_wall_dissipation,
@@ -162,8 +162,11 @@ def initial_forces(gravity, pos, vel, omg, rot, force, torque, mass, species, ha
     wpf = np.zeros((wpairs.shape[0], NPF))
     wpe = np.zeros((wpairs.shape[0], NPE))
     wovf = np.zeros(wpairs.shape[0], dtype=np.bool_)
-    pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm_bb, 0.0,
-                feat, slot, cnt, feat2, slot2, cnt2, pf, pe, ovf)
-    wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive, wclass,
-                prm_w, 0.0, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf)
+    # The step's own kernel, every pair evaluated (no gaps: nothing skipped): a simulation
+    # then compiles one parallel force loop, not three (pair_forces and wall_forces are the
+    # same chunks, kept for the benchmark's time split).
+    none = np.empty(0)
+    all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
+               wclass, prm_bb, prm_w, 0.0, feat, slot, cnt, feat2, slot2, cnt2, pf, pe, ovf,
+               wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf, none, none)
     reduce_forces(mass, gravity, boff, bent, pf, woff, wpf, force, torque)
