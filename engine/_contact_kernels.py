@@ -14,6 +14,9 @@ Conventions shared by every kernel here:
 - Slot storage per pair: ``feat (P, K)`` and ``slot (P, K, NSLOT)`` with the columns below.
 - Each pair writes its own rows of ``pf`` (force and torques) and ``pe`` (energy increments); the
   per-body reduction is a separate kernel (no shared accumulation inside ``prange``).
+- The narrow phase's scratch is per thread (:func:`thread_scratch`, row ``get_thread_id()``),
+  made once by the caller: a chunk of pairs runs on one thread from start to end, and every
+  scratch entry is written before it is read within one pair's test.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import get_thread_id, njit, prange
 from numba import types as nt
 
 from ._config import (EDGE_MARGIN, EN2, F1, F2, F3, F64, I1, I2, I64, JIT, JIT_PARALLEL, KN, KT,
@@ -52,7 +55,7 @@ from ._wall_kernels import box_wall
 
 __all__ = ["WALL_PLANE", "WALL_RECTANGLE", "WALL_TRIANGLE", "WALL_SEGMENT", "WALL_POINT",
            "box_box", "box_wall", "contact_law", "pair_gaps", "pair_forces", "wall_forces", "all_forces",
-           "elastic_energy", "wall_elastic_energy", "K", "NSLOT"]
+           "thread_scratch", "elastic_energy", "wall_elastic_energy", "K", "NSLOT"]
 
 K = MAX_SUBCONTACTS
 # Slot columns.
@@ -646,17 +649,16 @@ def contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
 
 @njit(**JIT)
 def _pair_chunk(lo, hi, pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
-                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow, gap, moved):
-    """Body pairs ``lo:hi`` (serial; called from the parallel loops).
+                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow, gap, moved,
+                sc, cf, cb):
+    """Body pairs ``lo:hi`` (serial; called from the parallel loops), with the calling thread's
+    scratch ``sc``, ``cf``, ``cb`` (rows of :func:`thread_scratch`'s arrays).
 
     ``gap (P,)`` bounds each pair's distance at the pose of the last list build
     (:func:`pair_gaps`) and ``moved (N,)`` how far any point of each body has gone since; a
     pair without history whose ``moved[i] + moved[j]`` is below its gap cannot touch, and is
     skipped with the result ``box_box`` would give (no contact). Empty arrays: no skipping.
     """
-    sc = np.empty((SCRATCH_ROWS, 7))
-    cf = np.empty(K, dtype=np.int64)
-    cb = np.empty((K, CB_COLS))
     use_gap = gap.shape[0] == pairs.shape[0]
     for p in range(lo, hi):
         i = pairs[p, 0]
@@ -681,13 +683,11 @@ def _pair_chunk(lo, hi, pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
 
 @njit(**JIT)
 def _wall_chunk(lo, hi, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
-                wclass, prm_w, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
+                wclass, prm_w, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow,
+                vl, cf, cb, zero):
     """Body-wall pairs ``lo:hi`` (the wall is B, static); element ``w`` touches with the
-    contact class ``prm_w[wclass[w]]``."""
-    zero = np.zeros(3)
-    vl = np.empty((8, 3))
-    cf = np.empty(K, dtype=np.int64)
-    cb = np.empty((K, CB_COLS))
+    contact class ``prm_w[wclass[w]]``. ``vl``, ``cf``, ``cb``: the calling thread's scratch;
+    ``zero (3,)``: the wall's velocity and angular velocity (read only)."""
     for p in range(lo, hi):
         b = wpairs[p, 0]
         w = wpairs[p, 1]
@@ -707,34 +707,50 @@ def _wall_chunk(lo, hi, wpairs, pos, vel, omg, rot, species, half, rad, wtype, w
                     pos[b], vel[b], omg[b], pos[b], zero, zero, prm_w[wclass[w]], dt, pf, pe)
 
 
-#: Pairs per parallel work item (small enough to balance two threads, large enough that the
-#: per-item scratch allocation does not count).
+#: Pairs per parallel work item (small enough to balance two threads).
 CHUNK = 64
+
+
+@njit(**JIT)
+def thread_scratch(threads):
+    """The narrow phase's scratch for ``threads`` threads: ``sc (T, SCRATCH_ROWS, 7)`` and
+    ``vl (T, 8, 3)`` (box_box's and box_wall's work rows), ``cf (T, K)`` and
+    ``cb (T, K, CB_COLS)`` (a pair's candidate contacts), and ``zero (3,)``, a static wall's
+    velocity. Made once and passed to the force kernels, so that a step allocates nothing."""
+    return (np.empty((threads, SCRATCH_ROWS, 7)), np.empty((threads, 8, 3)),
+            np.empty((threads, K), dtype=np.int64), np.empty((threads, K, CB_COLS)),
+            np.zeros(3))
 
 
 @njit(**JIT_PARALLEL)
 def pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
                 ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
-    """Contact forces of every body pair of the Verlet list (prange over chunks of pairs)."""
+    """Contact forces of every body pair of the Verlet list (prange over chunks of pairs).
+
+    Outside the step loop (the initial forces, the benchmark's split): each chunk makes its
+    own scratch (``all_forces`` takes the step loop's)."""
     P = pairs.shape[0]
     nch = (P + CHUNK - 1) // CHUNK
     none = np.empty(0)
     for ci in prange(nch):
+        sc, _, cf, cb, _ = thread_scratch(1)
         _pair_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), pairs, pos, vel, omg, rot, species,
                     half, rad, prm, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe,
-                    overflow, none, none)
+                    overflow, none, none, sc[0], cf[0], cb[0])
 
 
 @njit(**JIT_PARALLEL)
 def wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive, wclass,
                 prm_w, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
-    """Contact forces of every body-wall pair (prange over chunks)."""
+    """Contact forces of every body-wall pair (prange over chunks; scratch as in
+    ``pair_forces``)."""
     P = wpairs.shape[0]
     nch = (P + CHUNK - 1) // CHUNK
     for ci in prange(nch):
+        _, vl, cf, cb, zero = thread_scratch(1)
         _wall_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), wpairs, pos, vel, omg, rot, species,
                     half, rad, wtype, wdata, wactive, wclass, prm_w, dt, ofeat, oslot, ocount,
-                    nfeat, nslot, ncount, pf, pe, overflow)
+                    nfeat, nslot, ncount, pf, pe, overflow, vl[0], cf[0], cb[0], zero)
 
 
 @njit(**JIT_PARALLEL)
@@ -742,23 +758,27 @@ def all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wda
                wclass, prm_bb, prm_w, dt,
                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow,
                wofeat, woslot, wocount, wnfeat, wnslot, wncount, wpf, wpe, woverflow,
-               gap, moved):
+               gap, moved, sc, vl, cf, cb, zero):
     """Body pairs and body-wall pairs in one parallel loop (one fork-join per step); body
-    pairs that cannot touch are skipped by ``gap`` and ``moved`` (see ``_pair_chunk``)."""
+    pairs that cannot touch are skipped by ``gap`` and ``moved`` (see ``_pair_chunk``).
+    ``sc``, ``vl``, ``cf``, ``cb``, ``zero``: :func:`thread_scratch`'s arrays, for at least
+    as many threads as run the loop."""
     P = pairs.shape[0]
     W = wpairs.shape[0]
     ncp = (P + CHUNK - 1) // CHUNK
     ncw = (W + CHUNK - 1) // CHUNK
     for ci in prange(ncp + ncw):
+        t = get_thread_id()
         if ci < ncp:
             _pair_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), pairs, pos, vel, omg, rot,
                         species, half, rad, prm_bb, dt, ofeat, oslot, ocount, nfeat, nslot,
-                        ncount, pf, pe, overflow, gap, moved)
+                        ncount, pf, pe, overflow, gap, moved, sc[t], cf[t], cb[t])
         else:
             c = ci - ncp
             _wall_chunk(c * CHUNK, min(W, (c + 1) * CHUNK), wpairs, pos, vel, omg, rot,
                         species, half, rad, wtype, wdata, wactive, wclass, prm_w, dt, wofeat,
-                        woslot, wocount, wnfeat, wnslot, wncount, wpf, wpe, woverflow)
+                        woslot, wocount, wnfeat, wnslot, wncount, wpf, wpe, woverflow,
+                        vl[t], cf[t], cb[t], zero)
 
 
 @njit(**JIT)

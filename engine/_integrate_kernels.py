@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 from numba import types as nt
 
@@ -38,6 +37,25 @@ def _body_omega(R, L, invI):
     w0 = (R[0, 0] * L[0] + R[1, 0] * L[1] + R[2, 0] * L[2]) * invI[0]
     w1 = (R[0, 1] * L[0] + R[1, 1] * L[1] + R[2, 1] * L[2]) * invI[1]
     w2 = (R[0, 2] * L[0] + R[1, 2] * L[1] + R[2, 2] * L[2]) * invI[2]
+    return w0, w1, w2
+
+
+@njit(**JIT)
+def _body_omega_at(q0, q1, q2, q3, L, invI):
+    """omega in the body frame, I^-1 R^T L, at the orientation q: ``_body_omega`` of the matrix
+    ``quat_to_matrix`` makes, the same arithmetic on scalars (no scratch matrix per body)."""
+    r00 = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
+    r01 = 2.0 * (q1 * q2 - q0 * q3)
+    r02 = 2.0 * (q1 * q3 + q0 * q2)
+    r10 = 2.0 * (q1 * q2 + q0 * q3)
+    r11 = 1.0 - 2.0 * (q1 * q1 + q3 * q3)
+    r12 = 2.0 * (q2 * q3 - q0 * q1)
+    r20 = 2.0 * (q1 * q3 - q0 * q2)
+    r21 = 2.0 * (q2 * q3 + q0 * q1)
+    r22 = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+    w0 = (r00 * L[0] + r10 * L[1] + r20 * L[2]) * invI[0]
+    w1 = (r01 * L[0] + r11 * L[1] + r21 * L[2]) * invI[1]
+    w2 = (r02 * L[0] + r12 * L[1] + r22 * L[2]) * invI[2]
     return w0, w1, w2
 
 
@@ -92,17 +110,16 @@ def _moved2(b, pos, rot, xref, rref, bcore, bsweep):
     return d * d
 
 
-@njit(nt.void(I64, F2, F2, F2, F2, F3, F2, F2, F64, F2, F3, F2, F1, F1, F2), **JIT)
+@njit(nt.void(I64, F2, F2, F2, F2, F3, F2, F2, F64, F2, F3, F2, F1, F1), **JIT)
 def _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, rref, bcore, bsweep,
-                disp2, Rm):
+                disp2):
     """Drift body b by dt: position, orientation (midpoint rule), half-step lab omega."""
     for k in range(3):
         pos[b, k] += dt * vel[b, k]
     q0, q1, q2, q3 = quat[b, 0], quat[b, 1], quat[b, 2], quat[b, 3]
     w0, w1, w2 = _body_omega(rot[b], angmom[b], invI[b])
     m0, m1, m2, m3 = _rotate_quat(q0, q1, q2, q3, w0, w1, w2, 0.5 * dt)
-    quat_to_matrix(m0, m1, m2, m3, Rm)
-    w0, w1, w2 = _body_omega(Rm, angmom[b], invI[b])
+    w0, w1, w2 = _body_omega_at(m0, m1, m2, m3, angmom[b], invI[b])
     q0, q1, q2, q3 = _rotate_quat(q0, q1, q2, q3, w0, w1, w2, dt)
     quat[b, 0] = q0
     quat[b, 1] = q1
@@ -121,12 +138,11 @@ def kick_drift(pos, vel, angmom, quat, rot, omg, force, torque, invm, invI, dt, 
     point of the body since the pose (``xref``, ``rref``) of the last list build."""
     n = pos.shape[0]
     for b in prange(n):
-        Rm = np.empty((3, 3))
         for k in range(3):
             vel[b, k] += 0.5 * dt * force[b, k] * invm[b]
             angmom[b, k] += 0.5 * dt * torque[b, k]
         _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, rref, bcore, bsweep,
-                    disp2, Rm)
+                    disp2)
 
 
 @njit(**JIT_PARALLEL)
@@ -194,13 +210,12 @@ def reduce_kick_drift(mass, gravity, boff, bent, pf, woff, wpf, force, torque,
     one step and the first of the next) and drift; one fork-join instead of three."""
     n = mass.shape[0]
     for b in prange(n):
-        Rm = np.empty((3, 3))
         _reduce_body(b, mass, gravity, boff, bent, pf, woff, wpf, force, torque)
         for k in range(3):
             vel[b, k] += dt * force[b, k] * invm[b]
             angmom[b, k] += dt * torque[b, k]
         _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, rref, bcore, bsweep,
-                    disp2, Rm)
+                    disp2)
 
 
 @njit(nt.void(F2, I64, I64, F1, F2, F64, F64), **JIT)

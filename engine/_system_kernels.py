@@ -11,6 +11,15 @@ One step (kick-drift-kick velocity Verlet):
 4. per-body reduction plus gravity, second half kick (at the start of the next step, or at the
    end of the call);
 5. the step's dissipation into the cumulative totals and X segments; swap history buffers.
+
+Memory: the loop allocates nothing while the lists fit their buffers. The history and the
+per-pair work arrays are capacity buffers, made by the caller (:func:`new_slots`,
+:func:`new_work`, ``thread_scratch``) with room to spare (:func:`capacity`) and reused across
+rebuilds; the kernels see views of the used rows (``feat[:P]``). A rebuild carries the history
+from the current buffers into the next ones and cleans the rest (:func:`carry_into`), so both
+hold exactly what freshly made ones would; only a list longer than its buffers makes larger ones
+(half as large again). The list builders themselves still allocate at a rebuild (the cell list,
+the pair lists and their CSR: O(N + P) integers).
 """
 
 from __future__ import annotations
@@ -36,10 +45,78 @@ K = MAX_SUBCONTACTS
 
 
 @njit(**JIT)
+def capacity(n):
+    """Rows to make for ``n`` pairs: half as many again (and 64), so that a list that grows
+    between rebuilds seldom outgrows its buffers, and a growing one does so a few times only."""
+    return n + n // 2 + 64
+
+
+@njit(**JIT)
 def new_slots(n):
     """Empty history buffers for ``n`` pairs: feature ids, slot values, counts."""
     return (np.full((n, K), -1, dtype=np.int64), np.zeros((n, K, NSLOT)),
             np.zeros(n, dtype=np.int64))
+
+
+@njit(**JIT)
+def new_work(n):
+    """Per-pair work buffers for ``n`` pairs: forces ``(n, NPF)``, energy increments
+    ``(n, NPE)``, overflow flags ``(n,)``."""
+    return np.zeros((n, NPF)), np.zeros((n, NPE)), np.zeros(n, dtype=np.bool_)
+
+
+@njit(**JIT)
+def work_with_room(pf, pe, ovf, n):
+    """These work buffers if they hold ``n`` rows, else new ones of :func:`capacity` rows (no
+    content to keep: every step writes the rows it reads)."""
+    if pf.shape[0] >= n:
+        return pf, pe, ovf
+    return new_work(capacity(n))
+
+
+@njit(**JIT)
+def gap_with_room(gap, n):
+    """The distance bounds' buffer (m), or a new one of :func:`capacity` rows."""
+    if gap.shape[0] >= n:
+        return gap
+    return np.zeros(capacity(n))
+
+
+@njit(**JIT)
+def _clean_slots(feat, slot, cnt, used, n):
+    """History buffers of at least ``n`` rows, all clean (as :func:`new_slots` makes them):
+    these with their first ``used`` rows cleaned (the rows beyond are clean already), or new ones.
+
+    A sub-contact row is written with its feature id (>= 0), so a row whose id is -1 is clean.
+    """
+    if feat.shape[0] < n:
+        return new_slots(capacity(n))
+    for p in range(used):
+        cnt[p] = 0
+        for q in range(K):
+            if feat[p, q] != -1:
+                feat[p, q] = -1
+                for c in range(NSLOT):
+                    slot[p, q, c] = 0.0
+    return feat, slot, cnt
+
+
+@njit(**JIT)
+def carry_into(old_pairs, feat, slot, cnt, feat2, slot2, cnt2, new_pairs, stride):
+    """The history of ``old_pairs`` (rows of ``feat``, ``slot``, ``cnt``) carried to
+    ``new_pairs`` in the other buffers (``feat2``...); returns ``(feat, slot, cnt, feat2, slot2,
+    cnt2)`` for the new list: the carried history first, then clean buffers for the next step.
+
+    Every row outside the used ones is clean in both buffers before and after, so they hold
+    what new buffers would (a checkpoint of them is the same).
+    """
+    po = old_pairs.shape[0]
+    pn = new_pairs.shape[0]
+    f, s, c = _clean_slots(feat2, slot2, cnt2, po, pn)
+    carry_history(old_pairs, feat[:po], slot[:po], cnt[:po], new_pairs, f[:pn], s[:pn], c[:pn],
+                  stride)
+    f2, s2, c2 = _clean_slots(feat, slot, cnt, po, pn)
+    return f, s, c, f2, s2, c2
 
 
 @njit(**JIT)
@@ -49,11 +126,20 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
             wtype, wdata, wactive, wclass, wlo, whi, prm_bb, prm_w,
             xref, rref, disp2, diss, seg, seg_x0, seg_w,
             pairs, boff, bent, feat, slot, cnt, feat2, slot2, cnt2,
-            wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2):
-    """Run up to ``nsteps`` steps. Returns ``(done, status, rebuilds, overflow, lists...)``.
+            wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2,
+            pf, pe, ovf, gap, wpf, wpe, wovf, moved, sc, vl, cf, cb, zero):
+    """Run up to ``nsteps`` steps. Returns ``(done, status, rebuilds, overflow, lists...,
+    work...)``.
 
     Wall element ``w`` touches with the contact class ``prm_w[wclass[w]]`` (class 0:
     brick_substrate); ``diss`` has 4 columns plus 2 per further wall class.
+
+    ``feat`` ... ``cnt2`` and ``wfeat`` ... ``wcnt2`` are history buffers of at least ``P``
+    (``pairs``) and ``W`` (``wpairs``) rows, clean beyond the used ones; ``pf, pe, ovf`` and
+    ``wpf, wpe, wovf`` work buffers of as many (:func:`new_work`), ``gap (P,)``,
+    ``moved (N,)``; ``sc`` ...
+    ``zero`` the per-thread scratch (``thread_scratch``). They come back in the same order,
+    larger ones where a list outgrew them.
 
     status 0: all steps done; 2: a body moved more than ``vmax_step`` in one step or a
     non-finite value appeared (the state is that of the offending step).
@@ -63,21 +149,18 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
     rebuilds = 0
     overflow = 0
     done = 0
-    pf = np.zeros((pairs.shape[0], NPF))
-    pe = np.zeros((pairs.shape[0], NPE))
-    ovf = np.zeros(pairs.shape[0], dtype=np.bool_)
-    wpf = np.zeros((wpairs.shape[0], NPF))
-    wpe = np.zeros((wpairs.shape[0], NPE))
-    wovf = np.zeros(wpairs.shape[0], dtype=np.bool_)
+    P = pairs.shape[0]
+    W = wpairs.shape[0]
+    pf, pe, ovf = work_with_room(pf, pe, ovf, P)
+    gap = gap_with_room(gap, P)
+    wpf, wpe, wovf = work_with_room(wpf, wpe, wovf, W)
     pending = False  # forces of the last step computed but not yet reduced and kicked
     # Pairs that cannot touch yet are skipped: their distance bound at the pose of the last
     # list build (xref, rref) against how far their bodies have moved since.
-    gap = np.empty(pairs.shape[0])
-    pair_gaps(pairs, xref, rref, species, half, rad, gap)
-    moved = np.empty(n)
+    pair_gaps(pairs, xref, rref, species, half, rad, gap[:P])
     for _ in range(nsteps):
         if pending:
-            reduce_kick_drift(mass, gravity, boff, bent, pf, woff, wpf, force, torque,
+            reduce_kick_drift(mass, gravity, boff, bent, pf[:P], woff, wpf[:W], force, torque,
                               pos, vel, angmom, quat, rot, omg, invm, invI, dt, xref, rref,
                               bcore, bsweep, disp2)
         else:
@@ -102,38 +185,34 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
         if dmax > 0.25 * skin * skin:
             rebuilds += 1
             npairs = build_pairs(pos, brad, skin, rot, bext)
-            f_, s_, c_ = new_slots(npairs.shape[0])
-            carry_history(pairs, feat, slot, cnt, npairs, f_, s_, c_, n)
+            feat, slot, cnt, feat2, slot2, cnt2 = carry_into(pairs, feat, slot, cnt, feat2,
+                                                             slot2, cnt2, npairs, n)
             pairs = npairs
-            feat, slot, cnt = f_, s_, c_
-            feat2, slot2, cnt2 = new_slots(npairs.shape[0])
+            P = pairs.shape[0]
             boff, bent = body_pair_index(pairs, n)
             nw, woff = build_wall_pairs(pos, brad, skin, wtype, wdata, wactive, wlo, whi)
-            f_, s_, c_ = new_slots(nw.shape[0])
-            carry_history(wpairs, wfeat, wslot, wcnt, nw, f_, s_, c_, wtype.shape[0])
+            wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2 = carry_into(
+                wpairs, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, nw, wtype.shape[0])
             wpairs = nw
-            wfeat, wslot, wcnt = f_, s_, c_
-            wfeat2, wslot2, wcnt2 = new_slots(nw.shape[0])
-            pf = np.zeros((pairs.shape[0], NPF))
-            pe = np.zeros((pairs.shape[0], NPE))
-            ovf = np.zeros(pairs.shape[0], dtype=np.bool_)
-            wpf = np.zeros((wpairs.shape[0], NPF))
-            wpe = np.zeros((wpairs.shape[0], NPE))
-            wovf = np.zeros(wpairs.shape[0], dtype=np.bool_)
+            W = wpairs.shape[0]
+            pf, pe, ovf = work_with_room(pf, pe, ovf, P)
+            gap = gap_with_room(gap, P)
+            wpf, wpe, wovf = work_with_room(wpf, wpe, wovf, W)
             xref[:] = pos
             rref[:] = rot
-            gap = np.empty(pairs.shape[0])
-            pair_gaps(pairs, xref, rref, species, half, rad, gap)
+            pair_gaps(pairs, xref, rref, species, half, rad, gap[:P])
             moved[:] = 0.0
         all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
-                   wclass, prm_bb, prm_w, dt, feat, slot, cnt, feat2, slot2, cnt2, pf, pe, ovf,
-                   wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf, gap, moved)
+                   wclass, prm_bb, prm_w, dt, feat[:P], slot[:P], cnt[:P], feat2[:P],
+                   slot2[:P], cnt2[:P], pf[:P], pe[:P], ovf[:P], wfeat[:W], wslot[:W],
+                   wcnt[:W], wfeat2[:W], wslot2[:W], wcnt2[:W], wpf[:W], wpe[:W], wovf[:W],
+                   gap[:P], moved, sc, vl, cf, cb, zero)
         pending = True
-        accumulate_wall_dissipation(wpe, wpairs, wclass, diss, seg, seg_x0, seg_w)
-        accumulate_dissipation(pe, 2, diss, seg, seg_x0, seg_w)
-        for p in range(ovf.shape[0]):
+        accumulate_wall_dissipation(wpe[:W], wpairs, wclass, diss, seg, seg_x0, seg_w)
+        accumulate_dissipation(pe[:P], 2, diss, seg, seg_x0, seg_w)
+        for p in range(P):
             overflow += ovf[p]
-        for p in range(wovf.shape[0]):
+        for p in range(W):
             overflow += wovf[p]
         feat, feat2 = feat2, feat
         slot, slot2 = slot2, slot
@@ -143,11 +222,12 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
         wcnt, wcnt2 = wcnt2, wcnt
         done += 1
     if pending:
-        reduce_forces(mass, gravity, boff, bent, pf, woff, wpf, force, torque)
+        reduce_forces(mass, gravity, boff, bent, pf[:P], woff, wpf[:W], force, torque)
         kick(vel, angmom, rot, omg, force, torque, invm, invI, dt)
     return (done, status, rebuilds, overflow,
             pairs, boff, bent, feat, slot, cnt, feat2, slot2, cnt2,
-            wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2)
+            wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2,
+            pf, pe, ovf, gap, wpf, wpe, wovf)
 
 
 @njit(**JIT)

@@ -21,7 +21,7 @@ from flowpost.io.schema import ENERGY_NAMES
 
 from . import _system_kernels as sk
 from ._config import DEFAULT_SKIN, GRAVITY
-from ._contact_kernels import NSLOT, elastic_energy, wall_elastic_energy
+from ._contact_kernels import NSLOT, elastic_energy, thread_scratch, wall_elastic_energy
 from ._integrate_kernels import lab_omega, quat_to_matrix
 from ._neighbour_kernels import body_pair_index, build_pairs, build_wall_pairs, carry_history
 from .walls import compile_walls
@@ -97,6 +97,15 @@ class AdvanceResult:
 #   feat2, slot2, cnt2   the same for the next step (the two sets are swapped after each step)
 _LIST_NAMES = ("pairs", "boff", "bent", "feat", "slot", "cnt", "feat2", "slot2", "cnt2",
                "wpairs", "woff", "wfeat", "wslot", "wcnt", "wfeat2", "wslot2", "wcnt2")
+# The history arrays above are views of the used rows (P or W) of capacity buffers (``_buf``),
+# which the step loop reuses across rebuilds and grows only when a list outgrows them; their
+# rows beyond the used ones are clean (feature -1, zeros). Checkpoints store the views.
+_PAIR_HISTORY = ("feat", "slot", "cnt", "feat2", "slot2", "cnt2")
+_WALL_HISTORY = ("wfeat", "wslot", "wcnt", "wfeat2", "wslot2", "wcnt2")
+# The step loop's work buffers, in the order of the kernel's arguments (engine._system_kernels):
+# per body pair forces, energy increments, overflow flags, distance bounds; per body-wall pair
+# the first three.
+_WORK_NAMES = ("pf", "pe", "ovf", "gap", "wpf", "wpe", "wovf")
 _STATE_NAMES = ("pos", "vel", "angmom", "quat", "rot", "omg", "force", "torque", "xref", "rref",
                 "diss", "seg", "wactive")
 
@@ -213,9 +222,15 @@ class System:
         self.time = 0.0
         self.overflow = 0
         self.rebuilds = 0
+        # The step loop's buffers (engine._system_kernels): the work buffers are made to size
+        # by the first advance; the scratch has a row for each thread Numba may run.
+        self._work = dict(zip(_WORK_NAMES, sk.new_work(0) + (np.zeros(0),) + sk.new_work(0),
+                              strict=True))
+        self._moved = np.zeros(n)
+        self._scratch = thread_scratch(numba.config.NUMBA_NUM_THREADS)
         self._apply_wall_removal()
         self._build_lists()
-        lists = self._lists()
+        lists = [getattr(self, k) for k in _LIST_NAMES]
         sk.initial_forces(self.gravity, self.pos, self.vel, self.omg, self.rot, self.force,
                           self.torque, self.mass, self.species, self.half, self.rad,
                           wa.wtype, wa.wdata, self.wactive, self.wclass,
@@ -229,17 +244,27 @@ class System:
         wa = self.wall_arrays
         self.pairs = build_pairs(self.pos, self.brad, self.skin, self.rot, self.bext)
         self.boff, self.bent = body_pair_index(self.pairs, n)
-        self.feat, self.slot, self.cnt = sk.new_slots(len(self.pairs))
-        self.feat2, self.slot2, self.cnt2 = sk.new_slots(len(self.pairs))
         self.wpairs, self.woff = build_wall_pairs(self.pos, self.brad, self.skin, wa.wtype,
                                                   wa.wdata, self.wactive, wa.lo, wa.hi)
-        self.wfeat, self.wslot, self.wcnt = sk.new_slots(len(self.wpairs))
-        self.wfeat2, self.wslot2, self.wcnt2 = sk.new_slots(len(self.wpairs))
+        # New buffers, not the old ones: the history to carry may be in them.
+        pc, wc = sk.capacity(len(self.pairs)), sk.capacity(len(self.wpairs))
+        self._buf = dict(zip(_PAIR_HISTORY, sk.new_slots(pc) + sk.new_slots(pc), strict=True))
+        self._buf.update(zip(_WALL_HISTORY, sk.new_slots(wc) + sk.new_slots(wc), strict=True))
+        self._expose()
         self.xref[:] = self.pos
         self.rref[:] = self.rot
 
+    def _expose(self):
+        """The history attributes as views of the used rows of their buffers."""
+        P, W = len(self.pairs), len(self.wpairs)
+        for k in _PAIR_HISTORY:
+            setattr(self, k, self._buf[k][:P])
+        for k in _WALL_HISTORY:
+            setattr(self, k, self._buf[k][:W])
+
     def _lists(self):
-        return [getattr(self, k) for k in _LIST_NAMES]
+        """The lists and history as the kernels take them (the history's whole buffers)."""
+        return [self._buf[k] if k in self._buf else getattr(self, k) for k in _LIST_NAMES]
 
     def rebuild_lists(self):
         """Rebuild the Verlet lists now from the current positions, carrying the contact
@@ -283,10 +308,10 @@ class System:
         return ENERGY_KEYS + extra
 
     def _swap(self):
+        b = self._buf
         for a in ("feat", "slot", "cnt", "wfeat", "wslot", "wcnt"):
-            x, y = getattr(self, a), getattr(self, a + "2")
-            setattr(self, a, y)
-            setattr(self, a + "2", x)
+            b[a], b[a + "2"] = b[a + "2"], b[a]
+        self._expose()
 
     def _apply_wall_removal(self):
         gone = self.remove_at <= self.time + 0.5 * self.dt
@@ -315,12 +340,19 @@ class System:
                 self.wactive, self.wclass, wa.lo, wa.hi,
                 self.brick_brick.as_array(), self.wall_parameters(),
                 self.xref, self.rref, self.disp2, self.diss, self.seg, self.seg_x0, self.seg_w,
-                *self._lists())
+                *self._lists(), *(self._work[k] for k in _WORK_NAMES), self._moved,
+                *self._scratch)
         finally:
             numba.set_num_threads(threads)
         done, status, rebuilds, overflow = out[:4]
-        for k, v in zip(_LIST_NAMES, out[4:], strict=True):
-            setattr(self, k, v)
+        nl = len(_LIST_NAMES)
+        for k, v in zip(_LIST_NAMES, out[4:4 + nl], strict=True):
+            if k in self._buf:
+                self._buf[k] = v
+            else:
+                setattr(self, k, v)
+        self._work = dict(zip(_WORK_NAMES, out[4 + nl:], strict=True))
+        self._expose()
         self.step += int(done)
         self.time = self.step * self.dt
         self.rebuilds += int(rebuilds)
@@ -383,5 +415,9 @@ class System:
             setattr(self, k, arr)
         if self.slot.shape[1:] != (sk.K, NSLOT):
             raise ValueError("checkpoint history has an unexpected layout")
+        # The loaded arrays become the buffers (exactly as long as the lists; the loop makes
+        # larger ones when a list grows).
+        self._buf = {k: getattr(self, k) for k in _PAIR_HISTORY + _WALL_HISTORY}
+        self._expose()
         self.step, self.overflow, self.rebuilds = (int(x) for x in d["counters"])
         self.time = self.step * self.dt
