@@ -23,7 +23,20 @@ bodies' numbering (memory locality) is worth on a real flowing or piled state.
 ``--rest RUN.h5`` only prints the share of bricks at rest in a run file (the bound of the
 "bricks at rest" lever).
 
-Last line: ``brick_steps_per_s: <float>``.
+With ``--baseline REV`` (any of the modes above but ``--rest``) it compares the current tree with
+the commit REV, side by side:
+
+    python bench/engine_bench.py --baseline 6686ee1 [--rounds 2] [the bench's other options]
+
+A git worktree of REV is made in the temporary folder (``flowpost-bench-<commit>``; reused
+when it is there), then the same command without ``--baseline`` and ``--rounds`` runs as a
+separate process in that worktree and in the current tree in turns (baseline, current,
+baseline, current, ...), each tree's own ``bench/engine_bench.py`` with ``PYTHONPATH`` set to
+that tree, so each imports its own engine (and compiles into its own Numba cache). It prints
+each run's ms/step and brick-steps/s, each round's ratio, and last their median.
+
+Last line: ``brick_steps_per_s: <float>``; with ``--baseline``, ``ratio: <float>`` (current over
+baseline brick-steps/s, the median of the rounds).
 """
 
 from __future__ import annotations
@@ -31,6 +44,13 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import pathlib
+import re
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
 
 import numba
@@ -346,7 +366,99 @@ def rest_share(run_file, half_diagonal=0.0179):
               f"frames, {rest[t >= 1.0].mean():.3f} after 1.0 s; by time: {at}")
 
 
-def main():
+#: The options of the comparison itself, left out of the command the two trees run.
+_BASELINE_OPTIONS = ("--baseline", "--rounds")
+
+
+def without_options(argv, names=_BASELINE_OPTIONS):
+    """``argv`` less the options ``names`` and their values (``--name V`` or ``--name=V``).
+
+    Examples
+    --------
+    >>> without_options(["--bricks", "500", "--baseline", "abc", "--rounds=3"])
+    ['--bricks', '500']
+    """
+    out = []
+    skip = False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a in names:
+            skip = True
+        elif not a.startswith(tuple(n + "=" for n in names)):
+            out.append(a)
+    return out
+
+
+def parse_run(text):
+    """``(ms_per_step, brick_steps_per_s)`` of a bench run's output; ms/step is None where the
+    mode does not print it (the scenario stretch: its brick-steps/s says the same)."""
+    last = [ln for ln in text.splitlines() if ln.startswith("brick_steps_per_s:")]
+    if not last:
+        raise ValueError("no 'brick_steps_per_s:' line in the output")
+    rate = float(last[-1].split(":", 1)[1])
+    ms = re.search(r"([0-9.]+) ms/step wall", text)
+    return (float(ms.group(1)) if ms else None), rate
+
+
+def baseline_worktree(rev, repo):
+    """A worktree of ``rev`` (a commit of the repository ``repo``) in the temporary folder:
+    ``(path, commit)``; one already there at that commit is reused."""
+    def git(*a, cwd=repo):
+        return subprocess.run(["git", *a], cwd=cwd, check=True, capture_output=True,
+                              text=True).stdout.strip()
+
+    try:
+        commit = git("rev-parse", "--verify", f"{rev}^{{commit}}")
+    except subprocess.CalledProcessError as e:
+        raise SystemExit(f"--baseline {rev}: not a commit of {repo} ({e.stderr.strip()})") from e
+    path = pathlib.Path(tempfile.gettempdir()) / f"flowpost-bench-{commit[:12]}"
+    if path.exists():
+        try:
+            if git("rev-parse", "HEAD", cwd=path) == commit:
+                return path, commit
+        except subprocess.CalledProcessError:
+            pass
+        raise SystemExit(f"--baseline {rev}: {path} exists and is not a worktree of {commit[:12]}; "
+                         "remove it (git worktree remove) and run again")
+    git("worktree", "add", "--detach", str(path), commit)
+    return path, commit
+
+
+def compare(rev, argv, rounds):
+    """Run the bench ``argv`` in a worktree of ``rev`` and in this tree in turns; print each
+    run, each round's ratio (current over baseline brick-steps/s) and their median."""
+    here = pathlib.Path(__file__).resolve().parents[1]
+    base, commit = baseline_worktree(rev, here)
+    trees = (("baseline", base), ("current", here))
+    print(f"baseline {rev} = {commit[:12]} in {base}; current {here}; command: "
+          f"python bench/engine_bench.py {' '.join(argv)}; threads "
+          f"{os.environ.get('NUMBA_NUM_THREADS', 'numba default')}", flush=True)
+    rates = {"baseline": [], "current": []}
+    for r in range(1, rounds + 1):
+        for name, tree in trees:
+            env = dict(os.environ, PYTHONPATH=str(tree))
+            load = os.getloadavg()[0]
+            done = subprocess.run([sys.executable, str(tree / "bench" / "engine_bench.py"), *argv],
+                                  cwd=tree, env=env, capture_output=True, text=True)
+            if done.returncode != 0:
+                tail = "\n".join((done.stdout + done.stderr).splitlines()[-20:])
+                raise SystemExit(f"the {name} run failed (exit {done.returncode}):\n{tail}")
+            ms, rate = parse_run(done.stdout)
+            rates[name].append(rate)
+            step = f"{ms:.3f} ms/step, " if ms is not None else ""
+            print(f"round {r} {name}: {step}brick_steps_per_s {rate:.4g} (load average "
+                  f"{load:.1f} at its start)", flush=True)
+        print(f"round {r} ratio current/baseline: {rates['current'][-1] / rates['baseline'][-1]:.3f}",
+              flush=True)
+    ratios = [c / b for c, b in zip(rates["current"], rates["baseline"], strict=True)]
+    print(f"median brick_steps_per_s: baseline {statistics.median(rates['baseline']):.4g}, "
+          f"current {statistics.median(rates['current']):.4g}")
+    print(f"ratio: {statistics.median(ratios):.4g}")
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bricks", type=int, default=2000)
     ap.add_argument("--warmup", type=int, default=2000)
@@ -364,7 +476,19 @@ def main():
                     help="with --run or --scenario: also the kernels' time split on the last state")
     ap.add_argument("--rest", default=None, metavar="RUN.h5",
                     help="only print the share of bricks at rest in a run file")
-    args = ap.parse_args()
+    ap.add_argument("--baseline", default=None, metavar="REV",
+                    help="compare with the commit REV: the same command in a worktree of it and "
+                         "in this tree, in turns (see the module docstring)")
+    ap.add_argument("--rounds", type=int, default=2,
+                    help="with --baseline: runs of each tree (default 2)")
+    args = ap.parse_args(argv)
+    if args.baseline is not None:
+        if args.rest is not None:
+            ap.error("--baseline compares timed runs; --rest times nothing")
+        if args.rounds < 1:
+            ap.error(f"--rounds {args.rounds}: expected at least 1")
+        compare(args.baseline, without_options(argv), args.rounds)
+        return
     if args.rest is not None:
         rest_share(args.rest)
         return
@@ -390,11 +514,13 @@ def main():
     print(f"warm-up: {args.warmup} steps in {time.perf_counter() - t:.1f} s (compile included)")
     r0 = s.rebuilds
     load = os.getloadavg()[0]
+    faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
     t = time.perf_counter()
     c = time.process_time()
     res = s.advance(args.steps)
     wall = time.perf_counter() - t
     cpu = time.process_time() - c
+    faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults
     if res.unstable:
         raise SystemExit("benchmark run unstable")
     vmean = np.linalg.norm(s.vel, axis=1).mean()
@@ -408,6 +534,7 @@ def main():
     print(f"mean speed {vmean:.3f} m/s; body pairs in the Verlet list {len(s.pairs)}, "
           f"touching {active}; sub-contacts brick-brick {bb}, brick-substrate {bs}; "
           f"rebuilds {s.rebuilds - r0} in {args.steps} steps; overflow {s.overflow}")
+    print(f"minor page faults in the timed steps: {faults} (memory the step loop maps afresh)")
     print(f"pairs the separation bound skips at this step: {skipped_share(s):.1%} of the list")
     time_split(s, wall / args.steps, args.steps / max(s.rebuilds - r0, 1))
     print(f"brick_steps_per_s: {n * args.steps / wall:.4g}")
