@@ -234,8 +234,10 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
 def initial_forces(gravity, pos, vel, omg, rot, force, torque, mass, species, half, rad,
                    wtype, wdata, wactive, wclass, prm_bb, prm_w,
                    pairs, boff, bent, feat, slot, cnt, feat2, slot2, cnt2,
-                   wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2):
-    """Forces at the initial state (dt = 0: no increments, only overlaps present at start)."""
+                   wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2,
+                   sc, vl, cf, cb, zero):
+    """Forces at the initial state (dt = 0: no increments, only overlaps present at start).
+    ``sc`` ... ``zero``: the per-thread scratch (``thread_scratch``), as for :func:`advance`."""
     pf = np.zeros((pairs.shape[0], NPF))
     pe = np.zeros((pairs.shape[0], NPE))
     ovf = np.zeros(pairs.shape[0], dtype=np.bool_)
@@ -248,5 +250,6 @@ def initial_forces(gravity, pos, vel, omg, rot, force, torque, mass, species, ha
     none = np.empty(0)
     all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
                wclass, prm_bb, prm_w, 0.0, feat, slot, cnt, feat2, slot2, cnt2, pf, pe, ovf,
-               wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf, none, none)
+               wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf, none, none,
+               sc, vl, cf, cb, zero)
     reduce_forces(mass, gravity, boff, bent, pf, woff, wpf, force, torque)

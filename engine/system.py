@@ -234,7 +234,8 @@ class System:
         sk.initial_forces(self.gravity, self.pos, self.vel, self.omg, self.rot, self.force,
                           self.torque, self.mass, self.species, self.half, self.rad,
                           wa.wtype, wa.wdata, self.wactive, self.wclass,
-                          self.brick_brick.as_array(), self.wall_parameters(), *lists)
+                          self.brick_brick.as_array(), self.wall_parameters(), *lists,
+                          *self._scratch)
         self._swap()
         self.diss[:] = 0.0
 

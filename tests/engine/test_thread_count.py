@@ -1,0 +1,67 @@
+"""One thread or two: the same motion to the last bit.
+
+Each pair writes its own rows of the force and energy arrays and the per-body reduction runs
+after the parallel loop, so the number of threads must not change any result (the README says
+so). The system has enough bricks to run in parallel (``SERIAL_BELOW``), collisions and list
+rebuilds. (A narrow-phase scratch shared by the two threads, instead of one row per thread, was
+not caught here in 4,000 steps, probably because the compiled kernel keeps those values in
+registers between the store and the load; the per-thread rows rest on
+``numba.get_thread_id()`` lying in ``[0, get_num_threads())``.)
+"""
+
+import numba
+import numpy as np
+import pytest
+
+from engine.shapes import brick
+from engine.system import SERIAL_BELOW, TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
+from engine.walls import Plane
+from flowpost import quaternion as quat
+
+pytestmark = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
+                                reason="Numba has one thread on this machine")
+
+
+def _jostled_block(seed=3):
+    """A lattice of bricks 0.5 mm apart, tilted a little, with random velocities and spins:
+    they collide with each other and the floor within a few hundred steps."""
+    rng = np.random.default_rng(seed)
+    nx, ny, nz = 8, 5, 8
+    assert nx * ny * nz >= SERIAL_BELOW
+    cell = np.array([0.0335, 0.0105, 0.0175])  # outer dimensions 33 x 10 x 17 mm, + 0.5 mm
+    grid = np.stack(np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij"),
+                    axis=-1).reshape(-1, 3)
+    pos = (grid + 0.5) * cell + np.array([0.0, 0.0002, 0.0])
+    n = len(pos)
+    axis = rng.normal(size=(n, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    q = np.array([quat.from_axis_angle(a, np.radians(1.0) * rng.random()) for a in axis])
+    vel = rng.normal(scale=0.3, size=(n, 3))
+    omg = rng.normal(scale=10.0, size=(n, 3))
+    return System([brick()], np.zeros(n, dtype=np.int64), pos, quat.normalise(q), vel, omg,
+                  [Plane([0, 0, 0], [0, 1, 0])], TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE,
+                  5e-6)
+
+
+def _run(threads, steps=1500):
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        s = _jostled_block()
+        s.advance(steps)
+    finally:
+        numba.set_num_threads(before)
+    return s
+
+
+def test_two_threads_give_the_one_thread_motion_bit_for_bit():
+    one = _run(1)
+    two = _run(2)
+    # The run must have had work for both threads: contacts and at least one list rebuild.
+    assert one.rebuilds >= 1
+    assert sum(one.n_contacts()) > 50
+    for name in ("pos", "quat", "vel", "angmom", "force", "torque", "diss"):
+        np.testing.assert_array_equal(getattr(two, name), getattr(one, name), err_msg=name)
+    np.testing.assert_array_equal(two.pairs, one.pairs)
+    np.testing.assert_array_equal(two.cnt, one.cnt)
+    np.testing.assert_array_equal(two.slot, one.slot)
