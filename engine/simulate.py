@@ -139,11 +139,32 @@ def _energy_scale(system: System, e0: float) -> float:
 
 
 def _save_checkpoint(path: pathlib.Path, system: System, frames: int, e0: float, toml: str,
-                     stop: StopRule):
+                     stop: StopRule, wall_s: float):
     tmp = path.with_name(path.name + ".tmp.npz")
     np.savez(tmp, frames=np.int64(frames), e0=np.float64(e0), toml=np.array(toml),
-             stop_rule=np.array([stop.peak, stop.below_since]), **system.state_dict())
+             stop_rule=np.array([stop.peak, stop.below_since]), wall_s=np.float64(wall_s),
+             **system.state_dict())
     os.replace(tmp, path)
+
+
+def _record_wall_time(output: pathlib.Path, wall_s: float) -> None:
+    """Set the run file's root attribute ``wall_s``: the wall-clock seconds spent making its
+    frames, summed over the stretches of a resumed run (docs/schema.md). Written after the
+    writer has closed, because an HDF5 file in SWMR mode cannot gain attributes."""
+    import h5py
+
+    with h5py.File(output, "r+") as f:
+        f.attrs["wall_s"] = np.float64(wall_s)
+
+
+def run_wall_time(output) -> float | None:
+    """The run file's ``wall_s`` attribute (seconds), or None for a file without one (written
+    before it existed, by another program, or by a run killed before its end)."""
+    import h5py
+
+    with h5py.File(output, "r") as f:
+        v = f.attrs.get("wall_s")
+    return None if v is None else float(v)
 
 
 class StopRule:
@@ -224,14 +245,20 @@ def simulate(scenario, output, progress: bool = True, resume: bool = False,
     # one writer a run: a second simulate of the same file (a --resume while the first still
     # runs) would replace it under the first
     with run_lock(output):
-        _run(scenario, output, progress, resume, overwrite, stop_requested)
+        wall_s = _run(scenario, output, progress, resume, overwrite, stop_requested)
+        _record_wall_time(output, wall_s)
     return output
 
 
 def _run(scenario: Scenario, output: pathlib.Path, progress, resume, overwrite,
-         stop_requested) -> None:
-    """:func:`simulate`'s work, under its run lock."""
+         stop_requested) -> float:
+    """:func:`simulate`'s work, under its run lock. Returns the run's wall time (s): this
+    stretch's plus what its checkpoint had spent before (work after the last checkpoint of a
+    killed stretch is redone, so it is not counted)."""
     from flowpost.io import RunWriter
+
+    t_start = _time.perf_counter()
+    wall_before = 0.0
 
     ckpt = checkpoint_path(output)
     dt = scenario.time.dt
@@ -254,6 +281,8 @@ def _run(scenario: Scenario, output: pathlib.Path, progress, resume, overwrite,
             e0 = float(d["e0"])
             if "stop_rule" in d:
                 stop_rule.peak, stop_rule.below_since = (float(x) for x in d["stop_rule"])
+            # checkpoints written before wall_s existed: the earlier stretches are unknown
+            wall_before = float(d["wall_s"]) if "wall_s" in d else math.nan
         writer = RunWriter.reopen(output, n_frames=frames)
     else:
         if output.exists() and not overwrite:
@@ -309,10 +338,13 @@ def _run(scenario: Scenario, output: pathlib.Path, progress, resume, overwrite,
             done = stop_rule(system.time, ek)
             interrupted = not done and stop_requested is not None and stop_requested()
             if (frames - 1) % scenario.output.checkpoint_every == 0 or interrupted:
-                _save_checkpoint(ckpt, system, frames, e0, scenario.toml, stop_rule)
+                _save_checkpoint(ckpt, system, frames, e0, scenario.toml, stop_rule,
+                                 wall_before + _time.perf_counter() - t_start)
             if done:
                 break
             if interrupted:
+                writer.close()
+                _record_wall_time(output, wall_before + _time.perf_counter() - t_start)
                 raise SimulationInterrupted(
                     f"stopped at t = {system.time:.6g} s on request; {frames} frame(s) kept in "
                     f"{output} and its checkpoint saved: resume to continue")
@@ -320,6 +352,7 @@ def _run(scenario: Scenario, output: pathlib.Path, progress, resume, overwrite,
         writer.close()
         if bar is not None:
             bar.close()
+    return wall_before + _time.perf_counter() - t_start
 
 
 def _write_frame(writer, system: System):

@@ -356,6 +356,13 @@ def _run_one(spec: RunSpec, out_dir: str, resume: bool, threads: int, metrics=No
     except Exception as exc:  # a failed run is reported, not raised: the others go on
         record.update(status="failed", error=f"{type(exc).__name__}: {exc}", simulated=False)
     record["wall_s"] = round(time.perf_counter() - t0, 3)
+    if record["simulated"]:
+        # a resumed run's time is all its stretches', which the run file keeps (None: a run
+        # resumed from a checkpoint older than that attribute, whose earlier time is unknown)
+        from .simulate import run_wall_time
+
+        total = run_wall_time(out)
+        record["wall_s"] = None if total is None or not math.isfinite(total) else round(total, 3)
     if record["simulated"] and metrics is not None:
         t1 = time.perf_counter()
         try:

@@ -117,6 +117,49 @@ def test_stop_request_saves_a_checkpoint_before_the_first_one_is_due(tmp_path):
                                a.energy["dissipated_bb_tangential"].values, rtol=1e-9)
 
 
+def test_wall_time_sums_the_stretches_of_a_resumed_run(tmp_path):
+    """The run file's ``wall_s`` is the first stretch's time plus the second's: each stretch
+    is slowed by known sleeps (0.2 s a frame, then 0.3 s), so the sums have floors, and the
+    time measured around the second call bounds it from above."""
+    import time
+
+    import h5py
+
+    sc = load_scenario(DATA, overrides=["time.t_max=0.08", "output.checkpoint_every=10"])
+    asked = {"n": 0}
+
+    def slow_then_stop():
+        time.sleep(0.2)
+        asked["n"] += 1
+        return asked["n"] == 3
+
+    run = tmp_path / "stretches.h5"
+    with pytest.raises(SimulationInterrupted):
+        simulate(sc, run, progress=False, stop_requested=slow_then_stop)
+    first = simulate_mod.run_wall_time(run)
+    with np.load(checkpoint_path(run)) as d:
+        at_checkpoint = float(d["wall_s"])
+    assert 0.6 <= at_checkpoint <= first
+    t0 = time.perf_counter()
+    simulate(sc, run, progress=False, resume=True, stop_requested=lambda: time.sleep(0.3))
+    second = time.perf_counter() - t0
+    total = simulate_mod.run_wall_time(run)
+    assert flowpost.open_run(run).n_frames == 9     # five more frames: 1.5 s of sleeps
+    assert at_checkpoint + 1.5 <= total <= at_checkpoint + second
+
+    # a checkpoint from before the attribute: the earlier stretches' time is unknown (NaN),
+    # never the last stretch's alone
+    with pytest.raises(SimulationInterrupted):
+        simulate(sc, tmp_path / "old.h5", progress=False, stop_requested=lambda: True)
+    ck = checkpoint_path(tmp_path / "old.h5")
+    with np.load(ck) as d:
+        kept = {k: d[k] for k in d.files if k != "wall_s"}
+    np.savez(ck, **kept)
+    simulate(sc, tmp_path / "old.h5", progress=False, resume=True)
+    with h5py.File(tmp_path / "old.h5") as f:
+        assert np.isnan(f.attrs["wall_s"])
+
+
 def _start_until(cmd, ready, timeout=120.0):
     """Start ``cmd`` and return its process once ``ready()`` holds (or it ended, or timed out)."""
     import time

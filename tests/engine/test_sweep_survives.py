@@ -56,6 +56,9 @@ def test_rows_are_written_as_runs_finish_and_a_rerun_keeps_them(tmp_path, client
         assert {k: row[k] for k in here} == here
         assert row["slope_deg"] == 30.0 and row["case"] == name and row["seed"] is None
         assert row["wall_s"] > 0 and row["metrics"] == "flowpost.sensitivity.run_row"
+        # the run file's own record of its simulation time (summed over resumed stretches)
+        from engine.simulate import run_wall_time
+        assert row["wall_s"] == round(run_wall_time(out / f"{name}.h5"), 3)
     assert any(rows["ref"][k] != rows["lowmu"][k] for k in SHARE_KEYS)   # two runs, two rows
     # the failure: recorded with its error, the others went on
     assert rows["broken"]["status"] == "failed" and "en2" in rows["broken"]["error"]
