@@ -9,8 +9,9 @@ vertical velocity gradient)::
     flowpost analyse case-A.h5 -o case-A.nc --workers 2 --field-times 0.4,0.8,1.2,1.6
     python examples/results/cases.py case-A.nc --wall-time S --note TEXT
 
-and the same with ``case-B``. ``--wall-time`` is the simulation's wall time in seconds (the run
-file does not record it), ``--note`` says on what machine and load it was measured. The table
+and the same with ``case-B``. ``--wall-time`` is the simulation's wall time in seconds (the
+analysis does not carry it; a new run file's ``wall_s`` attribute does, summed over resumed
+stretches), ``--note`` says on what machine and load it was measured. The table
 of the section's claims is then rebuilt from the committed files alone::
 
     flowpost validate --section 6 examples/results/reference.json \\
