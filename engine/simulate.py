@@ -260,6 +260,9 @@ def _run(scenario: Scenario, output: pathlib.Path, progress, resume, overwrite,
     t_start = _time.perf_counter()
     wall_before = 0.0
 
+    def spent() -> float:
+        return wall_before + _time.perf_counter() - t_start
+
     ckpt = checkpoint_path(output)
     dt = scenario.time.dt
     per_frame = int(round(scenario.output.interval / dt))
@@ -338,13 +341,12 @@ def _run(scenario: Scenario, output: pathlib.Path, progress, resume, overwrite,
             done = stop_rule(system.time, ek)
             interrupted = not done and stop_requested is not None and stop_requested()
             if (frames - 1) % scenario.output.checkpoint_every == 0 or interrupted:
-                _save_checkpoint(ckpt, system, frames, e0, scenario.toml, stop_rule,
-                                 wall_before + _time.perf_counter() - t_start)
+                _save_checkpoint(ckpt, system, frames, e0, scenario.toml, stop_rule, spent())
             if done:
                 break
             if interrupted:
                 writer.close()
-                _record_wall_time(output, wall_before + _time.perf_counter() - t_start)
+                _record_wall_time(output, spent())
                 raise SimulationInterrupted(
                     f"stopped at t = {system.time:.6g} s on request; {frames} frame(s) kept in "
                     f"{output} and its checkpoint saved: resume to continue")
@@ -352,7 +354,7 @@ def _run(scenario: Scenario, output: pathlib.Path, progress, resume, overwrite,
         writer.close()
         if bar is not None:
             bar.close()
-    return wall_before + _time.perf_counter() - t_start
+    return spent()
 
 
 def _write_frame(writer, system: System):
