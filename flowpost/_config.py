@@ -11,6 +11,14 @@ from __future__ import annotations
 
 __all__ = ["JIT", "JIT_PARALLEL", "FLAT_TOL"]
 
+import pathlib
+
+from .kernel_cache import guard_package
+
+# Before any kernel is loaded from Numba's cache: drop the entries compiled from older sources
+# of a module they call (Numba checks only each kernel's own file; see flowpost.kernel_cache).
+guard_package(pathlib.Path(__file__).parent)
+
 #: options for serial kernels
 JIT = dict(cache=True, nogil=True)
 

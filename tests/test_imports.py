@@ -10,8 +10,9 @@ The rules:
 
 1. No import cycle among the modules of ``flowpost/`` and ``engine/``.
 2. The shared layer (``flowpost.io``, the run-file schema, reader and writer; ``flowpost.checks``,
-   the input checks; ``flowpost.quaternion``; ``flowpost.version``) imports nothing of flowpost
-   outside itself, and nothing of the engine.
+   the input checks; ``flowpost.quaternion``; ``flowpost.version``; ``flowpost.cpus``;
+   ``flowpost.kernel_cache``, Numba's cache kept in step with the kernels' sources) imports
+   nothing of flowpost outside itself, and nothing of the engine.
 3. No flowpost module imports ``engine``, except the command line (``flowpost.cli``,
    ``flowpost.commands.*``), which imports it lazily for the commands that simulate.
 4. No library module (anything but ``flowpost.cli`` and ``flowpost.commands.*``; all of ``engine``)
@@ -42,7 +43,7 @@ import pytest
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGES = ("flowpost", "engine")
 SHARED = ("flowpost.io", "flowpost.checks", "flowpost.quaternion", "flowpost.version",
-          "flowpost.cpus")
+          "flowpost.cpus", "flowpost.kernel_cache")
 CLI = ("flowpost.cli", "flowpost.commands")
 ABOVE_ANALYSIS = ("flowpost.plots", "flowpost.report", "flowpost.validate",
                   "flowpost.claims", "flowpost.warmup") + CLI
