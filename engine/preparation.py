@@ -1076,17 +1076,7 @@ def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float =
     return write_scenario(data, output, header=f"{header.rstrip()}\n{said}" if header else said)
 
 
-def _main(argv=None) -> int:
-    """``python -m engine.preparation OUT.toml ...``: deprecated, ``flowpost prepare``."""
-    import sys
-    import warnings
-
-    from flowpost.cli import main
-
-    warnings.warn("python -m engine.preparation is deprecated; use flowpost prepare",
-                  DeprecationWarning, stacklevel=1)
-    return main(["prepare", *(sys.argv[1:] if argv is None else argv)])
-
-
 if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(_main())
+    # The module's old entry point, removed: say what replaces it rather than do nothing.
+    raise SystemExit("python -m engine.preparation was removed; use: flowpost prepare OUT.toml "
+                     "... (flowpost prepare --help)")

@@ -570,19 +570,7 @@ def _kinetic(mass, vel, omega, q, inertia):
     return totals, trans.sum(axis=1) + rot
 
 
-def _main(argv=None) -> int:
-    """``python -m flowpost.data OUT.h5``: deprecated, ``flowpost synth``."""
-    import sys
-    import warnings
-
-    from flowpost.cli import main
-
-    warnings.warn("python -m flowpost.data is deprecated; use flowpost synth",
-                  DeprecationWarning, stacklevel=1)
-    return main(["synth", *(sys.argv[1:] if argv is None else argv)])
-
-
 if __name__ == "__main__":
-    import sys
-
-    sys.exit(_main())
+    # The module's old entry point, removed: say what replaces it rather than do nothing.
+    raise SystemExit("python -m flowpost.data was removed; use: flowpost synth OUT.h5 "
+                     "(flowpost synth --help)")

@@ -23,14 +23,10 @@ The rules:
    line) never imports the figures or the report.
 6. No private name crosses a module: ``from m import _x`` is refused (``__dunder__`` names are not
    private), and a private module ``p._m`` (a kernel module ``_*_kernels``, ``_config``,
-   ``_validation``, ``plots._style``, ``commands._input``) is imported only by modules inside its own
-   package ``p`` (and its subpackages).
+   ``plots._style``, ``commands._input``) is imported only by modules inside its own package
+   ``p`` (and its subpackages).
 
-Listed exceptions (:data:`EXCEPTIONS`), each a known debt with its reason:
-
-- the deprecated module entry points ``python -m flowpost.data`` and ``python -m
-  engine.preparation`` delegate to ``flowpost synth`` and ``flowpost prepare`` (they import
-  ``flowpost.cli`` inside their ``_main``); to be removed with those entry points.
+Listed exceptions (:data:`EXCEPTIONS`), each a known debt with its reason: none today.
 """
 
 from __future__ import annotations
@@ -49,16 +45,7 @@ ABOVE_ANALYSIS = ("flowpost.plots", "flowpost.report", "flowpost.validate",
                   "flowpost.claims", "flowpost.warmup") + CLI
 
 # (importer prefix, imported prefix, rule) -> why it is allowed for now
-EXCEPTIONS = {
-    ("flowpost.data", "flowpost.cli", "cli"):
-        "deprecated `python -m flowpost.data`: delegates to `flowpost synth`",
-    ("flowpost.data", "flowpost.cli", "figures"):
-        "deprecated `python -m flowpost.data`: delegates to `flowpost synth`",
-    ("engine.preparation", "flowpost.cli", "cli"):
-        "deprecated `python -m engine.preparation`: delegates to `flowpost prepare`",
-    ("engine.preparation", "flowpost.cli", "engine-flowpost"):
-        "deprecated `python -m engine.preparation`: delegates to `flowpost prepare`",
-}
+EXCEPTIONS: dict[tuple[str, str, str], str] = {}
 
 
 def _modules() -> dict[str, pathlib.Path]:
@@ -215,12 +202,13 @@ def test_no_private_name_crosses_a_module():
     assert not bad, "\n".join(bad)
 
 
-@pytest.mark.parametrize("key", sorted(EXCEPTIONS))
-def test_each_exception_is_still_needed(key):
-    """A listed exception that nothing needs any more is removed from the list."""
-    importer, imported, _rule = key
-    assert any(_under(m, importer) and _under(t, imported)
-               for m in MODULES for t, _, _ in GRAPH[m]), f"{key} is no longer needed"
+def test_each_exception_is_still_needed():
+    """A listed exception that nothing needs any more is removed from the list (none is listed
+    today; the test keeps the list honest when one is added)."""
+    stale = [key for key in sorted(EXCEPTIONS)
+             if not any(_under(m, key[0]) and _under(t, key[1])
+                        for m in MODULES for t, _, _ in GRAPH[m])]
+    assert not stale, f"no longer needed: {stale}"
 
 
 def test_the_shared_layer_is_public_and_documented():

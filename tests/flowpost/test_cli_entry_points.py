@@ -1,5 +1,6 @@
-"""``flowpost synth`` and ``flowpost prepare``, and the deprecated module entry points they
-replace (``python -m flowpost.data``, ``python -m engine.preparation``), which still work."""
+"""``flowpost synth`` and ``flowpost prepare``, and the module entry points they replaced
+(``python -m flowpost.data``, ``python -m engine.preparation``), which now refuse with a pointer
+to the command."""
 
 from __future__ import annotations
 
@@ -63,16 +64,16 @@ def test_prepare_offers_the_engine_s_placements():
     assert option["release"].default is None        # each placement's own default
 
 
-@pytest.mark.parametrize("module, args, made", [
-    ("flowpost.data", ["old.h5", "--frames", "2", "--particles", "5"], "old.h5"),
+@pytest.mark.parametrize("module, args, made, command", [
+    ("flowpost.data", ["old.h5", "--frames", "2", "--particles", "5"], "old.h5", "flowpost synth"),
     ("engine.preparation", ["old.toml", "--lattice", "--count", "20", "--placement", "upright"],
-     "old.toml"),
+     "old.toml", "flowpost prepare"),
 ])
-def test_deprecated_module_entry_points_still_work(tmp_path, module, args, made):
+def test_removed_module_entry_points_name_their_command(tmp_path, module, args, made, command):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]))
-    r = subprocess.run([sys.executable, "-W", "default::DeprecationWarning", "-m", module, *args],
+    r = subprocess.run([sys.executable, "-m", module, *args],
                        cwd=tmp_path, capture_output=True, text=True, timeout=300, env=env)
-    assert r.returncode == 0, r.stderr
-    assert "DeprecationWarning" in r.stderr and "flowpost " in r.stderr
-    assert (tmp_path / made).exists()
+    assert r.returncode == 1, (r.returncode, r.stderr)
+    assert f"python -m {module} was removed" in r.stderr and command in r.stderr
+    assert not (tmp_path / made).exists()
