@@ -1,15 +1,15 @@
-"""Why the solid fraction keeps its own Delaunay kernel: jittered floating point against exact.
+"""Why the solid fraction jitters its corners: the one Bowyer-Watson kernel on jittered and on
+exact input.
 
 The per-particle solid fraction (A3, ``flowpost.fraction``) triangulates one small cloud per
-particle (the corners of it and its 50 neighbours, about 400 points) with the floating-point
-Bowyer-Watson of ``flowpost._fraction_kernels`` on corners merged and jittered by 1e-9 of the
-brick size. The whole-cloud envelope uses the exact kernel of ``flowpost._delaunay_kernels``
-instead. This bench runs both on the same neighbourhoods, in turns, in one process: the fraction
-kernel as it is (``neighbourhood_volumes``), and the same loop with each neighbourhood's volume
-from the exact kernel on the merged corners without jitter. It prints the wall time of each
-(median of ``--repeat`` turns, all threads), their ratio and the largest relative difference of
-the volumes. Input: ``make_brick_cloud(N, seed=0)`` at the paper's density (the release box
-scaled by (N / 6300)^(1/3)), 50 neighbours. Run from the repository root:
+particle (the corners of it and its 50 neighbours, about 400 points) with the Bowyer-Watson
+kernel of ``flowpost._delaunay_kernels`` (the envelope's), on corners merged and jittered by
+1e-9 of the brick size (``neighbourhood_volumes``). This bench runs, in turns in one process,
+that and the same loop on the merged corners without jitter, where every brick's 8 cospherical
+corners reach the exact in-sphere stages. It prints the wall time of each (median of
+``--repeat`` turns, all threads), their ratio and the largest relative difference of the
+volumes. Input: ``make_brick_cloud(N, seed=0)`` at the paper's density (the release box scaled
+by (N / 6300)^(1/3)), 50 neighbours. Run from the repository root:
 
     python bench/fraction_kernels.py [--bricks 2000] [--repeat 3]
 """
@@ -32,7 +32,7 @@ from flowpost.fraction import _merged, _merged_jittered, neighbourhoods
 
 @njit(cache=True)
 def _exact_volume(pts, alpha, merge):
-    """fk.alpha_volume with the exact kernel: the alternative measured here."""
+    """fk.alpha_volume on the input as given, with a merge distance (the unjittered case)."""
     if pts.shape[0] < 4:
         return 0.0, True
     p, tets, _nbr, _dup, status = dk.delaunay(pts[dk.brio_order(pts)], alpha, merge, 10, 512)
@@ -92,9 +92,9 @@ def main(argv=None):
     both = ok_float & ok_exact & (v_float > 0)
     diff = float(np.max(np.abs(v_exact[both] - v_float[both]) / v_float[both]))
     print(f"{len(nb)} neighbourhoods of {nb.shape[1]} bricks, {len(merged)} distinct corners")
-    print(f"jittered floating point: {np.median(t_float):.3f} s (ok {ok_float.mean():.4f})")
-    print(f"exact: {np.median(t_exact):.3f} s (ok {ok_exact.mean():.4f})")
-    print(f"exact / jittered: {np.median(t_exact) / np.median(t_float):.2f}")
+    print(f"jittered: {np.median(t_float):.3f} s (ok {ok_float.mean():.4f})")
+    print(f"unjittered: {np.median(t_exact):.3f} s (ok {ok_exact.mean():.4f})")
+    print(f"unjittered / jittered: {np.median(t_exact) / np.median(t_float):.2f}")
     print(f"largest relative volume difference: {diff:.1e}")
 
 

@@ -126,22 +126,47 @@ def test_bad_input_names_the_argument(change, word):
         solid_fraction(**kwargs)
 
 
-@pytest.mark.parametrize("seed", [0, 1])
-def test_bowyer_watson_kernel_matches_scipy_delaunay(seed):
-    from scipy.spatial import Delaunay
-
+# the lattice's cells have circumradius 0.2 sqrt(3) / 2 = 0.173: alpha below that would keep
+# only the slivers the jitter makes (a volume of 1e-9 that no two codes need agree on)
+@pytest.mark.parametrize("cloud, alpha", [("random 0", 0.15), ("random 0", 0.3),
+                                          ("random 1", 0.15), ("random 1", 0.3),
+                                          ("jittered lattice", 0.19),
+                                          ("jittered lattice", 0.3)])
+def test_alpha_volume_matches_the_naive_twin(cloud, alpha):
+    """The fraction's alpha-shape volume (the envelope's Bowyer-Watson, small buffers) against
+    scipy's Delaunay filtered by circumradius in a Python loop (tests/flowpost/naive.py)."""
     from flowpost import _fraction_kernels as kern
 
-    pts = np.random.default_rng(seed).uniform(0, 1, (500, 3))
-    p, tets, count, ok = kern.delaunay(pts)
+    if cloud.startswith("random"):
+        pts = np.random.default_rng(int(cloud[-1])).uniform(0, 1, (500, 3))
+    else:
+        # a 6 x 6 x 6 lattice of spacing 0.2: every cell cospherical; the 1e-9 jitter the
+        # fraction gives its corners makes it generic for both codes
+        g = np.arange(6) * 0.2
+        pts = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+        pts = pts + np.random.default_rng(2).uniform(-1e-9, 1e-9, pts.shape)
+    volume, ok = kern.alpha_volume(pts, alpha)
     assert ok
-    ours = {tuple(sorted(t - 4)) for t in tets[:count] if t.min() >= 4}
-    ref = {tuple(sorted(t)) for t in Delaunay(pts).simplices}
-    # every tetrahedron of ours is Delaunay; only hull slivers with huge circumspheres, which the
-    # enclosing tetrahedron cuts off, may be missing
-    assert ours <= ref and len(ref - ours) < 0.01 * len(ref)
-    small = {t for t in ref if naive.circumradius(*pts[list(t)]) < 0.2}
-    assert small <= ours
+    expected = naive.tetra_volume(pts, naive.alpha_tetrahedra(pts, alpha))
+    assert expected > 0.05
+    np.testing.assert_allclose(volume, expected, rtol=1e-9)
+
+
+def test_a_cloud_that_outgrows_the_small_buffers_is_redone_with_larger_ones(monkeypatch):
+    """A cavity larger than the first buffers (status 1) is triangulated again, not dropped."""
+    from flowpost import _fraction_kernels as kern
+
+    pts = np.random.default_rng(3).uniform(0, 1, (300, 3))
+    full, ok_full = kern.alpha_volume(pts, 0.3)
+    # the same kernel with first buffers too small for this cloud: it must fall back to 4x
+    from flowpost._delaunay_kernels import brio_order, delaunay
+
+    assert delaunay(pts[brio_order(pts)], 0.3, 0.0, 2, kern.CAVITY)[4] == 1
+    small = kern.alpha_volume.py_func.__globals__
+    monkeypatch.setitem(small, "TETS_PER_POINT", 2)
+    volume, ok = kern.alpha_volume.py_func(pts, 0.3)
+    assert ok_full and ok
+    assert volume == pytest.approx(full, rel=1e-12)
 
 
 def test_gapped_lattice_triangulates_without_falling_back_to_qhull():
