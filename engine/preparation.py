@@ -60,9 +60,9 @@ import numpy as np
 from flowpost import quaternion as quat
 from flowpost.checks import as_int, as_nonnegative, as_positive
 
-from .scenario import dump_toml
 from .shapes import Shape, brick
 from .system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters, System
+from .toml_text import dump_toml
 from .walls import Plane, Rectangle
 
 __all__ = ["Packing", "drop_column", "settle", "prepare", "release_scenario", "scaled_box",

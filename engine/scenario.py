@@ -21,10 +21,11 @@ from flowpost import quaternion as quat
 
 from .shapes import Shape, brick
 from .system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters
+from .toml_text import dump_toml
 from .walls import Plane, Rectangle, TriangleMesh, slope_and_plane
 
 __all__ = ["Scenario", "Bricks", "TimeSpec", "OutputSpec", "SceneSpec", "ScenarioError",
-           "load_scenario", "apply_overrides", "dump_toml"]
+           "load_scenario", "apply_overrides"]
 
 
 class ScenarioError(ValueError):
@@ -589,64 +590,3 @@ def load_scenario(source, overrides=None) -> Scenario:
     return Scenario(name=name, shapes=tuple(shapes), bricks=bricks, brick_brick=bb,
                     brick_substrate=bs, scene=scene, walls=walls, time=tspec, output=ospec,
                     toml=dump_toml(data), data=data, wall_contacts=extra, state=state)
-
-
-# ---------------------------------------------------------------------------------------------
-# A small TOML writer (tables, arrays of tables, scalars and nested numeric arrays)
-
-
-def _toml_value(v):
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        if math.isnan(v):
-            return "nan"
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, list | tuple):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
-def _is_table_array(v):
-    return isinstance(v, list) and v and all(isinstance(x, dict) for x in v)
-
-
-def dump_toml(data: dict, _prefix: str = "") -> str:
-    """Write a dict as TOML (round-trips through ``tomllib``).
-
-    Examples
-    --------
-    >>> import tomllib
-    >>> d = {"a": 1, "t": {"x": [1.0, 2.0]}, "w": [{"k": "v"}]}
-    >>> tomllib.loads(dump_toml(d)) == d
-    True
-    """
-    lines = []
-    for k, v in data.items():
-        if not isinstance(v, dict) and not _is_table_array(v):
-            lines.append(f"{_key(k)} = {_toml_value(v)}")
-    for k, v in data.items():
-        full = f"{_prefix}.{_key(k)}" if _prefix else _key(k)
-        if isinstance(v, dict):
-            body = dump_toml(v, full)
-            lines.append(f"\n[{full}]")
-            if body:
-                lines.append(body)
-        elif _is_table_array(v):
-            for item in v:
-                lines.append(f"\n[[{full}]]")
-                body = dump_toml(item, full)
-                if body:
-                    lines.append(body)
-    return "\n".join(x for x in lines if x is not None).strip("\n")
-
-
-def _key(k):
-    k = str(k)
-    return k if k.replace("_", "").replace("-", "").isalnum() else _toml_value(k)

@@ -34,8 +34,6 @@ from __future__ import annotations
 import ast
 import pathlib
 
-import pytest
-
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGES = ("flowpost", "engine")
 SHARED = ("flowpost.io", "flowpost.checks", "flowpost.quaternion", "flowpost.version",

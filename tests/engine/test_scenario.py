@@ -4,7 +4,8 @@ import tomllib
 import numpy as np
 import pytest
 
-from engine.scenario import ScenarioError, apply_overrides, dump_toml, load_scenario
+from engine.scenario import ScenarioError, apply_overrides, load_scenario
+from engine.toml_text import dump_toml
 from engine.walls import Plane, Rectangle
 
 DATA = "tests/engine/data/small_collapse.toml"

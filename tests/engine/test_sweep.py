@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 
 import flowpost
-from engine.scenario import dump_toml, load_scenario
+from engine.scenario import load_scenario
 from engine.simulate import checkpoint_path, simulate
 from engine.sweep import SweepError, load_sweep, run_sweep
+from engine.toml_text import dump_toml
 
 BASE = {
     "name": "tiny",
