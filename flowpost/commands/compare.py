@@ -178,7 +178,7 @@ def _f(v, spec) -> str:
 
 def _results(args, path, out, table) -> int:
     """Fig. 10 (or, with --band, the case effects) of a sweep's rows."""
-    from flowpost.claims import LITTLE_SD
+    from flowpost.claims_sensitivity import LITTLE_SD
     from flowpost.plots import DPI, fig_10
     from flowpost.plots.compare import fig_10_band
     from flowpost.sensitivity import case_effects, cell_table, read_rows

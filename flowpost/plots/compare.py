@@ -178,7 +178,7 @@ def fig_10_band(results, fig=None, limit: float | None = None):
     fig : matplotlib.figure.Figure, optional
     limit : float, optional
         Draw dashed lines at +-``limit`` seed sds (``flowpost compare --band`` draws Sect. 5's
-        "within the seed scatter", :data:`flowpost.claims.LITTLE_SD`).
+        "within the seed scatter", :data:`flowpost.claims_sensitivity.LITTLE_SD`).
 
     Returns
     -------
