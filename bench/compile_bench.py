@@ -43,10 +43,10 @@ run_path = work / "run.h5"
 t0 = time.perf_counter()
 with event.install_recorder("numba:compile") as rec:
     if step == "simulate":
-        from engine.demo import demo_scenario
-        from engine.scenario import load_scenario
-        from engine.simulate import simulate
-        from engine.threads import set_threads
+        from flowpost.engine.demo import demo_scenario
+        from flowpost.engine.scenario import load_scenario
+        from flowpost.engine.simulate import simulate
+        from flowpost.engine.threads import set_threads
         set_threads(threads)
         sc = load_scenario(demo_scenario(), overrides=[f"time.t_max={t_max}"])
         simulate(sc, run_path, progress=False, overwrite=True)
@@ -138,7 +138,7 @@ def main(argv=None):
             ranked = sorted(rows.items(), key=lambda kv: -kv[1]["self"])
             for name, r in ranked[:args.top]:
                 print(f"| `{name}` | {r['signatures']} | {r['seconds']:.2f} | {r['self']:.2f} |")
-            ours = {n: r for n, r in rows.items() if n.startswith(("engine.", "flowpost."))}
+            ours = {n: r for n, r in rows.items() if n.startswith("flowpost.")}
             print(f"of which the project's own functions: "
                   f"{sum(r['self'] for r in ours.values()):.1f} s ({len(ours)} functions)")
             many = [f"{n} ({r['signatures']})" for n, r in sorted(ours.items())

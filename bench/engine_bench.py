@@ -8,7 +8,7 @@ the kernels is then measured by calling each kernel alone on the same state.
     python bench/engine_bench.py [--bricks 2000] [--warmup 2000] [--steps 2000]
 
 With ``--scenario FILE --from T0 --until T1`` it times a stretch of a real scenario instead: the
-scenario is run to ``T0`` once and its state saved (``engine.state``, with the contact history)
+scenario is run to ``T0`` once and its state saved (``flowpost.engine.state``, with the contact history)
 beside the scenario as ``<name>-at-<T0>.state.npz`` (reused later), then ``T0 -> T1`` is timed
 from that state, e.g. the reference's flowing phase (0.45-0.8 s) or its piling deposit
 (1.0-1.4 s).
@@ -57,8 +57,9 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from engine import _system_kernels as sk
-from engine._contact_kernels import (
+from flowpost import quaternion as quat
+from flowpost.engine import _system_kernels as sk
+from flowpost.engine._contact_kernels import (
     CB_COLS,
     SCRATCH_ROWS,
     K,
@@ -66,23 +67,22 @@ from engine._contact_kernels import (
     pair_forces,
     wall_forces,
 )
-from engine._integrate_kernels import (
+from flowpost.engine._integrate_kernels import (
     accumulate_dissipation,
     accumulate_wall_dissipation,
     kick,
     kick_drift,
     reduce_forces,
 )
-from engine._neighbour_kernels import (
+from flowpost.engine._neighbour_kernels import (
     _obb_separated,
     body_pair_index,
     build_pairs,
     build_wall_pairs,
 )
-from engine.shapes import brick
-from engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
-from engine.walls import slope_and_plane
-from flowpost import quaternion as quat
+from flowpost.engine.shapes import brick
+from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
+from flowpost.engine.walls import slope_and_plane
 
 
 def sliding_block(n_bricks: int, seed: int = 0, gap: float = 0.02, tilt_deg: float = 2.0):
@@ -152,8 +152,8 @@ def _sat_only(pairs, pos, rot, species, half, rad, counts):
 
 def skipped_share(s):
     """Share of the listed body pairs that the separation bound lets the step skip now."""
-    from engine._config import EDGE_MARGIN
-    from engine._contact_kernels import pair_gaps
+    from flowpost.engine._config import EDGE_MARGIN
+    from flowpost.engine._contact_kernels import pair_gaps
 
     gap = np.empty(len(s.pairs))
     pair_gaps(s.pairs, s.xref, s.rref, s.species, s.half, s.rad, gap)
@@ -188,9 +188,9 @@ def scenario_stretch(path, t0, t1, split=False):
     """Time ``t0 -> t1`` s of a scenario, from its state at ``t0`` (made once and kept)."""
     import pathlib
 
-    import engine
-    from engine.simulate import build_system
-    from engine.state import read_state, save_state, system_from_state
+    from flowpost import engine
+    from flowpost.engine.simulate import build_system
+    from flowpost.engine.state import read_state, save_state, system_from_state
 
     sc = engine.load_scenario(path)
     cache = pathlib.Path(path).with_name(f"{sc.name}-at-{t0:g}.state.npz")
@@ -306,7 +306,7 @@ def frame_restart(path, run_file, at, order, warmup, steps, split=False, seed=0)
     by ``order`` (see the module docstring)."""
     import h5py
 
-    import engine
+    from flowpost import engine
     from flowpost._alpha_kernels import morton_codes
 
     with h5py.File(run_file, "r") as f:

@@ -32,16 +32,16 @@ class UsageError(ValueError):
 
 
 # the library loggers whose INFO records are a command's progress lines, said on stdout as they are
-PROGRESS_LOGGERS = ("engine.sweep",)
+PROGRESS_LOGGERS = ("flowpost.engine.sweep",)
 # the library loggers whose INFO records are a command's status lines, said on stderr as they are
-STATUS_LOGGERS = ("engine.demo",)
+STATUS_LOGGERS = ("flowpost.engine.demo",)
 
 
 @contextlib.contextmanager
 def speak_logs(command: str, debug: bool = False):
     """The command line's voice for the library's log, while a command runs.
 
-    Warnings of ``flowpost.*`` and ``engine.*`` loggers (e.g. a figure the report could not
+    Warnings of ``flowpost.*`` loggers (the engine's included) (e.g. a figure the report could not
     draw) become one line each on stderr, ``flowpost COMMAND: message``; with ``debug``, every
     record, with tracebacks where the library attaches them. INFO records of
     :data:`PROGRESS_LOGGERS` (a sweep's runs as they finish) are printed on stdout as they are,
@@ -57,7 +57,7 @@ def speak_logs(command: str, debug: bool = False):
     status = logging.StreamHandler(sys.stderr)
     status.setFormatter(logging.Formatter("%(message)s"))
     level = logging.DEBUG if debug else logging.WARNING
-    plan = [(name, speak, level) for name in ("flowpost", "engine")]
+    plan = [(name, speak, level) for name in ("flowpost",)]
     plan += [(name, progress, min(level, logging.INFO)) for name in PROGRESS_LOGGERS]
     plan += [(name, status, min(level, logging.INFO)) for name in STATUS_LOGGERS]
     saved = []

@@ -28,34 +28,36 @@ import pathlib
 import tempfile
 
 __all__ = ["kernel_sources", "sources_hash", "cache_folder", "guard_package", "STAMP",
-           "KERNEL_PACKAGES", "SHARED_SOURCES"]
+           "KERNEL_PACKAGES", "SHARED_SOURCES", "ROOT"]
 
 logger = logging.getLogger(__name__)
 
 #: the stamp file, in the package's cache folder: the hash of the sources its entries came from
 STAMP = "kernel-sources.sha256"
 
+#: the distribution's root folder (the one above ``flowpost/``): where the paths below start
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
 #: files outside a package's kernel modules whose values its kernels freeze (constants they
-#: import), relative to the distribution's root folder (the one above the packages)
+#: import), relative to :data:`ROOT`
 SHARED_SOURCES = ("flowpost/io/schema.py",)
 
 _guarded: set[pathlib.Path] = set()
 
 
-#: the distribution's packages of kernels, relative to the folder above them
-KERNEL_PACKAGES = ("flowpost", "engine")
+#: the distribution's packages of kernels, as folders relative to :data:`ROOT`
+KERNEL_PACKAGES = ("flowpost", "flowpost/engine")
 
 
-def kernel_sources(package_dir) -> list[pathlib.Path]:
+def kernel_sources() -> list[pathlib.Path]:
     """The files the kernels of the distribution's packages are compiled from: each package's
     ``_config.py`` and ``*_kernels.py`` (:data:`KERNEL_PACKAGES`: one hash for all, since a
-    kernel may call one of another package) and :data:`SHARED_SOURCES`, found from the folder
-    above ``package_dir``; sorted, existing files only."""
-    root = pathlib.Path(package_dir).parent
-    files = set(root / s for s in SHARED_SOURCES)
+    kernel may call one of another package) and :data:`SHARED_SOURCES`; sorted, existing
+    files only."""
+    files = set(ROOT / s for s in SHARED_SOURCES)
     for name in KERNEL_PACKAGES:
-        files.add(root / name / "_config.py")
-        files.update((root / name).glob("*_kernels.py"))
+        files.add(ROOT / name / "_config.py")
+        files.update((ROOT / name).glob("*_kernels.py"))
     return sorted(f for f in files if f.is_file())
 
 
@@ -112,7 +114,7 @@ def guard_package(package_dir, sources=None) -> bool:
         folder = cache_folder(package_dir / f"{modules[0]}.py")
         if folder is None:
             return False
-        digest = sources_hash(kernel_sources(package_dir) if sources is None else sources)
+        digest = sources_hash(kernel_sources() if sources is None else sources)
         stamp = folder / STAMP
         if stamp.is_file() and stamp.read_text().strip() == digest:
             return False

@@ -8,14 +8,15 @@ that package.
 
 The rules:
 
-1. No import cycle among the modules of ``flowpost/`` and ``engine/``.
+1. No import cycle among the modules of ``flowpost/`` (the engine, ``flowpost.engine``, included).
 2. The shared layer (``flowpost.io``, the run-file schema, reader and writer; ``flowpost.checks``,
    the input checks; ``flowpost.quaternion``; ``flowpost.version``; ``flowpost.cpus``;
    ``flowpost.kernel_cache``, Numba's cache kept in step with the kernels' sources) imports
    nothing of flowpost outside itself, and nothing of the engine.
-3. No flowpost module imports ``engine``, except the command line (``flowpost.cli``,
-   ``flowpost.commands.*``), which imports it lazily for the commands that simulate.
-4. No library module (anything but ``flowpost.cli`` and ``flowpost.commands.*``; all of ``engine``)
+3. No flowpost module outside the engine imports ``flowpost.engine``, except the command line
+   (``flowpost.cli``, ``flowpost.commands.*``), which imports it lazily for the commands that simulate.
+4. No library module (anything but ``flowpost.cli`` and ``flowpost.commands.*``; all of
+   ``flowpost.engine``)
    imports ``flowpost.cli`` or ``flowpost.commands``.
 5. The engine imports of flowpost only the shared layer.
 5b. The analysis (flowpost outside the figures, the report, ``flowpost.validate``,
@@ -35,7 +36,8 @@ import ast
 import pathlib
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-PACKAGES = ("flowpost", "engine")
+PACKAGES = ("flowpost",)
+ENGINE = "flowpost.engine"
 SHARED = ("flowpost.io", "flowpost.checks", "flowpost.quaternion", "flowpost.version",
           "flowpost.cpus", "flowpost.kernel_cache")
 CLI = ("flowpost.cli", "flowpost.commands")
@@ -148,7 +150,7 @@ def _violations(importers, allowed, rule):
 def test_the_shared_layer_imports_only_itself():
     bad = _violations(
         lambda m: any(_under(m, s) for s in SHARED),
-        lambda m, t: not _under(t, "engine") and (not _under(t, "flowpost")
+        lambda m, t: not _under(t, ENGINE) and (not _under(t, "flowpost")
                                                   or any(_under(t, s) for s in SHARED)),
         "shared")
     assert not bad, "\n".join(bad)
@@ -156,15 +158,15 @@ def test_the_shared_layer_imports_only_itself():
 
 def test_the_analysis_never_imports_the_figures_or_the_report():
     bad = _violations(
-        lambda m: _under(m, "flowpost") and not any(_under(m, a) for a in ABOVE_ANALYSIS),
+        lambda m: not _under(m, ENGINE) and not any(_under(m, a) for a in ABOVE_ANALYSIS),
         lambda m, t: not any(_under(t, a) for a in ABOVE_ANALYSIS), "figures")
     assert not bad, "\n".join(bad)
 
 
 def test_analysis_never_imports_the_engine():
     bad = _violations(
-        lambda m: _under(m, "flowpost") and not any(_under(m, c) for c in CLI),
-        lambda m, t: not _under(t, "engine"), "engine")
+        lambda m: not _under(m, ENGINE) and not any(_under(m, c) for c in CLI),
+        lambda m, t: not _under(t, ENGINE), "engine")
     assert not bad, "\n".join(bad)
 
 
@@ -177,8 +179,9 @@ def test_library_never_imports_the_command_line():
 
 def test_engine_stands_on_the_shared_layer_only():
     bad = _violations(
-        lambda m: _under(m, "engine"),
-        lambda m, t: not _under(t, "flowpost") or any(_under(t, s) for s in SHARED),
+        lambda m: _under(m, ENGINE),
+        lambda m, t: (_under(t, ENGINE) or not _under(t, "flowpost")
+                      or any(_under(t, s) for s in SHARED)),
         "engine-flowpost")
     assert not bad, "\n".join(bad)
 

@@ -125,10 +125,10 @@ def test_the_packages_stamp_their_cache_and_drop_entries_of_other_sources(tmp_pa
     code = textwrap.dedent("""\
         import pathlib, sys
         from flowpost.kernel_cache import cache_folder, STAMP
-        import engine
-        for name in ("flowpost", "engine"):
+        from flowpost import engine
+        for name in ("flowpost", "flowpost.engine"):
             pkg = pathlib.Path(sys.modules[name].__file__).parent
-            print(cache_folder(pkg / "_contact_kernels.py" if name == "engine"
+            print(cache_folder(pkg / "_contact_kernels.py" if name == "flowpost.engine"
                                else pkg / "_alpha_kernels.py"))
         """)
     out = subprocess.run([sys.executable, "-c", code], env=env, cwd=tmp_path,
@@ -144,24 +144,24 @@ def test_the_packages_stamp_their_cache_and_drop_entries_of_other_sources(tmp_pa
     (eng / "_contact_kernels.all_forces-1.py311.nbi").write_bytes(b"old")
     (fp / "_alpha_kernels.boundary_faces-1.py311.nbc").write_bytes(b"old")
     (eng / "unrelated.thing-1.py311.nbi").write_bytes(b"keep")
-    load = "import engine._config, flowpost._config"
+    load = "import flowpost.engine._config, flowpost._config"
     out = subprocess.run([sys.executable, "-c", load], env=env, cwd=tmp_path,
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert not (eng / "_contact_kernels.all_forces-1.py311.nbi").exists()
     assert not (fp / "_alpha_kernels.boundary_faces-1.py311.nbc").exists()
     assert (eng / "unrelated.thing-1.py311.nbi").read_bytes() == b"keep"
-    expected = kernel_cache.sources_hash(kernel_cache.kernel_sources(ROOT / "engine"))
+    expected = kernel_cache.sources_hash(kernel_cache.kernel_sources())
     for f in folders:
         assert (f / kernel_cache.STAMP).read_text().strip() == expected
 
 
 def test_the_hash_covers_every_kernel_module_and_the_constants_they_import():
-    files = {p.relative_to(ROOT).as_posix() for p in kernel_cache.kernel_sources(ROOT / "engine")}
+    files = {p.relative_to(ROOT).as_posix() for p in kernel_cache.kernel_sources()}
     kernels = {p.relative_to(ROOT).as_posix() for pkg in kernel_cache.KERNEL_PACKAGES
                for p in (ROOT / pkg).glob("*_kernels.py")}
     assert kernels and kernels <= files
-    assert {"engine/_config.py", "flowpost/_config.py", "flowpost/io/schema.py"} <= files
+    assert {"flowpost/engine/_config.py", "flowpost/_config.py", "flowpost/io/schema.py"} <= files
     # every module of the packages that compiles a kernel is one of the hashed files
     jitted = {p.relative_to(ROOT).as_posix() for pkg in kernel_cache.KERNEL_PACKAGES
               for p in (ROOT / pkg).rglob("*.py") if "@njit(" in p.read_text()}

@@ -1,4 +1,4 @@
-"""The public names of ``flowpost`` and ``engine`` come from their ``__init__.pyi`` stubs
+"""The public names of ``flowpost`` and ``flowpost.engine`` come from their ``__init__.pyi`` stubs
 (lazy_loader): every name a stub lists imports, and is what the stub says it is."""
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 def stub_names(package: str) -> list[tuple[str, str, str | None]]:
     """(public name, module it comes from, attribute there or None for a submodule)."""
-    tree = ast.parse((ROOT / package / "__init__.pyi").read_text())
+    tree = ast.parse((ROOT.joinpath(*package.split(".")) / "__init__.pyi").read_text())
     out = []
     for node in tree.body:
         if isinstance(node, ast.ImportFrom):
@@ -29,7 +29,8 @@ def stub_names(package: str) -> list[tuple[str, str, str | None]]:
     return out
 
 
-CASES = [(pkg, *entry) for pkg in ("flowpost", "engine") for entry in stub_names(pkg)]
+PACKAGES = ("flowpost", "flowpost.engine")
+CASES = [(pkg, *entry) for pkg in PACKAGES for entry in stub_names(pkg)]
 
 
 @pytest.mark.parametrize("package, name, module, attr", CASES,
@@ -43,19 +44,20 @@ def test_each_stub_name_imports(package, name, module, attr):
     assert value is expected
 
 
-@pytest.mark.parametrize("package", ["flowpost", "engine"])
+@pytest.mark.parametrize("package", PACKAGES)
 def test_all_is_the_stub(package):
     pkg = importlib.import_module(package)
     listed = {name for name, _, _ in stub_names(package)}
     declared = ast.literal_eval(next(
-        n.value for n in ast.parse((ROOT / package / "__init__.pyi").read_text()).body
+        n.value for n in ast.parse((ROOT.joinpath(*package.split(".")) / "__init__.pyi").read_text()).body
         if isinstance(n, ast.Assign) and n.targets[0].id == "__all__"))
     assert sorted(pkg.__all__) == sorted(listed) == sorted(declared)
     assert set(listed) <= set(dir(pkg))
 
 
-@pytest.mark.parametrize("package, name", [("flowpost", "no_such_name"), ("engine", "no_such_name"),
-                                           ("engine", "energy")])   # once offered, never there
+@pytest.mark.parametrize("package, name", [("flowpost", "no_such_name"),
+                                           ("flowpost.engine", "no_such_name"),
+                                           ("flowpost.engine", "energy")])  # once offered, never there
 def test_a_phantom_name_fails(package, name):
     pkg = importlib.import_module(package)
     with pytest.raises(AttributeError):
@@ -65,16 +67,16 @@ def test_a_phantom_name_fails(package, name):
 def test_import_is_lazy():
     """``import flowpost`` imports none of the analysis modules (the CLI starts fast)."""
     code = ("import sys, flowpost; print(sorted(m for m in sys.modules "
-            "if m.startswith(('flowpost.', 'engine'))))")
+            "if m.startswith('flowpost.')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=ROOT).stdout
     assert eval(out) == ["flowpost.version"]
 
 
 def test_engine_functions_win_over_their_modules():
-    import engine
-    import engine.calibrate  # noqa: F401
-    import engine.simulate  # noqa: F401
+    import flowpost.engine.calibrate  # noqa: F401
+    import flowpost.engine.simulate  # noqa: F401
+    from flowpost import engine
 
-    assert callable(engine.simulate) and callable(engine.calibrate)
-    assert not isinstance(engine.simulate, type(engine))
+    assert callable(flowpost.engine.simulate) and callable(flowpost.engine.calibrate)
+    assert not isinstance(flowpost.engine.simulate, type(engine))

@@ -16,6 +16,7 @@ import site as _site
 import subprocess
 import sys
 import tomllib
+import zipfile
 
 import pytest
 
@@ -26,16 +27,16 @@ PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 def test_every_package_is_in_the_distribution():
     listed = set(PYPROJECT["tool"]["setuptools"]["packages"])
     found = {".".join(p.parent.relative_to(ROOT).parts)
-             for pkg in ("flowpost", "engine") for p in (ROOT / pkg).rglob("__init__.py")}
+             for p in (ROOT / "flowpost").rglob("__init__.py")}
     mapped = set(PYPROJECT["tool"]["setuptools"]["package-dir"])
     assert listed == found | mapped
 
 
 def test_the_demo_data_is_package_data():
-    from engine.demo import DEMO_SCENARIO, demo_scenario
+    from flowpost.engine.demo import DEMO_SCENARIO, demo_scenario
 
-    data = PYPROJECT["tool"]["setuptools"]["package-data"]["engine.examples"]
-    folder = ROOT / PYPROJECT["tool"]["setuptools"]["package-dir"]["engine.examples"]
+    data = PYPROJECT["tool"]["setuptools"]["package-data"]["flowpost.engine.examples"]
+    folder = ROOT / PYPROJECT["tool"]["setuptools"]["package-dir"]["flowpost.engine.examples"]
     assert all((folder / name).is_file() for name in data)
     assert demo_scenario() == ROOT / DEMO_SCENARIO
     assert DEMO_SCENARIO.name in data
@@ -72,14 +73,18 @@ def test_wheel_installs_and_runs_from_another_folder(tmp_path):
         pytest.skip("the build backend (setuptools>=68) cannot be installed here")
     assert built.returncode == 0, built.stderr
     wheel = next((tmp_path / "dist").glob("flowpost-*.whl"))
+    with zipfile.ZipFile(wheel) as z:           # one import package: the engine is inside it
+        top = next(n for n in z.namelist() if n.endswith(".dist-info/top_level.txt"))
+        assert z.read(top).decode().split() == ["flowpost"]
+        assert {n.split("/")[0] for n in z.namelist() if "dist-info" not in n} == {"flowpost"}
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, env=env, timeout=300)
     python = venv / "bin" / "python"
     # This interpreter's packages, after the new environment's own. Not --system-site-packages:
     # run from a virtual environment, that gives the base interpreter's packages, not the
     # environment's. A path named in a .pth file is not a site directory, so the editable
-    # install's finder (a .pth of this interpreter's) does not follow, and flowpost and engine
-    # come from the wheel.
+    # install's finder (a .pth of this interpreter's) does not follow, and flowpost (the engine
+    # with it) comes from the wheel.
     purelib = subprocess.run([str(python), "-c", "import sysconfig; "
                               "print(sysconfig.get_paths()['purelib'])"], check=True, env=env,
                              capture_output=True, text=True, timeout=60).stdout.strip()
@@ -99,11 +104,11 @@ def test_wheel_installs_and_runs_from_another_folder(tmp_path):
     assert "--scenario" in run("demo", "--help")
     check = subprocess.run(
         [str(python), "-c",
-         "import flowpost, engine, engine.demo, engine.scenario\n"
+         "import flowpost, flowpost.engine.demo, flowpost.engine.scenario\n"
          "from flowpost.data import make_run_file\n"
-         "print(flowpost.__file__)\nprint(engine.__file__)\n"
-         "p = engine.demo.demo_scenario()\nprint(p)\n"
-         "engine.scenario.load_scenario(p)\n"
+         "print(flowpost.__file__)\nprint(flowpost.engine.__file__)\n"
+         "p = flowpost.engine.demo.demo_scenario()\nprint(p)\n"
+         "flowpost.engine.scenario.load_scenario(p)\n"
          "make_run_file('run.h5', n_frames=3, n_particles=20)\n"
          "assert sorted(flowpost.__all__) == sorted(dir(flowpost)) or flowpost.alpha_shape\n"],
         cwd=work, env=env, capture_output=True, text=True, timeout=300)

@@ -2,7 +2,8 @@
 
 Writes, into WORKDIR, the full-size reference's settled packing cut to its lower part (the
 bricks whose centres are lowest in the box, ``--fraction`` of them, with the contact history
-among them: ``engine.State.subset``) and a copy of ``examples/reference-upright.toml`` that releases it.
+among them: ``flowpost.engine.State.subset``) and a copy of ``examples/reference-upright.toml``
+that releases it.
 Nothing else changes: the same box on the slope, the same place, Table 1, the stop rule. The
 cut packing relaxes elastically at the first steps, as under a removed load, while the floor
 opens. Then run, analyse and collect as for the full run::
@@ -24,7 +25,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from engine.state import read_state, write_state
+from flowpost.engine.state import read_state, write_state
 
 HERE = pathlib.Path(__file__).resolve().parent
 EXAMPLES = HERE.parent

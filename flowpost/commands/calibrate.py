@@ -69,7 +69,7 @@ def read_trajectory(path):
 
 
 def _cmd_calibrate(args) -> int:
-    from engine.calibrate import calibrate
+    from flowpost.engine.calibrate import calibrate
 
     bs = [read_trajectory(p) for p in args.trajectories]
     bb = [read_trajectory(p) for p in args.bb]
@@ -109,7 +109,7 @@ def _cmd_calibrate(args) -> int:
     fit = calibrate(bs, bb, initial=initial or None, **options)
     print(fit)
     if args.jackknife:
-        from engine.calibrate import PARAMETERS, jackknife
+        from flowpost.engine.calibrate import PARAMETERS, jackknife
 
         for f, trs in ((fit.brick_substrate, bs), (fit.brick_brick, bb)):
             if f is None:

@@ -1,6 +1,6 @@
 """``flowpost demo [-o DIR]``: simulate the small reference avalanche with the bundled engine,
 analyse it and write its report (the README's first command). The work is the library's
-(:func:`engine.demo.simulate_demo`, :func:`flowpost.report.write_report`); this module parses
+(:func:`flowpost.engine.demo.simulate_demo`, :func:`flowpost.report.write_report`); this module parses
 the arguments."""
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ WARMUP_WAIT = 300.0
 
 def run_demo(out_dir, scenario=None, overrides=(), progress=None, force=False,
              workers=None, threads=None) -> pathlib.Path:
-    """Simulate (:func:`engine.demo.simulate_demo`), analyse and report
+    """Simulate (:func:`flowpost.engine.demo.simulate_demo`), analyse and report
     (:func:`flowpost.report.write_report`); returns the report's ``index.html``."""
-    from engine.demo import simulate_demo
+    from flowpost.engine.demo import simulate_demo
     from flowpost.report import write_report
     from flowpost.warmup import start_warmup
 

@@ -1,6 +1,6 @@
 """``flowpost prepare OUT.toml (--state STATE.npz | --lattice) [...]``: prepare (or reuse) a
 settled packing of bricks in the release box and write the release scenario
-(:func:`engine.preparation.prepare_scenario`)."""
+(:func:`flowpost.engine.preparation.prepare_scenario`)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ def _cmd_prepare(args) -> int:
     import shlex
     import sys
 
-    from engine.preparation import prepare_scenario
+    from flowpost.engine.preparation import prepare_scenario
 
     if args.lattice == (args.state is not None):
         raise ValueError("give exactly one of --state STATE.npz and --lattice")

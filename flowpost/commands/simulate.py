@@ -17,7 +17,7 @@ EXIT_TERMINATED = 143
 
 class _TermRequest:
     """SIGTERM handler: the first signal asks the run to stop at the end of its current frame
-    (:func:`engine.simulate.simulate` then saves a checkpoint there); a second one, sent while
+    (:func:`flowpost.engine.simulate.simulate` then saves a checkpoint there); a second one, sent while
     that frame finishes, ends the process at once as SIGTERM normally does."""
 
     def __init__(self):
@@ -39,9 +39,9 @@ def _cmd_simulate(args) -> int:
     import signal
     import sys
 
-    import engine
-    from engine.simulate import SimulationInterrupted, simulate
-    from engine.threads import set_threads
+    from flowpost import engine
+    from flowpost.engine.simulate import SimulationInterrupted, simulate
+    from flowpost.engine.threads import set_threads
 
     set_threads(args.threads)
 

@@ -1,4 +1,4 @@
-"""engine.calibrate: contact parameters and their uncertainty from synthetic impacts.
+"""flowpost.engine.calibrate: contact parameters and their uncertainty from synthetic impacts.
 
 The synthetic "measurements" are engine.drop_test / engine.drop.impact trajectories sampled at
 1,000 frames/s like the paper's cameras (Sect. 3.2), with Gaussian noise on positions (m) and
@@ -15,8 +15,9 @@ import sys
 import numpy as np
 import pytest
 
-import engine
-from engine.calibrate import (
+from flowpost import engine
+from flowpost import quaternion as quat
+from flowpost.engine.calibrate import (
     Calibration,
     ContactFit,
     calibrate,
@@ -25,8 +26,7 @@ from engine.calibrate import (
     poses_from_markers,
     trajectory_residuals,
 )
-from engine.drop import FixedBrick, impact
-from flowpost import quaternion as quat
+from flowpost.engine.drop import FixedBrick, impact
 
 TRUE = {"kn": 1e5, "en2": 0.53, "kt": 4.2e4, "mu": 0.46}
 DT = 1e-5
@@ -192,7 +192,7 @@ def test_intervals_cover_the_truth():
     # 20 seeded noise realisations of two impacts (one set of noiseless trajectories, 20
     # noises) at 1 mm and 0.01 rad, replayed with 1e-6 s in contact: the replay's jitter in
     # units of the noise goes as contact_dt / sigma, so this is the default 2.5e-7 s at
-    # 0.2 mm (engine/calibrate.py notes) for a quarter of the cost. Each fit starts at the
+    # 0.2 mm (flowpost/engine/calibrate.py notes) for a quarter of the cost. Each fit starts at the
     # truth (Table 1 values and the trajectories' own initial states, the drop_test
     # attributes) with the noise given, and takes at most 5 evaluations: the local optimum
     # near the truth and its Wald intervals are what this checks. The search from a

@@ -3,10 +3,10 @@ import math
 import numpy as np
 import pytest
 
-from engine.contacts import pair_contacts, wall_contacts
-from engine.shapes import brick
-from engine.walls import Plane, Rectangle, TriangleMesh
 from flowpost import quaternion as quat
+from flowpost.engine.contacts import pair_contacts, wall_contacts
+from flowpost.engine.shapes import brick
+from flowpost.engine.walls import Plane, Rectangle, TriangleMesh
 from tests.engine import naive
 
 B = brick()  # core half extents (0.0145, 0.003, 0.0065), r = 0.001

@@ -3,12 +3,12 @@ import pathlib
 import numpy as np
 from scipy.optimize import linprog
 
-from engine._neighbour_kernels import build_pairs, obb_separated
-from engine.contacts import pair_contacts
-from engine.shapes import brick
-from engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
-from engine.walls import Plane
 from flowpost import quaternion as quat
+from flowpost.engine._neighbour_kernels import build_pairs, obb_separated
+from flowpost.engine.contacts import pair_contacts
+from flowpost.engine.shapes import brick
+from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
+from flowpost.engine.walls import Plane
 
 EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"
 
@@ -93,9 +93,9 @@ def test_oriented_list_is_shorter_than_bounding_spheres():
 def test_wall_grid_finds_the_pairs_of_every_body_against_every_element():
     """Case B's triangulated slope (thousands of elements): the gridded wall list equals the
     list of every body against every element, and both the NumPy twin's distances."""
-    from engine import load_scenario
-    from engine._neighbour_kernels import build_wall_pairs
-    from engine.walls import compile_walls
+    from flowpost.engine import load_scenario
+    from flowpost.engine._neighbour_kernels import build_wall_pairs
+    from flowpost.engine.walls import compile_walls
 
     from .naive import wall_pairs
 

@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from engine import drop_test
-from engine.shapes import brick
-from engine.system import ContactParameters, System
-from engine.walls import Plane
 from flowpost import quaternion as quat
+from flowpost.engine import drop_test
+from flowpost.engine.shapes import brick
+from flowpost.engine.system import ContactParameters, System
+from flowpost.engine.walls import Plane
 
 G = 9.81
 B = brick()

@@ -5,12 +5,12 @@ import sys
 import numpy as np
 import pytest
 
-import engine
 import flowpost
-from engine.scenario import load_scenario
-from engine.simulate import SimulationError, SimulationInterrupted, checkpoint_path, simulate
+from flowpost import engine
+from flowpost.engine.scenario import load_scenario
+from flowpost.engine.simulate import SimulationError, SimulationInterrupted, checkpoint_path, simulate
 
-simulate_mod = importlib.import_module("engine.simulate")
+simulate_mod = importlib.import_module("flowpost.engine.simulate")
 
 DATA = "tests/engine/data/small_collapse.toml"
 
@@ -271,8 +271,8 @@ def test_drop_test_dataset_and_replay():
     assert ds.position.attrs["units"] == "m"
     # The initial gap is the requested height: lowest point of the swept box at y = 0.02.
     q = ds.attrs["initial_orientation"]
-    from engine.drop import lowest_point_offset
-    from engine.shapes import brick
+    from flowpost.engine.drop import lowest_point_offset
+    from flowpost.engine.shapes import brick
     assert ds.position[0, 1] - lowest_point_offset(brick(), q) == pytest.approx(0.02, abs=1e-12)
     # Free flight until the impact: y(t) = y0 - g t^2 / 2, x(t) = x0 + v t.
     t = ds.time.values

@@ -1,4 +1,4 @@
-"""Packing states (engine.state), wall contact classes and the stop rule."""
+"""Packing states (flowpost.engine.state), wall contact classes and the stop rule."""
 
 from __future__ import annotations
 
@@ -8,12 +8,12 @@ import pathlib
 import numpy as np
 import pytest
 
-import engine
-from engine.preparation import BOX_CONTACT, box_walls, drop_column
-from engine.scenario import ScenarioError, TimeSpec
-from engine.shapes import brick
-from engine.simulate import StopRule, build_system
-from engine.state import (
+from flowpost import engine
+from flowpost.engine.preparation import BOX_CONTACT, box_walls, drop_column
+from flowpost.engine.scenario import ScenarioError, TimeSpec
+from flowpost.engine.shapes import brick
+from flowpost.engine.simulate import StopRule, build_system
+from flowpost.engine.state import (
     StateError,
     read_state,
     rotation_about,
@@ -21,8 +21,8 @@ from engine.state import (
     system_from_state,
     write_state,
 )
-from engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters, System
-from engine.walls import Plane
+from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters, System
+from flowpost.engine.walls import Plane
 
 EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"
 SHAPE = brick()

@@ -1,4 +1,4 @@
-"""engine.sweep on a dask.distributed LocalCluster: a tiny sweep (a few bricks, a few ms).
+"""flowpost.engine.sweep on a dask.distributed LocalCluster: a tiny sweep (a few bricks, a few ms).
 
 Checks the run naming (cases x bases), one run file per run and the sweep.json index, a failing
 run reported by name without stopping the others, a second sweep skipping completed runs, and
@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 import flowpost
-from engine.scenario import load_scenario
-from engine.simulate import checkpoint_path, simulate
-from engine.sweep import SweepError, load_sweep, run_sweep
-from engine.toml_text import dump_toml
+from flowpost.engine.scenario import load_scenario
+from flowpost.engine.simulate import checkpoint_path, simulate
+from flowpost.engine.sweep import SweepError, load_sweep, run_sweep
+from flowpost.engine.toml_text import dump_toml
 
 BASE = {
     "name": "tiny",
@@ -157,7 +157,7 @@ def test_cli_sweep_on_its_own_local_cluster(tmp_path, capsys):
 
 
 def test_seeds_of_a_fill_are_fill_seeds(tmp_path):
-    from engine.sweep import seed_overrides
+    from flowpost.engine.sweep import seed_overrides
 
     base = tmp_path / "fill.toml"
     base.write_text((__import__("pathlib").Path(__file__).parent / "data" /
@@ -192,9 +192,9 @@ def test_seeds_of_a_state_perturb_the_release_rigidly(name):
     together; lying on the slope or standing on it, the box keeps its height above the slope."""
     import pathlib
 
-    from engine.state import rotation_about
-    from engine.sweep import SEED_SHIFT, SEED_TURN_DEG, seed_overrides
     from flowpost import quaternion as quat
+    from flowpost.engine.state import rotation_about
+    from flowpost.engine.sweep import SEED_SHIFT, SEED_TURN_DEG, seed_overrides
 
     path = pathlib.Path(__file__).parents[2] / "examples" / name
     plain = load_scenario(path)
@@ -236,8 +236,8 @@ def test_seeds_of_a_state_perturb_the_release_rigidly(name):
 
 
 def test_seed_turn_composes_with_the_scenarios_own_placement():
-    from engine.state import rotation_about
-    from engine.sweep import SEED_TURN_DEG, seed_overrides
+    from flowpost.engine.state import rotation_about
+    from flowpost.engine.sweep import SEED_TURN_DEG, seed_overrides
 
     base = {"bricks": {"state": {"file": "s.npz", "rotate_axis": [0, 0, 1], "rotate_deg": 30.0}}}
     over = dict(x.split("=") for x in seed_overrides(base, 5))

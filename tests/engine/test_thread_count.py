@@ -13,10 +13,10 @@ import numba
 import numpy as np
 import pytest
 
-from engine.shapes import brick
-from engine.system import SERIAL_BELOW, TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
-from engine.walls import Plane
 from flowpost import quaternion as quat
+from flowpost.engine.shapes import brick
+from flowpost.engine.system import SERIAL_BELOW, TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
+from flowpost.engine.walls import Plane
 
 pytestmark = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
                                 reason="Numba has one thread on this machine")

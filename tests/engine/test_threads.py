@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from engine.threads import default_threads
 from flowpost.cpus import available_cpus
+from flowpost.engine.threads import default_threads
 
 
 def test_the_default_is_the_affinity_mask_not_the_load(monkeypatch):
@@ -30,7 +30,7 @@ def test_numba_num_threads_in_the_environment_wins(monkeypatch):
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="no affinity masks here")
 def test_a_process_pinned_to_one_cpu_gets_one_thread():
     code = ("import os; os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]}); "
-            "from engine.threads import set_threads; print(set_threads())")
+            "from flowpost.engine.threads import set_threads; print(set_threads())")
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env=env, timeout=120, check=True)

@@ -56,7 +56,7 @@ def test_debug_shows_the_traceback(tmp_path, where):
 def test_info_imports_nothing_heavy(tmp_path):
     path = make_run_file(tmp_path / "run.h5", n_frames=2, n_particles=3)
     code = ("import sys, flowpost.cli as c; c.main(['info', sys.argv[1]]); "
-            "heavy = [m for m in ('numba', 'pyvista', 'vtk', 'engine', 'xarray', 'matplotlib', "
+            "heavy = [m for m in ('numba', 'pyvista', 'vtk', 'flowpost.engine', 'xarray', 'matplotlib', "
             "'dask') if m in sys.modules]; print('HEAVY', heavy)")
     r = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True,
                        check=True)

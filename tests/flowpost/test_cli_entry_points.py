@@ -1,6 +1,7 @@
-"""``flowpost synth`` and ``flowpost prepare``, and the module entry points they replaced
-(``python -m flowpost.data``, ``python -m engine.preparation``), which now refuse with a pointer
-to the command."""
+"""``flowpost synth`` and ``flowpost prepare``, and the module entry point ``synth`` replaced
+(``python -m flowpost.data``), which now refuses with a pointer to the command. The other,
+``python -m engine.preparation``, went with the top-level ``engine`` package (now
+``flowpost.engine``)."""
 
 from __future__ import annotations
 
@@ -51,8 +52,8 @@ def test_prepare_from_the_shipped_state_writes_the_demo_scenario(tmp_path, capsy
 
 
 def test_prepare_offers_the_engine_s_placements():
-    from engine.preparation import PLACEMENTS, RELEASES
     from flowpost.cli import build_parser
+    from flowpost.engine.preparation import PLACEMENTS, RELEASES
 
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     prepare = sub.choices["prepare"]
@@ -66,8 +67,6 @@ def test_prepare_offers_the_engine_s_placements():
 
 @pytest.mark.parametrize("module, args, made, command", [
     ("flowpost.data", ["old.h5", "--frames", "2", "--particles", "5"], "old.h5", "flowpost synth"),
-    ("engine.preparation", ["old.toml", "--lattice", "--count", "20", "--placement", "upright"],
-     "old.toml", "flowpost prepare"),
 ])
 def test_removed_module_entry_points_name_their_command(tmp_path, module, args, made, command):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(

@@ -50,8 +50,8 @@ def test_demo_plumbing_on_a_small_scenario(tmp_path):
     assert "report:" in res.stdout and "index.html" in res.stdout
     _check_report(out, 60)
     # A second demo in the same folder would reuse the finished run instead of simulating.
-    import engine
-    from engine.demo import finished_run
+    from flowpost import engine
+    from flowpost.engine.demo import finished_run
 
     sc = engine.load_scenario(SMALL, overrides=["time.t_max=0.05"])
     assert finished_run(out / "small_collapse.h5", sc)

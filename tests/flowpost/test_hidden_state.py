@@ -64,12 +64,15 @@ def test_a_key_error_is_a_failure_not_bad_input(monkeypatch, capsys):
     assert main(["info", "x.h5"]) == EXIT_BAD_INPUT
 
 
+LOGGERS = ("flowpost", "flowpost.engine", "flowpost.engine.sweep")
+
+
 def test_the_command_line_says_library_warnings_and_restores_the_loggers(monkeypatch, capsys):
     from flowpost.cli import main
 
     log = logging.getLogger("flowpost.somewhere")
     state = [(lg.level, lg.propagate, list(lg.handlers))
-             for lg in map(logging.getLogger, ("flowpost", "engine", "engine.sweep"))]
+             for lg in map(logging.getLogger, LOGGERS)]
 
     def handler(args):
         log.warning("something to say")
@@ -80,4 +83,4 @@ def test_the_command_line_says_library_warnings_and_restores_the_loggers(monkeyp
     assert main(["info", "x.h5"]) == 0
     assert capsys.readouterr().err == "flowpost info: something to say\n"
     assert state == [(lg.level, lg.propagate, list(lg.handlers))
-                     for lg in map(logging.getLogger, ("flowpost", "engine", "engine.sweep"))]
+                     for lg in map(logging.getLogger, LOGGERS)]

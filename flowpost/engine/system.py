@@ -2,8 +2,8 @@
 
 :class:`System` holds structure-of-arrays state (positions, quaternions, velocities, angular
 momenta, forces), the Verlet lists and the sub-contact history, and advances it with
-:func:`engine._system_kernels.advance`. It is what :func:`engine.simulate` and
-:func:`engine.drop_test` drive; its state round-trips through :meth:`System.state_dict` /
+:func:`flowpost.engine._system_kernels.advance`. It is what :func:`flowpost.engine.simulate` and
+:func:`flowpost.engine.drop_test` drive; its state round-trips through :meth:`System.state_dict` /
 :meth:`System.load_state` for checkpoints (bit-identical continuation).
 """
 
@@ -102,7 +102,7 @@ _LIST_NAMES = ("pairs", "boff", "bent", "feat", "slot", "cnt", "feat2", "slot2",
 # rows beyond the used ones are clean (feature -1, zeros). Checkpoints store the views.
 _PAIR_HISTORY = ("feat", "slot", "cnt", "feat2", "slot2", "cnt2")
 _WALL_HISTORY = ("wfeat", "wslot", "wcnt", "wfeat2", "wslot2", "wcnt2")
-# The step loop's work buffers, in the order of the kernel's arguments (engine._system_kernels):
+# The step loop's work buffers, in the order of the kernel's arguments (flowpost.engine._system_kernels):
 # per body pair forces, energy increments, overflow flags, distance bounds; per body-wall pair
 # the first three.
 _WORK_NAMES = ("pf", "pe", "ovf", "gap", "wpf", "wpe", "wovf")
@@ -115,7 +115,7 @@ class System:
 
     Parameters
     ----------
-    shapes : sequence of :class:`engine.shapes.Shape`
+    shapes : sequence of :class:`flowpost.engine.shapes.Shape`
     species : (N,) array_like of int
         Shape index of each brick.
     position : (N, 3) array_like of float, m
@@ -222,7 +222,7 @@ class System:
         self.time = 0.0
         self.overflow = 0
         self.rebuilds = 0
-        # The step loop's buffers (engine._system_kernels): the work buffers are made to size
+        # The step loop's buffers (flowpost.engine._system_kernels): the work buffers are made to size
         # by the first advance; the scratch has a row for each thread Numba may run.
         self._work = dict(zip(_WORK_NAMES, sk.new_work(0) + (np.zeros(0),) + sk.new_work(0),
                               strict=True))

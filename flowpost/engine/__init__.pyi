@@ -1,4 +1,4 @@
-# The public names of engine, imported lazily by lazy_loader (engine/__init__.py) except
+# The public names of flowpost.engine, imported lazily by lazy_loader (flowpost/engine/__init__.py) except
 # ``simulate`` and ``calibrate``; type checkers and IDEs read them here. tests/test_lazy_names.py
 # imports each one.
 from . import contacts, shapes, walls

@@ -93,7 +93,7 @@ def pair_contacts(shape_a: Shape, position_a, orientation_a, shape_b: Shape, pos
 
     Examples
     --------
-    >>> from engine.shapes import brick
+    >>> from flowpost.engine.shapes import brick
     >>> b = brick()
     >>> c = pair_contacts(b, [0, 0.0079, 0], [1, 0, 0, 0], b, [0, 0, 0], [1, 0, 0, 0])
     >>> len(c.feature), round(float(c.overlap[0]) * 1e6, 3)  # stacked: 8 contacts, 0.1 mm
@@ -115,8 +115,8 @@ def wall_contacts(shape: Shape, position, orientation, wall) -> SubContacts:
 
     Examples
     --------
-    >>> from engine.shapes import brick
-    >>> from engine.walls import Plane
+    >>> from flowpost.engine.shapes import brick
+    >>> from flowpost.engine.walls import Plane
     >>> c = wall_contacts(brick(), [0, 0.0039, 0], [1, 0, 0, 0], Plane([0, 0, 0], [0, 1, 0]))
     >>> len(c.feature)
     4

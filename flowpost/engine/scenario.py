@@ -94,7 +94,7 @@ class SceneSpec:
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario. ``wall_contacts`` holds the wall classes besides brick_substrate
-    (``[contact.<name>]``); ``state`` the placed :class:`engine.state.State` the bricks start
+    (``[contact.<name>]``); ``state`` the placed :class:`flowpost.engine.state.State` the bricks start
     from (``[bricks.state]``), whose walls are part of ``walls``, or None."""
 
     name: str

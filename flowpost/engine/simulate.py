@@ -1,6 +1,6 @@
 """Run a scenario and write the run file (DESIGN.md section 4), with checkpoints and resume.
 
-``simulate(scenario, output)`` builds a :class:`engine.system.System` from the scenario, writes a
+``simulate(scenario, output)`` builds a :class:`flowpost.engine.system.System` from the scenario, writes a
 frame every ``output.interval`` through :class:`flowpost.io.RunWriter`, saves a checkpoint (state,
 Verlet lists and contact history) every ``output.checkpoint_every`` frames next to the output,
 and stops at ``time.t_max`` or by the stop rule (:class:`StopRule`: the kinetic energy below

@@ -20,7 +20,7 @@ logger = logging.getLogger(__name__)
 
 DEMO_SCENARIO = pathlib.PurePosixPath("examples") / "reference-small.toml"
 """The demo's scenario, relative to the repository root (in a wheel: package data
-``engine/examples/``, pyproject.toml's ``package-dir``)."""
+``flowpost/engine/examples/``, pyproject.toml's ``package-dir``)."""
 
 
 def demo_scenario() -> pathlib.Path:
@@ -38,12 +38,12 @@ def demo_scenario() -> pathlib.Path:
     'reference-small.toml'
     """
     try:
-        shipped = importlib.resources.files("engine.examples") / DEMO_SCENARIO.name
+        shipped = importlib.resources.files("flowpost.engine.examples") / DEMO_SCENARIO.name
         if shipped.is_file():
             return pathlib.Path(str(shipped))
-    except ModuleNotFoundError:             # a source checkout: examples/ is beside engine/
+    except ModuleNotFoundError:             # a source checkout: examples/ is beside flowpost/
         pass
-    root = pathlib.Path(__file__).resolve().parents[1]
+    root = pathlib.Path(__file__).resolve().parents[2]
     path = root / DEMO_SCENARIO
     if not path.exists():
         raise FileNotFoundError(f"the demo scenario {DEMO_SCENARIO} is neither installed with "
@@ -93,7 +93,7 @@ def simulate_demo(out_dir, scenario=None, overrides=(), progress: bool = False,
     force : bool
         Simulate even when a finished run is there.
     threads : int, optional
-        Engine threads (default: :func:`engine.threads.default_threads`, every CPU).
+        Engine threads (default: :func:`flowpost.engine.threads.default_threads`, every CPU).
     """
     import time
 

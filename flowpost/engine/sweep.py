@@ -29,7 +29,7 @@ seed])``), applied through ``bricks.state.translate``, ``rotate_axis`` and ``rot
 packing as well.
 
 :func:`run_sweep` sends each run to a Dask cluster as one task (a ``dask.distributed``
-``LocalCluster`` by default, or an existing scheduler) which calls :func:`engine.simulate` and
+``LocalCluster`` by default, or an existing scheduler) which calls :func:`flowpost.engine.simulate` and
 writes ``DIR/<run>.h5``; ``DIR/sweep.json`` records every run's status, and is rewritten as runs
 finish. A run that fails is recorded with its error and does not stop the others.
 
@@ -504,10 +504,10 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
         ``out_dir`` and the scenario files at the same paths. Default: a ``LocalCluster``.
     workers : int, optional
         Worker processes of the ``LocalCluster`` (default: one per two CPUs, at least one).
-        Each runs the engine on its share of the CPUs (:func:`engine.threads.default_threads`;
+        Each runs the engine on its share of the CPUs (:func:`flowpost.engine.threads.default_threads`;
         one thread on a remote cluster).
     progress : bool
-        Log a line per finished run (INFO on the ``engine.sweep`` logger; ``flowpost sweep``
+        Log a line per finished run (INFO on the ``flowpost.engine.sweep`` logger; ``flowpost sweep``
         prints them).
     client : dask.distributed.Client, optional
         Use this client (its cluster is left running).

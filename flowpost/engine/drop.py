@@ -42,7 +42,7 @@ class FixedBrick:
     orientation : (4,) ndarray of float
         Unit quaternion (w, x, y, z), body -> lab.
     shape : Shape
-        Default :func:`engine.shapes.brick`.
+        Default :func:`flowpost.engine.shapes.brick`.
 
     Notes
     -----
@@ -64,7 +64,7 @@ class FixedBrick:
             object.__setattr__(self, "shape", brick())
         elif not isinstance(self.shape, Shape):
             raise ValueError(f"target shape is a {type(self.shape).__name__}; expected an "
-                             "engine.shapes.Shape")
+                             "flowpost.engine.shapes.Shape")
 
     def mesh(self) -> TriangleMesh:
         """The outer box as a closed, outward-wound triangle mesh, contact ``fixed_brick``."""
@@ -131,7 +131,7 @@ def drop_test(shape=None, height=0.1, orientation=(1, 0, 0, 0), velocity=(0, 0, 
     Parameters
     ----------
     shape : Shape, optional
-        Default :func:`engine.shapes.brick` (31 x 15 x 8 mm, 1,700 kg/m^3).
+        Default :func:`flowpost.engine.shapes.brick` (31 x 15 x 8 mm, 1,700 kg/m^3).
     height : float, m
         Gap between the brick's lowest point and the plane at t = 0.
     orientation : (4,) array_like
@@ -154,7 +154,7 @@ def drop_test(shape=None, height=0.1, orientation=(1, 0, 0, 0), velocity=(0, 0, 
     """
     shape = brick() if shape is None else shape
     if not isinstance(shape, Shape):
-        raise ValueError(f"shape is a {type(shape).__name__}; expected an engine.shapes.Shape")
+        raise ValueError(f"shape is a {type(shape).__name__}; expected an flowpost.engine.shapes.Shape")
     height = as_nonnegative(height, "height")
     q0 = quat.normalise(as_array(orientation, "orientation", shape=(4,)))
     x0 = np.array([0.0, height + lowest_point_offset(shape, q0), 0.0])
@@ -172,7 +172,7 @@ def impact(shape=None, position=(0.0, 0.05, 0.0), orientation=(1, 0, 0, 0),
     Parameters
     ----------
     shape : Shape, optional
-        Default :func:`engine.shapes.brick` (31 x 15 x 8 mm, 1,700 kg/m^3).
+        Default :func:`flowpost.engine.shapes.brick` (31 x 15 x 8 mm, 1,700 kg/m^3).
     position : (3,) array_like of float, m
         Initial centre of mass.
     orientation : (4,) array_like
@@ -204,7 +204,7 @@ def impact(shape=None, position=(0.0, 0.05, 0.0), orientation=(1, 0, 0, 0),
     """
     shape = brick() if shape is None else shape
     if not isinstance(shape, Shape):
-        raise ValueError(f"shape is a {type(shape).__name__}; expected an engine.shapes.Shape")
+        raise ValueError(f"shape is a {type(shape).__name__}; expected an flowpost.engine.shapes.Shape")
     x0 = as_array(position, "position", shape=(3,))
     q0 = quat.normalise(as_array(orientation, "orientation", shape=(4,)))
     v0 = as_array(velocity, "velocity", shape=(3,))
@@ -217,7 +217,7 @@ def impact(shape=None, position=(0.0, 0.05, 0.0), orientation=(1, 0, 0, 0),
         raise ValueError(f"output_interval is {output_interval}; expected a multiple of dt ({dt})")
     if target is not None and not isinstance(target, FixedBrick):
         raise ValueError(f"target is a {type(target).__name__}; expected an "
-                         "engine.drop.FixedBrick or None")
+                         "flowpost.engine.drop.FixedBrick or None")
     cp = _contact_parameters(contact)
     system = impact_system(shape, x0, q0, v0, w0, cp, dt, target)
     n_out = int(round(duration / output_interval))

@@ -12,9 +12,9 @@ What is fitted
     are not data: a lab obtains them by differentiating the poses, so they carry no
     independent information and their errors are correlated with the poses'. Their first
     row is one of the candidate starting states below, and so are a synthetic trajectory's
-    ``initial_*`` attributes (:func:`engine.drop_test` writes them).
+    ``initial_*`` attributes (:func:`flowpost.engine.drop_test` writes them).
 
-    Every trajectory is replayed (:func:`engine.drop.impact_system`) from an initial state
+    Every trajectory is replayed (:func:`flowpost.engine.drop.impact_system`) from an initial state
     at its first time stamp that is **estimated with the contact parameters**: twelve nuisance
     parameters per trajectory (position, a small rotation of the orientation, velocity and
     angular velocity). Taking the initial state from the first noisy sample, as this module
@@ -739,7 +739,7 @@ def fit_impacts(trajectories, contact_class="brick_substrate", initial=None, bou
 
     Examples
     --------
-    >>> import engine
+    >>> from flowpost import engine
     >>> true = {"kn": 1e5, "en2": 0.5, "kt": 4e4, "mu": 0.4}
     >>> runs = [engine.drop_test(height=0.01, orientation=(0.98, 0.2, 0.0, 0.0),
     ...                          velocity=(0.5, -1.0, 0.0), contact=true, duration=0.025,

@@ -225,7 +225,7 @@ def compile_walls(walls) -> WallArrays:
 
 
 def wall_table(wall) -> dict:
-    """A wall as its scenario ``[[walls]]`` table (what :func:`engine.load_scenario` reads).
+    """A wall as its scenario ``[[walls]]`` table (what :func:`flowpost.engine.load_scenario` reads).
 
     Examples
     --------

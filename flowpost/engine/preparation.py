@@ -9,11 +9,11 @@ does the same in three steps:
    the bounding boxes of the bricks already placed, so the column starts loose but without
    overlaps);
 2. :func:`settle` lets them fall and come to rest under gravity inside the closed box (floor and
-   four side walls, Table 1 parameters) with the engine's :class:`engine.system.System`;
+   four side walls, Table 1 parameters) with the engine's :class:`flowpost.engine.system.System`;
 3. :func:`settle_state` brings the packing to rest at Table 1's brick-brick contact in its closed
    box (the box's walls have a contact class of their own, ``box``: :data:`BOX_CONTACT`), and
    :func:`prepare_state` saves it with its contact history in a state file
-   (:mod:`engine.state`);
+   (:mod:`flowpost.engine.state`);
 4. :func:`state_release_scenario` writes a complete scenario that places the state and its box
    on the scene (``[bricks.state]``) and removes the release's walls at ``t = 0``.
    (:func:`release_scenario` does the same from positions alone, without the history.)
@@ -314,7 +314,7 @@ def prepare(count: int, box=None, shape: Shape | None = None, seed: int = 0,
     box : (3,) sequence of float, m, optional
         Length (X), width (Z), height (Y); default :func:`scaled_box` of ``count``.
     shape : Shape, optional
-        Default :func:`engine.shapes.brick` (31 x 15 x 8 mm).
+        Default :func:`flowpost.engine.shapes.brick` (31 x 15 x 8 mm).
     seed : int
     brick_brick, brick_substrate : ContactParameters
     settle_mu : float or None
@@ -393,7 +393,7 @@ def settle_state(packing: Packing, shape: Shape | None = None, brick_brick=TABLE
     (:func:`box_walls`, contact class ``box``) with Table 1's brick-brick contact, as a tapped
     laboratory packing is left to stand, and the system runs until the r.m.s. brick speed is
     below ``rest_speed`` after ``t_min`` (or to ``t_max``). The returned system carries the
-    settled contact history; :func:`engine.state.save_state` writes it.
+    settled contact history; :func:`flowpost.engine.state.save_state` writes it.
 
     Parameters
     ----------
@@ -448,7 +448,7 @@ def prepare_state(count: int, path, box=None, shape: Shape | None = None, seed: 
                   cache_dir=None, progress: bool = False, command: str = "") -> pathlib.Path:
     """Make a settled packing's state file: :func:`prepare` (random drop, settling at
     :data:`SETTLE_MU`; cached), then :func:`settle_state` (at rest with Table 1's brick-brick
-    contact and the box's), written by :func:`engine.state.save_state` with its facts in
+    contact and the box's), written by :func:`flowpost.engine.state.save_state` with its facts in
     ``meta`` (count, seed, box, bulk solid fraction, both settling times, command).
 
     Returns
@@ -718,11 +718,11 @@ def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_heigh
     Returns
     -------
     dict
-        Loadable with :func:`engine.load_scenario`.
+        Loadable with :func:`flowpost.engine.load_scenario`.
 
     Examples
     --------
-    >>> import engine
+    >>> from flowpost import engine
     >>> p = Packing(np.array([[0.0, 0.005, 0.0]]), np.array([[1.0, 0, 0, 0]]),
     ...             (0.1, 0.05, 0.2), 0, 0.0, 0.0)
     >>> sc = engine.load_scenario(release_scenario(p, 45.0, placement="upright"))
@@ -821,7 +821,7 @@ def lattice_release_scenario(count: int = REFERENCE_COUNT, box=REFERENCE_BOX, se
 
     Examples
     --------
-    >>> import engine
+    >>> from flowpost import engine
     >>> sc = engine.load_scenario(lattice_release_scenario(60, (0.1, 0.05, 0.3),
     ...                                                    placement="upright"))
     >>> sc.bricks.count
@@ -1075,8 +1075,3 @@ def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float =
     said = textwrap.fill(where.describe(slope_deg, release), 96)
     return write_scenario(data, output, header=f"{header.rstrip()}\n{said}" if header else said)
 
-
-if __name__ == "__main__":  # pragma: no cover
-    # The module's old entry point, removed: say what replaces it rather than do nothing.
-    raise SystemExit("python -m engine.preparation was removed; use: flowpost prepare OUT.toml "
-                     "... (flowpost prepare --help)")

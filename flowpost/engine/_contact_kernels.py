@@ -27,8 +27,23 @@ import numpy as np
 from numba import get_thread_id, njit, prange
 from numba import types as nt
 
-from ._config import (EDGE_MARGIN, EN2, F1, F2, F3, F64, I1, I2, I64, JIT, JIT_PARALLEL, KN, KT,
-                      MAX_SUBCONTACTS, MU)
+from ._config import (
+    EDGE_MARGIN,
+    EN2,
+    F1,
+    F2,
+    F3,
+    F64,
+    I1,
+    I2,
+    I64,
+    JIT,
+    JIT_PARALLEL,
+    KN,
+    KT,
+    MAX_SUBCONTACTS,
+    MU,
+)
 from ._geometry_kernels import (
     CB_COLS,
     CB_NORMAL,
