@@ -37,7 +37,7 @@ def add_parser(sub) -> None:
     p.add_argument("--count", type=int, default=600, help="bricks (default 600)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the packing")
     p.add_argument("--slope", type=float, default=45.0, help="slope angle, degrees")
-    # engine.preparation.PLACEMENTS and RELEASES, written out: importing the engine would slow
+    # flowpost.engine.placement.PLACEMENTS and RELEASES, written out: importing the engine would slow
     # every command (tests/flowpost/test_cli_entry_points.py checks that they agree)
     p.add_argument("--placement", choices=("lying", "upright", "above-slope"), default="lying",
                    help="where the box is, its floor's centre 1 m above the horizontal plane: "

@@ -2,7 +2,7 @@
 
 Geometry expected values are derived from the paper (Sect. 3.1: a 0.4 x 0.2 x 0.6 m box, "a
 height of 1 m"; Sect. 5: the same launch height for the three slope angles) and from the
-placements documented in flowpost/engine/preparation.py: lying (the floor parallel to the slope, 5 mm
+placements documented in flowpost/engine/placement.py: lying (the floor parallel to the slope, 5 mm
 from it, its centre 1 m above the horizontal plane), upright on the slope, and above it (floor
 centre at height 1.6 m, so x = -(1.6 - 1) / tan(theta)).
 """
