@@ -19,7 +19,8 @@ import numpy as np
 from flowpost import quaternion as quat
 from flowpost.checks import as_array
 
-from ._contact_kernels import CB_COLS, SCRATCH_ROWS, K, box_box, box_wall
+from ._box_box_kernels import box_box
+from ._contact_kernels import CB_COLS, SCRATCH_ROWS, K, box_wall
 from .shapes import Shape
 from .walls import compile_walls
 
