@@ -39,8 +39,8 @@ import xarray as xr
 from scipy.spatial import Delaunay
 
 import flowpost as fp
-from flowpost.alpha import QHULL_OPTIONS
 from flowpost.data import make_brick_cloud, make_packing
+from flowpost.geometry.alpha import QHULL_OPTIONS
 
 #: lattice of bricks for each corner count: 8 corners a brick, counts along x, y, z
 LATTICES = {12600: (9, 25, 7), 50400: (15, 28, 15), 201600: (30, 28, 30), 806400: (60, 28, 60)}
@@ -85,7 +85,7 @@ def _alpha_volume_vtk(pts: np.ndarray) -> float:
 def _alpha_volume_tetgen(pts: np.ndarray) -> float:
     import tetgen  # AGPL: a comparison only, never a dependency of flowpost
 
-    from flowpost import _alpha_kernels as _k
+    from flowpost.geometry import _alpha_kernels as _k
 
     # the wrapper wants a surface; "F" writes no faces, so the one triangle is never used
     node, elem, *_ = tetgen.TetGen(pts, np.array([[0, 1, 2]], np.int32)).tetrahedralize(

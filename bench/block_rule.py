@@ -1,7 +1,7 @@
 """What the block rule of the envelope issue could buy: two halves of a cloud, each grown by a halo
 of alpha, triangulated at once in two threads, against the whole cloud in one.
 
-Only the triangulations are timed (the exact kernel, ``flowpost.alpha._triangulate_exact``, which
+Only the triangulations are timed (the exact kernel, ``flowpost.geometry.alpha._triangulate_exact``, which
 releases the GIL), not the merging of the halves' tetrahedra into one shape, which a block
 version of ``alpha_shape`` would add. Also prints how many flat tetrahedra (zero volume) the
 whole cloud's triangulation holds: the block rule's locality argument covers the solid
@@ -19,7 +19,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from appendix_a import envelope_cloud
 
-from flowpost.alpha import _triangulate_exact
+from flowpost.geometry.alpha import _triangulate_exact
 
 
 def main(argv=None) -> None:

@@ -52,7 +52,7 @@ with event.install_recorder("numba:compile") as rec:
         simulate(sc, run_path, progress=False, overwrite=True)
     elif step == "analyse":
         import flowpost
-        from flowpost.analysis import save_analysis
+        from flowpost.analysis.pipeline import save_analysis
         ds = flowpost.analyse(run_path, workers=1, progress=False)
         save_analysis(ds, work / "analysis.nc", force=True)
     elif step == "report":

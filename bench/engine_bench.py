@@ -57,7 +57,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 from flowpost.engine import _system_kernels as sk
 from flowpost.engine._contact_kernels import (
     CB_COLS,
@@ -307,7 +307,7 @@ def frame_restart(path, run_file, at, order, warmup, steps, split=False, seed=0)
     import h5py
 
     from flowpost import engine
-    from flowpost._alpha_kernels import morton_codes
+    from flowpost.geometry._alpha_kernels import morton_codes
 
     with h5py.File(run_file, "r") as f:
         g = f["particles/bricks"]

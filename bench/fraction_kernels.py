@@ -1,9 +1,9 @@
 """Why the solid fraction jitters its corners: the one Bowyer-Watson kernel on jittered and on
 exact input.
 
-The per-particle solid fraction (A3, ``flowpost.fraction``) triangulates one small cloud per
+The per-particle solid fraction (A3, ``flowpost.geometry.fraction``) triangulates one small cloud per
 particle (the corners of it and its 50 neighbours, about 400 points) with the Bowyer-Watson
-kernel of ``flowpost._delaunay_kernels`` (the envelope's), on corners merged and jittered by
+kernel of ``flowpost.geometry._delaunay_kernels`` (the envelope's), on corners merged and jittered by
 1e-9 of the brick size (``neighbourhood_volumes``). This bench runs, in turns in one process,
 that and the same loop on the merged corners without jitter, where every brick's 8 cospherical
 corners reach the exact in-sphere stages. It prints the wall time of each (median of
@@ -22,12 +22,12 @@ import time
 import numpy as np
 from numba import njit, prange
 
-from flowpost import _delaunay_kernels as dk
-from flowpost import _fraction_kernels as fk
-from flowpost._alpha_kernels import tetra_radius
-from flowpost.alpha import MERGE_TOL
 from flowpost.data import make_brick_cloud
-from flowpost.fraction import _merged, _merged_jittered, neighbourhoods
+from flowpost.geometry import _delaunay_kernels as dk
+from flowpost.geometry import _fraction_kernels as fk
+from flowpost.geometry._alpha_kernels import tetra_radius
+from flowpost.geometry.alpha import MERGE_TOL
+from flowpost.geometry.fraction import _merged, _merged_jittered, neighbourhoods
 
 
 @njit(cache=True)

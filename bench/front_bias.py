@@ -11,7 +11,7 @@ Run files (``RUN.h5 ...``): the largest lead of X_max over the front-most kept p
 the rear-most kept particle over X_min) at any frame, with the eviction of ``flowpost analyse``
 (radius 0.03 m) and 0.01 m segments.
 
-Front on the plane (``--plane``, issue 27): the bias of ``flowpost.front.front_on_plane`` (Fig.
+Front on the plane (``--plane``, issue 27): the bias of ``flowpost.fronts.front.front_on_plane`` (Fig.
 5b) against a known front on the horizontal plane with the paper's three stages (Sect. 3.3 [24]):
 2.2 m/s at X = 0, a deceleration of 5 m/s^2 to X = 0.2 m, 1.05 m/s^2 to 0.6 m, 5 m/s^2 again
 ("the same rate of deceleration as in the first stage") to rest at X = 0.8 m (0.64 s on the
@@ -33,8 +33,8 @@ import numpy as np
 
 import flowpost as fp
 from flowpost.data import make_moving_front
-from flowpost.front import PLANE_BANDWIDTH, front_on_plane, particle_front, smooth_curve, track_front
-from flowpost.lowess import lowess_2d
+from flowpost.fronts.front import PLANE_BANDWIDTH, front_on_plane, particle_front, smooth_curve, track_front
+from flowpost.fronts.lowess import lowess_2d
 
 SEGMENT = 0.01
 THRESHOLD = 5.0

@@ -16,7 +16,7 @@ import numpy as np
 
 import flowpost
 from flowpost.data import make_brick_cloud
-from flowpost.fraction import solid_fraction
+from flowpost.geometry.fraction import solid_fraction
 
 
 def main():

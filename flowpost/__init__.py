@@ -8,6 +8,6 @@ lists them all.
 
 import lazy_loader as _lazy
 
-from flowpost.version import __version__ as __version__
+from flowpost.core.version import __version__ as __version__
 
 __getattr__, __dir__, __all__ = _lazy.attach_stub(__name__, __file__)

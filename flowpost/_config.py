@@ -11,13 +11,11 @@ from __future__ import annotations
 
 __all__ = ["JIT", "JIT_PARALLEL", "FLAT_TOL"]
 
-import pathlib
-
-from .kernel_cache import guard_package
+from .core.kernel_cache import guard_kernels
 
 # Before any kernel is loaded from Numba's cache: drop the entries compiled from older sources
-# of a module they call (Numba checks only each kernel's own file; see flowpost.kernel_cache).
-guard_package(pathlib.Path(__file__).parent)
+# of a module they call (Numba checks only each kernel's own file; see flowpost.core.kernel_cache).
+guard_kernels()
 
 #: options for serial kernels
 JIT = dict(cache=True, nogil=True)

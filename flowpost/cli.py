@@ -80,7 +80,7 @@ def speak_logs(command: str, debug: bool = False):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from flowpost.version import __version__
+    from flowpost.core.version import __version__
 
     parser = argparse.ArgumentParser(
         prog="flowpost",

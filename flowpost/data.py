@@ -11,7 +11,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flowpost.checks import as_array, as_int, as_nonnegative, as_positive
+from flowpost.core.checks import as_array, as_int, as_nonnegative, as_positive
+from flowpost.core.quaternion import from_axis_angle, multiply, normalise, rotate
 from flowpost.io.schema import (
     BOX_CORNER_SIGNS,
     DISSIPATION_COLUMNS,
@@ -19,7 +20,6 @@ from flowpost.io.schema import (
     GRAVITY,
     box_shape,
 )
-from flowpost.quaternion import from_axis_angle, multiply, normalise, rotate
 
 __all__ = ["BrickCloud", "MovingFront", "BRICK_SIZE", "DENSITY", "make_brick_cloud",
            "make_packing", "make_moving_front", "make_run_file", "make_sphere_run",
@@ -560,7 +560,7 @@ def make_sphere_run(path, n_frames: int = 16, n_particles: int = 400, radius: fl
 
 def _kinetic(mass, vel, omega, q, inertia):
     """Kinetic energy per lab axis and in rotation (J), and each particle's total (N,) J."""
-    from flowpost.quaternion import conjugate
+    from flowpost.core.quaternion import conjugate
 
     body_omega = rotate(conjugate(q), omega)
     trans = 0.5 * mass[:, None] * vel**2

@@ -36,7 +36,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from flowpost.checks import as_array, as_points, as_positive
+from flowpost.core.checks import as_array, as_points, as_positive
 
 __all__ = ["DepositMetrics", "deposit_metrics", "run_deposit_metrics", "main_mass", "substrate_height",
            "METRIC_UNITS"]

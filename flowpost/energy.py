@@ -17,9 +17,9 @@ import math
 import numpy as np
 import xarray as xr
 
-from flowpost.checks import as_array, check_same_length
+from flowpost.core.checks import as_array, check_same_length
+from flowpost.core.quaternion import conjugate, rotate
 from flowpost.io.schema import ENERGY_NAMES, GRAVITY
-from flowpost.quaternion import conjugate, rotate
 
 __all__ = ["GRAVITY", "KINETIC_NAMES", "DISSIPATION_NAMES", "MECHANISM_LABELS", "MECHANISM_WORDS",
            "dissipation_names",

@@ -14,7 +14,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from flowpost.checks import as_positive
+from flowpost.core.checks import as_positive
 
 __all__ = ["export_vtk", "export_csv"]
 
@@ -51,7 +51,7 @@ def bricks_polydata(run, i: int, solid_fraction=None):
     with a ``radius`` array), with per-particle cell data."""
     import pyvista as pv
 
-    from flowpost.quaternion import rotate
+    from flowpost.core.quaternion import rotate
 
     fr = run.frame(i)
     keep = np.ones(run.n_particles, bool) if fr.present is None else fr.present
@@ -132,7 +132,7 @@ def export_vtk(run, directory, alpha: float = 0.05, frames=None, solid_fraction:
     import pyvista as pv
     from tqdm.auto import tqdm
 
-    from flowpost.alpha import alpha_shape
+    from flowpost.geometry.alpha import alpha_shape
     from flowpost.io import open_run
 
     alpha = as_positive(alpha, "alpha")
@@ -162,7 +162,7 @@ def export_vtk(run, directory, alpha: float = 0.05, frames=None, solid_fraction:
                 continue
             sf = None
             if solid_fraction:
-                from flowpost.fraction import solid_fraction as _sf
+                from flowpost.geometry.fraction import solid_fraction as _sf
 
                 fr = run.frame(j)
                 sf = _sf(run.corners(j), fr.position, run.particle_volume, n_neighbors=n_neighbors,

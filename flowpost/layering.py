@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 
-from flowpost.checks import as_array, as_int
+from flowpost.core.checks import as_array, as_int
 
 __all__ = ["height_above_substrate", "initial_height", "initial_layers", "height_layers",
            "layering_correlation", "scene_slope"]

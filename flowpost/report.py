@@ -276,7 +276,7 @@ def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
         progress = sys.stderr.isatty()
     with (contextlib.nullcontext(given) if given is not None else open_run(run_path)) as run:
         out_dir.mkdir(parents=True, exist_ok=True)
-        from flowpost.analysis import from_first_particles, load_or_analyse
+        from flowpost.analysis.pipeline import from_first_particles, load_or_analyse
 
         ds, how = load_or_analyse(run, analysis, cache=out_dir / ANALYSIS_NAME, force=force,
                                   save=True, workers=workers, progress=progress)
@@ -440,7 +440,7 @@ def write_comparison(analyses, out_dir, names=None, labels=None, runs=None, inpu
     ----------
     analyses : sequence of xarray.Dataset
         One analysis per run (:func:`flowpost.analyse`, or loaded with
-        :func:`flowpost.analysis.load_analysis`).
+        :func:`flowpost.analysis.pipeline.load_analysis`).
     out_dir : path-like
         The folder; one that exists and is not empty is refused unless ``force`` (its files of
         the same names are then replaced, the others kept).

@@ -27,7 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flowpost.checks import as_array
+from flowpost.core.checks import as_array
 from flowpost.layering import height_above_substrate, scene_slope
 
 __all__ = ["SubstrateRelief", "mesh_section", "slope_coordinates", "substrate_relief",

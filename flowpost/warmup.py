@@ -35,11 +35,11 @@ logger = logging.getLogger(__name__)
 #: kernels (module, name) of the analysis and the report: when Numba's cache holds a fresh
 #: entry for each of them, the analysis has been compiled before and the warm-up stops there
 #: (it would otherwise draw a small report for nothing: about 25 s of a core)
-SENTINELS = (("flowpost._delaunay_kernels", "delaunay"),
-             ("flowpost._fraction_kernels", "neighbourhood_volumes"),
-             ("flowpost._alpha_kernels", "boundary_faces"),
-             ("flowpost._alpha_kernels", "locate"),
-             ("flowpost._lowess_kernels", "local_linear_fit"))
+SENTINELS = (("flowpost.geometry._delaunay_kernels", "delaunay"),
+             ("flowpost.geometry._fraction_kernels", "neighbourhood_volumes"),
+             ("flowpost.geometry._alpha_kernels", "boundary_faces"),
+             ("flowpost.geometry._alpha_kernels", "locate"),
+             ("flowpost.fronts._lowess_kernels", "local_linear_fit"))
 
 #: size of the synthetic run: enough particles for every stage to run (the eviction, the fronts'
 #: LOWESS, the envelopes, the solid fraction, the fields), small enough to analyse in a second

@@ -6,22 +6,29 @@ module ``a.b.c`` when that is a module, else of ``a.b``; importing ``a.b.c`` is 
 import of its parent packages. A package's ``__init__.pyi`` stub (lazy names) counts as imports of
 that package.
 
-The rules:
+The rules (docs/architecture.md draws them):
 
 1. No import cycle among the modules of ``flowpost/`` (the engine, ``flowpost.engine``, included).
-2. The shared layer (``flowpost.io``, the run-file schema, reader and writer; ``flowpost.checks``,
-   the input checks; ``flowpost.quaternion``; ``flowpost.version``; ``flowpost.cpus``;
-   ``flowpost.kernel_cache``, Numba's cache kept in step with the kernels' sources) imports
-   nothing of flowpost outside itself, and nothing of the engine.
+2. The shared layer (``flowpost.io``: the run-file schema, reader and writer; ``flowpost.core``:
+   the input checks, quaternions, the version, the CPUs a process may use, Numba's cache kept in
+   step with the kernels' sources) imports nothing of flowpost outside itself, and nothing of the
+   engine.
 3. No flowpost module outside the engine imports ``flowpost.engine``, except the command line
-   (``flowpost.cli``, ``flowpost.commands.*``), which imports it lazily for the commands that simulate.
+   (``flowpost.cli``, ``flowpost.commands.*``), which imports it lazily for the commands that
+   simulate.
 4. No library module (anything but ``flowpost.cli`` and ``flowpost.commands.*``; all of
-   ``flowpost.engine``)
-   imports ``flowpost.cli`` or ``flowpost.commands``.
+   ``flowpost.engine``) imports ``flowpost.cli`` or ``flowpost.commands``.
 5. The engine imports of flowpost only the shared layer.
-5b. The analysis (flowpost outside the figures, the report, ``flowpost.validate``,
-   ``flowpost.claims``, ``flowpost.warmup`` (it draws a small report) and the command
+5b. The analysis (flowpost outside the figures, the report, ``flowpost.validation.validate``,
+   ``flowpost.validation.claims``, ``flowpost.warmup`` (it draws a small report) and the command
    line) never imports the figures or the report.
+5c. Appendix A (``flowpost.geometry``: Delaunay, alpha shapes, solid fraction, interpolation;
+   ``flowpost.fronts``: eviction, x-density, LOWESS, fronts) imports only the shared layer, the
+   kernels' options ``flowpost._config`` and its own subpackage: the geometry and the fronts
+   stand side by side.
+5d. The run metrics (the modules at the top of ``flowpost/``: deposit, energy, layering,
+   substrate, slope flow, sensitivity, export, synthetic runs) import only the shared layer,
+   Appendix A and each other: never the pipeline (``flowpost.analysis``), which stands on them.
 6. No private name crosses a module: ``from m import _x`` is refused (``__dunder__`` names are not
    private), and a private module ``p._m`` (a kernel module ``_*_kernels``, ``_config``,
    ``plots._style``, ``commands._input``) is imported only by modules inside its own package
@@ -38,11 +45,13 @@ import pathlib
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGES = ("flowpost",)
 ENGINE = "flowpost.engine"
-SHARED = ("flowpost.io", "flowpost.checks", "flowpost.quaternion", "flowpost.version",
-          "flowpost.cpus", "flowpost.kernel_cache")
+SHARED = ("flowpost.io", "flowpost.core")
 CLI = ("flowpost.cli", "flowpost.commands")
-ABOVE_ANALYSIS = ("flowpost.plots", "flowpost.report", "flowpost.validate",
-                  "flowpost.claims", "flowpost.warmup") + CLI
+APPENDIX_A = ("flowpost.geometry", "flowpost.fronts")
+#: top-level modules of flowpost that are not run metrics
+NOT_METRICS = ("flowpost", "flowpost._config", "flowpost.cli", "flowpost.report", "flowpost.warmup")
+ABOVE_ANALYSIS = ("flowpost.plots", "flowpost.report", "flowpost.validation.validate",
+                  "flowpost.validation.claims", "flowpost.warmup") + CLI
 
 # (importer prefix, imported prefix, rule) -> why it is allowed for now
 EXCEPTIONS: dict[tuple[str, str, str], str] = {}
@@ -186,6 +195,30 @@ def test_engine_stands_on_the_shared_layer_only():
     assert not bad, "\n".join(bad)
 
 
+def _run_metric(mod: str) -> bool:
+    return mod.count(".") == 1 and not _is_package(mod) and mod not in NOT_METRICS
+
+
+def test_appendix_a_stands_on_the_shared_layer_only():
+    def allowed(m, t):
+        own = next(a for a in APPENDIX_A if _under(m, a))
+        return (_under(t, own) or t == "flowpost._config"
+                or any(_under(t, s) for s in SHARED))
+    bad = _violations(lambda m: any(_under(m, a) for a in APPENDIX_A), allowed, "appendix-a")
+    assert not bad, "\n".join(bad)
+
+
+def test_run_metrics_stand_below_the_pipeline():
+    bad = _violations(
+        _run_metric,
+        lambda m, t: (_run_metric(t) or any(_under(t, a) for a in APPENDIX_A)
+                      or any(_under(t, s) for s in SHARED)),
+        "metrics")
+    assert not bad, "\n".join(bad)
+    metrics = set(filter(_run_metric, MODULES))
+    assert {"flowpost.deposit", "flowpost.energy", "flowpost.sensitivity"} <= metrics
+
+
 def test_no_private_name_crosses_a_module():
     bad = []
     for mod in MODULES:
@@ -227,6 +260,6 @@ def test_the_shared_layer_is_public_and_documented():
             bad.append(f"{mod}: a private module in the shared layer")
         if not ast.get_docstring(tree):
             bad.append(f"{mod}: no module docstring")
-        if "__all__" not in names and mod != "flowpost.version":
+        if "__all__" not in names and mod != "flowpost.core.version":
             bad.append(f"{mod}: no __all__")
     assert not bad, "\n".join(bad)

@@ -1,4 +1,4 @@
-"""flowpost.kernel_cache: a cached kernel never runs the old code of a module it calls.
+"""flowpost.core.kernel_cache: a cached kernel never runs the old code of a module it calls.
 
 Numba checks a cached entry against its own function's file only; a caller's entry holds its
 callee's compiled code. Each test runs real processes on a small package of two kernel modules
@@ -16,7 +16,7 @@ import textwrap
 
 import pytest
 
-from flowpost import kernel_cache
+from flowpost.core import kernel_cache
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -45,7 +45,7 @@ import pathlib, sys
 sys.path.insert(0, {tmp!r})
 pkg = pathlib.Path({tmp!r}) / "pkg"
 if {guard}:
-    from flowpost.kernel_cache import guard_package
+    from flowpost.core.kernel_cache import guard_package
     guard_package(pkg, sources=sorted(pkg.glob("*.py")))
 from pkg._one_kernels import f
 print(f())
@@ -124,9 +124,9 @@ def test_the_packages_stamp_their_cache_and_drop_entries_of_other_sources(tmp_pa
     env = _env(cache)
     code = textwrap.dedent("""\
         import pathlib, sys
-        from flowpost.kernel_cache import cache_folder, STAMP
-        from flowpost import engine
-        for name in ("flowpost", "flowpost.engine"):
+        from flowpost.core.kernel_cache import cache_folder, STAMP
+        import flowpost.engine, flowpost.geometry
+        for name in ("flowpost.geometry", "flowpost.engine"):
             pkg = pathlib.Path(sys.modules[name].__file__).parent
             print(cache_folder(pkg / "_contact_kernels.py" if name == "flowpost.engine"
                                else pkg / "_alpha_kernels.py"))
@@ -161,10 +161,13 @@ def test_the_hash_covers_every_kernel_module_and_the_constants_they_import():
     kernels = {p.relative_to(ROOT).as_posix() for pkg in kernel_cache.KERNEL_PACKAGES
                for p in (ROOT / pkg).glob("*_kernels.py")}
     assert kernels and kernels <= files
+    # the guard deletes the entries of the kernel modules of KERNEL_PACKAGES' folders: all of them
+    assert kernels == {p.relative_to(ROOT).as_posix()
+                       for p in (ROOT / "flowpost").rglob("*_kernels.py")}
     assert {"flowpost/engine/_config.py", "flowpost/_config.py", "flowpost/io/schema.py"} <= files
     # every module of the packages that compiles a kernel is one of the hashed files
-    jitted = {p.relative_to(ROOT).as_posix() for pkg in kernel_cache.KERNEL_PACKAGES
-              for p in (ROOT / pkg).rglob("*.py") if "@njit(" in p.read_text()}
+    jitted = {p.relative_to(ROOT).as_posix() for p in (ROOT / "flowpost").rglob("*.py")
+              if "@njit(" in p.read_text()}
     assert jitted <= files
 
 

@@ -70,7 +70,7 @@ def test_import_is_lazy():
             "if m.startswith('flowpost.')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=ROOT).stdout
-    assert eval(out) == ["flowpost.version"]
+    assert eval(out) == ["flowpost.core", "flowpost.core.version"]
 
 
 def test_engine_functions_win_over_their_modules():

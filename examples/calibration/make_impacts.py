@@ -22,7 +22,7 @@ import sys
 
 import numpy as np
 
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 from flowpost.engine.drop import FixedBrick, impact, lowest_point_offset
 from flowpost.engine.shapes import brick
 

@@ -1,6 +1,6 @@
 """The headline numbers of a full-size run of Sect. 6 (case A, case B): ``case-A.json`` or
 ``case-B.json`` beside this script, keyed as ``reference.json`` is, with the record that
-``flowpost validate --section 6`` reads (:func:`flowpost.claims.comparison_record`: the share
+``flowpost validate --section 6`` reads (:func:`flowpost.validation.claims.comparison_record`: the share
 left on the slope, the final solid fraction, the layering's rank correlation and the per-frame
 series of V/V0, the solid fraction, the energies, the shares so far, the angular speeds and the
 vertical velocity gradient)::
@@ -27,7 +27,7 @@ import pathlib
 import xarray as xr
 from reference_full import course, front_curve
 
-from flowpost.claims import comparison_record
+from flowpost.validation.claims import comparison_record
 
 HERE = pathlib.Path(__file__).resolve().parent
 

@@ -2,7 +2,7 @@
 
 Reads an analysis of the full-size run (``flowpost analyse reference.h5 -o reference.nc``) and
 writes the report's metrics (keyed as ``metrics.json`` keys them) with the record of Sect. 6's
-claims (:func:`flowpost.claims.comparison_record`: the share left on the slope, the final solid
+claims (:func:`flowpost.validation.claims.comparison_record`: the share left on the slope, the final solid
 fraction, the layering's correlation and the per-frame series), the deposit volume in L, the
 flow's course (V/V0 and the brick-brick share of the dissipation so far at a few times, the
 dissipation by zone, the front's velocity on the plane as figure 5b draws it:
@@ -33,8 +33,8 @@ import pathlib
 
 import xarray as xr
 
-from flowpost.claims import comparison_record
-from flowpost.validate import validate
+from flowpost.validation.claims import comparison_record
+from flowpost.validation.validate import validate
 
 HERE = pathlib.Path(__file__).resolve().parent
 COMMAND = ("flowpost simulate examples/reference.toml -o reference.h5 --threads 2 && "
@@ -80,12 +80,12 @@ def course(ds: xr.Dataset) -> dict:
 
 
 def front_curve(ds: xr.Dataset, stop: float | None) -> dict:
-    """The curves figure 5b draws (:func:`flowpost.front.front_on_plane` of the per-frame front
+    """The curves figure 5b draws (:func:`flowpost.fronts.front.front_on_plane` of the per-frame front
     ``x_max_raw``) from the front's arrival at the break to the stop: time (s); ``x`` and
     ``velocity``, the decelerating fit (its main curve: X non-decreasing, velocity
     non-increasing and >= 0); ``x_monotone`` and ``velocity_local``, the non-decreasing fit and
     its local slope over +-``bandwidth_s`` (the thin curve); ``x_raw``, the per-frame front."""
-    from flowpost.front import front_on_plane
+    from flowpost.fronts.front import front_on_plane
 
     curve = front_on_plane(ds.time.values, ds.x_max_raw.values,
                            float(ds.attrs.get("transition_x", 0.0)), stop_time=stop)

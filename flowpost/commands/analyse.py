@@ -56,7 +56,7 @@ def parse_times(text: str) -> list[float]:
 
 
 def _cmd_analyse(args) -> int:
-    from flowpost.analysis import analyse, default_field_frames, save_analysis
+    from flowpost.analysis.pipeline import analyse, default_field_frames, save_analysis
 
     out = pathlib.Path(args.output) if args.output else default_output(args.run)
     if out.suffix not in (".nc", ".h5", ".hdf5"):

@@ -48,7 +48,7 @@ def _open(args, path):
 
 
 def _figures(args) -> int:
-    from flowpost.analysis import analyse, check_matches, from_first_particles, load_analysis
+    from flowpost.analysis.pipeline import analyse, check_matches, from_first_particles, load_analysis
     from flowpost.commands._input import is_analysis
     from flowpost.plots import COMPARE_NEEDS_RUN
     from flowpost.report import write_comparison
@@ -107,12 +107,12 @@ def _figures(args) -> int:
 def _band(args, out, table) -> int:
     import csv
 
-    from flowpost.analysis import analyse, load_analysis
+    from flowpost.analysis.pipeline import analyse, load_analysis
     from flowpost.commands._input import is_analysis
     from flowpost.io import open_run
     from flowpost.plots import DPI
     from flowpost.plots.compare import fig_band
-    from flowpost.validate import BAND_METRICS, band_table
+    from flowpost.validation.validate import BAND_METRICS, band_table
 
     analyses = []
     for path in map(pathlib.Path, args.runs):
@@ -178,10 +178,10 @@ def _f(v, spec) -> str:
 
 def _results(args, path, out, table) -> int:
     """Fig. 10 (or, with --band, the case effects) of a sweep's rows."""
-    from flowpost.claims_sensitivity import LITTLE_SD
     from flowpost.plots import DPI, fig_10
     from flowpost.plots.compare import fig_10_band
     from flowpost.sensitivity import case_effects, cell_table, read_rows
+    from flowpost.validation.claims_sensitivity import LITTLE_SD
 
     rows = read_rows(path)
     done = [r for r in rows if r.get("status", "done") == "done"]

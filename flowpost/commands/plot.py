@@ -19,7 +19,7 @@ def _cmd_plot(args) -> int:
         raise FileExistsError(f"{out} exists; pass --force to overwrite it")
     if out.suffix.lower() not in (".png", ".pdf", ".svg", ".jpg"):
         raise ValueError(f"output is {out}; expected .png, .pdf, .svg or .jpg")
-    from flowpost.analysis import from_first_particles, load_or_analyse
+    from flowpost.analysis.pipeline import from_first_particles, load_or_analyse
     from flowpost.commands.analyse import default_output
 
     with open_input(args) as run:

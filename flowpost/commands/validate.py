@@ -13,7 +13,7 @@ from flowpost.commands._input import add_input_options, is_analysis, open_input
 
 def _record(args, path: pathlib.Path) -> tuple[dict, str]:
     """The comparison record of a results file, an analysis or a run (analysed here)."""
-    from flowpost.claims import comparison_record, read_record
+    from flowpost.validation.claims import comparison_record, read_record
 
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such results, analysis or run file")
@@ -21,7 +21,7 @@ def _record(args, path: pathlib.Path) -> tuple[dict, str]:
         return read_record(path), "results"
     if is_analysis(path):
         return read_record(path), "analysis"
-    from flowpost.analysis import analyse
+    from flowpost.analysis.pipeline import analyse
 
     with open_input(args, path) as run:
         ds = analyse(run, workers=args.workers, field_times=[], progress=None)
@@ -29,7 +29,7 @@ def _record(args, path: pathlib.Path) -> tuple[dict, str]:
 
 
 def _cmd_claims(args) -> int:
-    from flowpost.claims import check_claims, format_claims, section_claims
+    from flowpost.validation.claims import check_claims, format_claims, section_claims
 
     meta = section_claims(args.section)
     if len(args.input) != len(meta["runs"]):
@@ -48,7 +48,7 @@ def _cmd_claims(args) -> int:
     rows = check_claims([r for r, _ in loaded], section=args.section)
     counts = {v: sum(r.verdict == v for r in rows) for v in ("pass", "FAIL", "n/a")}
     if args.json:
-        from flowpost.reference import paper_citation
+        from flowpost.validation.reference import paper_citation
 
         print(json.dumps({"section": args.section, "title": meta["title"],
                           "paper": paper_citation(),
@@ -70,8 +70,8 @@ def _cmd_claims(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from flowpost.analysis import analyse, load_analysis
-    from flowpost.validate import format_table, validate
+    from flowpost.analysis.pipeline import analyse, load_analysis
+    from flowpost.validation.validate import format_table, validate
 
     if args.section != "4":
         return _cmd_claims(args)
@@ -93,7 +93,7 @@ def _cmd_validate(args) -> int:
     rows = validate(ds, tolerance=args.tolerance)
     counts = {v: sum(r.verdict == v for r in rows) for v in ("pass", "FAIL", "n/a", "info")}
     if args.json:
-        from flowpost.reference import paper_citation
+        from flowpost.validation.reference import paper_citation
 
         print(json.dumps({"input": str(path), "input_kind": what.split(" ")[1].strip(","),
                           "paper": paper_citation(), "tolerance": args.tolerance,

@@ -8,16 +8,14 @@ Coulomb cap) and the energy balance is checked to 0.5 %, so reassociation is not
 
 from __future__ import annotations
 
-import pathlib
-
 from numba import types as nt
 
+from flowpost.core.kernel_cache import guard_kernels
 from flowpost.io.schema import GRAVITY_VECTOR
-from flowpost.kernel_cache import guard_package
 
 # Before any kernel is loaded from Numba's cache: drop the entries compiled from older sources
-# of a module they call (Numba checks only each kernel's own file; see flowpost.kernel_cache).
-guard_package(pathlib.Path(__file__).parent)
+# of a module they call (Numba checks only each kernel's own file; see flowpost.core.kernel_cache).
+guard_kernels()
 
 JIT = {"cache": True, "nogil": True, "fastmath": False}
 JIT_PARALLEL = {"cache": True, "nogil": True, "fastmath": False, "parallel": True}

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 
 from .impact_replay import (
     CONTACT_DT,

@@ -16,8 +16,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flowpost import quaternion as quat
-from flowpost.checks import as_array
+from flowpost.core import quaternion as quat
+from flowpost.core.checks import as_array
 
 from ._box_box_kernels import box_box
 from ._contact_kernels import CB_COLS, SCRATCH_ROWS, K, box_wall

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from flowpost import quaternion as quat
-from flowpost.checks import as_array, as_nonnegative, as_positive
+from flowpost.core import quaternion as quat
+from flowpost.core.checks import as_array, as_nonnegative, as_positive
 
 from .shapes import Shape, box_vertices, brick
 from .system import TABLE1_BRICK_SUBSTRATE, ContactParameters, System

@@ -66,7 +66,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 
 from ._config import GRAVITY
 from .drop import FixedBrick, impact_system, lowest_point_offset

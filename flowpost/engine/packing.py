@@ -29,8 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flowpost import quaternion as quat
-from flowpost.checks import as_int, as_positive
+from flowpost.core import quaternion as quat
+from flowpost.core.checks import as_int, as_positive
 
 from .shapes import Shape, brick
 from .system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters, System

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flowpost.checks import as_nonnegative, as_positive
+from flowpost.core.checks import as_nonnegative, as_positive
 
 from .packing import BOX_WALLS
 

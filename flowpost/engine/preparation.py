@@ -24,7 +24,7 @@ import textwrap
 
 import numpy as np
 
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 
 from .packing import (
     BOX_CONTACT,

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 
 from .shapes import Shape, brick
 from .system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters

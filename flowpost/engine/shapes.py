@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flowpost.checks import as_positive
+from flowpost.core.checks import as_positive
 
 from ._geometry_kernels import EDGES, VSIGN
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 
 from ._config import MAX_SUBCONTACTS
 from ._contact_kernels import NSLOT, S_C, S_FT, S_N

@@ -34,7 +34,7 @@ import pathlib
 import time
 from typing import NamedTuple
 
-from flowpost.cpus import available_cpus
+from flowpost.core.cpus import available_cpus
 
 from .sweep_file import SEED_SHIFT, SEED_TURN_DEG, RunSpec, Sweep, SweepError, load_sweep, seed_overrides
 from .threads import default_threads, set_threads
@@ -170,7 +170,7 @@ def _write_results(out_dir: pathlib.Path, sweep: Sweep, rows: dict, metrics_name
 
 def _row(record: dict, metrics_name, previous_wall=None) -> dict:
     """A run's row: who it is, its status, its metrics, then the bookkeeping."""
-    from flowpost.version import __version__
+    from flowpost.core.version import __version__
 
     row = {k: record.get(k) for k in ("name", "case", "base", "seed", "status", "error")}
     row.update(record.get("row", {}))

@@ -129,7 +129,7 @@ def seed_overrides(scenario, seed: int, overrides=()) -> tuple[str, ...]:
 
     import numpy as np
 
-    from flowpost import quaternion as quat
+    from flowpost.core import quaternion as quat
 
     from .scenario import apply_overrides
     from .state import rotation_about

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from flowpost import quaternion as quat
-from flowpost.checks import as_array, as_positive, as_quaternions, check_same_length
+from flowpost.core import quaternion as quat
+from flowpost.core.checks import as_array, as_positive, as_quaternions, check_same_length
 from flowpost.io.schema import ENERGY_NAMES
 
 from . import _system_kernels as sk

@@ -1,6 +1,6 @@
 """How many threads the engine's parallel kernels use (Numba's thread count).
 
-The default is every CPU the process may run on (:func:`flowpost.cpus.available_cpus`), or
+The default is every CPU the process may run on (:func:`flowpost.core.cpus.available_cpus`), or
 ``NUMBA_NUM_THREADS`` when the environment sets it, as NumPy, Numba and OpenMP programs count
 them. ``flowpost simulate``, ``flowpost demo`` and the runs of a sweep set it through
 :func:`set_threads`; ``--threads`` overrides it.
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 
-from flowpost.cpus import available_cpus
+from flowpost.core.cpus import available_cpus
 
 __all__ = ["default_threads", "set_threads"]
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from flowpost.checks import as_array, as_positive
+from flowpost.core.checks import as_array, as_positive
 
 from ._contact_kernels import (
     WALL_PLANE,

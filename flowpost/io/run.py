@@ -12,9 +12,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from flowpost.core.quaternion import from_matrix, rotate, to_matrix
 from flowpost.io.schema import PARTICLE_GROUP, TRAJECTORY_ELEMENTS, RunFileError
 from flowpost.io.summary import summary_text
-from flowpost.quaternion import from_matrix, rotate, to_matrix
 
 __all__ = ["Frame", "Run", "parse_axes"]
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flowpost.checks import as_array, as_nonnegative, as_positive
+from flowpost.core.checks import as_array, as_nonnegative, as_positive
 
 SCHEMA_VERSION = "1.0"
 H5MD_VERSION = (1, 1)

@@ -20,7 +20,7 @@ from collections.abc import Mapping, Sequence
 import h5py
 import numpy as np
 
-from flowpost.checks import as_array, as_int
+from flowpost.core.checks import as_array, as_int
 from flowpost.io.schema import (
     CONTACT_KEYS,
     DISSIPATION_COLUMNS,
@@ -217,7 +217,7 @@ class RunWriter:
 
     def _create_layout(self, shapes, species, mass, parameters, scenario_toml, segment_edges,
                        creator):
-        from flowpost.version import __version__
+        from flowpost.core.version import __version__
 
         f = self._file
         f.attrs["flowpost_schema"] = SCHEMA_VERSION

@@ -178,7 +178,7 @@ def fig_10_band(results, fig=None, limit: float | None = None):
     fig : matplotlib.figure.Figure, optional
     limit : float, optional
         Draw dashed lines at +-``limit`` seed sds (``flowpost compare --band`` draws Sect. 5's
-        "within the seed scatter", :data:`flowpost.claims_sensitivity.LITTLE_SD`).
+        "within the seed scatter", :data:`flowpost.validation.claims_sensitivity.LITTLE_SD`).
 
     Returns
     -------
@@ -319,7 +319,7 @@ def fig_band(analyses, fig=None, paper: bool = True):
     >>> len(fig_band(runs).axes)
     3
     """
-    from flowpost.reference import paper_value
+    from flowpost.validation.reference import paper_value
 
     runs = list(analyses)
     fig = new_figure(fig, (15.0, 4.6))

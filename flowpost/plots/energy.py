@@ -18,7 +18,7 @@ __all__ = ["fig_9", "draw_energies", "draw_segment_dissipation", "has_energies"]
 
 def _paper_shares(ax, results) -> None:
     """The paper's dissipation shares (Sect. 4.2, Fig. 9a) beside ours, as a text box."""
-    from flowpost.reference import paper_value
+    from flowpost.validation.reference import paper_value
 
     lines = ["dissipation shares: paper / this run"]
     for key, label in (("share_bs_tangential", "BS friction"), ("share_bb_tangential", "BB friction"),

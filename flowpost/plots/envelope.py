@@ -16,7 +16,7 @@ def open_results_run(results, run=None):
     (checked against the analysis' fingerprint). Returns ``(run, opened_here)``."""
     if run is not None:
         return run, False
-    from flowpost.analysis import check_matches
+    from flowpost.analysis.pipeline import check_matches
     from flowpost.io import open_run
 
     path = results.attrs.get("run_path")
@@ -231,8 +231,8 @@ def fig_A2(results, run=None, frame: int | None = None, fig=None):
     from matplotlib.ticker import MaxNLocator
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    from flowpost.alpha import alpha_shape
-    from flowpost.eviction import evict_isolated
+    from flowpost.fronts.eviction import evict_isolated
+    from flowpost.geometry.alpha import alpha_shape
 
     run, opened = open_results_run(results, run)
     try:

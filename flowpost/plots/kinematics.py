@@ -45,7 +45,7 @@ def _silhouette(ax, points, faces, i, j, colour):
 def fig_5(results, measured=None, fig=None):
     """Fig. 5: (a) top and side views of the deposit contour, with an optional measured contour;
     (b) front velocity against front position on the horizontal plane
-    (:func:`flowpost.front.front_on_plane` of ``x_max_raw``: non-decreasing in X, never negative).
+    (:func:`flowpost.fronts.front.front_on_plane` of ``x_max_raw``: non-decreasing in X, never negative).
 
     Parameters
     ----------
@@ -98,12 +98,12 @@ def fig_5(results, measured=None, fig=None):
 
 
 def _front_velocity(ax, results) -> None:
-    """Panel (b): :func:`flowpost.front.front_on_plane` of the per-frame front, from its arrival
+    """Panel (b): :func:`flowpost.fronts.front.front_on_plane` of the per-frame front, from its arrival
     on the plane to the stop (:func:`flowpost.energy.stop_time`; the last frame when the
     results have no kinetic energies or the run ends in motion), as the report's metrics and
     ``examples/results/reference.json``'s ``front_on_plane`` give it."""
     from flowpost.energy import KINETIC_NAMES, stop_time
-    from flowpost.front import PLANE_BANDWIDTH, front_on_plane
+    from flowpost.fronts.front import PLANE_BANDWIDTH, front_on_plane
 
     t = results.time.values
     if "x_max_raw" not in results or len(t) < 2:
@@ -180,7 +180,7 @@ def fig_7(results, ax=None, paper: bool = True):
                     fontsize=8, color="0.35")
     ax.axhline(1.0, color="0.7", lw=0.8)
     if paper:
-        from flowpost.reference import paper_value
+        from flowpost.validation.reference import paper_value
 
         peak, when = paper_value("volume_ratio_max"), paper_value("volume_ratio_max_time")
         final = paper_value("volume_ratio_final")

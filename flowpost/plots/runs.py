@@ -299,7 +299,7 @@ def fig_11(results, run=None, times=None, fig=None, labels=None):
     """
     import matplotlib as mpl
 
-    from flowpost.analysis import default_field_frames
+    from flowpost.analysis.pipeline import default_field_frames
     from flowpost.plots.envelope import open_results_run
     from flowpost.substrate import run_substrate_relief
 

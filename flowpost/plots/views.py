@@ -147,7 +147,7 @@ def fig_4(results, run=None, frames=None, fig=None):
     """
     import matplotlib as mpl
 
-    from flowpost.analysis import default_field_frames
+    from flowpost.analysis.pipeline import default_field_frames
     from flowpost.plots.envelope import open_results_run
 
     run, opened = open_results_run(results, run)

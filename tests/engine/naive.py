@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 from flowpost.engine.shapes import BOX_EDGES, box_vertices
 
 

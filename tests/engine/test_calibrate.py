@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from flowpost import engine
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 from flowpost.engine.calibrate import (
     Calibration,
     ContactFit,

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 from flowpost.engine.contacts import pair_contacts, wall_contacts
 from flowpost.engine.shapes import brick
 from flowpost.engine.walls import Plane, Rectangle, TriangleMesh

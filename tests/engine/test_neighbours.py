@@ -3,7 +3,7 @@ import pathlib
 import numpy as np
 from scipy.optimize import linprog
 
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 from flowpost.engine._neighbour_kernels import build_pairs, obb_separated
 from flowpost.engine.contacts import pair_contacts
 from flowpost.engine.shapes import brick

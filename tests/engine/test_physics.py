@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 from flowpost.engine import drop_test
 from flowpost.engine.shapes import brick
 from flowpost.engine.system import ContactParameters, System

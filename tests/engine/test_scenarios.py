@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from flowpost import engine
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 from flowpost.engine import preparation as prep
 from flowpost.engine.shapes import brick
 from flowpost.engine.simulate import simulate

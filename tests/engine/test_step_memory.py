@@ -11,7 +11,7 @@ import numpy as np
 from numba.core.runtime import _nrt_python as nrt
 from numba.core.runtime import rtsys
 
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 from flowpost.engine import _system_kernels as sk
 from flowpost.engine._neighbour_kernels import carry_history
 from flowpost.engine.shapes import brick

@@ -192,7 +192,7 @@ def test_seeds_of_a_state_perturb_the_release_rigidly(name):
     together; lying on the slope or standing on it, the box keeps its height above the slope."""
     import pathlib
 
-    from flowpost import quaternion as quat
+    from flowpost.core import quaternion as quat
     from flowpost.engine.state import rotation_about
     from flowpost.engine.sweep import SEED_SHIFT, SEED_TURN_DEG, seed_overrides
 

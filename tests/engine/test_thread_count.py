@@ -13,7 +13,7 @@ import numba
 import numpy as np
 import pytest
 
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 from flowpost.engine.shapes import brick
 from flowpost.engine.system import SERIAL_BELOW, TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
 from flowpost.engine.walls import Plane

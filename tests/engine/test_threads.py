@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from flowpost.cpus import available_cpus
+from flowpost.core.cpus import available_cpus
 from flowpost.engine.threads import default_threads
 
 

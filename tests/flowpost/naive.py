@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flowpost.quaternion import to_matrix
+from flowpost.core.quaternion import to_matrix
 
 # ---------------------------------------------------------------------------------------------
 # Appendix A1: eviction, x-density, LOWESS, front

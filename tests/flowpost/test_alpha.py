@@ -4,8 +4,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
-from flowpost.alpha import alpha_shape, alpha_volume_curve
 from flowpost.data import make_brick_cloud, make_packing
+from flowpost.geometry.alpha import alpha_shape, alpha_volume_curve
 from tests.flowpost import naive
 
 

@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flowpost.alpha import alpha_shape
-from flowpost.analysis import (
+from flowpost.analysis.pipeline import (
     analyse,
     check_matches,
     default_field_frames,
@@ -15,9 +14,10 @@ from flowpost.analysis import (
 )
 from flowpost.data import make_run_file
 from flowpost.deposit import run_deposit_metrics
-from flowpost.eviction import evict_isolated
-from flowpost.fraction import solid_fraction
-from flowpost.interpolation import interpolate
+from flowpost.fronts.eviction import evict_isolated
+from flowpost.geometry.alpha import alpha_shape
+from flowpost.geometry.fraction import solid_fraction
+from flowpost.geometry.interpolation import interpolate
 from flowpost.io import open_run
 
 

@@ -11,7 +11,7 @@ import xarray as xr
 
 from flowpost.data import make_run_file
 from flowpost.plots.compare import band_series, fig_band
-from flowpost.validate import band_table
+from flowpost.validation.validate import band_table
 
 FLOWPOST = shutil.which("flowpost")
 

@@ -1,4 +1,4 @@
-"""The claims of Sect. 6 (flowpost.claims, ``flowpost validate --section 6``): each verdict on
+"""The claims of Sect. 6 (flowpost.validation.claims, ``flowpost validate --section 6``): each verdict on
 records built so that every claim holds, then with one quantity moved past its rule."""
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from flowpost import claims
-from flowpost.claims import check_claims, comparison_record, read_record, section_claims
+from flowpost.validation import claims
+from flowpost.validation.claims import check_claims, comparison_record, read_record, section_claims
 
 NAN = None
 

@@ -1,4 +1,4 @@
-"""The claims of Sect. 5 (flowpost.claims, ``flowpost validate --section 5 RESULTS.json``): each
+"""The claims of Sect. 5 (flowpost.validation.claims, ``flowpost validate --section 5 RESULTS.json``): each
 verdict on a synthetic sweep built so that every claim holds, then with one quantity moved past
 its rule; and the seed statistics they stand on (flowpost.sensitivity).
 
@@ -16,8 +16,9 @@ import sys
 
 import pytest
 
-from flowpost import claims, sensitivity
-from flowpost.claims import check_claims, section_claims
+from flowpost import sensitivity
+from flowpost.validation import claims
+from flowpost.validation.claims import check_claims, section_claims
 
 SD = {"runout": 0.01, "width": 0.02, "travel_angle_deg": 0.3, "fahrboeschung_deg": 0.3}
 """The seed sd of each quantity (m, m, degrees, degrees)."""

@@ -1,8 +1,8 @@
 """The committed Sect. 5 study (examples/results/sensitivity.json, issue 29): what the file must
 hold for docs/validation.md's Fig. 10 and verdicts to stand on it, and those verdicts against
-what ``flowpost.claims`` says of the file today.
+what ``flowpost.validation.claims`` says of the file today.
 
-A stale document fails here: rows added or removed, a rule changed in flowpost/claims.py, or a
+A stale document fails here: rows added or removed, a rule changed in flowpost/validation/claims.py, or a
 verdict edited by hand.
 """
 
@@ -16,8 +16,8 @@ from collections import Counter
 
 import pytest
 
-from flowpost.claims import check_claims
 from flowpost.sensitivity import read_rows
+from flowpost.validation.claims import check_claims
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 STUDY = ROOT / "examples" / "results" / "sensitivity.json"

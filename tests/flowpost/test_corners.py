@@ -5,9 +5,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from flowpost.alpha import alpha_shape
+from flowpost.core.quaternion import from_axis_angle
+from flowpost.geometry.alpha import alpha_shape
 from flowpost.io import RunWriter, box_shape, open_run
-from flowpost.quaternion import from_axis_angle
 
 # An engine brick: 31 x 8 x 15 mm outside, swept by r = 1 mm, so its core box is
 # (31 - 2) x (8 - 2) x (15 - 2) = 29 x 6 x 13 mm (flowpost/engine/shapes.py keeps the outer size).

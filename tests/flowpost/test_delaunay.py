@@ -1,4 +1,4 @@
-"""The exact Delaunay kernel (flowpost/_delaunay_kernels.py, _predicates_kernels.py) against
+"""The exact Delaunay kernel (flowpost/geometry/_delaunay_kernels.py, _predicates_kernels.py) against
 rational arithmetic and Qhull."""
 
 import numpy as np
@@ -7,9 +7,9 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
-from flowpost import _predicates_kernels as pk
-from flowpost.alpha import alpha_shape, triangulate
 from flowpost.data import make_brick_cloud, make_packing
+from flowpost.geometry import _predicates_kernels as pk
+from flowpost.geometry.alpha import alpha_shape, triangulate
 from tests.flowpost import naive
 
 WS = np.zeros(pk.WORKSPACE)
@@ -309,7 +309,7 @@ def test_locality_rule_blocks_give_the_whole_clouds_tetrahedra(seed):
 def test_finish_renumbers_and_measures_every_tetrahedron():
     """finish: the kernel's tetrahedra in the caller's numbering, real ones first, with the
     neighbours remapped and each real tetrahedron's volume and circumradius."""
-    from flowpost import _delaunay_kernels as dk
+    from flowpost.geometry import _delaunay_kernels as dk
 
     pts = np.random.default_rng(5).uniform(0, 1, (200, 3))
     order = dk.brio_order(pts)

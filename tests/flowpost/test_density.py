@@ -3,7 +3,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flowpost.density import bin_edges, x_density
+from flowpost.fronts.density import bin_edges, x_density
 from tests.flowpost import naive
 
 

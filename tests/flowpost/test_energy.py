@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from flowpost.core.quaternion import from_axis_angle
 from flowpost.data import make_run_file
 from flowpost.energy import (
     DISSIPATION_NAMES,
@@ -20,7 +21,6 @@ from flowpost.energy import (
     with_budget,
 )
 from flowpost.io import open_run
-from flowpost.quaternion import from_axis_angle
 
 
 def test_rotation_energy_uses_the_body_axes():
@@ -98,7 +98,7 @@ def test_segment_dissipation_rejects_wrong_dims():
 
 
 def test_rotation_energy_matches_the_naive_sum():
-    from flowpost.quaternion import normalise
+    from flowpost.core.quaternion import normalise
     from tests.flowpost import naive
 
     rng = np.random.default_rng(1)

@@ -3,7 +3,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flowpost.eviction import evict_isolated
+from flowpost.fronts.eviction import evict_isolated
 from tests.flowpost import naive
 
 

@@ -10,9 +10,9 @@ import pytest
 import pyvista as pv
 import xarray as xr
 
-from flowpost.alpha import alpha_shape
 from flowpost.data import make_run_file
 from flowpost.export import export_csv, export_vtk
+from flowpost.geometry.alpha import alpha_shape
 from flowpost.io import open_run
 
 pv.OFF_SCREEN = True

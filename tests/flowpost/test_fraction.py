@@ -3,9 +3,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from flowpost.core.quaternion import from_axis_angle, rotate
 from flowpost.data import make_brick_cloud, make_packing
-from flowpost.fraction import neighbourhoods, solid_fraction
-from flowpost.quaternion import from_axis_angle, rotate
+from flowpost.geometry.fraction import neighbourhoods, solid_fraction
 from tests.flowpost import naive
 
 L, H, W = 0.031, 0.008, 0.015  # brick length (x), height (y), width (z), m
@@ -135,7 +135,7 @@ def test_bad_input_names_the_argument(change, word):
 def test_alpha_volume_matches_the_naive_twin(cloud, alpha):
     """The fraction's alpha-shape volume (the envelope's Bowyer-Watson, small buffers) against
     scipy's Delaunay filtered by circumradius in a Python loop (tests/flowpost/naive.py)."""
-    from flowpost import _fraction_kernels as kern
+    from flowpost.geometry import _fraction_kernels as kern
 
     if cloud.startswith("random"):
         pts = np.random.default_rng(int(cloud[-1])).uniform(0, 1, (500, 3))
@@ -154,12 +154,12 @@ def test_alpha_volume_matches_the_naive_twin(cloud, alpha):
 
 def test_a_cloud_that_outgrows_the_small_buffers_is_redone_with_larger_ones(monkeypatch):
     """A cavity larger than the first buffers (status 1) is triangulated again, not dropped."""
-    from flowpost import _fraction_kernels as kern
+    from flowpost.geometry import _fraction_kernels as kern
 
     pts = np.random.default_rng(3).uniform(0, 1, (300, 3))
     full, ok_full = kern.alpha_volume(pts, 0.3)
     # the same kernel with first buffers too small for this cloud: it must fall back to 4x
-    from flowpost._delaunay_kernels import brio_order, delaunay
+    from flowpost.geometry._delaunay_kernels import brio_order, delaunay
 
     assert delaunay(pts[brio_order(pts)], 0.3, 0.0, 2, kern.CAVITY)[4] == 1
     small = kern.alpha_volume.py_func.__globals__
@@ -172,8 +172,8 @@ def test_a_cloud_that_outgrows_the_small_buffers_is_redone_with_larger_ones(monk
 def test_gapped_lattice_triangulates_without_falling_back_to_qhull():
     # a lattice with gaps is all cospherical cells and planar hull faces: the case where the
     # enclosing tetrahedron's predicates once went astray
-    from flowpost import _fraction_kernels as kern
-    from flowpost.fraction import _merged_jittered
+    from flowpost.geometry import _fraction_kernels as kern
+    from flowpost.geometry.fraction import _merged_jittered
 
     c = make_packing((5, 5, 5), gap=(0.002, 0.003, 0.001))
     points, ids = _merged_jittered(c.corners)

@@ -1,9 +1,9 @@
-"""The frame mapper (flowpost/_frames.py): order of results, and the pool's thread budget."""
+"""The frame mapper (flowpost/analysis/_frames.py): order of results, and the pool's thread budget."""
 
 import numba
 
-from flowpost._frames import map_frames
-from flowpost.cpus import available_cpus
+from flowpost.analysis._frames import map_frames
+from flowpost.core.cpus import available_cpus
 
 
 def numba_threads(i):

@@ -3,8 +3,8 @@ import pytest
 import xarray as xr
 
 from flowpost.data import make_moving_front
-from flowpost.density import x_density
-from flowpost.front import (
+from flowpost.fronts.density import x_density
+from flowpost.fronts.front import (
     PLANE_BANDWIDTH,
     decelerating_fit,
     front_on_plane,
@@ -14,7 +14,7 @@ from flowpost.front import (
     track_front,
     window_crossings,
 )
-from flowpost.lowess import lowess_2d
+from flowpost.fronts.lowess import lowess_2d
 from tests.flowpost import naive
 
 
@@ -115,7 +115,7 @@ def paper_front(seed):
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_paper_like_front_is_found_within_a_segment_at_the_default(seed):
-    from flowpost.lowess import default_bandwidth
+    from flowpost.fronts.lowess import default_bandwidth
 
     m = paper_front(seed)
     raw = x_density(m.x, m.time, bin_width=0.01)

@@ -8,7 +8,7 @@ import os
 
 import pytest
 
-from flowpost.analysis import OpenRuns
+from flowpost.analysis.pipeline import OpenRuns
 from flowpost.data import make_run_file
 
 

@@ -3,8 +3,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flowpost.alpha import alpha_shape
-from flowpost.interpolation import interpolate, interpolation_nodes, plane_field
+from flowpost.geometry.alpha import alpha_shape
+from flowpost.geometry.interpolation import interpolate, interpolation_nodes, plane_field
 from tests.flowpost import naive
 
 

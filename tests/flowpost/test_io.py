@@ -15,6 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from flowpost.core.quaternion import from_axis_angle, normalise
 from flowpost.data import BRICK_SIZE, make_run_file
 from flowpost.io import (
     DISSIPATION_COLUMNS,
@@ -25,7 +26,6 @@ from flowpost.io import (
     box_shape,
     open_run,
 )
-from flowpost.quaternion import from_axis_angle, normalise
 
 L, H, W = BRICK_SIZE
 

@@ -5,7 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from statsmodels.nonparametric.smoothers_lowess import lowess as sm_lowess
 
-from flowpost.lowess import lowess_2d
+from flowpost.fronts.lowess import lowess_2d
 from tests.flowpost import naive
 
 skmisc_loess = pytest.importorskip("skmisc.loess")

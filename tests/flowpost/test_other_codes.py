@@ -11,7 +11,7 @@ import sys
 import h5py
 import numpy as np
 
-from flowpost.analysis import analyse, from_first_particles
+from flowpost.analysis.pipeline import analyse, from_first_particles
 from flowpost.io import open_run
 
 CORPUS = pathlib.Path(__file__).parents[1] / "data" / "other-codes"

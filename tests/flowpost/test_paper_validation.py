@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from flowpost.analysis import analyse, nominal_volume, save_analysis
+from flowpost.analysis.pipeline import analyse, nominal_volume, save_analysis
 from flowpost.data import make_run_file
-from flowpost.reference import PAPER_N_PARTICLES, paper_citation, paper_reference, paper_value
 from flowpost.report import report_metrics
-from flowpost.validate import format_table, validate
+from flowpost.validation.reference import PAPER_N_PARTICLES, paper_citation, paper_reference, paper_value
+from flowpost.validation.validate import format_table, validate
 
 FLOWPOST = shutil.which("flowpost")
 MECHS = ["bs_tangential", "bs_normal", "bb_tangential", "bb_normal"]

@@ -9,7 +9,7 @@ import pytest
 import xarray as xr
 
 from flowpost import plots
-from flowpost.analysis import analyse
+from flowpost.analysis.pipeline import analyse
 from flowpost.data import make_run_file
 
 

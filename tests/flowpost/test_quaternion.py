@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 
-from flowpost import quaternion as quat
+from flowpost.core import quaternion as quat
 
 finite = st.floats(-10, 10, allow_nan=False)
 quats = arrays(np.float64, (5, 4), elements=finite).filter(

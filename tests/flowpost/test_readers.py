@@ -6,10 +6,10 @@ import h5py
 import numpy as np
 import pytest
 
+from flowpost.core.quaternion import normalise, rotate
 from flowpost.data import make_run_file
 from flowpost.io import RunFileError, box_shape, open_run
 from flowpost.io.readers import detect
-from flowpost.quaternion import normalise, rotate
 
 
 def write_dump(path, frames, columns, time=None, box=((0, 1), (0, 1), (0, 1))):

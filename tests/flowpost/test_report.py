@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from flowpost.analysis import analyse, save_analysis
+from flowpost.analysis.pipeline import analyse, save_analysis
 from flowpost.data import make_run_file
 from flowpost.report import ANALYSIS_NAME, write_report
 

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from flowpost.analysis import analyse
+from flowpost.analysis.pipeline import analyse
 from flowpost.data import make_sphere_run
 from flowpost.io import RunWriter, box_shape, open_run
 from flowpost.io.readers import sphere_shape

@@ -19,7 +19,7 @@ from matplotlib.collections import EllipseCollection, PolyCollection, QuadMesh
 from scipy.stats import spearmanr
 
 from flowpost import plots
-from flowpost.analysis import analyse, save_analysis
+from flowpost.analysis.pipeline import analyse, save_analysis
 from flowpost.data import make_run_file, make_sphere_run
 from flowpost.io import open_run
 from flowpost.layering import height_layers, initial_height

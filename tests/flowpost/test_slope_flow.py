@@ -82,7 +82,7 @@ def test_the_analysis_carries_the_series_with_units():
     import os
     import tempfile
 
-    from flowpost.analysis import analyse
+    from flowpost.analysis.pipeline import analyse
     from flowpost.data import make_run_file
 
     path = make_run_file(os.path.join(tempfile.mkdtemp(), "r.h5"), n_frames=3, n_particles=120)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flowpost import checks as v
+from flowpost.core import checks as v
 
 
 def test_as_points_converts_and_copies_to_contiguous_float64():

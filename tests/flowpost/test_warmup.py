@@ -77,7 +77,7 @@ def test_warm_kernels_leaves_nothing_behind(tmp_path):
 
 
 def test_kernels_not_in_the_cache_are_not_cached(monkeypatch):
-    import flowpost._lowess_kernels as lk
+    import flowpost.fronts._lowess_kernels as lk
 
     class NoIndex:
         def _load_index(self):
@@ -91,7 +91,7 @@ def test_kernels_not_in_the_cache_are_not_cached(monkeypatch):
 
 
 def test_a_surprise_in_numbas_internals_means_not_cached(monkeypatch):
-    import flowpost._lowess_kernels as lk
+    import flowpost.fronts._lowess_kernels as lk
 
     monkeypatch.setattr(lk.local_linear_fit, "_cache", object())
     assert kernels_cached() is False

@@ -1,9 +1,9 @@
-"""Numba Delaunay triangulation of a whole cloud, exact (see :mod:`flowpost.alpha`).
+"""Numba Delaunay triangulation of a whole cloud, exact (see :mod:`flowpost.geometry.alpha`).
 
 Bowyer-Watson insertion (Bowyer 1981, Watson 1981) inside an enclosing tetrahedron, points in a
 biased randomised order (:func:`brio_order`), each located by a
 stochastic visibility walk from the last tetrahedron made. Every decision is an exact predicate
-(:mod:`flowpost._predicates_kernels`): orientations in the walk, the perturbed in-sphere test for
+(:mod:`flowpost.geometry._predicates_kernels`): orientations in the walk, the perturbed in-sphere test for
 the cavity, so cospherical input (a lattice, the 8 corners of every brick) needs no jitter and
 the result is one Delaunay triangulation of the input doubles as given.
 
@@ -25,9 +25,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from flowpost._alpha_kernels import morton_codes, tetra_radius
 from flowpost._config import JIT, JIT_PARALLEL
-from flowpost._predicates_kernels import WORKSPACE, insphere_filter, insphere_sos, orient, orient_filter
+from flowpost.geometry._alpha_kernels import morton_codes, tetra_radius
+from flowpost.geometry._predicates_kernels import (
+    WORKSPACE,
+    insphere_filter,
+    insphere_sos,
+    orient,
+    orient_filter,
+)
 
 #: tetrahedra per point the buffers start with (Delaunay of random points: ~6.7)
 TETS_PER_POINT = 10
@@ -301,7 +307,7 @@ def finish(p, tets, nbr, order):
     half-dozen array operations (remap, split, reorder, geometry), each a pass with its copy.
 
     Returns (simplices (K, 4), neighbors (K, 4) (-1 outside), n_real, six_v (K,), radius (K,),
-    flat (K,)); :func:`flowpost._alpha_kernels.tetra_radius` of each real tetrahedron, and
+    flat (K,)); :func:`flowpost.geometry._alpha_kernels.tetra_radius` of each real tetrahedron, and
     radius inf, flat False on the others.
     """
     k = tets.shape[0]

@@ -1,4 +1,4 @@
-"""Exact geometric predicates for the Delaunay kernel (see :mod:`flowpost._delaunay_kernels`).
+"""Exact geometric predicates for the Delaunay kernel (see :mod:`flowpost.geometry._delaunay_kernels`).
 
 Conventions: ``orient(p, a, b, c, d)`` is the sign of det(b - a, c - a, d - a) for rows a, b, c, d
 of the (n, 3) float64 array p (positive: d on the side of the plane (a, b, c) that the right-hand

@@ -3,9 +3,9 @@ sweep's rows (:func:`flowpost.sensitivity.read_rows`): how far a case, or the sl
 quantities of Fig. 10, in units of the seed scatter and as a share of the largest case effect
 (:mod:`flowpost.sensitivity`). Its words "little", "limited", "strong", "considerable" and
 "slightly" are the thresholds below, fixed in docs/validation.md ("Section 5") before the
-study's numbers existed. :func:`flowpost.claims.check_claims` (``section="5"``) runs them with
+study's numbers existed. :func:`flowpost.validation.claims.check_claims` (``section="5"``) runs them with
 the paper's words from ``paper_claims.toml``; Sect. 6's rules, on several runs' records, are in
-:mod:`flowpost.claims`.
+:mod:`flowpost.validation.claims`.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ SLIGHT_SHARE = 0.5
 
 CHECKS: dict = {}
 """Sect. 5's rules by claim id (``paper_claims.toml``): each takes the study's rows and returns
-what :func:`flowpost.claims.check_claims` tabulates."""
+what :func:`flowpost.validation.claims.check_claims` tabulates."""
 
 
 def _claim5(fn):

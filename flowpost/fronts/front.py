@@ -13,9 +13,9 @@ import xarray as xr
 from scipy.optimize import isotonic_regression
 from statsmodels.nonparametric.smoothers_lowess import lowess as _sm_lowess
 
-from flowpost.checks import as_array, as_fraction, as_int, as_nonnegative, as_positive
-from flowpost.density import as_frames, kept_frames
-from flowpost.lowess import lowess_2d
+from flowpost.core.checks import as_array, as_fraction, as_int, as_nonnegative, as_positive
+from flowpost.fronts.density import as_frames, kept_frames
+from flowpost.fronts.lowess import lowess_2d
 
 __all__ = ["track_front", "particle_front", "window_crossings", "smooth_curve", "decelerating_fit",
            "threshold_crossings", "front_on_plane", "PLANE_BANDWIDTH"]

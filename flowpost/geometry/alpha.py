@@ -7,7 +7,7 @@ is inside the flow when it is inside one of the kept tetrahedra. With ``alpha = 
 convex hull.
 
 The triangulation is by default flowpost's own Bowyer-Watson kernel with exact predicates
-(``flowpost._delaunay_kernels``), several times faster than Qhull and exact on cospherical input
+(``flowpost.geometry._delaunay_kernels``), several times faster than Qhull and exact on cospherical input
 without jitter; ``kernel="qhull"`` uses ``scipy.spatial.Delaunay``, as does ``alpha = inf``.
 docs/algorithms.md (A2) has the proofs.
 
@@ -25,9 +25,9 @@ import numpy as np
 import xarray as xr
 from scipy.spatial import Delaunay, QhullError
 
-from flowpost import _alpha_kernels as _k
-from flowpost import _delaunay_kernels as _dk
-from flowpost.checks import as_alpha, as_array, as_points
+from flowpost.core.checks import as_alpha, as_array, as_points
+from flowpost.geometry import _alpha_kernels as _k
+from flowpost.geometry import _delaunay_kernels as _dk
 
 __all__ = ["AlphaShape", "alpha_shape", "alpha_volume_curve", "KERNELS", "QHULL_OPTIONS",
            "triangulate"]
@@ -42,7 +42,7 @@ _log = logging.getLogger(__name__)
 QHULL_OPTIONS = "Qbb Qc Qz Q12"
 
 #: Delaunay codes :func:`alpha_shape` can use: "exact" (the Numba Bowyer-Watson kernel of
-#: flowpost._delaunay_kernels, exact predicates; finite alpha only) and "qhull"
+#: flowpost.geometry._delaunay_kernels, exact predicates; finite alpha only) and "qhull"
 KERNELS = ("exact", "qhull")
 
 #: above this many times the cloud's extent, a finite alpha goes to Qhull: the enclosing

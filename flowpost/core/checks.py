@@ -1,7 +1,7 @@
 """Input checks shared by every public function of flowpost and of the engine.
 
 Part of the shared layer (docs/architecture.md) that both packages stand on, with
-:mod:`flowpost.quaternion` and :mod:`flowpost.io` (the run-file schema, reader and writer): it
+:mod:`flowpost.core.quaternion` and :mod:`flowpost.io` (the run-file schema, reader and writer): it
 imports nothing of either package.
 
 Each helper converts what it is given to the exact array type the kernels expect (contiguous float64

@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from flowpost.alpha import AlphaShape, alpha_shape
-from flowpost.checks import as_alpha, as_array, as_points, as_positive
+from flowpost.core.checks import as_alpha, as_array, as_points, as_positive
+from flowpost.geometry.alpha import AlphaShape, alpha_shape
 
 __all__ = ["interpolate", "interpolation_nodes", "plane_field"]
 

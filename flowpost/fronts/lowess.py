@@ -17,8 +17,8 @@ import numpy as np
 import xarray as xr
 from scipy import signal
 
-from flowpost import _lowess_kernels as _k
-from flowpost.checks import as_array, as_fraction, as_int, as_positive
+from flowpost.core.checks import as_array, as_fraction, as_int, as_positive
+from flowpost.fronts import _lowess_kernels as _k
 
 __all__ = ["lowess_2d", "default_bandwidth", "BANDWIDTH_SEGMENTS", "BANDWIDTH_FRAMES"]
 

@@ -4,11 +4,11 @@
 In the spirit of MDAnalysis's ``AnalysisBase``, :func:`analyse` runs in three steps:
 
 1. *prepare* (here): check the parameters, pick the field frames and their grid, and build the
-   per-frame settings, a :class:`flowpost.frame_analysis.FrameTask`;
-2. *single frame* (:mod:`flowpost.frame_analysis`): isolated-particle eviction (A1), the alpha
+   per-frame settings, a :class:`flowpost.analysis.frame_analysis.FrameTask`;
+2. *single frame* (:mod:`flowpost.analysis.frame_analysis`): isolated-particle eviction (A1), the alpha
    envelope and its volume (A2, Fig. 7), the particle volume, the kinetic energies and, on a few
    frames, the symmetry-plane maps (A3-A4, Fig. 8), mapped over the frames serially, in a process
-   pool or on a Dask cluster by :func:`flowpost._frames.map_frames`;
+   pool or on a Dask cluster by :func:`flowpost.analysis._frames.map_frames`;
 3. *conclude* (here): assemble the Dataset, adding what needs every frame: the x-density surface,
    raw and LOWESS-smoothed, and the tail and front (A1, Fig. 5b), the deposit metrics (Fig. 3),
    the energy budget and the dissipation per X segment (Fig. 9).
@@ -31,9 +31,9 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from flowpost._frames import OPEN_RUNS, OpenRuns, map_frames
-from flowpost.checks import as_int, as_positive
-from flowpost.frame_analysis import FIELD_NAMES, FrameTask
+from flowpost.analysis._frames import OPEN_RUNS, OpenRuns, map_frames
+from flowpost.analysis.frame_analysis import FIELD_NAMES, FrameTask
+from flowpost.core.checks import as_int, as_positive
 
 __all__ = ["analyse", "run_fingerprint", "check_matches", "save_analysis", "load_analysis",
            "load_or_analyse", "default_field_frames", "from_first_particles", "nominal_volume",
@@ -158,7 +158,7 @@ def _field_frames(run, field_times) -> np.ndarray:
 
 def _grid(run, frames, evict_radius, spacing):
     """A common (x, y) grid over the kept centres of the field frames, one spacing of margin."""
-    from flowpost.eviction import evict_isolated
+    from flowpost.fronts.eviction import evict_isolated
 
     lo, hi = np.full(2, np.inf), np.full(2, -np.inf)
     for i in frames:
@@ -199,7 +199,7 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
         Times of the symmetry-plane maps (each snapped to the nearest frame); default 6 evenly
         spaced frames.
     workers : int, optional
-        Processes of the pool (default :func:`flowpost.cpus.available_cpus`); 1 runs in this
+        Processes of the pool (default :func:`flowpost.core.cpus.available_cpus`); 1 runs in this
         process.
     scheduler : str or distributed.Client, optional
         A Dask scheduler address (or client): the frames are computed on that cluster, whose
@@ -211,7 +211,7 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
     smooth : (float, float), optional
         ``(dx, dt)`` in m and s: half-widths of the LOWESS neighbourhood of the x-density
         surface (:func:`flowpost.lowess_2d`); ``dt`` is also the half-width of the time smoothing
-        of X_min(t) and X_max(t) (:func:`flowpost.front.particle_front`). Default: 3 segments
+        of X_min(t) and X_max(t) (:func:`flowpost.fronts.front.particle_front`). Default: 3 segments
         and 3 frame intervals (docs/algorithms.md says why).
 
     Returns
@@ -238,7 +238,7 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
     params = AnalysisParameters.checked(alpha, evict_radius, bin_width, threshold, field_times,
                                         field_spacing, smooth)
     if workers is None:
-        from flowpost.cpus import available_cpus
+        from flowpost.core.cpus import available_cpus
 
         workers = available_cpus()
     workers = as_int(workers, "workers", minimum=1)
@@ -316,10 +316,10 @@ def _analyse(run, params: AnalysisParameters, workers, scheduler, progress) -> x
 
 def _conclude(run, params: AnalysisParameters, results, fields_at, grid) -> xr.Dataset:
     """The Dataset from the per-frame results and what needs every frame."""
+    from flowpost.core.version import __version__
     from flowpost.deposit import METRIC_UNITS, run_deposit_metrics
     from flowpost.energy import dissipation_shares, segment_dissipation
     from flowpost.layering import layering_correlation
-    from flowpost.version import __version__
 
     alpha, evict_radius = params.alpha, params.evict_radius
     n_frames = run.n_frames
@@ -399,9 +399,9 @@ def _conclude(run, params: AnalysisParameters, results, fields_at, grid) -> xr.D
 
 def _add_fronts(ds, run, kept, bin_width, threshold, smooth):
     """x-density of the kept centres, its LOWESS smoothing and the tail and front (A1)."""
-    from flowpost.density import x_density
-    from flowpost.front import particle_front
-    from flowpost.lowess import default_bandwidth, lowess_2d
+    from flowpost.fronts.density import x_density
+    from flowpost.fronts.front import particle_front
+    from flowpost.fronts.lowess import default_bandwidth, lowess_2d
 
     x = run.trajectory("position")[:, :, 0]
     if not kept.any():

@@ -1,4 +1,4 @@
-"""Numba kernels of the alpha-shape envelope (see :mod:`flowpost.alpha`).
+"""Numba kernels of the alpha-shape envelope (see :mod:`flowpost.geometry.alpha`).
 
 Inputs are a Delaunay triangulation as plain arrays: ``points`` (N, 3) float64, ``simplices``
 (K, 4) int64 and ``neighbors`` (K, 4) int64, where ``neighbors[s, i]`` is the tetrahedron across

@@ -3,7 +3,7 @@
 RESULTS.json`` (Sect. 5, the sensitivity study: one file of a sweep's rows).
 
 The claims, in the paper's words with their paragraphs, are package data
-(``flowpost/paper_claims.toml``); each has a function here, registered under its id, that reads
+(``flowpost/validation/paper_claims.toml``); each has a function here, registered under its id, that reads
 the runs' *records* and returns the values it compares and a verdict:
 
 - ``pass`` / ``FAIL``: the rule holds / does not;
@@ -17,7 +17,7 @@ without the run files. The words "similar", "the same", "greater", "slightly", "
 part" and "most" are the thresholds below, fixed in docs/validation.md before the runs were made.
 
 Sect. 5's claims read a sweep's rows instead; their rules and thresholds (``LITTLE_SD`` and the
-others) are in :mod:`flowpost.claims_sensitivity`.
+others) are in :mod:`flowpost.validation.claims_sensitivity`.
 """
 
 from __future__ import annotations
@@ -32,8 +32,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flowpost.claims_sensitivity import CHECKS as CHECKS_5
 from flowpost.slope_flow import FLOW_WINDOW
+from flowpost.validation.claims_sensitivity import CHECKS as CHECKS_5
 
 __all__ = ["ClaimRow", "comparison_record", "read_record", "record_measures", "check_claims",
            "format_claims", "section_claims", "SECTIONS", "SERIES", "FLOW_WINDOW", "SIMILAR",
@@ -100,7 +100,7 @@ class ClaimRow(NamedTuple):
 
 @functools.cache
 def _data() -> dict:
-    text = (importlib.resources.files("flowpost") / "paper_claims.toml").read_text()
+    text = (importlib.resources.files("flowpost.validation") / "paper_claims.toml").read_text()
     return tomllib.loads(text)
 
 
@@ -211,7 +211,7 @@ def read_record(path) -> dict:
             raise ValueError(f"{path} holds no run's headline numbers (no key 'runout'); "
                              "expected a results file such as examples/results/case-A.json")
         return record
-    from flowpost.analysis import load_analysis
+    from flowpost.analysis.pipeline import load_analysis
 
     return comparison_record(load_analysis(path))
 

@@ -1,7 +1,7 @@
 """The paper's numbers for its reference simulation, each with where it is stated.
 
-They live in ``flowpost/paper_reference.toml`` (package data), keyed as a report's
-``metrics.json`` keys our values, so that :mod:`flowpost.validate` can set the two side by side
+They live in ``flowpost/validation/paper_reference.toml`` (package data), keyed as a report's
+``metrics.json`` keys our values, so that :mod:`flowpost.validation.validate` can set the two side by side
 and the figures can mark the paper's values (Figs. 7 and 9).
 """
 
@@ -49,7 +49,7 @@ class PaperValue(NamedTuple):
 
 @functools.cache
 def _load() -> tuple[dict, tuple[PaperValue, ...]]:
-    text = (importlib.resources.files("flowpost") / "paper_reference.toml").read_text()
+    text = (importlib.resources.files("flowpost.validation") / "paper_reference.toml").read_text()
     data = tomllib.loads(text)
     rows = []
     for key, v in data["values"].items():

@@ -1,6 +1,6 @@
 """Our numbers beside the paper's: ``flowpost validate`` (Mollon et al. 2012, Sects. 3-4).
 
-Each value the paper states for its reference simulation (:mod:`flowpost.reference`) is set beside
+Each value the paper states for its reference simulation (:mod:`flowpost.validation.reference`) is set beside
 the same metric of an analysis (:func:`flowpost.report.report_metrics`), with the difference and a
 verdict against a tolerance:
 
@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flowpost.reference import PAPER_N_PARTICLES, paper_reference
+from flowpost.validation.reference import PAPER_N_PARTICLES, paper_reference
 
 __all__ = ["ValidationRow", "validate", "format_table", "band_table", "DEFAULT_TOLERANCE",
            "VERDICTS", "BAND_METRICS"]
@@ -94,14 +94,14 @@ def validate(ds, tolerance: float = DEFAULT_TOLERANCE) -> list[ValidationRow]:
     Parameters
     ----------
     ds : xarray.Dataset
-        From :func:`flowpost.analyse` (or :func:`flowpost.analysis.load_analysis`).
+        From :func:`flowpost.analyse` (or :func:`flowpost.analysis.pipeline.load_analysis`).
     tolerance : float
         Relative tolerance of the verdicts (0.15: 15 %).
 
     Returns
     -------
     list of ValidationRow
-        One per value of ``flowpost/paper_reference.toml``, in its order.
+        One per value of ``flowpost/validation/paper_reference.toml``, in its order.
 
     Examples
     --------
@@ -157,7 +157,7 @@ def format_table(rows) -> str:
 
     Examples
     --------
-    >>> from flowpost.validate import ValidationRow
+    >>> from flowpost.validation.validate import ValidationRow
     >>> r = ValidationRow("stop_time", "time motion stops", "s", "Sect. 4.1", 1.4, 1.3, -0.1,
     ...                   -0.0714, "relative", 0.15, "pass", "")
     >>> print(format_table([r]).splitlines()[2])

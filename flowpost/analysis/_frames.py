@@ -2,7 +2,7 @@
 
 The mapper knows nothing of what is computed. A frame function is a picklable callable
 ``task(i) -> result`` (a module-level function, or an instance of a module-level class such as
-:class:`flowpost.frame_analysis.FrameTask`) that opens the run itself through :data:`OPEN_RUNS`, so
+:class:`flowpost.analysis.frame_analysis.FrameTask`) that opens the run itself through :data:`OPEN_RUNS`, so
 that worker processes never inherit the parent's HDF5 handles. :func:`flowpost.analyse` maps its
 per-frame task with it, and so can any later per-frame analysis::
 
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 
-from flowpost.cpus import available_cpus
+from flowpost.core.cpus import available_cpus
 
 __all__ = ["map_frames", "OpenRuns", "OPEN_RUNS"]
 

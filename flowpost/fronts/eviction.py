@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from flowpost.checks import as_points, as_positive
+from flowpost.core.checks import as_points, as_positive
 
 __all__ = ["evict_isolated"]
 

@@ -13,7 +13,7 @@ import math
 import numpy as np
 import xarray as xr
 
-from flowpost.checks import as_array, as_positive
+from flowpost.core.checks import as_array, as_positive
 
 __all__ = ["x_density", "bin_edges"]
 

@@ -1,12 +1,12 @@
-"""Numba kernels of the per-particle solid fraction (see :mod:`flowpost.fraction`).
+"""Numba kernels of the per-particle solid fraction (see :mod:`flowpost.geometry.fraction`).
 
 Each particle needs the alpha-shape volume of a small cloud (the corners of it and its neighbours,
 ~400 points). Qhull takes ~5 ms for that, so the 6,300 particles of a frame would take ~30 s; the
-Bowyer-Watson triangulation of :mod:`flowpost._delaunay_kernels` (the envelope's, exact
+Bowyer-Watson triangulation of :mod:`flowpost.geometry._delaunay_kernels` (the envelope's, exact
 predicates behind semi-static filters) does it in a fraction of that and runs on every core
 (``prange`` over particles, each with its own buffers, sized for a small cloud).
 
-The points reach the kernel jittered by ~1e-9 of the particle size (see :mod:`flowpost.fraction`)
+The points reach the kernel jittered by ~1e-9 of the particle size (see :mod:`flowpost.geometry.fraction`)
 and shifted to local coordinates: cospherical input (a lattice, the 8 corners of a box) becomes
 generic, so nearly every predicate is decided by its floating-point filter and the exact stages
 that ties would need are seldom reached. A volume is insensitive to the jitter (relative change
@@ -19,9 +19,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from flowpost._alpha_kernels import tetra_radius
 from flowpost._config import JIT, JIT_PARALLEL
-from flowpost._delaunay_kernels import brio_order, delaunay
+from flowpost.geometry._alpha_kernels import tetra_radius
+from flowpost.geometry._delaunay_kernels import brio_order, delaunay
 
 #: tetrahedra per point the buffers start with (Delaunay of random points: ~6.7), and
 #: tetrahedra in one cavity: a neighbourhood's cloud is small, so are its buffers (the

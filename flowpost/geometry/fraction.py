@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from flowpost import _fraction_kernels as _k
-from flowpost.alpha import triangulate
-from flowpost.checks import as_alpha, as_array, as_indices, as_int, as_points
+from flowpost.core.checks import as_alpha, as_array, as_indices, as_int, as_points
+from flowpost.geometry import _fraction_kernels as _k
+from flowpost.geometry.alpha import triangulate
 
 __all__ = ["solid_fraction", "neighbourhoods", "JITTER"]
 
@@ -79,7 +79,7 @@ def solid_fraction(corners, centres, particle_volume, n_neighbors: int = 50, alp
         Only these particles' solid fractions (indices into ``centres``), in this order; their
         neighbourhoods are still drawn from all the particles, so each value is the one the whole
         computation gives. For maps, which read only the particles at the corners of the
-        tetrahedra they sample (:func:`flowpost.interpolation.interpolation_nodes`).
+        tetrahedra they sample (:func:`flowpost.geometry.interpolation.interpolation_nodes`).
 
     Returns
     -------

@@ -5,7 +5,7 @@ and its volume (A2, Fig. 7), the kept particles' volume, the kinetic energies, t
 speeds and the vertical velocity gradient on the slope (:mod:`flowpost.slope_flow`) and, on the
 frames that ask for them, the symmetry-plane maps of speed, angular speed and per-particle solid fraction
 (A3-A4, Fig. 8) and the envelope's surface. :class:`FrameTask` holds the settings and is the
-picklable frame function that :func:`flowpost._frames.map_frames` maps over the frames; each call
+picklable frame function that :func:`flowpost.analysis._frames.map_frames` maps over the frames; each call
 returns a :class:`FrameResult` of small arrays.
 """
 
@@ -98,7 +98,7 @@ class FrameTask:
     surface_frames: frozenset = frozenset()
 
     def __call__(self, i: int) -> FrameResult:
-        from flowpost._frames import OPEN_RUNS
+        from flowpost.analysis._frames import OPEN_RUNS
 
         run = OPEN_RUNS.get(self.path, self.options)
         return analyse_frame(run, i, self.alpha, self.evict_radius,
@@ -121,9 +121,9 @@ def analyse_frame(run, i: int, alpha: float, evict_radius: float, grid=None,
     >>> r.n_present, r.volume > 0
     (40, True)
     """
-    from flowpost.alpha import alpha_shape
     from flowpost.energy import frame_energies
-    from flowpost.eviction import evict_isolated
+    from flowpost.fronts.eviction import evict_isolated
+    from flowpost.geometry.alpha import alpha_shape
     from flowpost.slope_flow import slope_flow
 
     fr = run.frame(i)
@@ -162,9 +162,9 @@ def analyse_frame(run, i: int, alpha: float, evict_radius: float, grid=None,
 def plane_fields(run, fr, kept, points, alpha, grid) -> dict:
     """Speed, angular speed and solid fraction of the kept particles, interpolated on the
     symmetry plane z = 0 at the grid points (NaN outside the particles' envelope)."""
-    from flowpost.alpha import alpha_shape
-    from flowpost.fraction import solid_fraction
-    from flowpost.interpolation import interpolate, interpolation_nodes
+    from flowpost.geometry.alpha import alpha_shape
+    from flowpost.geometry.fraction import solid_fraction
+    from flowpost.geometry.interpolation import interpolate, interpolation_nodes
 
     gx, gy = grid
     xx, yy = np.meshgrid(gx, gy)

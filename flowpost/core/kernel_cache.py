@@ -27,8 +27,8 @@ import os
 import pathlib
 import tempfile
 
-__all__ = ["kernel_sources", "sources_hash", "cache_folder", "guard_package", "STAMP",
-           "KERNEL_PACKAGES", "SHARED_SOURCES", "ROOT"]
+__all__ = ["kernel_sources", "sources_hash", "cache_folder", "guard_package", "guard_kernels",
+           "STAMP", "KERNEL_PACKAGES", "SHARED_SOURCES", "ROOT"]
 
 logger = logging.getLogger(__name__)
 
@@ -36,27 +36,26 @@ logger = logging.getLogger(__name__)
 STAMP = "kernel-sources.sha256"
 
 #: the distribution's root folder (the one above ``flowpost/``): where the paths below start
-ROOT = pathlib.Path(__file__).resolve().parent.parent
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
-#: files outside a package's kernel modules whose values its kernels freeze (constants they
-#: import), relative to :data:`ROOT`
-SHARED_SOURCES = ("flowpost/io/schema.py",)
+#: files outside the kernel modules that the kernels' compiled code depends on, relative to
+#: :data:`ROOT`: the two packages' jit options, and the schema whose gravity the engine's
+#: kernels freeze (constants they import)
+SHARED_SOURCES = ("flowpost/_config.py", "flowpost/engine/_config.py", "flowpost/io/schema.py")
 
 _guarded: set[pathlib.Path] = set()
 
 
-#: the distribution's packages of kernels, as folders relative to :data:`ROOT`
-KERNEL_PACKAGES = ("flowpost", "flowpost/engine")
+#: the folders of the distribution's kernel modules (``*_kernels.py``), relative to :data:`ROOT`
+KERNEL_PACKAGES = ("flowpost/geometry", "flowpost/fronts", "flowpost/engine")
 
 
 def kernel_sources() -> list[pathlib.Path]:
-    """The files the kernels of the distribution's packages are compiled from: each package's
-    ``_config.py`` and ``*_kernels.py`` (:data:`KERNEL_PACKAGES`: one hash for all, since a
-    kernel may call one of another package) and :data:`SHARED_SOURCES`; sorted, existing
-    files only."""
+    """The files the distribution's kernels are compiled from: the ``*_kernels.py`` of every
+    folder of :data:`KERNEL_PACKAGES` (one hash for all, since a kernel may call one of another
+    folder) and :data:`SHARED_SOURCES`; sorted, existing files only."""
     files = set(ROOT / s for s in SHARED_SOURCES)
     for name in KERNEL_PACKAGES:
-        files.add(ROOT / name / "_config.py")
         files.update((ROOT / name).glob("*_kernels.py"))
     return sorted(f for f in files if f.is_file())
 
@@ -135,3 +134,12 @@ def guard_package(package_dir, sources=None) -> bool:
     except Exception as exc:  # the cache is an optimisation; Numba's own checks still hold
         logger.warning("could not check the kernel cache of %s: %s", package_dir, exc)
         return False
+
+
+def guard_kernels() -> bool:
+    """:func:`guard_package` for every folder of :data:`KERNEL_PACKAGES`; what each package's
+    ``_config`` calls at its import. Returns whether it deleted anything."""
+    deleted = False
+    for name in KERNEL_PACKAGES:
+        deleted |= guard_package(ROOT / name)
+    return deleted

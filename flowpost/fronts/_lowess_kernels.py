@@ -1,4 +1,4 @@
-"""Numba kernels of the 2-D LOWESS surface fit (see :mod:`flowpost.lowess`).
+"""Numba kernels of the 2-D LOWESS surface fit (see :mod:`flowpost.fronts.lowess`).
 
 The data sit on a tensor grid ``y[j, i]`` at scaled coordinates ``(u[i], v[j])`` (x and t divided by
 their scales), both sorted increasingly. Because the grid is a tensor product, the points within a

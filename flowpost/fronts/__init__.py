@@ -1,0 +1,3 @@
+"""Appendix A's fronts: the eviction of isolated particles (:mod:`~flowpost.fronts.eviction`),
+the x-density (:mod:`~flowpost.fronts.density`), its LOWESS smoothing in the (x, t) plane
+(:mod:`~flowpost.fronts.lowess`) and the tracked front (:mod:`~flowpost.fronts.front`)."""
