@@ -33,6 +33,74 @@ K = MAX_SUBCONTACTS
 
 
 @njit(inline="always", **JIT)
+def _vertex_contacts(m, row0, b, sb, r_box, r_vertex, sign, sc, cf, cb, pos, rot, half, rs, rs2):
+    """The vertex-against-core-box sub-contacts of one body's eight vertices (``sc`` rows
+    ``row0 .. row0 + 7``, in the frame of body ``b``, shape ``sb``, whose core box they meet);
+    feature ids ``row0 + k``; the normal in the lab is ``sign`` times the box's outward normal
+    (+1: A's vertices on B, -1: B's on A, so it points from B to A). Each vertex's overlap (or
+    -1 when out of reach) and, for a contact, its normal and point go to rows ``16 + row0 + k``
+    for the edge-edge hand-over. Returns the new count."""
+    h0 = half[sb, 0]
+    h1 = half[sb, 1]
+    h2 = half[sb, 2]
+    for k in range(8):
+        p0 = sc[row0 + k, 0]
+        p1 = sc[row0 + k, 1]
+        p2 = sc[row0 + k, 2]
+        # Squared distance first: most vertices are out of reach, and the normal (a square
+        # root and three divisions) is only needed for the others.
+        if point_box_distance2(p0, p1, p2, h0, h1, h2) >= rs2:
+            sc[16 + row0 + k, 0] = -1.0
+            continue
+        dist, n0, n1, n2, q0, q1, q2 = point_box(p0, p1, p2, h0, h1, h2)
+        sc[16 + row0 + k, 0] = rs - dist
+        if dist < rs:
+            off = 0.5 * (r_box + dist - r_vertex)
+            c0 = q0 + n0 * off
+            c1 = q1 + n1 * off
+            c2 = q2 + n2 * off
+            m = add_contact(
+                m, row0 + k, cf, cb,
+                pos[b, 0] + rot[b, 0, 0] * c0 + rot[b, 0, 1] * c1 + rot[b, 0, 2] * c2,
+                pos[b, 1] + rot[b, 1, 0] * c0 + rot[b, 1, 1] * c1 + rot[b, 1, 2] * c2,
+                pos[b, 2] + rot[b, 2, 0] * c0 + rot[b, 2, 1] * c1 + rot[b, 2, 2] * c2,
+                sign * (rot[b, 0, 0] * n0 + rot[b, 0, 1] * n1 + rot[b, 0, 2] * n2),
+                sign * (rot[b, 1, 0] * n0 + rot[b, 1, 1] * n1 + rot[b, 1, 2] * n2),
+                sign * (rot[b, 2, 0] * n0 + rot[b, 2, 1] * n1 + rot[b, 2, 2] * n2),
+                rs - dist,
+            )
+            _keep_vertex(sc, 16 + row0 + k, m - 1, cb)
+    return m
+
+
+@njit(inline="always", **JIT)
+def _edge_candidates(row0, s_own, s_other, sc, half, rs, rsm):
+    """Bit mask of the edges of one body (vertices in ``sc`` rows ``row0 .. row0 + 7``, in the
+    other body's frame; shape ``s_own``) that pass the necessary conditions for an edge-edge
+    contact with the other's core box (shape ``s_other``): its bounding box there overlaps the
+    box grown by ``rsm``, and its bounding sphere is within ``rs`` of the box."""
+    h0 = half[s_other, 0]
+    h1 = half[s_other, 1]
+    h2 = half[s_other, 2]
+    cand = 0
+    for e in range(12):
+        i0 = row0 + EDGES[e, 0]
+        i1 = row0 + EDGES[e, 1]
+        if (min(sc[i0, 0], sc[i1, 0]) >= h0 + rsm or max(sc[i0, 0], sc[i1, 0]) <= -h0 - rsm
+                or min(sc[i0, 1], sc[i1, 1]) >= h1 + rsm
+                or max(sc[i0, 1], sc[i1, 1]) <= -h1 - rsm
+                or min(sc[i0, 2], sc[i1, 2]) >= h2 + rsm
+                or max(sc[i0, 2], sc[i1, 2]) <= -h2 - rsm):
+            continue
+        reach = half[s_own, e >> 2] + rs
+        d2 = point_box_distance2(0.5 * (sc[i0, 0] + sc[i1, 0]), 0.5 * (sc[i0, 1] + sc[i1, 1]),
+                                 0.5 * (sc[i0, 2] + sc[i1, 2]), h0, h1, h2)
+        if d2 < reach * reach:
+            cand |= 1 << e
+    return cand
+
+
+@njit(inline="always", **JIT)
 def box_box(i, j, pos, rot, si, sj, half, rad, sc, cf, cb):
     """Sub-contacts between bodies i (A) and j (B), shapes si and sj; returns how many were
     found (may exceed K).
@@ -126,73 +194,26 @@ def box_box(i, j, pos, rot, si, sj, half, rad, sc, cf, cb):
     if (abs(t1 * m02 - t0 * m12) > eB0 * a12 + eB1 * a02
             + eA0 * a21 + eA1 * a20):
         return 0
-    m = 0
-    # Vertices of A against the core box of B (in B's frame).
+    # The vertices of each body in the other's frame: A's in B's (p = t + M s, rows 0-7), B's
+    # in A's (p = M^T (s - t), rows 8-15). From here on the two roles are the same tests with
+    # the bodies swapped (_vertex_contacts, _edge_candidates).
     for k in range(8):
         s0 = VSIGN[k, 0] * half[si, 0]
         s1 = VSIGN[k, 1] * half[si, 1]
         s2 = VSIGN[k, 2] * half[si, 2]
-        p0 = t0 + sc[SC_M + 0, 0] * s0 + sc[SC_M + 0, 1] * s1 + sc[SC_M + 0, 2] * s2
-        p1 = t1 + sc[SC_M + 1, 0] * s0 + sc[SC_M + 1, 1] * s1 + sc[SC_M + 1, 2] * s2
-        p2 = t2 + sc[SC_M + 2, 0] * s0 + sc[SC_M + 2, 1] * s1 + sc[SC_M + 2, 2] * s2
-        sc[k, 0] = p0
-        sc[k, 1] = p1
-        sc[k, 2] = p2
-        # Squared distance first: most vertices are out of reach, and the normal (a square
-        # root and three divisions) is only needed for the others.
-        if point_box_distance2(p0, p1, p2, half[sj, 0], half[sj, 1], half[sj, 2]) >= rs2:
-            sc[16 + k, 0] = -1.0
-            continue
-        dist, n0, n1, n2, q0, q1, q2 = point_box(p0, p1, p2, half[sj, 0], half[sj, 1], half[sj, 2])
-        sc[16 + k, 0] = rs - dist
-        if dist < rs:
-            off = 0.5 * (rB + dist - rA)
-            c0 = q0 + n0 * off
-            c1 = q1 + n1 * off
-            c2 = q2 + n2 * off
-            m = add_contact(
-                m, k, cf, cb,
-                pos[j, 0] + rot[j, 0, 0] * c0 + rot[j, 0, 1] * c1 + rot[j, 0, 2] * c2,
-                pos[j, 1] + rot[j, 1, 0] * c0 + rot[j, 1, 1] * c1 + rot[j, 1, 2] * c2,
-                pos[j, 2] + rot[j, 2, 0] * c0 + rot[j, 2, 1] * c1 + rot[j, 2, 2] * c2,
-                rot[j, 0, 0] * n0 + rot[j, 0, 1] * n1 + rot[j, 0, 2] * n2,
-                rot[j, 1, 0] * n0 + rot[j, 1, 1] * n1 + rot[j, 1, 2] * n2,
-                rot[j, 2, 0] * n0 + rot[j, 2, 1] * n1 + rot[j, 2, 2] * n2,
-                rs - dist,
-            )
-            _keep_vertex(sc, 16 + k, m - 1, cb)
-    # Vertices of B against the core box of A (in A's frame): p = M^T (s - t).
+        sc[k, 0] = t0 + sc[SC_M + 0, 0] * s0 + sc[SC_M + 0, 1] * s1 + sc[SC_M + 0, 2] * s2
+        sc[k, 1] = t1 + sc[SC_M + 1, 0] * s0 + sc[SC_M + 1, 1] * s1 + sc[SC_M + 1, 2] * s2
+        sc[k, 2] = t2 + sc[SC_M + 2, 0] * s0 + sc[SC_M + 2, 1] * s1 + sc[SC_M + 2, 2] * s2
     for k in range(8):
         s0 = VSIGN[k, 0] * half[sj, 0] - t0
         s1 = VSIGN[k, 1] * half[sj, 1] - t1
         s2 = VSIGN[k, 2] * half[sj, 2] - t2
-        p0 = sc[SC_M + 0, 0] * s0 + sc[SC_M + 1, 0] * s1 + sc[SC_M + 2, 0] * s2
-        p1 = sc[SC_M + 0, 1] * s0 + sc[SC_M + 1, 1] * s1 + sc[SC_M + 2, 1] * s2
-        p2 = sc[SC_M + 0, 2] * s0 + sc[SC_M + 1, 2] * s1 + sc[SC_M + 2, 2] * s2
-        sc[8 + k, 0] = p0
-        sc[8 + k, 1] = p1
-        sc[8 + k, 2] = p2
-        if point_box_distance2(p0, p1, p2, half[si, 0], half[si, 1], half[si, 2]) >= rs2:
-            sc[24 + k, 0] = -1.0
-            continue
-        dist, n0, n1, n2, q0, q1, q2 = point_box(p0, p1, p2, half[si, 0], half[si, 1], half[si, 2])
-        sc[24 + k, 0] = rs - dist
-        if dist < rs:
-            off = 0.5 * (rA + dist - rB)
-            c0 = q0 + n0 * off
-            c1 = q1 + n1 * off
-            c2 = q2 + n2 * off
-            m = add_contact(
-                m, 8 + k, cf, cb,
-                pos[i, 0] + rot[i, 0, 0] * c0 + rot[i, 0, 1] * c1 + rot[i, 0, 2] * c2,
-                pos[i, 1] + rot[i, 1, 0] * c0 + rot[i, 1, 1] * c1 + rot[i, 1, 2] * c2,
-                pos[i, 2] + rot[i, 2, 0] * c0 + rot[i, 2, 1] * c1 + rot[i, 2, 2] * c2,
-                -(rot[i, 0, 0] * n0 + rot[i, 0, 1] * n1 + rot[i, 0, 2] * n2),
-                -(rot[i, 1, 0] * n0 + rot[i, 1, 1] * n1 + rot[i, 1, 2] * n2),
-                -(rot[i, 2, 0] * n0 + rot[i, 2, 1] * n1 + rot[i, 2, 2] * n2),
-                rs - dist,
-            )
-            _keep_vertex(sc, 24 + k, m - 1, cb)
+        sc[8 + k, 0] = sc[SC_M + 0, 0] * s0 + sc[SC_M + 1, 0] * s1 + sc[SC_M + 2, 0] * s2
+        sc[8 + k, 1] = sc[SC_M + 0, 1] * s0 + sc[SC_M + 1, 1] * s1 + sc[SC_M + 2, 1] * s2
+        sc[8 + k, 2] = sc[SC_M + 0, 2] * s0 + sc[SC_M + 1, 2] * s1 + sc[SC_M + 2, 2] * s2
+    # Vertices of A against the core box of B, then of B against A (normal from B to A).
+    m = _vertex_contacts(0, 0, j, sj, rB, rA, 1.0, sc, cf, cb, pos, rot, half, rs, rs2)
+    m = _vertex_contacts(m, 8, i, si, rA, rB, -1.0, sc, cf, cb, pos, rot, half, rs, rs2)
     # Edge candidates. Each filter below is a necessary condition for an edge-edge contact
     # (closest points closer than rs), so it skips work without changing any contact: a point
     # within rs of a box (or of an edge) is within rs of it along each axis of the box's frame,
@@ -201,44 +222,13 @@ def box_box(i, j, pos, rot, si, sj, half, rad, sc, cf, cb):
     # conservative against rounding (the exact test decides every pair it lets through).
     # (Edges 0-3 run along x, 4-7 along y, 8-11 along z: half length a[e // 4].)
     rsm = rs + EDGE_MARGIN
-    hA0 = half[si, 0]
-    hA1 = half[si, 1]
-    hA2 = half[si, 2]
     hB0 = half[sj, 0]
     hB1 = half[sj, 1]
     hB2 = half[sj, 2]
-    candA = 0
-    for e in range(12):
-        i0 = EDGES[e, 0]
-        i1 = EDGES[e, 1]
-        if (min(sc[i0, 0], sc[i1, 0]) >= hB0 + rsm or max(sc[i0, 0], sc[i1, 0]) <= -hB0 - rsm
-                or min(sc[i0, 1], sc[i1, 1]) >= hB1 + rsm
-                or max(sc[i0, 1], sc[i1, 1]) <= -hB1 - rsm
-                or min(sc[i0, 2], sc[i1, 2]) >= hB2 + rsm
-                or max(sc[i0, 2], sc[i1, 2]) <= -hB2 - rsm):
-            continue
-        reach = half[si, e >> 2] + rs
-        d2 = point_box_distance2(0.5 * (sc[i0, 0] + sc[i1, 0]), 0.5 * (sc[i0, 1] + sc[i1, 1]),
-                                 0.5 * (sc[i0, 2] + sc[i1, 2]), hB0, hB1, hB2)
-        if d2 < reach * reach:
-            candA |= 1 << e
+    candA = _edge_candidates(0, si, sj, sc, half, rs, rsm)
     if candA == 0:
         return m
-    candB = 0
-    for e in range(12):
-        i0 = 8 + EDGES[e, 0]
-        i1 = 8 + EDGES[e, 1]
-        if (min(sc[i0, 0], sc[i1, 0]) >= hA0 + rsm or max(sc[i0, 0], sc[i1, 0]) <= -hA0 - rsm
-                or min(sc[i0, 1], sc[i1, 1]) >= hA1 + rsm
-                or max(sc[i0, 1], sc[i1, 1]) <= -hA1 - rsm
-                or min(sc[i0, 2], sc[i1, 2]) >= hA2 + rsm
-                or max(sc[i0, 2], sc[i1, 2]) <= -hA2 - rsm):
-            continue
-        reach = half[sj, e >> 2] + rs
-        d2 = point_box_distance2(0.5 * (sc[i0, 0] + sc[i1, 0]), 0.5 * (sc[i0, 1] + sc[i1, 1]),
-                                 0.5 * (sc[i0, 2] + sc[i1, 2]), hA0, hA1, hA2)
-        if d2 < reach * reach:
-            candB |= 1 << e
+    candB = _edge_candidates(8, sj, si, sc, half, rs, rsm)
     if candB == 0:
         return m
     for ea in range(12):
