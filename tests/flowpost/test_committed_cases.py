@@ -1,8 +1,8 @@
 """The committed Sect. 6 runs (examples/results/reference.json, case-A.json, case-B.json; issue
 28): what each must hold for docs/validation.md's Sect. 6 table to stand on it, and that table's
-verdicts against what ``flowpost.claims`` says of the three files today.
+verdicts against what ``flowpost.validation.claims`` says of the three files today.
 
-A stale document fails here: a run redone, a rule changed in flowpost/claims.py, or a verdict
+A stale document fails here: a run redone, a rule changed in flowpost/validation/claims.py, or a verdict
 edited by hand.
 """
 
@@ -16,7 +16,7 @@ from collections import Counter
 
 import pytest
 
-from flowpost.claims import check_claims, read_record
+from flowpost.validation.claims import check_claims, read_record
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "examples" / "results"
