@@ -228,7 +228,8 @@ def simulate(scenario, output, progress: bool = True, resume: bool = False,
 
     Examples
     --------
-    >>> import tempfile, os, engine
+    >>> import tempfile, os
+    >>> from flowpost import engine
     >>> sc = engine.load_scenario({"bricks": {"list": [{"position": [0.1, 0.01, 0.0]}]},
     ...                            "scene": {"slope_angle_deg": 30.0},
     ...                            "time": {"t_max": 0.002}, "output": {"interval": 0.001}})
