@@ -515,8 +515,13 @@ def fig_13(results, runs=None, labels=None, n_layers: int = 8, fig=None):
         limits = [(np.min([b[0] for b in col], axis=0), np.max([b[1] for b in col], axis=0))
                   if col else (np.array([-0.5, 0.0]), np.array([0.5, 0.5])) for col in boxes]
         widths = [float(hi[0] - lo[0]) for lo, hi in limits]
-        aspect = max(float((hi[1] - lo[1]) / (hi[0] - lo[0])) for lo, hi in limits)
-        row_h = float(np.clip(5.5 * aspect, 1.2, 5.0)) + 0.5
+        # A release is a box a tenth the deposit's length: give its column at least a third of
+        # the deposit's width (its panel then leaves room for its title), and the row the
+        # height the deposit's panel needs at equal scales.
+        widths = [max(w, max(widths) / 3.0) for w in widths]
+        share = widths[1] / sum(widths)
+        aspect = float((limits[1][1][1] - limits[1][0][1]) / (limits[1][1][0] - limits[1][0][0]))
+        row_h = float(np.clip(11.0 * share * aspect, 1.2, 5.0)) + 0.9
         fig = new_figure(fig, (12.0, row_h * len(analyses) + 1.2))
         axes = fig.subplots(len(analyses), 2, squeeze=False,
                             gridspec_kw={"width_ratios": widths})
@@ -538,7 +543,8 @@ def fig_13(results, runs=None, labels=None, n_layers: int = 8, fig=None):
                 if c == 0 and not np.isfinite(scene_slope(run)[0]):
                     what += " (heights: Y, the run records no slope)"
                 note = f", Spearman rho = {rho:.2f}" if c == 1 and np.isfinite(rho) else ""
-                ax.set_title(f"{name}: {what}, t = {run.time[i]:.2f} s{note}", fontsize=9,
+                sep = "\n" if c == 0 else " "      # the release's panel is the narrow one
+                ax.set_title(f"{name}:{sep}{what}, t = {run.time[i]:.2f} s{note}", fontsize=9,
                              loc="left")
                 ax.set_ylabel("Y (m)")
                 ax.tick_params(labelsize=7)
