@@ -97,11 +97,11 @@ def _entries(folder: pathlib.Path, modules) -> list[pathlib.Path]:
     return found
 
 
-def guard_package(package_dir, sources=None) -> bool:
+def guard_package(package_dir, sources=None, digest=None) -> bool:
     """Delete the cached kernels (``*_kernels.py``) of the package in ``package_dir`` if their
-    sources (``sources``, default :func:`kernel_sources`) changed since they were cached (see
-    the module docstring); returns whether it deleted anything. Once per process and package;
-    never raises."""
+    sources (``sources``, default :func:`kernel_sources`; or their hash, ``digest``) changed
+    since they were cached (see the module docstring); returns whether it deleted anything.
+    Once per process and package; never raises."""
     package_dir = pathlib.Path(package_dir).resolve()
     if package_dir in _guarded or os.environ.get("NUMBA_DISABLE_JIT") == "1":
         return False
@@ -113,7 +113,8 @@ def guard_package(package_dir, sources=None) -> bool:
         folder = cache_folder(package_dir / f"{modules[0]}.py")
         if folder is None:
             return False
-        digest = sources_hash(kernel_sources() if sources is None else sources)
+        if digest is None:
+            digest = sources_hash(kernel_sources() if sources is None else sources)
         stamp = folder / STAMP
         if stamp.is_file() and stamp.read_text().strip() == digest:
             return False
@@ -139,7 +140,15 @@ def guard_package(package_dir, sources=None) -> bool:
 def guard_kernels() -> bool:
     """:func:`guard_package` for every folder of :data:`KERNEL_PACKAGES`; what each package's
     ``_config`` calls at its import. Returns whether it deleted anything."""
+    folders = [ROOT / name for name in KERNEL_PACKAGES]
+    if all(f.resolve() in _guarded for f in folders):
+        return False
+    try:                    # one hash for all the folders (they share it), read once
+        digest = sources_hash(kernel_sources())
+    except OSError as exc:
+        logger.warning("could not hash the kernel sources: %s", exc)
+        return False
     deleted = False
-    for name in KERNEL_PACKAGES:
-        deleted |= guard_package(ROOT / name)
+    for folder in folders:
+        deleted |= guard_package(folder, digest=digest)
     return deleted

@@ -30,9 +30,9 @@ import numpy as np
 
 from flowpost.core import quaternion as quat
 
+from ._config import GRAVITY
 from .impact_replay import (
     CONTACT_DT,
-    GRAVITY_VECTOR,
     N_STATE,
     SIGMA0,
     ImpactProblem,
@@ -235,7 +235,7 @@ def _flight_sigma(impacts):
             continue
         t = imp.frames[:n] * imp.interval
         s = imp.state0
-        p = s[0:3] + np.outer(t, s[6:9]) + 0.5 * np.outer(t ** 2, GRAVITY_VECTOR)
+        p = s[0:3] + np.outer(t, s[6:9]) + 0.5 * np.outer(t ** 2, GRAVITY)
         rss_p += float(np.sum((imp.position[:n] - p) ** 2))
         rel = rotvec(np.array([quat.multiply(q, quat.conjugate(imp.q_ref))
                                 for q in imp.orientation[:n]]))

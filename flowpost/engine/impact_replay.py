@@ -73,8 +73,7 @@ from .drop import FixedBrick, impact_system, lowest_point_offset
 from .shapes import brick
 
 __all__ = ["poses_from_markers", "trajectory_residuals", "Impact", "ImpactProblem", "read_impact",
-           "rotvec", "params_of", "theta_of", "cost", "CONTACT_DT", "N_STATE", "SIGMA0",
-           "GRAVITY_VECTOR"]
+           "rotvec", "params_of", "theta_of", "cost", "CONTACT_DT", "N_STATE", "SIGMA0"]
 
 log = logging.getLogger(__name__)
 
@@ -88,14 +87,14 @@ N_STATE = 12
 SIGMA0 = {"position": 1e-3, "orientation": 1e-2}
 #: Default replay step near the obstacle, s (see the module notes).
 CONTACT_DT = 2.5e-7
-GRAVITY_VECTOR = np.array(GRAVITY)    # m/s^2, the shared layer's (flowpost.io.schema)
+_GRAVITY = np.array(GRAVITY)          # m/s^2, the shared layer's (flowpost.io.schema)
 #: A frame is "before the impact" while the brick is this far, m, from its obstacle.
 _FLIGHT_GAP = 1e-3
 #: Replay: a frame (or one of the _CHUNKS parts of a frame near the obstacle) is stepped
 #: finely when the brick could close its gap less this margin, m, within it.
 _NEAR_MARGIN = 1e-4
 _CHUNKS = 10
-_G = float(np.linalg.norm(GRAVITY_VECTOR))
+_G = float(np.linalg.norm(_GRAVITY))
 
 
 # -- data -------------------------------------------------------------------------------------
@@ -305,7 +304,7 @@ def _starting_state(imp, where):
                          "trajectory earlier)")
     t = imp.frames[:n] * imp.interval
     a = np.column_stack([np.ones(n), t])
-    rhs = imp.position[:n] - 0.5 * np.outer(t ** 2, GRAVITY_VECTOR)
+    rhs = imp.position[:n] - 0.5 * np.outer(t ** 2, _GRAVITY)
     coef = np.linalg.lstsq(a, rhs, rcond=None)[0]
     q_ref = imp.orientation[0]
     rel = rotvec(np.array([quat.multiply(q, quat.conjugate(q_ref))
