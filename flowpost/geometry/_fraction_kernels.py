@@ -42,10 +42,14 @@ def alpha_volume(pts, alpha):
     if pts.shape[0] < 4:
         return 0.0, True
     ordered = pts[brio_order(pts)]
-    p, tets, _nbr, _dup, status = delaunay(ordered, alpha, 0.0, TETS_PER_POINT, CAVITY)
+    # int64 from the start: the module's constants would be typed Literal[int] and compile a
+    # second ``delaunay`` (about 6 s of a cold analysis) beside the int64 one alpha.py calls.
+    per_point = np.int64(TETS_PER_POINT)
+    cavity = np.int64(CAVITY)
+    p, tets, _nbr, _dup, status = delaunay(ordered, alpha, 0.0, per_point, cavity)
     if status == 1:
-        p, tets, _nbr, _dup, status = delaunay(ordered, alpha, 0.0, 4 * TETS_PER_POINT,
-                                               4 * CAVITY)
+        # a full buffer: once more with four times the room
+        p, tets, _nbr, _dup, status = delaunay(ordered, alpha, 0.0, 4 * per_point, 4 * cavity)
     if status != 0:
         return 0.0, False
     vol = 0.0
