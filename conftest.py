@@ -17,6 +17,7 @@ import os
 
 _workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT") or 1)
 if os.environ.get("PYTEST_XDIST_WORKER") and _workers > 1 and "NUMBA_NUM_THREADS" not in os.environ:
-    _cpus = (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-             else (os.cpu_count() or 1))
+    from flowpost.core.cpus import available_cpus  # imports no Numba
+
+    _cpus = available_cpus()
     os.environ["NUMBA_NUM_THREADS"] = str(min(_cpus, max(2, _cpus // _workers)))
