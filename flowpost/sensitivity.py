@@ -32,7 +32,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["run_row", "read_rows", "slope_of", "case_number", "cells", "seed_sd",
+__all__ = ["run_row", "deposit_readings", "reading_keys", "rows_for_reading", "scale_of",
+           "scale_words", "by_scale", "scatter", "scatter_source", "READINGS", "read_rows", "slope_of", "case_number", "cells", "seed_sd",
            "case_effects", "slope_effects", "cell_table", "identity_from_sweep", "Cell",
            "FIG10_QUANTITIES", "DIMENSIONS", "ANGLES", "PARAMETERS", "SHARE_KEYS", "SLOPES",
            "TABLE_QUANTITIES"]
@@ -50,6 +51,31 @@ SHARE_KEYS = ("share_bs_tangential", "share_bs_normal", "share_bb_tangential",
 """The four dissipation shares of a row (Fig. 9a), fractions of all dissipated."""
 SLOPES = (37.5, 45.0, 65.0)
 """The study's slope angles, degrees (Sect. 5)."""
+READINGS = {
+    "main03": ("a", "runout", "width", "n_deposit",
+               "the main mass linked at 0.03 m (flowpost.deposit.main_mass)"),
+    "main05": ("b", "runout_main05", "width_main05", "n_deposit_main05",
+               "the main mass linked at 0.05 m (the paper's alpha)"),
+    "front": ("c", "runout_front", "width_front", "n_front",
+              "the x-density front of Appendix A1 at the last frame (threshold 5 per 0.01 m "
+              "segment, after eviction at 0.03 m; along Z the same for W)"),
+    "envelope": ("d", "runout_envelope", "width_envelope", "n_envelope",
+                 "the alpha = 0.05 m envelope of the deposit (Appendix A2): its largest "
+                 "region's extent along X and Z"),
+}
+"""The four readings of the deposit's R and W (docs/validation.md, "Section 5"): name ->
+(letter, key of R, key of W, key of the particles counted, words). ``main03`` is the reading of
+the rows before the readings existed (``runout``, ``width``); the angles phi_CM and phi_ap are
+read one way in every reading (``travel_angle_deg``, ``fahrboeschung_deg``: the main mass at
+0.03 m)."""
+READING_EVICT = 0.03
+"""Eviction radius of the readings ``front`` and ``envelope``, m (Appendix A1: 30 mm)."""
+READING_ALPHA = 0.05
+"""Alpha of the envelope reading and link distance of ``main05``, m (Appendix A2: 0.05 m)."""
+READING_SEGMENT = 0.01
+"""Segment length of the ``front`` reading, m (the x-density's of flowpost analyse)."""
+READING_THRESHOLD = 5.0
+"""Particles per segment that delimit the ``front`` reading (Appendix A1: 5)."""
 _SLOPE_TOLERANCE = 0.05
 
 
@@ -71,7 +97,7 @@ def _plain(v):
     return v if math.isfinite(v) else None
 
 
-def run_row(path, radius: float = 0.03) -> dict:
+def run_row(path, radius: float = 0.03, readings: bool = True) -> dict:
     """The metrics of one run file, for the row of a sweep's results.
 
     The function ``flowpost sweep`` hands the engine's sweep (``run_sweep(metrics=...)``), which
@@ -83,14 +109,19 @@ def run_row(path, radius: float = 0.03) -> dict:
         A run file.
     radius : float, m
         Link distance of the deposit's main mass (:func:`flowpost.deposit.main_mass`).
+    readings : bool
+        Also the other readings of R and W (:func:`deposit_readings`, :data:`READINGS`).
 
     Returns
     -------
     dict
-        ``slope_deg`` (the scene's), the :class:`flowpost.DepositMetrics` fields, the four
+        ``slope_deg`` (the scene's), the :class:`flowpost.DepositMetrics` fields (R and W of
+        the reading ``main03``), the keys of :func:`deposit_readings`, the four
         :data:`SHARE_KEYS`, ``stop_time`` (s, :func:`flowpost.energy.stop_time`; None when the
-        run ends in motion), ``t_end`` (s, the last frame), ``n_frames``, ``n_particles`` and
-        ``engine_version`` (the file's creator version); None for a value not known.
+        run ends in motion), ``t_end`` (s, the last frame), ``n_frames``, ``n_particles``,
+        ``dt`` and ``t_max`` (s, the scenario's ``time.dt`` and ``time.t_max``: the row's scale
+        with ``n_particles``) and ``engine_version`` (the file's creator version); None for a
+        value not known.
 
     Examples
     --------
@@ -107,16 +138,137 @@ def run_row(path, radius: float = 0.03) -> dict:
 
     with open_run(path) as run:
         metrics = run_deposit_metrics(run, radius=radius).as_dict()
+        readings = deposit_readings(run) if readings else {}
         energy = run.energy
         shares = dissipation_shares(energy)
         stop = (stop_time(energy) if all(k in energy for k in KINETIC_NAMES)
                 else math.nan)
-        row = {"slope_deg": _finite(run.scene.get("slope_angle_deg")), **metrics,
+        time = run.scenario_dict.get("time", {})
+        row = {"slope_deg": _finite(run.scene.get("slope_angle_deg")), **metrics, **readings,
                **{k: shares.get(k[len("share_"):], math.nan) for k in SHARE_KEYS},
                "stop_time": stop, "t_end": float(run.time[-1]), "n_frames": int(run.n_frames),
-               "n_particles": int(run.n_particles),
+               "n_particles": int(run.n_particles), "dt": _finite(time.get("dt")),
+               "t_max": _finite(time.get("t_max")),
                "engine_version": str(run.creator[1]) if run.creator[1] else None}
     return {k: _plain(v) for k, v in row.items()}
+
+
+def reading_keys(reading: str) -> tuple[str, str, str, str]:
+    """A reading's name and the row keys of its R, W and particle count.
+
+    Parameters
+    ----------
+    reading : str
+        A name of :data:`READINGS` (``main03``, ``main05``, ``front``, ``envelope``) or its
+        letter (``a`` to ``d``).
+
+    Examples
+    --------
+    >>> reading_keys("b")
+    ('main05', 'runout_main05', 'width_main05', 'n_deposit_main05')
+    >>> reading_keys("main03")[1:3]
+    ('runout', 'width')
+    """
+    for name, (letter, r, w, n, _) in READINGS.items():
+        if str(reading).strip().lower() in (name, letter):
+            return name, r, w, n
+    raise ValueError(f"reading is {reading!r}; expected one of "
+                     + ", ".join(f"{v[0]} ({k})" for k, v in READINGS.items()))
+
+
+def _largest_region(shape) -> np.ndarray:
+    """The kept tetrahedra (rows of ``shape.simplices``) of the alpha shape's largest region by
+    volume, regions connected through shared faces; empty when the shape is."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    tets = shape.simplices
+    if len(tets) == 0:
+        return tets
+    faces = np.sort(tets[:, [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]]], axis=2).reshape(-1, 3)
+    n = np.int64(len(shape.points))
+    if n < 2 ** 21:       # one int64 key a face (n^3 < 2^63): a sort of integers
+        key = (faces[:, 0] * n + faces[:, 1]) * n + faces[:, 2]
+    else:
+        key = np.unique(faces, axis=0, return_inverse=True)[1].ravel()
+    owner = np.repeat(np.arange(len(tets)), 4)
+    order = np.argsort(key, kind="stable")
+    fid, own = key[order], owner[order]
+    twin = np.flatnonzero(fid[1:] == fid[:-1])       # a face is shared by at most two
+    graph = coo_matrix((np.ones(len(twin)), (own[twin], own[twin + 1])),
+                       shape=(len(tets), len(tets)))
+    _, labels = connected_components(graph, directed=False)
+    p = shape.points[tets]
+    six_v = np.abs(np.einsum("ij,ij->i", p[:, 1] - p[:, 0],
+                             np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 0])))
+    return tets[labels == np.argmax(np.bincount(labels, weights=six_v))]
+
+
+def deposit_readings(run) -> dict:
+    """The deposit's R and W at the last frame by the readings ``main05``, ``front`` and
+    ``envelope`` of :data:`READINGS` (``main03`` is :func:`flowpost.deposit.run_deposit_metrics`
+    at 0.03 m, the row's ``runout`` and ``width``).
+
+    Definitions (docs/validation.md, "Section 5"), X_t the transition line:
+
+    - ``main05``: :func:`flowpost.deposit.run_deposit_metrics` with a link distance of
+      :data:`READING_ALPHA` (R to the main mass's farthest vertex, W its extent along Z);
+    - ``front``: the particles kept by the eviction of Appendix A1
+      (:func:`flowpost.evict_isolated`, :data:`READING_EVICT`); R = X_max - X_t, X_max the
+      front of :func:`flowpost.fronts.front.window_crossings` (the largest centre x with
+      :data:`READING_THRESHOLD` centres in the :data:`READING_SEGMENT` behind it, the per-frame
+      front of ``flowpost analyse``); W = Z_max - Z_min, the same crossings along Z;
+    - ``envelope``: the alpha shape (:data:`READING_ALPHA`) of the kept particles' corners; its
+      largest region by volume (tetrahedra connected through shared faces); R = its largest x
+      - X_t, W its extent along Z.
+
+    Returns
+    -------
+    dict
+        ``runout_main05``, ``width_main05``, ``n_deposit_main05``, ``runout_front``,
+        ``width_front``, ``n_front`` (particles kept), ``runout_envelope``, ``width_envelope``,
+        ``n_envelope`` (particles with a corner in the region); lengths in m, NaN where a
+        reading finds no deposit.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> from flowpost.data import make_run_file
+    >>> from flowpost.io import open_run
+    >>> p = make_run_file(os.path.join(tempfile.mkdtemp(), "r.h5"), n_frames=3, n_particles=60)
+    >>> with open_run(p) as run:
+    ...     sorted(deposit_readings(run))[:3]
+    ['n_deposit_main05', 'n_envelope', 'n_front']
+    """
+    from flowpost.deposit import run_deposit_metrics
+    from flowpost.fronts.eviction import evict_isolated
+    from flowpost.fronts.front import window_crossings
+    from flowpost.geometry.alpha import alpha_shape
+
+    main = run_deposit_metrics(run, radius=READING_ALPHA)
+    out = {"runout_main05": main.runout, "width_main05": main.width,
+           "n_deposit_main05": main.n_deposit}
+    x_t = float(run.scene.get("transition_x", 0.0))
+    last = run.frame(-1)
+    here = (np.ones(run.n_particles, bool) if last.present is None
+            else np.asarray(last.present, bool))
+    centres = last.position[here]
+    kept = evict_isolated(centres, READING_EVICT) if len(centres) else np.zeros(0, bool)
+    c = centres[kept]
+    _, x_max = window_crossings([c[:, 0]], READING_SEGMENT, READING_THRESHOLD)
+    z_min, z_max = window_crossings([c[:, 2]], READING_SEGMENT, READING_THRESHOLD)
+    out.update(runout_front=float(x_max[0]) - x_t, width_front=float(z_max[0] - z_min[0]),
+               n_front=int(kept.sum()))
+    corners = (run.corners(-1)[here][kept] if run.has_corners else c[:, None, :])
+    region = _largest_region(alpha_shape(corners.reshape(-1, 3), READING_ALPHA))
+    if len(region):
+        pts = corners.reshape(-1, 3)[np.unique(region)]
+        out.update(runout_envelope=float(pts[:, 0].max()) - x_t,
+                   width_envelope=float(pts[:, 2].max() - pts[:, 2].min()),
+                   n_envelope=int(len(np.unique(np.unique(region) // corners.shape[1]))))
+    else:
+        out.update(runout_envelope=math.nan, width_envelope=math.nan, n_envelope=0)
+    return out
 
 
 def read_rows(path) -> list[dict]:
@@ -243,6 +395,64 @@ def seed_sd(table: dict, slope: float) -> float:
     return math.sqrt(num / den) if den > 0 else math.nan
 
 
+def scatter(table: dict, slope: float) -> tuple[float, bool]:
+    """The seed sd the effects on ``slope`` are measured against, and whether it was borrowed.
+
+    :func:`seed_sd` of the slope's own cells when one of them has two runs or more; else
+    (``borrowed`` True) the seed sd pooled the same way over the cells of every slope with two
+    runs or more: a study of one run a cell (the paper's) with the seeds of one cell (the
+    full-size study's case 0 at 45 degrees) measures every slope against that cell's scatter.
+    NaN when no cell anywhere has two runs.
+
+    Examples
+    --------
+    >>> t = {("0", 45.0): Cell(1.0, 0.1, 3, ()), ("0", 65.0): Cell(2.0, math.nan, 1, ())}
+    >>> scatter(t, 45.0), scatter(t, 65.0)
+    ((0.1, False), (0.1, True))
+    """
+    own = seed_sd(table, slope)
+    if not math.isnan(own):
+        return own, False
+    num = den = 0.0
+    for c in table.values():
+        if c.n > 1:
+            num += (c.n - 1) * c.sd ** 2
+            den += c.n - 1
+    return (math.sqrt(num / den) if den > 0 else math.nan), den > 0
+
+
+def scatter_source(rows, quantities=FIG10_QUANTITIES) -> str:
+    """Where the seed scatter of ``rows`` comes from, in words: the cells with two runs or more
+    and the slopes that borrow theirs (:func:`scatter`); "" when every slope with a cell has
+    its own.
+
+    Examples
+    --------
+    >>> rows = [{"case": "case0", "slope_deg": 45, "runout": v} for v in (1.0, 1.2, 1.4)]
+    >>> rows.append({"case": "case0", "slope_deg": 65, "runout": 2.0})
+    >>> scatter_source(rows, ["runout"])
+    'seed sd at 65 deg borrowed from case0 at 45 deg (3 runs), pooled'
+    """
+    seeded, borrowing = set(), set()
+    for q in quantities:
+        table = cells(rows, q)
+        for (case, slope), c in table.items():
+            if c.n > 1:
+                seeded.add((case, slope, c.n))
+        for slope in {s for _, s in table}:
+            if scatter(table, slope)[1]:
+                borrowing.add(slope)
+    if not borrowing or not seeded:
+        return ""
+    by_cell = {}
+    for case, slope, n in seeded:
+        by_cell[(case, slope)] = max(n, by_cell.get((case, slope), 0))
+    source = ", ".join(f"{c} at {s:g} deg ({n} runs)" for (c, s), n in sorted(
+        by_cell.items(), key=lambda kv: (case_number(kv[0][0]) or 0, kv[0][1])))
+    return (f"seed sd at {', '.join(f'{s:g}' for s in sorted(borrowing))} deg borrowed from "
+            f"{source}, pooled")
+
+
 def _ratio(effect: float, sd: float) -> float:
     if math.isnan(effect) or math.isnan(sd):
         return math.nan
@@ -285,8 +495,9 @@ def case_effects(rows, quantities=FIG10_QUANTITIES) -> list[dict]:
         One per (quantity, slope, case other than 0) with a cell and a case 0 on that slope:
         ``quantity``, ``slope_deg``, ``case``, ``n`` (runs of the cell), ``mean``, ``sd``,
         ``reference_mean`` (case 0's), ``effect`` (mean - reference_mean, in the quantity's
-        unit), ``seed_sd`` (:func:`seed_sd`), ``z`` (effect / seed_sd; +-inf when the seed sd
-        is 0, NaN when unknown) and ``share`` (|effect| over the largest |effect| of the slope).
+        unit), ``seed_sd`` (:func:`scatter`: the slope's :func:`seed_sd`, or the other
+        slopes' pooled when none of its cells has two runs), ``z`` (effect / seed_sd; +-inf
+        when the seed sd is 0, NaN when unknown) and ``share`` (|effect| over the largest |effect| of the slope).
 
     Examples
     --------
@@ -305,7 +516,7 @@ def case_effects(rows, quantities=FIG10_QUANTITIES) -> list[dict]:
             if 0 not in here:
                 continue
             ref = here[0][1].mean
-            sigma = seed_sd(table, slope)
+            sigma, _ = scatter(table, slope)
             largest = _largest_case_effect(table, slope)
             for k in sorted(here):
                 if k == 0:
@@ -328,7 +539,7 @@ def slope_effects(rows, quantity: str, low: float, high: float) -> list[dict]:
     list of dict
         One per case with a cell on both slopes, in case order: ``case``, ``low_mean``,
         ``high_mean``, ``effect`` (high - low), ``seed_sd`` (sqrt of the mean of the two slopes'
-        squared seed sds), ``z`` (effect / seed_sd) and ``share`` (|effect| over the largest
+        squared seed sds, each :func:`scatter`'s), ``z`` (effect / seed_sd) and ``share`` (|effect| over the largest
         case effect on the quantity at either slope; NaN when there is no case 0 there).
 
     Examples
@@ -341,7 +552,7 @@ def slope_effects(rows, quantity: str, low: float, high: float) -> list[dict]:
     """
     table = cells(rows, quantity)
     lo, hi = _by_number(table, low), _by_number(table, high)
-    sa, sb = seed_sd(table, low), seed_sd(table, high)
+    sa, sb = scatter(table, low)[0], scatter(table, high)[0]
     sigma = math.sqrt((sa ** 2 + sb ** 2) / 2)
     largest = max((x for x in (_largest_case_effect(table, low),
                                _largest_case_effect(table, high)) if not math.isnan(x)),
@@ -360,6 +571,58 @@ def slope_effects(rows, quantity: str, low: float, high: float) -> list[dict]:
                     "effect": effect, "seed_sd": sigma, "z": _ratio(effect, sigma),
                     "share": share})
     return out
+
+
+def rows_for_reading(rows, reading: str) -> list[dict]:
+    """The rows with ``runout``, ``width`` and ``n_deposit`` read the way ``reading`` reads
+    them (:func:`reading_keys`): copies, the reading's values in those keys, None where a row
+    lacks the reading (a row made before the readings existed), so that its cells are missing.
+
+    Examples
+    --------
+    >>> rows = [{"case": "case0", "slope_deg": 45, "runout": 1.0, "runout_main05": 1.2}]
+    >>> [r["runout"] for r in rows_for_reading(rows, "b")], rows_for_reading(rows, "c")[0]["runout"]
+    ([1.2], None)
+    """
+    _, r_key, w_key, n_key = reading_keys(reading)
+    return [{**r, "runout": r.get(r_key), "width": r.get(w_key), "n_deposit": r.get(n_key)}
+            for r in rows]
+
+
+def scale_of(row: dict) -> tuple:
+    """A row's scale: ``(n_particles, dt)``, the bricks of the run and its time step (s); None
+    for what the row does not record (rows made before ``dt`` was recorded).
+
+    Examples
+    --------
+    >>> scale_of({"n_particles": 6300, "dt": 5e-6}), scale_of({"n_particles": 600})
+    ((6300, 5e-06), (600, None))
+    """
+    n = row.get("n_particles")
+    dt = _finite(row.get("dt"))
+    return (int(n) if n is not None else None, None if math.isnan(dt) else dt)
+
+
+def scale_words(scale: tuple) -> str:
+    """A scale of :func:`scale_of` in words.
+
+    Examples
+    --------
+    >>> scale_words((6300, 5e-6)), scale_words((600, None))
+    ('6300 bricks, dt = 5e-06 s', '600 bricks, dt not recorded')
+    """
+    n, dt = scale
+    bricks = f"{n} bricks" if n is not None else "bricks not recorded"
+    return f"{bricks}, " + (f"dt = {dt:g} s" if dt is not None else "dt not recorded")
+
+
+def by_scale(rows) -> dict:
+    """The rows grouped by :func:`scale_of`, largest scale first (never pooled: a reduced and a
+    full-size run of one cell are two studies)."""
+    out: dict = {}
+    for r in rows:
+        out.setdefault(scale_of(r), []).append(r)
+    return dict(sorted(out.items(), key=lambda kv: (-(kv[0][0] or 0), kv[0][1] or 0.0)))
 
 
 def identity_from_sweep(path) -> dict:

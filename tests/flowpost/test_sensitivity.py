@@ -160,3 +160,122 @@ def test_read_rows_says_what_is_wrong(tmp_path):
             sensitivity.read_rows(bad)
     bad.write_text(json.dumps([{"case": "case0", "slope_deg": 45.0, "runout": 1.0}]))
     assert sensitivity.read_rows(bad)[0]["runout"] == 1.0
+
+
+# --- the four readings of R and W (docs/validation.md, "Section 5") --------------------------
+
+L_B, H_B, W_B = 0.031, 0.008, 0.015      # a brick: 31 mm along X, 8 mm up, 15 mm along Z
+
+
+def _deposit_run(path, x_t=0.1, jitter=0.0):
+    """A deposit at rest on the plane (two identical frames), transition line at ``x_t``:
+
+    - block A, 12 x 6 bricks, centres 0.025 m apart along X and 0.02 m along Z (linked at 0.03);
+    - satellite S, 3 bricks in a row along Z (0.02 m apart) 0.04 m ahead of A's last column:
+      linked to A at 0.05 m but not at 0.03 m, too few for the front's threshold (5 a segment);
+    - group B, 2 x 2 bricks, 0.3 m ahead of A: more than 2 alpha = 0.1 m from every other
+      corner, so in no main mass and a region of the envelope of its own;
+    - one lone brick 0.5 m behind: evicted (no centre within 0.03 m).
+
+    ``jitter`` (m): a normal scatter of the centres, for points in general position.
+    """
+    from flowpost.io import RunWriter, box_shape
+
+    xa = x_t + 0.2 + 0.025 * np.arange(12)
+    za = 0.02 * np.arange(6)
+    a = [(x, z) for x in xa for z in za]
+    s = [(xa[-1] + 0.04, z) for z in (0.0, 0.02, 0.04)]
+    b = [(xa[-1] + 0.3 + dx, dz) for dx in (0.0, 0.025) for dz in (0.0, 0.02)]
+    lone = [(xa[0] - 0.5, 0.0)]
+    xz = np.array(a + s + b + lone)
+    pos = np.column_stack([xz[:, 0], np.full(len(xz), H_B / 2), xz[:, 1]])
+    pos += np.random.default_rng(1).normal(0.0, jitter, pos.shape)
+    n = len(pos)
+    q = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    scenario = "[time]\ndt = 5e-06\nt_max = 3.0\n"
+    with RunWriter(path, [box_shape(L_B, H_B, W_B)], np.zeros(n, int), np.full(n, 0.006),
+                   parameters={"scene": {"slope_angle_deg": 45.0, "transition_x": x_t}},
+                   scenario_toml=scenario, energy_names=()) as w:
+        for k in range(2):
+            w.append_frame(k, 0.01 * k, pos, q, np.zeros((n, 3)), np.zeros((n, 3)))
+    return path, xa[-1], za[-1], x_t
+
+
+def _naive_envelope_region(points, alpha):
+    """Largest region by volume of the naive alpha tetrahedra (a loop over scipy's Delaunay),
+    regions joined through shared faces by a union-find over a dict of faces."""
+    from .naive import alpha_tetrahedra
+
+    tets = alpha_tetrahedra(points, alpha)
+    parent = list(range(len(tets)))
+
+    def find(i):
+        while parent[i] != i:
+            i = parent[i]
+        return i
+
+    seen = {}
+    for t, tet in enumerate(tets):
+        for drop in range(4):
+            face = tuple(sorted(np.delete(tet, drop)))
+            if face in seen:
+                parent[find(t)] = find(seen[face])
+            else:
+                seen[face] = t
+    vol = {}
+    for t, tet in enumerate(tets):
+        a, b, c, d = points[tet]
+        vol[find(t)] = vol.get(find(t), 0.0) + abs(np.linalg.det(np.array([b - a, c - a,
+                                                                           d - a]))) / 6
+    best = max(vol, key=vol.get)
+    return np.unique(tets[[find(t) == best for t in range(len(tets))]])
+
+
+def test_the_four_readings_of_r_and_w_on_a_deposit_of_known_groups(tmp_path):
+    path, x_last, z_last, x_t = _deposit_run(tmp_path / "d.h5")
+    row = sensitivity.run_row(path)
+    # a: the main mass at 0.03 m is block A; R to its farthest corner, W its corners along Z
+    assert row["n_deposit"] == 72
+    assert row["runout"] == pytest.approx(x_last + L_B / 2 - x_t)
+    assert row["width"] == pytest.approx(z_last + W_B)
+    # b: at 0.05 m the satellite joins, 0.04 m further
+    assert row["n_deposit_main05"] == 75
+    assert row["runout_main05"] == pytest.approx(x_last + 0.04 + L_B / 2 - x_t)
+    assert row["width_main05"] == pytest.approx(z_last + W_B)
+    # c: all but the lone brick kept; the front is A's last column (6 centres a segment; S has
+    # 3, B 2), on centres; along Z the rows of A hold 12 or more, so Z_max is A's last row
+    assert row["n_front"] == 79
+    assert row["runout_front"] == pytest.approx(x_last - x_t)
+    assert row["width_front"] == pytest.approx(z_last)
+    # d: A and S are one region of the envelope (9 mm apart), B another, smaller one
+    assert row["n_envelope"] == 75
+    assert row["runout_envelope"] == pytest.approx(x_last + 0.04 + L_B / 2 - x_t)
+    assert row["width_envelope"] == pytest.approx(z_last + W_B)
+    # the scale of the row: the scenario's dt and t_max
+    assert row["dt"] == 5e-6 and row["t_max"] == 3.0 and row["n_particles"] == 80
+    json.dumps(row, allow_nan=False)
+
+
+def test_the_envelope_reading_is_the_naive_largest_region(tmp_path):
+    import flowpost
+
+    # scattered by 0.2 mm (the groups' gaps are 5 mm or more): general position, so that
+    # scipy's Delaunay has no flat tetrahedra to leave out
+    path, *_ = _deposit_run(tmp_path / "d.h5", jitter=2e-4)
+    with flowpost.open_run(path) as run:
+        got = sensitivity.deposit_readings(run)
+        corners = run.corners(-1)[:-1]                 # the lone brick (last) is evicted
+        x_t = float(run.scene["transition_x"])
+    pts = corners.reshape(-1, 3)
+    region = _naive_envelope_region(pts, sensitivity.READING_ALPHA)
+    assert got["runout_envelope"] == pytest.approx(pts[region, 0].max() - x_t)
+    assert got["width_envelope"] == pytest.approx(np.ptp(pts[region, 2]))
+    assert got["n_envelope"] == len(np.unique(region // 8)) == 75
+
+
+def test_reading_keys_by_name_or_letter():
+    assert sensitivity.reading_keys("a") == ("main03", "runout", "width", "n_deposit")
+    assert sensitivity.reading_keys("Envelope")[0] == "envelope"
+    assert [sensitivity.reading_keys(k)[0] for k in "abcd"] == list(sensitivity.READINGS)
+    with pytest.raises(ValueError, match="reading is 'e'; expected one of a .main03."):
+        sensitivity.reading_keys("e")
