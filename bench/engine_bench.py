@@ -23,6 +23,15 @@ bodies' numbering (memory locality) is worth on a real flowing or piled state.
 ``--rest RUN.h5`` only prints the share of bricks at rest in a run file (the bound of the
 "bricks at rest" lever).
 
+Beside other work: ``--load K [--quiet-first] [--rounds R]`` (any of the block's options
+beside) starts K busy processes (one pure-Python loop each, stopped by their PIDs at the end)
+and times ``--threads 1`` and the engine's default (adaptive: ``flowpost.engine.threads``) in
+turns, R rounds, each in its own process; ``--quiet-first`` times both once before the load
+starts, so that the CPU time per brick-step under load is set against the quiet machine's in
+the same run. Last line: ``ratio: <float>``, the default's wall time over one thread's.
+
+    python bench/engine_bench.py --load 2 --quiet-first --bricks 2000 --steps 4000
+
 With ``--baseline REV`` (any of the modes above but ``--rest``) it compares the current tree with
 the commit REV, side by side:
 
@@ -390,6 +399,73 @@ def without_options(argv, names=_BASELINE_OPTIONS):
     return out
 
 
+def _busy_processes(k):
+    """Start ``k`` processes that keep a core busy (a pure-Python loop each); their PIDs."""
+    return [subprocess.Popen([sys.executable, "-c", "while True: pass"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            for _ in range(k)]
+
+
+def _timed_child(argv, threads):
+    """Run the bench in a child on ``threads`` ('1' or 'default'): (wall ms/step, CPU ms/step
+    of all its threads, bricks, the adaptive governor's line or '')."""
+    env = dict(os.environ, ENGINE_BENCH_CHILD="1")
+    out = subprocess.run([sys.executable, __file__, *argv, "--threads", threads],
+                         capture_output=True, text=True, env=env)
+    if out.returncode != 0:
+        raise SystemExit(f"the bench child failed ({threads} threads):\n{out.stderr[-2000:]}")
+    line = next(ln for ln in out.stdout.splitlines() if ln.startswith("result:"))
+    vals = dict(kv.split("=") for kv in line.split()[1:])
+    gov = next((ln for ln in out.stdout.splitlines() if ln.startswith("adaptive")), "")
+    return float(vals["wall_ms"]), float(vals["cpu_ms"]), int(vals["bricks"]), gov
+
+
+def beside_load(k, argv, rounds, quiet_first):
+    """Time ``--threads 1`` and the default in turns, each in a child process, beside ``k``
+    busy processes (started here and stopped by their PIDs at the end, also on an error or
+    Ctrl-C); with ``quiet_first``, both once before the busy processes start. Prints each run
+    and the medians: the default's wall time over one thread's, and its CPU time per
+    brick-step over the quiet one's."""
+    rows = []
+
+    def one(label, threads):
+        wall, cpu, n, gov = _timed_child(argv, threads)
+        rows.append((label, threads, wall, cpu, n))
+        print(f"{label:>6} {threads:>7} threads: {wall:8.3f} ms/step wall, {cpu:8.3f} ms/step "
+              f"CPU, {cpu * 1e3 / n:6.3f} core-us per brick-step; load average "
+              f"{os.getloadavg()[0]:.1f}{'; ' + gov if gov else ''}", flush=True)
+
+    if quiet_first:
+        for threads in ("1", "default"):
+            one("quiet", threads)
+    procs = _busy_processes(k)
+    print(f"{k} busy processes started: PIDs {' '.join(str(p.pid) for p in procs)}", flush=True)
+    try:
+        time.sleep(2.0 if k else 0.0)
+        for _ in range(rounds):
+            for threads in ("1", "default"):
+                one("load", threads)
+    finally:
+        for p in procs:
+            p.kill()
+        for p in procs:
+            p.wait()
+        print(f"busy processes stopped: {' '.join(str(p.pid) for p in procs)}")
+
+    def med(label, threads, col):
+        v = [r[col] for r in rows if r[0] == label and r[1] == threads]
+        return statistics.median(v) if v else math.nan
+
+    ratio = med("load", "default", 2) / med("load", "1", 2)
+    print(f"under load {k}: default / one thread wall time: {ratio:.3f} (median of {rounds})")
+    if quiet_first:
+        q1, qd = med("quiet", "1", 2), med("quiet", "default", 2)
+        cpu_ratio = med("load", "default", 3) / med("quiet", "default", 3)
+        print(f"quiet: one thread / default wall time (the default's speed-up): {q1 / qd:.3f}")
+        print(f"default's CPU per brick-step under load over quiet: {cpu_ratio:.3f}")
+    print(f"ratio: {ratio:.4g}")
+
+
 def parse_run(text):
     """``(ms_per_step, brick_steps_per_s)`` of a bench run's output; ms/step is None where the
     mode does not print it (the scenario stretch: its brick-steps/s says the same)."""
@@ -479,6 +555,14 @@ def main(argv=None):
     ap.add_argument("--baseline", default=None, metavar="REV",
                     help="compare with the commit REV: the same command in a worktree of it and "
                          "in this tree, in turns (see the module docstring)")
+    ap.add_argument("--threads", default=None, metavar="N|default",
+                    help="engine threads: a number (fixed), or 'default' (the adaptive default "
+                         "of flowpost simulate); unset: Numba's count, fixed")
+    ap.add_argument("--load", type=int, default=None, metavar="K",
+                    help="run K busy processes beside the bench and time --threads 1 and the "
+                         "default in turns (see 'Beside other work' in the module docstring)")
+    ap.add_argument("--quiet-first", action="store_true",
+                    help="with --load: time both once before the busy processes start")
     ap.add_argument("--rounds", type=int, default=2,
                     help="with --baseline: runs of each tree (default 2)")
     args = ap.parse_args(argv)
@@ -489,9 +573,20 @@ def main(argv=None):
             ap.error(f"--rounds {args.rounds}: expected at least 1")
         compare(args.baseline, without_options(argv), args.rounds)
         return
+    if args.load is not None:
+        if args.load < 0 or args.rounds < 1:
+            ap.error(f"--load {args.load} --rounds {args.rounds}: expected K >= 0, rounds >= 1")
+        beside_load(args.load, without_options([a for a in argv if a != "--quiet-first"],
+                                               ("--load", "--rounds", "--threads")),
+                    args.rounds, args.quiet_first)
+        return
     if args.rest is not None:
         rest_share(args.rest)
         return
+    if args.threads is not None:
+        from flowpost.engine.threads import set_threads
+
+        set_threads(None if args.threads == "default" else int(args.threads))
     numba.set_parallel_chunksize(args.chunksize)
     if args.run is not None:
         if args.scenario is None:
@@ -536,6 +631,16 @@ def main(argv=None):
           f"rebuilds {s.rebuilds - r0} in {args.steps} steps; overflow {s.overflow}")
     print(f"minor page faults in the timed steps: {faults} (memory the step loop maps afresh)")
     print(f"pairs the separation bound skips at this step: {skipped_share(s):.1%} of the list")
+    from flowpost.engine.threads import governor
+
+    gov = governor()
+    if gov is not None:
+        print(f"adaptive threads: {gov.chunks} chunks, {gov.switches} switches, on "
+              f"{gov.current} thread(s) at the end")
+    if args.load is None and os.environ.get("ENGINE_BENCH_CHILD"):
+        print(f"result: wall_ms={wall / args.steps * 1e3:.6g} cpu_ms={cpu / args.steps * 1e3:.6g} "
+              f"bricks={n}")
+        return
     time_split(s, wall / args.steps, args.steps / max(s.rebuilds - r0, 1))
     print(f"brick_steps_per_s: {n * args.steps / wall:.4g}")
 

@@ -120,7 +120,7 @@ def carry_into(old_pairs, feat, slot, cnt, feat2, slot2, cnt2, new_pairs, stride
 
 
 @njit(**JIT)
-def advance(nsteps, dt, gravity, skin, vmax_step,
+def advance(nsteps, pending, finish, dt, gravity, skin, vmax_step,
             pos, vel, angmom, quat, rot, omg, force, torque, mass, invm, invI,
             species, half, rad, brad, bcore, bsweep, bext,
             wtype, wdata, wactive, wclass, wlo, whi, prm_bb, prm_w,
@@ -129,7 +129,14 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
             wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2,
             pf, pe, ovf, gap, wpf, wpe, wovf, moved, sc, vl, cf, cb, zero):
     """Run up to ``nsteps`` steps. Returns ``(done, status, rebuilds, overflow, lists...,
-    work...)``.
+    work..., pending)``.
+
+    ``pending``: the previous call ended with ``finish=False``, its last forces computed (in
+    ``pf``, ``wpf``) but not yet reduced and kicked; ``finish=False`` ends this call so too.
+    A run split into calls that way takes exactly the steps of one call (the fused boundary
+    kick of ``reduce_kick_drift`` rounds differently from two half kicks), so that the
+    adaptive thread count can cut the steps where it likes without changing a bit; a call
+    with ``finish=True`` leaves the velocities at the full step, as outputs need them.
 
     Wall element ``w`` touches with the contact class ``prm_w[wclass[w]]`` (class 0:
     brick_substrate); ``diss`` has 4 columns plus 2 per further wall class.
@@ -154,12 +161,11 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
     pf, pe, ovf = work_with_room(pf, pe, ovf, P)
     gap = gap_with_room(gap, P)
     wpf, wpe, wovf = work_with_room(wpf, wpe, wovf, W)
-    pending = False  # forces of the last step computed but not yet reduced and kicked
     # Pairs that cannot touch yet are skipped: their distance bound at the pose of the last
     # list build (xref, rref) against how far their bodies have moved since.
     pair_gaps(pairs, xref, rref, species, half, rad, gap[:P])
     for _ in range(nsteps):
-        if pending:
+        if pending:  # forces of the last step computed but not yet reduced and kicked
             reduce_kick_drift(mass, gravity, boff, bent, pf[:P], woff, wpf[:W], force, torque,
                               pos, vel, angmom, quat, rot, omg, invm, invI, dt, xref, rref,
                               bcore, bsweep, disp2)
@@ -221,13 +227,14 @@ def advance(nsteps, dt, gravity, skin, vmax_step,
         wslot, wslot2 = wslot2, wslot
         wcnt, wcnt2 = wcnt2, wcnt
         done += 1
-    if pending:
+    if pending and (finish or status != 0):
         reduce_forces(mass, gravity, boff, bent, pf[:P], woff, wpf[:W], force, torque)
         kick(vel, angmom, rot, omg, force, torque, invm, invI, dt)
+        pending = False
     return (done, status, rebuilds, overflow,
             pairs, boff, bent, feat, slot, cnt, feat2, slot2, cnt2,
             wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2,
-            pf, pe, ovf, gap, wpf, wpe, wovf)
+            pf, pe, ovf, gap, wpf, wpe, wovf, pending)
 
 
 @njit(**JIT)

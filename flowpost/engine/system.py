@@ -10,6 +10,7 @@ momenta, forces), the Verlet lists and the sub-contact history, and advances it 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numba
@@ -227,6 +228,8 @@ class System:
         self._work = dict(zip(_WORK_NAMES, sk.new_work(0) + (np.zeros(0),) + sk.new_work(0),
                               strict=True))
         self._moved = np.zeros(n)
+        # True only between the chunks of one advance (forces computed, not yet kicked)
+        self._pending = False
         self._scratch = thread_scratch(numba.config.NUMBA_NUM_THREADS)
         self._apply_wall_removal()
         self._build_lists()
@@ -326,7 +329,40 @@ class System:
 
     # -- stepping ----------------------------------------------------------------------------
     def advance(self, nsteps: int) -> AdvanceResult:
-        """Advance ``nsteps`` steps (fewer if the run became unstable)."""
+        """Advance ``nsteps`` steps (fewer if the run became unstable).
+
+        With an adaptive thread count (:func:`flowpost.engine.threads.governor`) the steps run
+        in chunks of about a quarter of a second, each on the thread count the governor picks;
+        any split of the steps gives the same numbers as one call."""
+        from .threads import governor
+
+        gov = governor()
+        if gov is None or len(self.pos) < SERIAL_BELOW:
+            return self._advance(nsteps)
+        total = AdvanceResult(0, False, 0, 0)
+        left = int(nsteps)
+        while left > 0:
+            k = gov.threads()
+            before = numba.get_num_threads()
+            numba.set_num_threads(k)
+            t0 = time.perf_counter()
+            steps = min(left, gov.chunk_steps())
+            try:
+                res = self._advance(steps, finish=steps == left)
+            finally:
+                numba.set_num_threads(before)
+            gov.record(k, res.steps, time.perf_counter() - t0)
+            total = AdvanceResult(total.steps + res.steps, res.unstable,
+                                  total.rebuilds + res.rebuilds, total.overflow + res.overflow)
+            left -= res.steps
+            if res.unstable or res.steps == 0:
+                break
+        return total
+
+    def _advance(self, nsteps: int, finish: bool = True) -> AdvanceResult:
+        """:meth:`advance` in one kernel call on Numba's current thread count. ``finish=False``
+        leaves the last step's forces pending, for the next call to reduce and kick (the state
+        is then between two steps: only :meth:`advance` itself does this, between chunks)."""
         wa = self.wall_arrays
         threads = numba.get_num_threads()
         # Small systems run faster on one thread: a parallel launch costs more than their work.
@@ -334,7 +370,7 @@ class System:
             numba.set_num_threads(1)
         try:
             out = sk.advance(
-                int(nsteps), self.dt, self.gravity, self.skin, self.vmax_step,
+                int(nsteps), self._pending, bool(finish), self.dt, self.gravity, self.skin, self.vmax_step,
                 self.pos, self.vel, self.angmom, self.quat, self.rot, self.omg, self.force,
                 self.torque, self.mass, self.invm, self.invI, self.species, self.half, self.rad,
                 self.brad, self.bcore, self.bsweep, self.bext, wa.wtype, wa.wdata,
@@ -352,7 +388,8 @@ class System:
                 self._buf[k] = v
             else:
                 setattr(self, k, v)
-        self._work = dict(zip(_WORK_NAMES, out[4 + nl:], strict=True))
+        self._work = dict(zip(_WORK_NAMES, out[4 + nl:-1], strict=True))
+        self._pending = bool(out[-1])
         self._expose()
         self.step += int(done)
         self.time = self.step * self.dt

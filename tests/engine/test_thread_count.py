@@ -65,3 +65,40 @@ def test_two_threads_give_the_one_thread_motion_bit_for_bit():
     np.testing.assert_array_equal(two.pairs, one.pairs)
     np.testing.assert_array_equal(two.cnt, one.cnt)
     np.testing.assert_array_equal(two.slot, one.slot)
+
+
+class _Alternating:
+    """A governor that switches between one and two threads at every chunk of 37 steps: the
+    most switching any load could cause."""
+
+    def __init__(self):
+        self.calls = 0
+        self.seen = set()
+
+    def threads(self):
+        return 1 + self.calls % 2
+
+    def chunk_steps(self):
+        return 37
+
+    def record(self, threads, steps, wall_s):
+        self.calls += 1
+        self.seen.add(threads)
+
+
+def test_chunks_on_alternating_thread_counts_give_the_one_call_motion(monkeypatch):
+    """The adaptive default (flowpost.engine.threads.ThreadGovernor) splits the steps into
+    chunks and changes the thread count between them: neither may change a bit."""
+    from flowpost.engine import threads as th
+
+    one = _run(1)
+    gov = _Alternating()
+    monkeypatch.setattr(th, "_GOVERNOR", gov)
+    s = _jostled_block()
+    res = s.advance(1500)
+    assert res.steps == 1500 and gov.seen == {1, 2} and gov.calls == -(-1500 // 37)
+    for name in ("pos", "quat", "vel", "angmom", "force", "torque", "diss"):
+        np.testing.assert_array_equal(getattr(s, name), getattr(one, name), err_msg=name)
+    np.testing.assert_array_equal(s.pairs, one.pairs)
+    np.testing.assert_array_equal(s.slot, one.slot)
+    assert s.rebuilds == one.rebuilds
