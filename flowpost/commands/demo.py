@@ -23,7 +23,7 @@ def run_demo(out_dir, scenario=None, overrides=(), progress=None, force=False,
     from flowpost.warmup import start_warmup
 
     if progress is None:
-        progress = sys.stderr.isatty()
+        progress = True if sys.stderr.isatty() else "lines"
     # The analysis kernels compile (or load from Numba's cache) in a child process while the
     # simulation compiles on one core and runs: on a first demo that is about a minute saved.
     warmup = start_warmup()
@@ -39,7 +39,7 @@ def run_demo(out_dir, scenario=None, overrides=(), progress=None, force=False,
     if warmup is not None:
         warmup.wait(timeout=WARMUP_WAIT)
     index = write_report(demo.path, pathlib.Path(out_dir) / "report", force=True,
-                         progress=progress, workers=workers)
+                         progress=progress is True, workers=workers)
     print(f"simulation {demo.seconds:.0f} s, analysis and report {time.perf_counter() - t1:.0f} s",
           file=sys.stderr)
     return index
@@ -71,6 +71,7 @@ def add_parser(sub) -> None:
                    help="simulate again even if DIR holds a finished run")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--progress", dest="progress", action="store_true", default=None,
-                   help="show progress bars (default: on a terminal)")
+                   help="show progress bars (default: on a terminal; without one, a line "
+                        "every 30 s while it simulates)")
     g.add_argument("--no-progress", dest="progress", action="store_false")
     p.set_defaults(handler=_cmd_demo)

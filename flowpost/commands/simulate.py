@@ -52,7 +52,7 @@ def _cmd_simulate(args) -> int:
                               "replace it")
     progress = args.progress
     if progress is None:
-        progress = sys.stderr.isatty()
+        progress = True if sys.stderr.isatty() else "lines"
     term = _TermRequest()
     previous = signal.signal(signal.SIGTERM, term)
     try:
@@ -87,6 +87,7 @@ def add_parser(sub) -> None:
                    help="engine threads (default: every CPU this process may use, or NUMBA_NUM_THREADS)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--progress", dest="progress", action="store_true", default=None,
-                   help="show a progress bar (default: on a terminal)")
+                   help="show a progress bar (default: on a terminal; without one, a line every "
+                        "30 s)")
     g.add_argument("--no-progress", dest="progress", action="store_false")
     p.set_defaults(handler=_cmd_simulate)

@@ -15,9 +15,11 @@ energy that rises above its initial value by more than 1 % of the energy scale s
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import pathlib
+import sys
 import time as _time
 
 import numpy as np
@@ -27,8 +29,11 @@ from .system import System
 from .walls import TriangleMesh
 
 __all__ = ["simulate", "build_system", "SimulationError", "SimulationInterrupted",
-           "checkpoint_path", "StopRule"]
+           "checkpoint_path", "run_finished", "StopRule", "PROGRESS_LINE_S"]
 
+logger = logging.getLogger(__name__)
+#: Seconds between two progress lines of a run with ``progress="lines"`` (no terminal).
+PROGRESS_LINE_S = 30.0
 #: Relative rise of the total energy (fraction of the energy scale) taken as an instability.
 ENERGY_RISE_TOLERANCE = 0.01
 
@@ -147,14 +152,28 @@ def _save_checkpoint(path: pathlib.Path, system: System, frames: int, e0: float,
     os.replace(tmp, path)
 
 
-def _record_wall_time(output: pathlib.Path, wall_s: float) -> None:
+def _record_wall_time(output: pathlib.Path, wall_s: float, finished: str | None = None) -> None:
     """Set the run file's root attribute ``wall_s``: the wall-clock seconds spent making its
-    frames, summed over the stretches of a resumed run (docs/schema.md). Written after the
-    writer has closed, because an HDF5 file in SWMR mode cannot gain attributes."""
+    frames, summed over the stretches of a resumed run (docs/schema.md), and, for a run that
+    ended, ``finished``: why (``"stop rule"`` or ``"t_max"``). Written after the writer has
+    closed, because an HDF5 file in SWMR mode cannot gain attributes."""
     import h5py
 
     with h5py.File(output, "r+") as f:
         f.attrs["wall_s"] = np.float64(wall_s)
+        if finished is not None:
+            f.attrs["finished"] = finished
+
+
+def run_finished(output) -> str | None:
+    """Why the run in ``output`` ended (``"stop rule"``, ``"t_max"``), or None for a run that
+    has not ended (stopped, killed, still running) or was written before the attribute
+    existed."""
+    import h5py
+
+    with h5py.File(output, "r") as f:
+        v = f.attrs.get("finished")
+    return None if v is None else (v.decode() if isinstance(v, bytes) else str(v))
 
 
 def run_wall_time(output) -> float | None:
@@ -202,10 +221,14 @@ def simulate(scenario, output, progress: bool = True, resume: bool = False,
         A loaded scenario or a TOML file.
     output : str or pathlib.Path
         The run file (HDF5, DESIGN.md section 4) to write.
-    progress : bool
-        Show a tqdm bar of simulated time with the speed in brick-steps per second.
+    progress : bool or "lines"
+        Show a tqdm bar of simulated time with the speed in brick-steps per second (True); or,
+        where no terminal shows a bar (a pipe, ``nohup``), a line on stderr about every
+        :data:`PROGRESS_LINE_S` seconds (``"lines"``); or nothing (False).
     resume : bool
-        Continue ``output`` from its checkpoint (``<output>.checkpoint.npz``).
+        Continue ``output`` from its checkpoint (``<output>.checkpoint.npz``); a run that
+        ended already (its ``finished`` attribute) is left as it is. A run that ends removes
+        its checkpoint; a stopped one keeps it.
     overwrite : bool
         Replace an existing ``output`` when not resuming.
     stop_requested : callable, optional
@@ -246,16 +269,25 @@ def simulate(scenario, output, progress: bool = True, resume: bool = False,
     # one writer a run: a second simulate of the same file (a --resume while the first still
     # runs) would replace it under the first
     with run_lock(output):
-        wall_s = _run(scenario, output, progress, resume, overwrite, stop_requested)
-        _record_wall_time(output, wall_s)
+        if resume and output.exists() and run_finished(output) is not None:
+            # a finished run has nothing left to do (its checkpoint is gone): resuming it is
+            # a no-op, so that a sweep or a script may resume whatever it finds
+            logger.info("%s ended already (%s): nothing to resume", output,
+                        run_finished(output))
+            return output
+        wall_s, finished = _run(scenario, output, progress, resume, overwrite, stop_requested)
+        _record_wall_time(output, wall_s, finished)
+        # the run ended: its checkpoint (the state to resume from) is of no more use
+        checkpoint_path(output).unlink(missing_ok=True)
     return output
 
 
 def _run(scenario: Scenario, output: pathlib.Path, progress, resume, overwrite,
-         stop_requested) -> float:
+         stop_requested) -> tuple[float, str | None]:
     """:func:`simulate`'s work, under its run lock. Returns the run's wall time (s): this
     stretch's plus what its checkpoint had spent before (work after the last checkpoint of a
-    killed stretch is redone, so it is not counted)."""
+    killed stretch is redone, so it is not counted), and why it ended (``"stop rule"``,
+    ``"t_max"``)."""
     from flowpost.io import RunWriter
 
     t_start = _time.perf_counter()
@@ -303,13 +335,16 @@ def _run(scenario: Scenario, output: pathlib.Path, progress, resume, overwrite,
         frames = 1
     n = len(system.pos)
     bar = None
-    if progress:
+    lines = progress == "lines"
+    next_line = _time.perf_counter() + PROGRESS_LINE_S
+    if progress and not lines:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=round(n_frames_max * scenario.output.interval, 6), unit="s",
                    initial=round((frames - 1) * scenario.output.interval, 6),
                    desc=f"{scenario.name} ({n} bricks)", bar_format="{l_bar}{bar}| {n:.3f}/"
                    "{total:.3f} s [{elapsed}<{remaining}{postfix}]")
+    done = False
     try:
         while frames <= n_frames_max:
             target = frames * per_frame
@@ -338,6 +373,12 @@ def _run(scenario: Scenario, output: pathlib.Path, progress, resume, overwrite,
                 elapsed = max(_time.perf_counter() - t_wall, 1e-9)
                 bar.set_postfix_str(f"{n * (system.step - steps0) / elapsed:.3g} brick-steps/s")
                 bar.update(scenario.output.interval)
+            if lines and _time.perf_counter() >= next_line:
+                next_line = _time.perf_counter() + PROGRESS_LINE_S
+                elapsed = max(_time.perf_counter() - t_wall, 1e-9)
+                print(f"{scenario.name}: t = {system.time:.3f} of {scenario.time.t_max:g} s, "
+                      f"{frames} frames, {n * (system.step - steps0) / elapsed:.3g} "
+                      f"brick-steps/s, {spent():.0f} s so far", file=sys.stderr, flush=True)
             ek = sum(v for k, v in system.energy().items() if k.startswith("kinetic"))
             done = stop_rule(system.time, ek)
             interrupted = not done and stop_requested is not None and stop_requested()
@@ -355,7 +396,7 @@ def _run(scenario: Scenario, output: pathlib.Path, progress, resume, overwrite,
         writer.close()
         if bar is not None:
             bar.close()
-    return spent()
+    return spent(), ("stop rule" if done else "t_max")
 
 
 def _write_frame(writer, system: System):
