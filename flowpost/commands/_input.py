@@ -1,15 +1,64 @@
-"""Options shared by the commands that read a run: how to read another code's output."""
+"""Options shared by the commands that read a run: the RUN argument (a file, the files or folder
+of a series, or a glob pattern) and how to read another code's output."""
 
 from __future__ import annotations
 
+import argparse
+import glob
+import os
+
+RUN_HELP = ("the run: one file (flowpost H5MD, another code's H5MD, a LAMMPS/LIGGGHTS dump, ...), "
+            "the files of a series of one file a frame (post/dump*.liggghts as the shell expands "
+            "it), their folder (post/), or a quoted glob pattern ('post/dump*.liggghts')")
+
+
+def run_name(values) -> str:
+    """What names a run given as the RUN values: the file itself, else the folder of the series
+    (``post`` for ``post/dump*.liggghts``; outputs default to names beside it)."""
+    values = list(values)
+    if len(values) == 1 and os.path.isfile(values[0]):
+        return values[0]
+    from flowpost.io.readers.series import input_anchor
+
+    return str(input_anchor(values))
+
+
+class _RunInput(argparse.Action):
+    """Stores the RUN values in ``run_inputs`` and their name (:func:`run_name`) in ``run``."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        namespace.run_inputs = list(values)
+        setattr(namespace, self.dest, run_name(values))
+
+
+def add_run_argument(p, help: str = RUN_HELP, metavar: str = "RUN") -> None:
+    """Add the positional RUN: one or more values (several files of a series, as a shell's
+    pattern expands), kept in ``args.run_inputs``; ``args.run`` is their name (the file, or the
+    series' folder)."""
+    p.add_argument("run", nargs="+", action=_RunInput, metavar=metavar, help=help)
+
+
+def run_exists(path) -> bool:
+    """Whether ``path`` (one RUN argument of a command that takes several runs) is a file, a
+    folder or a glob pattern that matches something."""
+    text = os.fspath(path)
+    return os.path.exists(text) or bool(any(c in text for c in "*?[") and glob.glob(text))
+
 
 def add_input_options(p) -> None:
-    """Add ``--dt``, ``--axes``, ``--radius``, ``--box`` and ``--density`` to a subparser."""
-    g = p.add_argument_group("reading another code's output (LAMMPS/LIGGGHTS dump, H5MD)")
+    """Add ``--dt``, ``--frame-interval``, ``--axes``, ``--radius``, ``--box`` and ``--density``
+    to a subparser."""
+    g = p.add_argument_group("reading another code's output (LAMMPS/LIGGGHTS dumps, H5MD, "
+                             "series of files)")
     g.add_argument("--dt", type=float, metavar="S",
-                   help="time step, s (time = timestep x dt), for a dump that records no time "
-                        "and has no log.lammps/log.liggghts or input script stating it; refused "
-                        "where the file records its times")
+                   help="time step, s (time = timestep x dt), for a dump or series that records "
+                        "steps but no time and has no log.lammps/log.liggghts or input script "
+                        "stating it (beside the files or in the folder above); refused where "
+                        "the files record their times")
+    g.add_argument("--frame-interval", type=float, metavar="S",
+                   help="time between frames, s, needed for a series whose files record neither "
+                        "step nor time (Chrono's CSV files): time = frame index x S, 0 at the "
+                        "first frame; refused where the files record steps (give --dt) or times")
     g.add_argument("--axes", metavar="FLOW,UP,LATERAL",
                    help="which input axis is the flow direction, which points up (against "
                         "gravity) and which is lateral, signed: e.g. 'x,z,y' (gravity along -z)")
@@ -23,8 +72,9 @@ def add_input_options(p) -> None:
 
 
 def open_input(args, path=None, require_time: bool = True):
-    """Open ``args.run`` (or ``path``) with the options of :func:`add_input_options`
-    (``require_time``: see :func:`flowpost.io.open_run`)."""
+    """Open the RUN of :func:`add_run_argument` (or ``path``: one argument of a command that
+    takes several runs) with the options of :func:`add_input_options` (``require_time``: see
+    :func:`flowpost.io.open_run`)."""
     from flowpost.io import box_shape, open_run
 
     shape = None
@@ -35,19 +85,30 @@ def open_input(args, path=None, require_time: bool = True):
         except ValueError:
             raise ValueError(f"--box is {box!r}; expected three lengths L,H,W in m") from None
         shape = box_shape(length, height, width, density=getattr(args, "density", None) or 1700.0)
-    return open_run(path if path is not None else args.run, axes=getattr(args, "axes", None),
-                    dt=getattr(args, "dt", None), radius=getattr(args, "radius", None),
-                    shape=shape, density=getattr(args, "density", None),
-                    require_time=require_time)
+    target = path if path is not None else (getattr(args, "run_inputs", None) or args.run)
+    return open_run(target, axes=getattr(args, "axes", None), dt=getattr(args, "dt", None),
+                    frame_interval=getattr(args, "frame_interval", None),
+                    radius=getattr(args, "radius", None), shape=shape,
+                    density=getattr(args, "density", None), require_time=require_time)
 
 
 def is_analysis(path) -> bool:
     """Whether ``path`` is an analysis written by ``flowpost analyse`` (NetCDF, or its .h5 form:
-    an HDF5 file whose root carries the run fingerprint ``run_hash``) rather than a run."""
+    an HDF5 file whose root carries the run fingerprint ``run_hash``) rather than a run.
+
+    A ``.nc`` file in HDF5 form (NetCDF-4, as ``flowpost analyse`` writes) that is truncated or
+    damaged is refused here with one line naming it
+    (:func:`flowpost.io.hdf5.check_hdf5_file`'s :class:`flowpost.io.RunFileError`), before NetCDF
+    would say only "HDF error"."""
     import pathlib
 
     path = pathlib.Path(path)
     if path.suffix == ".nc":
+        if path.is_file():
+            from flowpost.io.hdf5 import check_hdf5_file, read_superblock
+
+            if read_superblock(path) is not None:
+                check_hdf5_file(path)
         return True
     try:
         import h5py

@@ -9,9 +9,9 @@ from __future__ import annotations
 import contextlib
 import pathlib
 
-from flowpost.commands._input import add_input_options, open_input
+from flowpost.commands._input import add_input_options, open_input, run_exists
 
-_READ_OPTIONS = ("dt", "axes", "radius", "box", "density")
+_READ_OPTIONS = ("dt", "frame_interval", "axes", "radius", "box", "density")
 
 
 def figure_names(text: str) -> list[str]:
@@ -42,7 +42,7 @@ def _open(args, path):
     from flowpost.io import open_run
     from flowpost.io.detect import detect
 
-    if pathlib.Path(path).exists() and detect(path) == "flowpost":
+    if pathlib.Path(path).is_file() and detect(path) == "flowpost":
         return open_run(path)
     return open_input(args, path)
 
@@ -72,7 +72,7 @@ def _figures(args) -> int:
     analyses, runs = [], []
     with contextlib.ExitStack() as stack:
         for path in map(pathlib.Path, args.runs):
-            if not path.exists():
+            if not run_exists(path):
                 raise FileNotFoundError(f"{path}: no such run or analysis file")
             run = None
             if is_analysis(path):
@@ -116,7 +116,7 @@ def _band(args, out, table) -> int:
 
     analyses = []
     for path in map(pathlib.Path, args.runs):
-        if not path.exists():
+        if not run_exists(path):
             raise FileNotFoundError(f"{path}: no such run or analysis file")
         if is_analysis(path):
             analyses.append(load_analysis(path))
@@ -220,7 +220,7 @@ def _cmd_compare(args) -> int:
 
     if args.figures is not None:
         return _figures(args)
-    given = [f"--{k}" for k in _READ_OPTIONS if getattr(args, k, None) is not None]
+    given = [f"--{k.replace('_', '-')}" for k in _READ_OPTIONS if getattr(args, k, None) is not None]
     given += ["--labels"] * (args.labels is not None) + ["--allow-missing"] * args.allow_missing
     if given:
         raise ValueError(f"{', '.join(given)} apply only with --figures; expected them with "
@@ -263,7 +263,8 @@ def add_parser(sub) -> None:
                                    "drawn is named with its reason on stderr and in the page, "
                                    "and the exit status is then 1 unless --allow-missing.")
     p.add_argument("runs", nargs="+", metavar="RUN_OR_ANALYSIS",
-                   help="run files (with --band and --figures also analyses from flowpost "
+                   help="runs, each a file, the folder of a series or a quoted glob pattern "
+                        "of its files (with --band and --figures also analyses from flowpost "
                         "analyse; a run file is analysed with the defaults), or one sweep's "
                         "results (DIR/results.json from flowpost sweep, or DIR)")
     p.add_argument("-o", "--output", metavar="OUT", default=None,

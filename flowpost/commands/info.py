@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from flowpost.commands._input import add_input_options, open_input
+from flowpost.commands._input import add_input_options, add_run_argument, open_input
 from flowpost.io.summary import summary_text as info_text  # the name the command used
 
 __all__ = ["add_parser", "info_text"]
@@ -19,7 +19,6 @@ def add_parser(sub) -> None:
     p = sub.add_parser("info", help="summarise a run file",
                        description="Print a run file's schema version, frames, particles, time "
                                    "span, shapes, contact parameters, energies and size.")
-    p.add_argument("run", metavar="RUN", help="run file (flowpost H5MD profile, another code's "
-                                              "H5MD, or a LAMMPS/LIGGGHTS dump)")
+    add_run_argument(p)
     add_input_options(p)
     p.set_defaults(handler=_cmd_info)

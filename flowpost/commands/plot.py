@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pathlib
 
-from flowpost.commands._input import add_input_options, open_input
+from flowpost.commands._input import add_input_options, add_run_argument, open_input
 
 NAMES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "figA1", "figA2")
 
@@ -42,8 +42,7 @@ def add_parser(sub) -> None:
                                    "exists, or a new one). An analysis of another run is "
                                    "refused; with --force a stale <run>_analysis.nc is "
                                    "analysed anew.")
-    p.add_argument("run", metavar="RUN", help="run file (flowpost H5MD, another code's H5MD, or a "
-                                              "LAMMPS/LIGGGHTS dump)")
+    add_run_argument(p)
     p.add_argument("name", choices=NAMES, metavar="NAME", help="one of " + ", ".join(NAMES))
     p.add_argument("-o", "--output", metavar="FILE", help="image (default <run>_<NAME>.png)")
     p.add_argument("--analysis", metavar="FILE", help="analysis of this run (flowpost analyse)")

@@ -1,6 +1,6 @@
 """Which kind of run file a path holds, by its content (never by its name).
 
-Below the readers: :func:`flowpost.io.open_run` asks :func:`detect` and hands the path to the
+Above the readers: :func:`flowpost.io.open_run` asks :func:`detect` and hands the path to the
 reader of that kind.
 """
 
@@ -9,21 +9,29 @@ from __future__ import annotations
 import pathlib
 
 from flowpost.io.hdf5 import hdf5_errors, open_hdf5, read_superblock
+from flowpost.io.readers.lammps import DUMP_MAGIC
+from flowpost.io.readers.series import available_sources, source_of
 from flowpost.io.schema import RunFileError
 
 __all__ = ["DUMP_MAGIC", "detect"]
 
-# how a LAMMPS/LIGGGHTS ``dump custom`` text file starts
-DUMP_MAGIC = (b"ITEM: TIMESTEP", b"ITEM: TIME", b"ITEM: UNITS")
 
+def detect(path, sources=None) -> str:
+    """The kind of run file at ``path``, by content: ``"flowpost"``, ``"h5md"``, ``"lammps"``,
+    or the name of the :class:`~flowpost.io.readers.source.Source` whose format it is in (a VTK
+    file, a MercuryDPM ``.data`` file, ...; see :mod:`flowpost.io.readers.series`).
 
-def detect(path) -> str:
-    """``"flowpost"``, ``"h5md"`` or ``"lammps"``: the kind of run file at ``path``, by content.
+    Parameters
+    ----------
+    path : path-like
+    sources : sequence of Source, optional
+        The formats of particle tables to ask after the run files and the dumps (default
+        :func:`flowpost.io.readers.series.available_sources`).
 
     Raises
     ------
     RunFileError
-        The path is missing, a directory, or neither an HDF5 file nor a text dump.
+        The path is missing, a directory, or of no known kind.
     """
     path = pathlib.Path(path)
     if not path.exists():
@@ -44,6 +52,14 @@ def detect(path) -> str:
         head = fh.read(4096).lstrip()
     if head.startswith(DUMP_MAGIC):
         return "lammps"
-    raise RunFileError(path, "", "is neither an HDF5 run file nor a LAMMPS/LIGGGHTS text dump; "
-                                 "expected a flowpost or H5MD file (docs/schema.md) or a "
-                                 "'dump custom' file starting with 'ITEM: TIMESTEP'")
+    pool = [s for s in (available_sources() if sources is None else sources)
+            if s.name != "lammps"]
+    source = source_of(path, pool)
+    if source is not None:
+        return source.name
+    others = "".join(f", {s.label or s.name}" for s in pool)
+    raise RunFileError(path, "", "is neither an HDF5 run file nor a LAMMPS/LIGGGHTS text dump "
+                                 f"(nor any other format flowpost reads{others}); expected a "
+                                 "flowpost or H5MD file (docs/schema.md), a 'dump custom' file "
+                                 "starting with 'ITEM: TIMESTEP' or a file of a format listed "
+                                 "in docs/interop.md")

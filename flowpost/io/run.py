@@ -66,18 +66,66 @@ def parse_axes(axes) -> np.ndarray | None:
     return None if np.array_equal(m, np.eye(3)) else m
 
 
-def _outer_box(vertices: np.ndarray, sweep_radius: float) -> np.ndarray:
-    """The outer box corners of a box core swept by ``sweep_radius``: each vertex moved by the
-    radius away from the centre along every body axis. Vertices that are not the 8 corners of a
-    centred, axis-aligned box (or no sweep) are returned unchanged."""
+def _outer_box(vertices: np.ndarray, sweep_radius: float, faces=None) -> np.ndarray:
+    """Body-frame points that capture the extent of a core swept by ``sweep_radius`` (a
+    spheropolyhedron, the Minkowski sum of the core and a sphere of that radius).
+
+    - The 8 corners of a centred, axis-aligned box core: the outer box corners, each vertex moved
+      by the radius away from the centre along every body axis (the corners of the brick's
+      faces' box, paper A2).
+    - Any other core that records its faces: points on the rounded surface. First one point per
+      vertex, in the vertices' order (so that the faces' vertex indices still name a polygon of
+      each face, inflated): the vertex moved by the radius along the mean of the outward normals
+      of the core's hull facets that meet it (a direction of its normal cone; a vertex inside the
+      hull stays where it is). Then each hull vertex moved by the radius along the outward normal
+      of each facet that meets it, on the swept solid's flat faces: their hull alone is the swept
+      solid's hull less its rounded edges and corners (a cube core of side a: a^3 + 6 a^2 r +
+      6 a r^2 + 4/3 r^3 of the exact a^3 + 6 a^2 r + 3 pi a r^2 + 4/3 pi r^3). A point v + r u,
+      u in the normal cone at v, is at distance exactly r from the core: the core lies behind
+      the plane through v normal to u. Normals within 10 degrees of one already taken at a
+      vertex (the facets of a finely meshed rock) give no further point: the hull then falls
+      short of a flat face's plane by at most r (1 - cos 10 deg) = 0.015 r. A flat core (all its
+      vertices in one plane): its vertices, then each moved by the radius along both normals of
+      its plane.
+    - Otherwise (no sweep, no faces recorded, a core of one point or on one line): the vertices
+      unchanged.
+    """
     v = np.asarray(vertices, dtype=np.float64)
-    if sweep_radius <= 0 or v.shape != (8, 3):
+    r = float(sweep_radius)
+    if r <= 0 or len(v) < 2:
         return v
-    half = np.abs(v).max(axis=0)
-    signs = np.sign(v)
-    is_box = (np.all(half > 0) and np.allclose(np.abs(v), half, rtol=1e-9, atol=0.0)
-              and len({tuple(r) for r in signs.astype(int)}) == 8)
-    return v + sweep_radius * signs if is_box else v
+    if v.shape == (8, 3):
+        half = np.abs(v).max(axis=0)
+        signs = np.sign(v)
+        if (np.all(half > 0) and np.allclose(np.abs(v), half, rtol=1e-9, atol=0.0)
+                and len({tuple(row) for row in signs.astype(int)}) == 8):
+            return v + r * signs
+    if faces is None or not np.any(np.asarray(faces) >= 0):
+        return v
+    from scipy.spatial import ConvexHull, QhullError
+
+    sing, axes = np.linalg.svd(v - v.mean(axis=0), full_matrices=False)[1:]
+    if not sing[1] > 1e-9 * sing[0]:
+        return v                                  # a point or a segment: no face normals
+    if len(v) < 4 or not sing[2] > 1e-9 * sing[0]:
+        return np.concatenate([v, v + r * axes[2], v - r * axes[2]])
+    try:
+        hull = ConvexHull(v)
+    except QhullError:
+        return v
+    normals = hull.equations[:, :3]
+    cos_merge = np.cos(np.radians(10.0))
+    first, points = v.copy(), []
+    for i in np.sort(hull.vertices):
+        kept = []
+        for n in normals[np.flatnonzero((hull.simplices == i).any(axis=1))]:
+            if all(n @ m < cos_merge for m in kept):
+                kept.append(n)
+        kept = np.array(kept)
+        mean = kept.sum(axis=0)
+        first[i] = v[i] + r * mean / np.linalg.norm(mean)
+        points.append(v[i] + r * kept)
+    return np.concatenate([first, *points])
 
 
 class Run:
@@ -252,16 +300,27 @@ class Run:
         return fr.position[:, None, :] + rotate(fr.orientation[:, None, :], body)
 
     def _padded_vertices(self, outer: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        """(K, Vmax, 3) body-frame points per species, and which species are spheres."""
-        spheres = np.array([len(s.vertices) == 1 and s.sweep_radius > 0 for s in self.shapes])
+        """(K, Vmax, 3) body-frame points per species, and which species are spheres (computed
+        once per run and ``outer``; read-only)."""
+        shapes = tuple(self.shapes)
+        cache = self.__dict__.setdefault("_corner_points", {})
+        hit = cache.get(bool(outer))
+        if hit is not None and len(hit[0]) == len(shapes) and all(
+                a is b for a, b in zip(hit[0], shapes, strict=True)):
+            return hit[1], hit[2]
+        spheres = np.array([len(s.vertices) == 1 and s.sweep_radius > 0 for s in shapes],
+                           dtype=bool)
         points = [np.vstack([np.eye(3), -np.eye(3)]) * s.sweep_radius + s.vertices[0] if sph
-                  else _outer_box(s.vertices, s.sweep_radius) if outer else s.vertices
-                  for s, sph in zip(self.shapes, spheres, strict=True)]
-        vmax = max(len(p) for p in points)
-        out = np.empty((len(self.shapes), vmax, 3))
+                  else _outer_box(s.vertices, s.sweep_radius, s.faces) if outer else s.vertices
+                  for s, sph in zip(shapes, spheres, strict=True)]
+        vmax = max((len(p) for p in points), default=1)
+        out = np.empty((len(shapes), vmax, 3))
         for k, p in enumerate(points):
             out[k, : len(p)] = p
             out[k, len(p):] = p[0]
+        out.setflags(write=False)
+        spheres.setflags(write=False)
+        cache[bool(outer)] = (shapes, out, spheres)
         return out, spheres
 
     @property

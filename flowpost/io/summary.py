@@ -33,8 +33,9 @@ def _frames_text(run) -> list[tuple[str, str]]:
         ds = np.diff(run.step)
         every = (f" every {ds[0]}" if len(ds) and np.all(ds == ds[0]) else
                  f" every {ds.min()} .. {ds.max()}" if len(ds) else "")
-        rows.append(("frames", f"{run.n_frames} ({steps}{every}; time not recorded: pass the "
-                               "time step, --dt S)"))
+        hint = getattr(run, "time_hint", "") or "the time step, --dt S"
+        rows.append(("frames", f"{run.n_frames} ({steps}{every}; time not recorded: pass "
+                               f"{hint})"))
     else:
         dt = np.diff(run.time)
         every = ""
@@ -62,7 +63,22 @@ def _schema_text(run) -> str:
         return f"flowpost {run.schema_version}, H5MD {h5md}, written by {creator}"
     if run.format == "h5md":
         return f"H5MD {h5md} from another code (not a flowpost run file), written by {creator}"
+    if run.format == "series":
+        columns = getattr(run, "columns", ())
+        return (f"{run.label}, one file a frame (not a flowpost run file)" if
+                len(run.files) == run.n_frames else f"{run.label} (not a flowpost run file)") + (
+            f", columns {' '.join(columns)}" if columns else "")
     return f"LAMMPS/LIGGGHTS text dump, columns {' '.join(getattr(run, 'columns', ()))}"
+
+
+def _series_text(run) -> str:
+    """The first row of a series' summary: its files, and where its times come from."""
+    files = run.files
+    names = files[0].name if len(files) == 1 else f"{files[0].name} .. {files[-1].name}"
+    time = (f"time from {run.time_source}" if run.time_source else
+            f"time not recorded: pass {getattr(run, 'time_hint', '') or 'the time step, --dt S'}")
+    return (f"{run.path}: {len(files)} file{'s' * (len(files) > 1)}, {names} "
+            f"({_format_size(run.file_size)}); {time}")
 
 
 def summary_text(run) -> str:
@@ -75,7 +91,12 @@ def summary_text(run) -> str:
     def row(key, text):
         lines.append(f"{key:<12}{text}")
 
-    row("file", f"{run.path} ({_format_size(run.file_size)})")
+    if run.format == "series":
+        row("series", _series_text(run))
+    else:
+        row("file", f"{run.path} ({_format_size(run.file_size)})")
+    if getattr(run, "series_note", ""):
+        row("note", run.series_note)
     row("schema", _schema_text(run))
     if run.units_note:
         row("units", run.units_note)
@@ -104,7 +125,20 @@ def summary_text(run) -> str:
                          (("kn", " N/m"), ("en2", ""), ("kt", " N/m"), ("mu", "")) if key in p)
         row("contact" if k == 0 else "", f"{cls}: {text}")
     names = run.energy_names
-    row("energy", (", ".join(names) + " (J, cumulative)") if names else "none recorded")
+    if names:
+        # the potential, kinetic and elastic energies are each frame's; only the dissipated
+        # ones are sums since t = 0
+        now = [n for n in names if not n.startswith("dissipated")]
+        summed = [n for n in names if n.startswith("dissipated")]
+        parts = ([", ".join(now) + " (J, at each frame)"] if now else []) + \
+                ([", ".join(summed) + " (J, cumulative since t = 0)"] if summed else [])
+        row("energy", "; ".join(parts))
+    else:
+        code = getattr(run, "code_energy", None)
+        row("energy", "none recorded (the analyses recompute the kinetic and potential "
+                      "energies from the frames)" if code is None else
+            f"{', '.join(code.data_vars)} (J) in the code's own file, {code.sizes['time']} "
+            "rows; the analyses recompute the kinetic and potential energies from the frames")
     edges = run.segment_edges
     if edges is not None:
         row("segments", f"{len(edges) - 1} segments of dissipation from X = {_g(edges[0])} to "

@@ -37,18 +37,26 @@ import pathlib
 import numpy as np
 
 from flowpost.io.readers.common import check_options, species_of_spheres
+from flowpost.io.readers.source import FrameData, FrameInfo, Source
 from flowpost.io.run import Run
 from flowpost.io.schema import RunFileError, ShapeRecord
 from flowpost.io.units import lammps_units
 
-__all__ = ["LammpsDumpRun", "index_dump"]
+__all__ = ["DUMP_MAGIC", "SOURCE", "LammpsDumpRun", "LammpsSource", "index_dump",
+           "script_settings"]
+
+# how a LAMMPS/LIGGGHTS ``dump custom`` text file starts
+DUMP_MAGIC = (b"ITEM: TIMESTEP", b"ITEM: TIME", b"ITEM: UNITS")
 
 _POSITION_SETS = (("x", "y", "z"), ("xu", "yu", "zu"), ("xs", "ys", "zs"))
 _ORIENTATION_SETS = (("quatw", "quati", "quatj", "quatk"),
                      ("c_orient[1]", "c_orient[2]", "c_orient[3]", "c_orient[4]"))
 _VELOCITY = ("vx", "vy", "vz")
 _OMEGA = ("omegax", "omegay", "omegaz")
-_INDEX_VERSION = 2
+_INDEX_VERSION = 3
+# a dump smaller than this is indexed anew when opened, without a cache file beside it (a
+# series of one dump a step would otherwise fill its folder with them)
+_CACHE_FROM = 32 * 2**20
 
 
 class _Index:
@@ -134,11 +142,15 @@ def _parse_block(mm, start, stop, columns, first_line, path, n_rows=None) -> np.
     raise RunFileError(path, f"line {first_line}", "could not be parsed as numbers")
 
 
-def index_dump(path) -> _Index:
-    """Index a dump file: one pass, never holding more than one frame's bytes."""
+def index_dump(path, allow_empty: bool = False, last_block: list | None = None) -> _Index:
+    """Index a dump file: one pass, never holding more than one frame's bytes. A dump whose
+    frames all have 0 atoms is refused unless ``allow_empty`` (a file of a series, whose other
+    files have the particles). ``last_block``, a list, receives the parsed rows of the last frame
+    (a file of one frame need not be parsed again to be read)."""
     path = pathlib.Path(path)
     offsets, atom_start, atom_stop, n_atoms, timestep, times, first_line, frame_lines = (
         [] for _ in range(8))
+    atom_time = []
     columns = None
     box = []
     ids = []
@@ -214,6 +226,8 @@ def index_dump(path) -> _Index:
             frame_ids = block[:, columns.index("id")].astype(np.int64)
             _check_unique(frame_ids, step, line_no, path)
             ids.append(frame_ids)
+            atom_time.append(block[0, columns.index("time")] if "time" in columns and n
+                             else np.nan)
             offsets.append(frame_start)
             atom_start.append(start)
             atom_stop.append(stop)
@@ -227,14 +241,17 @@ def index_dump(path) -> _Index:
             pos = stop
     if columns is None:
         raise RunFileError(path, "line 1", "holds no frame; expected 'ITEM: TIMESTEP'")
+    if last_block is not None:
+        last_block.append(block)
     all_ids = np.unique(np.concatenate(ids))
-    if not len(all_ids):
+    if not len(all_ids) and not allow_empty:
         raise RunFileError(path, "line 1", f"all {len(ids)} frames have 0 atoms; expected "
                                            "particles in at least one frame")
     return _Index(version=_INDEX_VERSION, columns=np.array(columns), offsets=np.array(offsets),
                   atom_start=np.array(atom_start), atom_stop=np.array(atom_stop),
                   n_atoms=np.array(n_atoms), timestep=np.array(timestep, dtype=np.int64),
                   time=np.array(times, dtype=np.float64), first_line=np.array(first_line),
+                  atom_time=np.array(atom_time, dtype=np.float64),
                   frame_line=np.array(frame_lines),
                   box=np.array(box, dtype=np.float64), ids=all_ids,
                   triclinic=np.array(triclinic), units=np.array(units))
@@ -279,7 +296,7 @@ def _check_columns(columns, path, line_no):
                            "(or xu yu zu, or xs ys zs)")
 
 
-def _cached_index(path) -> _Index:
+def _cached_index(path, allow_empty: bool = False) -> _Index:
     """The dump's index, from ``<name>.fpindex.npz`` when it matches the dump, else made anew."""
     st = os.stat(path)
     cache = path.with_name(path.name + ".fpindex.npz")
@@ -288,10 +305,15 @@ def _cached_index(path) -> _Index:
         try:
             with np.load(cache, allow_pickle=False) as z:
                 if np.array_equal(z["key"], key):
-                    return _Index(**{k: z[k] for k in z.files if k != "key"})
+                    index = _Index(**{k: z[k] for k in z.files if k != "key"})
+                    if not len(index.ids) and not allow_empty:
+                        raise RunFileError(path, "line 1", f"all {len(index.offsets)} frames "
+                                                           "have 0 atoms; expected particles in "
+                                                           "at least one frame")
+                    return index
         except (OSError, ValueError, KeyError):
             pass
-    index = index_dump(path)
+    index = index_dump(path, allow_empty=allow_empty)
     try:  # best effort: a read-only folder just means no cache
         tmp = cache.with_name(cache.name + ".tmp.npz")
         np.savez(tmp, key=key, **index.__dict__)
@@ -301,37 +323,172 @@ def _cached_index(path) -> _Index:
     return index
 
 
+def _script_files(folder: pathlib.Path) -> list[pathlib.Path]:
+    return [folder / "log.lammps", folder / "log.liggghts",
+            *sorted(folder.glob("in.*")), *sorted(folder.glob("*.in"))]
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _read_script(path: pathlib.Path) -> dict:
+    """The ``timestep`` and ``units`` one log or input script states (see :func:`script_settings`);
+    ``{}`` when it states no timestep."""
+    steps, units, unresolved, variables = [], set(), [], {}
+    pending = None          # a ``timestep ${v}`` line, waiting for the log's echo of it
+    with open(path, errors="replace") as fh:
+        for line in fh:
+            words = line.split("#", 1)[0].split()
+            if not words:
+                continue
+            if pending is not None:
+                if words[0] == "timestep" and len(words) >= 2 and _is_number(words[1]):
+                    steps.append(float(words[1]))        # the echo, variables substituted
+                    pending = None
+                    continue
+                unresolved.append(pending)
+                pending = None
+            if words[0] == "timestep" and len(words) >= 2:
+                if _is_number(words[1]):
+                    steps.append(float(words[1]))
+                else:
+                    pending = words[1]
+            elif words[0] == "units" and len(words) >= 2 and not words[1].startswith("$"):
+                units.add(words[1])
+            elif words[0] == "variable" and len(words) >= 4 and words[2] in ("equal", "index",
+                                                                             "string"):
+                variables.setdefault(words[1], []).append(words[3:])
+    if pending is not None:
+        unresolved.append(pending)
+    unclear = False
+    for text in unresolved:
+        # an input script's ``timestep ${dt}`` (or ``$d``) with ``variable dt equal 1e-5``
+        # defined once, as one number
+        name = text[2:-1] if text.startswith("${") and text.endswith("}") else (
+            text[1:] if len(text) == 2 and text.startswith("$") else None)
+        values = variables.get(name, [])
+        if len(values) == 1 and len(values[0]) == 1 and _is_number(values[0][0]):
+            steps.append(float(values[0][0]))
+        else:
+            unclear = True
+    if not steps and not unclear:
+        return {}
+    distinct = set(steps)
+    return {"file": path, "timestep": distinct.pop() if len(distinct) == 1 and not unclear
+            else None, "units": units.pop() if len(units) == 1 else None}
+
+
 def script_settings(dump_path) -> dict:
-    """``timestep`` and ``units`` stated by a LAMMPS/LIGGGHTS log or input script beside a dump.
+    """``timestep`` and ``units`` stated by a LAMMPS/LIGGGHTS log or input script near a dump.
 
     Looks, in this order, at ``log.lammps``, ``log.liggghts``, ``in.*`` and ``*.in`` in the dump's
-    folder and returns the settings of the first file that states a timestep (and its units, if
-    stated): ``{"file": Path, "timestep": float | None, "units": str | None}``, or ``{}``. A file
-    that sets two different timesteps (or a timestep through a variable) gives no timestep:
-    which one applies to the dump cannot be told.
+    folder, then in the folder above it (LIGGGHTS writes its dumps in ``post/`` below the folder
+    of its log and input script), and returns the settings of the first file that states a
+    timestep (and its units, if stated): ``{"file": Path, "name": str, "timestep": float | None,
+    "units": str | None}`` (``name`` is the file's name, ``../log.liggghts`` for the folder
+    above), or ``{}``.
+
+    A log echoes each input line, and after a line with a variable the line as substituted:
+    ``timestep ${dt}`` followed by ``timestep 1e-06`` states 1e-06. A variable defined once as a
+    number (``variable dt equal 1e-6``) is substituted too. A file that sets two different
+    timesteps, or one through a variable it does not resolve, gives no timestep: which one
+    applies to the dump cannot be told.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> (folder / "post").mkdir()
+    >>> _ = (folder / "log.liggghts").write_text("variable dt equal 1e-6\\ntimestep ${dt}\\n"
+    ...                                          "timestep 1e-06\\nrun 1000\\n")
+    >>> s = script_settings(folder / "post" / "dump1000.liggghts")
+    >>> s["timestep"], s["name"]
+    (1e-06, '../log.liggghts')
     """
     folder = pathlib.Path(dump_path).parent
-    candidates = [folder / "log.lammps", folder / "log.liggghts",
-                  *sorted(folder.glob("in.*")), *sorted(folder.glob("*.in"))]
-    for candidate in candidates:
-        if not candidate.is_file() or candidate.stat().st_size > 50_000_000:
-            continue
-        steps, units, unclear = set(), set(), False
-        with open(candidate, errors="replace") as fh:
-            for line in fh:
-                words = line.split("#", 1)[0].split()
-                if len(words) >= 2 and words[0] == "timestep":
-                    try:
-                        steps.add(float(words[1]))
-                    except ValueError:
-                        unclear = True
-                elif len(words) >= 2 and words[0] == "units":
-                    units.add(words[1])
-        if steps or unclear:
-            return {"file": candidate,
-                    "timestep": steps.pop() if len(steps) == 1 and not unclear else None,
-                    "units": units.pop() if len(units) == 1 else None}
+    above = folder.resolve().parent
+    places = [(folder, "")] + ([(above, "../")] if above != folder.resolve() else [])
+    for place, prefix in places:
+        for candidate in _script_files(place):
+            if not candidate.is_file() or candidate.stat().st_size > 50_000_000:
+                continue
+            settings = _read_script(candidate)
+            if settings:
+                settings["name"] = prefix + candidate.name
+                return settings
     return {}
+
+
+def _unit_style(path, idx, script) -> tuple:
+    """The unit style of a dump (its ``ITEM: UNITS``, else the script's ``units``, else SI) and
+    the words of ``info``'s ``units`` row (``""`` for SI)."""
+    stated = str(idx.units) if "units" in idx.__dict__ else ""
+    where, source = "ITEM: UNITS", "the dump's ITEM: UNITS"
+    if not stated and script.get("units"):
+        stated, where = script["units"], ""
+        source = f"'units' in {script['name']}"
+    if not stated:
+        return lammps_units("si"), ""
+    try:
+        units = lammps_units(stated)
+    except ValueError as exc:
+        raise RunFileError(script["file"] if not where else path, where, str(exc)) from None
+    return units, ("" if units.style == "si" else
+                   f"LAMMPS units {units.style} (from {source}), converted to SI")
+
+
+class _Layout:
+    """Which columns of a dump hold what, and the factors that take them to SI."""
+
+    def __init__(self, columns: tuple, units, path, idx):
+        cols = self.columns = columns
+        self.scale = np.ones(len(cols))
+        for c, factor in (("radius", units.length), ("diameter", units.length),
+                          ("mass", units.mass), ("time", units.time),
+                          *((c, units.length) for s in _POSITION_SETS for c in s),
+                          *((c, units.velocity) for c in _VELOCITY),
+                          *((c, units.angular_velocity) for c in _OMEGA)):
+            if c in cols:
+                self.scale[cols.index(c)] = factor
+        self.position, self.scaled = next(
+            ([cols.index(c) for c in s], s[0] == "xs")
+            for s in _POSITION_SETS if all(c in cols for c in s))
+        if self.scaled and bool(idx.triclinic):
+            raise RunFileError(path, f"line {idx.first_line[0] - 1}",
+                               "scaled positions in a triclinic box are not supported; dump x y z")
+        self.elements = {"position": self.position}
+        for name, sets in (("orientation", _ORIENTATION_SETS), ("velocity", (_VELOCITY,)),
+                           ("angular_velocity", (_OMEGA,))):
+            for s in sets:
+                if all(c in cols for c in s):
+                    self.elements[name] = [cols.index(c) for c in s]
+                    break
+        self.id = cols.index("id")
+
+    def rows(self, path, idx, j, block=None) -> np.ndarray:
+        """Frame ``j``'s atom rows, in the file's order, scaled positions unscaled, in SI
+        (``block``: the frame's rows as parsed, if at hand)."""
+        if block is None:
+            with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0,
+                                                   access=mmap.ACCESS_READ) as mm:
+                block = _parse_block(mm, int(idx.atom_start[j]), int(idx.atom_stop[j]),
+                                     self.columns, int(idx.first_line[j]), path,
+                                     n_rows=int(idx.n_atoms[j]))
+        else:
+            block = block.copy()
+        if self.scaled:
+            box = idx.box[j]
+            for axis, c in enumerate(self.position):
+                lo, hi = box[axis]
+                block[:, c] = lo + block[:, c] * (hi - lo)
+        if np.any(self.scale != 1.0):
+            block = block * self.scale
+        return block
 
 
 class LammpsDumpRun(Run):
@@ -353,15 +510,8 @@ class LammpsDumpRun(Run):
         self.n_particles = len(self.ids)
         self.step = idx.timestep
         self._script = script_settings(self.path) if dt is None else {}
-        self._set_units()
-        self._scale = np.ones(len(cols))
-        for c, factor in (("radius", self.units.length), ("diameter", self.units.length),
-                          ("mass", self.units.mass), ("time", self.units.time),
-                          *((c, self.units.length) for s in _POSITION_SETS for c in s),
-                          *((c, self.units.velocity) for c in _VELOCITY),
-                          *((c, self.units.angular_velocity) for c in _OMEGA)):
-            if c in cols:
-                self._scale[cols.index(c)] = factor
+        self.units, self.units_note = _unit_style(self.path, idx, self._script)
+        self._layout = _Layout(cols, self.units, self.path, idx)
         self.time = self._times(dt, require_time)
         back = np.flatnonzero(np.diff(self.time) <= 0)
         if len(back):
@@ -371,19 +521,7 @@ class LammpsDumpRun(Run):
                                f"not after the previous frame's {self.time[j - 1]:g} s (timestep "
                                f"{self.step[j - 1]}); expected increasing times (two dumps "
                                "joined, or a restart that went back?)")
-        self._pos_cols, self._scaled = next(
-            ([cols.index(c) for c in s], s[0] == "xs")
-            for s in _POSITION_SETS if all(c in cols for c in s))
-        if self._scaled and bool(idx.triclinic):
-            raise RunFileError(self.path, f"line {idx.first_line[0] - 1}",
-                               "scaled positions in a triclinic box are not supported; dump x y z")
-        self._cols = {"position": self._pos_cols}
-        for name, sets in (("orientation", _ORIENTATION_SETS), ("velocity", (_VELOCITY,)),
-                           ("angular_velocity", (_OMEGA,))):
-            for s in sets:
-                if all(c in cols for c in s):
-                    self._cols[name] = [cols.index(c) for c in s]
-                    break
+        self._cols = self._layout.elements
         self._cache = (None, None)
         self._static(shape, radius, density)
         self.parameters = {"contact": {}}
@@ -392,34 +530,13 @@ class LammpsDumpRun(Run):
         self.schema_version = "lammps dump"
         self.creator = ("LAMMPS/LIGGGHTS dump", "")
 
-    def _set_units(self):
-        """The unit style: the dump's ``ITEM: UNITS``, else the script's ``units``, else SI."""
-        stated = str(self._dump.units) if "units" in self._dump.__dict__ else ""
-        where, source = "ITEM: UNITS", "the dump's ITEM: UNITS"
-        if not stated and self._script.get("units"):
-            stated, where = self._script["units"], ""
-            source = f"'units' in {self._script['file'].name}"
-        if not stated:
-            self.units, self.units_note = lammps_units("si"), ""
-            return
-        try:
-            self.units = lammps_units(stated)
-        except ValueError as exc:
-            raise RunFileError(self._script["file"] if not where else self.path, where,
-                               str(exc)) from None
-        self.units_note = ("" if self.units.style == "si" else
-                           f"LAMMPS units {self.units.style} (from {source}), converted to SI")
-
     def _times(self, dt, require_time):
         idx = self._dump
         recorded = None
         if np.all(np.isfinite(idx.time)):
             recorded, what = idx.time * self.units.time, "ITEM: TIME"
-        elif "time" in self.columns:
-            c = self.columns.index("time")
-            t = [self._block(j) for j in range(self.n_frames)]
-            if all(len(b) for b in t):
-                recorded, what = np.array([b[0, c] for b in t]) * self.units.time, "time column"
+        elif "time" in self.columns and np.all(np.isfinite(idx.atom_time)):
+            recorded, what = idx.atom_time * self.units.time, "time column"
         if dt is not None:
             dt = float(dt)
             if recorded is not None:
@@ -436,16 +553,17 @@ class LammpsDumpRun(Run):
         if step is not None:
             seconds = step * self.units.time
             self.time_source = f"timestep x {seconds:g} s (timestep {step:g} in " \
-                               f"{self._script['file'].name})"
+                               f"{self._script['name']})"
             return idx.timestep * seconds
         self.time_source = ""
         if not require_time:
             return np.full(self.n_frames, np.nan)
-        beside = (f"; {self._script['file'].name} sets the timestep through a variable or more "
+        beside = (f"; {self._script['name']} sets the timestep through a variable or more "
                   "than once" if self._script else "")
         raise RunFileError(self.path, "", "has no time (no 'ITEM: TIME', no 'time' column, no "
                                           "log.lammps or input script stating 'timestep' beside "
-                                          f"it{beside}); pass the time step: --dt S")
+                                          f"it or in the folder above{beside}); pass the time "
+                                          "step: --dt S")
 
     def _static(self, shape, radius, density):
         """Species, shapes and masses from the first frame each particle appears in."""
@@ -490,27 +608,13 @@ class LammpsDumpRun(Run):
 
     # -- frames -------------------------------------------------------------------------------
 
-    def _block(self, j: int) -> np.ndarray:
-        idx = self._dump
-        with open(self.path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
-            return _parse_block(mm, int(idx.atom_start[j]), int(idx.atom_stop[j]), self.columns,
-                                int(idx.first_line[j]), self.path, n_rows=int(idx.n_atoms[j]))
-
     def _atoms(self, j: int):
-        """Frame ``j``'s rows sorted by id, and each row's particle index."""
+        """Frame ``j``'s rows (in SI) sorted by id, and each row's particle index."""
         if self._cache[0] == j:
             return self._cache[1]
-        block = self._block(j)
-        block = block[np.argsort(block[:, self.columns.index("id")], kind="stable")]
-        where = np.searchsorted(self.ids, block[:, self.columns.index("id")].astype(np.int64))
-        if self._scaled:
-            box = self._dump.box[j]
-            block = block.copy()
-            for axis, c in enumerate(self._pos_cols):
-                lo, hi = box[axis]
-                block[:, c] = lo + block[:, c] * (hi - lo)
-        if np.any(self._scale != 1.0):
-            block = block * self._scale
+        block = self._layout.rows(self.path, self._dump, j)
+        block = block[np.argsort(block[:, self._layout.id], kind="stable")]
+        where = np.searchsorted(self.ids, block[:, self._layout.id].astype(np.int64))
         self._cache = (j, (block, where))
         return block, where
 
@@ -536,3 +640,96 @@ class LammpsDumpRun(Run):
         mask = np.zeros(self.n_particles, bool)
         mask[self._atoms(j)[1]] = True
         return mask
+
+
+class LammpsSource(Source):
+    """LAMMPS/LIGGGHTS ``dump custom`` files as frames of a series: LIGGGHTS' one file a step
+    (``dump ... custom 1000 post/dump*.liggghts ...``), LAMMPS' ``dump.*``, or several dumps of
+    several frames each (a run and its restarts). Each file is indexed and parsed as
+    :class:`LammpsDumpRun` reads one; values are in SI (the dump's ``ITEM: UNITS``, else the
+    ``units`` of the log or input script beside it or in the folder above, else SI)."""
+
+    name = "lammps"
+    label = "LAMMPS/LIGGGHTS text dump"
+
+    def __init__(self):
+        self._file = None          # (stamp, index, layout, units note) of the last file indexed
+        self._parsed = None        # (stamp, frame, rows) of its last frame, parsed when indexed
+        self._scripts = {}         # folder stamp -> script settings
+
+    def sniff(self, path, head: bytes) -> bool:
+        return head.lstrip().startswith(DUMP_MAGIC)
+
+    def _script(self, path: pathlib.Path) -> dict:
+        folder = path.parent.resolve()
+        stamp = (str(folder), os.stat(folder).st_mtime_ns, os.stat(folder.parent).st_mtime_ns)
+        if stamp not in self._scripts:
+            if len(self._scripts) > 8:
+                self._scripts.clear()
+            self._scripts[stamp] = script_settings(path)
+        return self._scripts[stamp]
+
+    def _indexed(self, path):
+        """The index, column layout and units note of ``path`` (the last file's are kept)."""
+        path = pathlib.Path(path)
+        st = os.stat(path)
+        stamp = (str(path), st.st_size, st.st_mtime_ns)
+        if self._file is None or self._file[0] != stamp:
+            self._parsed = None
+            if st.st_size >= _CACHE_FROM:
+                idx = _cached_index(path, allow_empty=True)
+            else:
+                last = []
+                idx = index_dump(path, allow_empty=True, last_block=last)
+                self._parsed = (stamp, len(idx.offsets) - 1, last[0])
+            units, note = _unit_style(path, idx, self._script(path))
+            columns = tuple(str(c) for c in idx.columns)
+            self._file = (stamp, idx, _Layout(columns, units, path, idx), units, note)
+        return self._file[1:]
+
+    def columns(self, path) -> tuple:
+        """The ATOMS columns of the dump at ``path``."""
+        return self._indexed(path)[1].columns
+
+    def unit_style(self, path) -> str:
+        """The LAMMPS unit style the values of ``path`` were converted from (``"si"``: none)."""
+        return self._indexed(path)[2].style
+
+    def units_note(self, path) -> str:
+        return self._indexed(path)[3]
+
+    def frames(self, path) -> list[FrameInfo]:
+        path = pathlib.Path(path)
+        idx, layout, units, _ = self._indexed(path)
+        out = []
+        for j in range(len(idx.offsets)):
+            time = (idx.time[j] if np.isfinite(idx.time[j]) else
+                    idx.atom_time[j] if np.isfinite(idx.atom_time[j]) else None)
+            out.append(FrameInfo(path, j, int(idx.timestep[j]),
+                                 None if time is None else float(time) * units.time,
+                                 int(idx.n_atoms[j]), f"line {int(idx.frame_line[j])}"))
+        return out
+
+    def read(self, info: FrameInfo) -> FrameData:
+        idx, layout, _, _ = self._indexed(info.file)
+        parsed = None
+        if self._parsed is not None and self._parsed[:2] == (self._file[0], int(info.key)):
+            parsed, self._parsed = self._parsed[2], None      # read once: not kept
+        block = layout.rows(pathlib.Path(info.file), idx, int(info.key), block=parsed)
+        cols = layout.columns
+
+        def pick(name):
+            c = layout.elements.get(name)
+            return None if c is None else block[:, c]
+
+        radius = (block[:, cols.index("radius")] if "radius" in cols else
+                  block[:, cols.index("diameter")] / 2 if "diameter" in cols else None)
+        return FrameData(position=block[:, layout.position],
+                         id=block[:, layout.id].astype(np.int64),
+                         velocity=pick("velocity"), angular_velocity=pick("angular_velocity"),
+                         orientation=pick("orientation"), radius=radius,
+                         mass=block[:, cols.index("mass")] if "mass" in cols else None)
+
+
+#: the source of LAMMPS/LIGGGHTS dumps in a series (flowpost.io.readers.series)
+SOURCE = LammpsSource()
