@@ -270,8 +270,11 @@ class Run:
         each body axis: "the eight corners of each of the bricks" (paper, A2), the box that the
         brick's faces lie on (its rounded edges lie inside it, at most r (sqrt(3) - 1) from the
         corner). ``outer=False`` gives the core box's vertices instead (r inside the faces). A
-        sharp polyhedron (r = 0) gives its vertices either way, and so does a swept core that is
-        not an axis-aligned box (its outer corners are not defined). A sphere (a shape of one
+        sharp polyhedron (r = 0) gives its vertices either way. Another swept core that records
+        its faces (a Rockable rounded polyhedron) gives points of its rounded surface: each vertex
+        moved by r along the mean of its faces' normals (in vertex order, so that face indices
+        still name the inflated faces), then along each face's normal; one without faces, its
+        vertices. A sphere (a shape of one
         vertex swept by its radius) gives the six points of its surface on the axes, centre +-
         radius along X, Y and Z, so that envelopes wrap the spheres rather than their centres.
         Species with fewer points than the largest repeat their first point (which changes no
