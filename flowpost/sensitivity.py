@@ -12,7 +12,9 @@ Definitions (docs/validation.md, "Section 5"), for a quantity Q of Fig. 10 at a 
 - a *cell* is the runs of one case on one slope (its seeds): mean m(c, s) and sample standard
   deviation (ddof = 1);
 - the *seed sd* sigma(s) pools the cells of the slope: sqrt(sum (n_i - 1) sd_i^2 / sum (n_i - 1))
-  over the cells with two seeds or more (NaN when there is none);
+  over the cells with two seeds or more; where the slope has none, the same pool over the
+  cells of every slope (a study of one run a cell beside the seeds of one cell, the full-size
+  study's case 0 at 45 degrees: :func:`scatter`); NaN when no cell has two;
 - a *case effect* is E(c, s) = m(c, s) - m(case 0, s); its size in seed units z = E / sigma(s);
   its *share* |E| / max over the cases of |E(c', s)| (1 for the case that moves Q most there);
 - a *slope effect* of case c from slope a to slope b is m(c, b) - m(c, a), over
@@ -20,6 +22,11 @@ Definitions (docs/validation.md, "Section 5"), for a quantity Q of Fig. 10 at a 
 
 Cases are told by the number their name ends with (``case7``, ``7``): 0 is the reference,
 :data:`PARAMETERS` the others of Table 2.
+
+R and W are read four ways (:data:`READINGS`, :func:`deposit_readings`; the reading of record
+and why in docs/validation.md): :func:`rows_for_reading` puts a reading's values in ``runout``
+and ``width``. A row's scale (:func:`scale_of`: bricks and dt) keeps reduced and full-size rows
+apart (:func:`by_scale`).
 """
 
 from __future__ import annotations
@@ -33,7 +40,8 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = ["run_row", "deposit_readings", "reading_keys", "rows_for_reading", "scale_of",
-           "scale_words", "by_scale", "scatter", "scatter_source", "READINGS", "read_rows", "slope_of", "case_number", "cells", "seed_sd",
+           "scale_words", "by_scale", "scatter", "scatter_source", "READINGS", "read_rows",
+           "slope_of", "case_number", "cells", "seed_sd",
            "case_effects", "slope_effects", "cell_table", "identity_from_sweep", "Cell",
            "FIG10_QUANTITIES", "DIMENSIONS", "ANGLES", "PARAMETERS", "SHARE_KEYS", "SLOPES",
            "TABLE_QUANTITIES"]
@@ -497,7 +505,8 @@ def case_effects(rows, quantities=FIG10_QUANTITIES) -> list[dict]:
         ``reference_mean`` (case 0's), ``effect`` (mean - reference_mean, in the quantity's
         unit), ``seed_sd`` (:func:`scatter`: the slope's :func:`seed_sd`, or the other
         slopes' pooled when none of its cells has two runs), ``z`` (effect / seed_sd; +-inf
-        when the seed sd is 0, NaN when unknown) and ``share`` (|effect| over the largest |effect| of the slope).
+        when the seed sd is 0, NaN when unknown) and ``share`` (|effect| over the largest
+        |effect| of the slope).
 
     Examples
     --------
@@ -539,8 +548,9 @@ def slope_effects(rows, quantity: str, low: float, high: float) -> list[dict]:
     list of dict
         One per case with a cell on both slopes, in case order: ``case``, ``low_mean``,
         ``high_mean``, ``effect`` (high - low), ``seed_sd`` (sqrt of the mean of the two slopes'
-        squared seed sds, each :func:`scatter`'s), ``z`` (effect / seed_sd) and ``share`` (|effect| over the largest
-        case effect on the quantity at either slope; NaN when there is no case 0 there).
+        squared seed sds, each :func:`scatter`'s), ``z`` (effect / seed_sd) and ``share``
+        (|effect| over the largest case effect on the quantity at either slope; NaN when there
+        is no case 0 there).
 
     Examples
     --------

@@ -1,7 +1,7 @@
-"""``flowpost sweep SWEEP.toml [-o DIR] [--scheduler ADDRESS] [--workers N] [--status]``: every
-run of a parameter sweep as a Dask task, one run file each, a ``sweep.json`` index and a
-``results.json`` of metrics rows written as the runs finish; ``--status`` tells where the sweep
-stands without running anything."""
+"""``flowpost sweep SWEEP.toml [-o DIR] [--scheduler ADDRESS] [--workers N] [--threads T]
+[--status]``: every run of a parameter sweep as a Dask task, one run file each, a ``sweep.json``
+index and a ``results.json`` of metrics rows written as the runs finish; ``--status`` tells
+where the sweep stands without running anything."""
 
 from __future__ import annotations
 
@@ -48,6 +48,8 @@ def _cmd_sweep(args) -> int:
         return _status(sweep, out)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers is {args.workers}; expected at least 1")
+    if args.threads is not None and args.threads < 1:
+        raise ValueError(f"--threads is {args.threads}; expected at least 1")
     print(f"sweep {sweep.name}: {len(sweep)} runs into {out}/", flush=True)
     try:
         previous = signal.signal(signal.SIGTERM, _on_term)
@@ -55,7 +57,7 @@ def _cmd_sweep(args) -> int:
         previous = None
     try:
         index = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
-                          progress=True, metrics=run_row)
+                          progress=True, metrics=run_row, threads=args.threads)
     except _Terminated:
         print(f"sweep {sweep.name} stopped by SIGTERM: the finished runs keep their rows in "
               f"{out / RESULTS_NAME}; run the same command to go on (it skips them and resumes "
@@ -93,6 +95,10 @@ def add_parser(sub) -> None:
                         "the scenario files at the same paths")
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes of the local cluster (default: one per two CPUs)")
+    p.add_argument("--threads", type=int, default=None, metavar="T",
+                   help="engine threads of each run (each worker's); default: each worker its "
+                        "share of the CPUs (the CPUs over the workers, at least 1; 1 on a "
+                        "--scheduler cluster)")
     p.add_argument("--status", action="store_true",
                    help="run nothing: print how many runs are done (a row in results.json), "
                         "running (a checkpoint or a lock file and no row), failed and left, "

@@ -1,21 +1,22 @@
 """``flowpost validate RUN_OR_ANALYSIS [--json] [--tolerance 0.15] [--strict]``: our numbers beside
 the paper's reference simulation, with the difference and a verdict per row; ``flowpost validate
 --section 6 REF A B``: the claims of Sect. 6 about three runs, with a verdict per claim;
-``flowpost validate --section 5 RESULTS.json``: the claims of Sect. 5 about a sweep's rows."""
+``flowpost validate --section 5 RESULTS.json [--reading R]``: the claims of Sect. 5 about a
+sweep's rows, a verdict per claim and reading of the deposit's R and W."""
 
 from __future__ import annotations
 
 import json
 import pathlib
 
-from flowpost.commands._input import add_input_options, is_analysis, open_input
+from flowpost.commands._input import add_input_options, is_analysis, open_input, run_exists
 
 
 def _record(args, path: pathlib.Path) -> tuple[dict, str]:
     """The comparison record of a results file, an analysis or a run (analysed here)."""
     from flowpost.validation.claims import comparison_record, read_record
 
-    if not path.exists():
+    if not run_exists(path):
         raise FileNotFoundError(f"{path}: no such results, analysis or run file")
     if path.suffix == ".json":
         return read_record(path), "results"
@@ -38,13 +39,10 @@ def _cmd_claims(args) -> int:
                              f"{len(args.input)} files")
         raise ValueError(f"--section {args.section} compares {len(meta['runs'])} runs, "
                          f"{', '.join(meta['run_words'])}; got {len(args.input)} file(s)")
-    paths = [pathlib.Path(p) for p in args.input]
     if args.section == "5":
-        from flowpost.sensitivity import read_rows
-
-        loaded = [(read_rows(p), "results") for p in paths]
-    else:
-        loaded = [_record(args, p) for p in paths]
+        return _cmd_section5(args, meta)
+    paths = [pathlib.Path(p) for p in args.input]
+    loaded = [_record(args, p) for p in paths]
     rows = check_claims([r for r, _ in loaded], section=args.section)
     counts = {v: sum(r.verdict == v for r in rows) for v in ("pass", "FAIL", "n/a")}
     if args.json:
@@ -60,26 +58,90 @@ def _cmd_claims(args) -> int:
         print(f"Sect. {args.section}, {meta['title']}: the paper's claims against")
         for words, p, (_, kind) in zip(meta["run_words"], paths, loaded, strict=True):
             print(f"  {words}: {p} ({kind})")
-        if args.section == "5":
-            n = len(loaded[0][0])
-            print(f"  {n} rows; 'study' is the effect that decides each claim, in units of the "
-                  "pooled seed sd (docs/validation.md, Section 5)")
         print(format_claims(rows, meta["runs"]))
         print(f"{counts['pass']} pass, {counts['FAIL']} fail, {counts['n/a']} n/a")
     return 1 if args.strict and counts["FAIL"] else 0
+
+
+def _cmd_section5(args, meta) -> int:
+    """Sect. 5's claims on a sweep's rows: a verdict per claim per reading of R and W, one
+    table per scale (reduced and full-size rows never pooled), then each reading's details."""
+    from flowpost import sensitivity as sens
+    from flowpost.validation.claims import format_claims, reading_tables
+    from flowpost.validation.claims_sensitivity import partial_verdict
+
+    path = pathlib.Path(args.input[0])
+    rows = sens.read_rows(path)
+    readings = None if args.reading in (None, "all") else [args.reading]
+    tables = reading_tables(rows, readings)
+    counts = [{v: sum(r.verdict == v for r in claims) for v in ("pass", "FAIL", "n/a")}
+              for t in tables for claims in t["readings"].values()]
+    failed = any(c["FAIL"] for c in counts)
+    if args.json:
+        from flowpost.validation.reference import paper_citation
+
+        print(json.dumps({
+            "section": "5", "title": meta["title"], "paper": paper_citation(),
+            "runs": [{"role": "study", "input": str(path), "input_kind": "results"}],
+            "scales": [{"n_particles": t["scale"][0], "dt": t["scale"][1], "words": t["words"],
+                        "n_rows": t["n_rows"],
+                        "readings": {name: {
+                            "words": sens.READINGS[name][4],
+                            "counts": {v: sum(r.verdict == v for r in claims)
+                                       for v in ("pass", "FAIL", "n/a")},
+                            "rows": [dict(r.as_dict(), partial_verdict=partial_verdict(r))
+                                     for r in claims]}
+                            for name, claims in t["readings"].items()}}
+                       for t in tables]}, indent=2))
+        return 1 if args.strict and failed else 0
+    print(f"Sect. 5, {meta['title']}: the paper's claims against")
+    print(f"  {meta['run_words'][0]}: {path} (results), {len(rows)} rows")
+    print("  R and W read four ways (docs/validation.md, Section 5; d is the reading of record):")
+    for name, (letter, *_, words) in sens.READINGS.items():
+        print(f"    {letter} {name}: {words}")
+    for t in tables:
+        names = list(t["readings"])
+        print(f"\n{t['words']}: {t['n_rows']} rows; a verdict per claim and reading "
+              "('n/a, FAIL so far': cells missing, those present fail)")
+        head = f"{'claim':<34} " + " ".join(
+            f"{sens.READINGS[n][0] + ' ' + n:>18}" for n in names)
+        print(head)
+        print("-" * len(head))
+        for k, claim in enumerate(t["readings"][names[0]]):
+            cells = []
+            for n in names:
+                r = t["readings"][n][k]
+                part = partial_verdict(r)
+                cells.append(f"n/a, {part} so far" if part else r.verdict)
+            print(f"{claim.id:<34} " + " ".join(f"{c:>18}" for c in cells))
+        for n in names:
+            claims = t["readings"][n]
+            c = {v: sum(r.verdict == v for r in claims) for v in ("pass", "FAIL", "n/a")}
+            print(f"\n{sens.READINGS[n][0]} {n} ({t['words']}): 'study' is the effect that "
+                  "decides each claim, in units of the pooled seed sd")
+            print(format_claims(claims, meta["runs"]))
+            print(f"{c['pass']} pass, {c['FAIL']} fail, {c['n/a']} n/a")
+    return 1 if args.strict and failed else 0
 
 
 def _cmd_validate(args) -> int:
     from flowpost.analysis.pipeline import analyse, load_analysis
     from flowpost.validation.validate import format_table, validate
 
+    if args.reading is not None and args.section != "5":
+        raise ValueError(f"--reading is {args.reading!r} with --section {args.section}; "
+                         "expected it with --section 5 only")
+    if args.reading not in (None, "all"):
+        from flowpost.sensitivity import reading_keys
+
+        reading_keys(args.reading)                   # a one-line error for a wrong name
     if args.section != "4":
         return _cmd_claims(args)
     if len(args.input) != 1:
         raise ValueError(f"validate compares one run with the paper's reference simulation; got "
                          f"{len(args.input)} files (--section 6 compares three)")
     path = pathlib.Path(args.input[0])
-    if not path.exists():
+    if not run_exists(path):
         raise FileNotFoundError(f"{path}: no such run or analysis file")
     if not 0 <= args.tolerance < 10:
         raise ValueError(f"--tolerance is {args.tolerance}; expected a fraction >= 0 "
@@ -125,7 +187,8 @@ def add_parser(sub) -> None:
                                    "the seed scatter. Exit status 0, or 1 with --strict when a "
                                    "row fails.")
     p.add_argument("input", metavar="RUN_OR_ANALYSIS", nargs="+",
-                   help="run file, or an analysis written by flowpost analyse (.nc or .h5); "
+                   help="run (a file, the folder of a series or a quoted glob pattern of its "
+                        "files), or an analysis written by flowpost analyse (.nc or .h5); "
                         "with --section 6 three of them (or results files, .json): the "
                         "reference, case A, case B; with --section 5 a sweep's results file "
                         "(DIR/results.json)")
@@ -135,6 +198,12 @@ def add_parser(sub) -> None:
                         "(Table 2's cases on three slopes, with seeds), one row per claim; 6: "
                         "the claims of Sect. 6 about the reference, case A (mu_BS = 0.6) and "
                         "case B (undulating slope), one row per claim")
+    p.add_argument("--reading", default=None, metavar="R",
+                   help="with --section 5: the reading of the deposit's R and W, a (main03: "
+                        "the main mass at 0.03 m), b (main05: at 0.05 m), c (front: the "
+                        "x-density front of Appendix A1), d (envelope: the alpha = 0.05 m "
+                        "envelope, the reading of record) or all (default): every reading's "
+                        "verdicts side by side in one table per scale (bricks, dt)")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.add_argument("--tolerance", type=float, default=0.15, metavar="FRACTION",
                    help="relative tolerance of a verdict (0.15 = 15 %%)")

@@ -18,10 +18,12 @@ engine never imports the analysis (DESIGN.md section 1): the function is handed 
 
 Running the sweep again skips the runs that have a ``done`` row (made by the same metrics
 function), measures without re-running those whose simulation finished but whose row is missing
-or was made by another function, resumes the unfinished ones from their checkpoint
-(``<run>.h5.checkpoint.npz``), and restarts those that have none and the failed ones. To redo a
-run, delete its row. :func:`sweep_status` tells which runs are done, running, failed and left
-without running anything (``flowpost sweep --status``).
+or was made by another function (and a finished run file of the run's very scenario that the
+sweep did not make, :func:`finished_run`: ``flowpost simulate`` into the sweep's folder),
+resumes the unfinished ones from their checkpoint (``<run>.h5.checkpoint.npz``), and restarts
+those that have none and the failed ones. To redo a run, delete its row. :func:`sweep_status`
+tells which runs are done, running, failed and left without running anything (``flowpost sweep
+--status``).
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from .sweep_file import SEED_SHIFT, SEED_TURN_DEG, RunSpec, Sweep, SweepError, l
 from .threads import default_threads, set_threads
 
 __all__ = ["RunSpec", "Sweep", "RunState", "load_sweep", "run_sweep", "sweep_status",
+           "finished_run",
            "read_results", "seed_overrides", "SweepError", "INDEX_NAME", "RESULTS_NAME",
            "SEED_SHIFT", "SEED_TURN_DEG"]
 
@@ -188,10 +191,64 @@ def _same(spec: RunSpec, entry: dict | None) -> bool:
             and list(entry.get("overrides", [])) == list(spec.overrides))
 
 
+def finished_run(spec: RunSpec, out) -> bool:
+    """Whether the file ``out`` holds a whole run of ``spec``, however it was made (a sweep's
+    or ``flowpost simulate``'s of the same scenario): its scenario text is the one ``spec``
+    gives (overrides included), and it ended: its ``finished`` attribute says so
+    (:func:`flowpost.engine.simulate.run_finished`), or, in a file written before that
+    attribute existed, it records its wall time (the ``wall_s`` attribute, set when a run
+    ends or is stopped) and ends where the engine ends a run: at the frame of ``time.t_max``,
+    or at the first frame at which the stop rule holds
+    (:class:`flowpost.engine.simulate.StopRule` replayed on the file's kinetic energies).
+    False for anything else, and for a file that cannot be read (one a killed writer left
+    open).
+    """
+    import math as _math
+
+    import numpy as np
+
+    from flowpost.io import open_run
+
+    from .scenario import load_scenario
+    from .simulate import StopRule, run_finished, run_wall_time
+
+    out = pathlib.Path(out)
+    try:
+        if not out.exists():
+            return False
+        ended = run_finished(out)
+        if ended is None and run_wall_time(out) is None:
+            return False
+        sc = load_scenario(spec.scenario, overrides=spec.overrides)
+        with open_run(out) as run:
+            if run.scenario != sc.toml:
+                return False
+            if ended is not None:
+                return True
+            time_ = np.asarray(run.time, dtype=np.float64)
+            energy = run.energy
+            kinetic = [k for k in energy.data_vars if str(k).startswith("kinetic")]
+            ek = (sum(np.asarray(energy[k].values, dtype=np.float64) for k in kinetic)
+                  if kinetic else None)
+    except Exception:           # unreadable, another format, a scenario that fails: not it
+        return False
+    n_max = int(_math.floor(sc.time.t_max / sc.output.interval + 1e-9))
+    if len(time_) == n_max + 1:
+        return True                                  # ran to t_max
+    if ek is None or len(time_) < 2:
+        return False
+    rule = StopRule(sc.time)
+    # the engine asks the rule after every frame but the first
+    done = [rule(float(t), float(e)) for t, e in zip(time_[1:], ek[1:], strict=True)]
+    return bool(done[-1]) and not any(done[:-1])
+
+
 def _plan(spec: RunSpec, previous: dict | None, out_dir: pathlib.Path, row=None,
           metrics_name=None):
     """'skip', 'measure', 'resume' or 'start' for one run, given its index entry and its row
-    from the last sweep."""
+    from the last sweep. A finished run file that neither records (a run made outside the
+    sweep, e.g. by ``flowpost simulate`` into the sweep's folder, or a sweep's whose index was
+    lost) is measured, not run again (:func:`finished_run`)."""
     import numpy as np
 
     from .scenario import load_scenario
@@ -205,6 +262,8 @@ def _plan(spec: RunSpec, previous: dict | None, out_dir: pathlib.Path, row=None,
                   and previous.get("simulated", previous.get("status") == "done"))
                  or (_same(spec, row) and row.get("status") == "done"))
     if simulated and out.exists():
+        return "measure" if metrics_name is not None else "skip"
+    if finished_run(spec, out):
         return "measure" if metrics_name is not None else "skip"
     ckpt = checkpoint_path(out)
     if out.exists() and ckpt.exists():
@@ -220,7 +279,8 @@ def _plan(spec: RunSpec, previous: dict | None, out_dir: pathlib.Path, row=None,
 
 
 def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None = None,
-              progress: bool = False, client=None, metrics=None) -> dict:
+              progress: bool = False, client=None, metrics=None,
+              threads: int | None = None) -> dict:
     """Run every run of a sweep as a Dask task.
 
     Parameters
@@ -246,6 +306,10 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
         its keys join the run's row in ``results.json``. It must be picklable (a module-level
         function, e.g. :func:`flowpost.sensitivity.run_row`). If it raises, the run file is
         kept and the row is ``failed`` with the error (the next sweep only measures it again).
+    threads : int, optional
+        Engine threads of each run (:func:`flowpost.engine.threads.set_threads`); default each
+        worker's share of the CPUs on the ``LocalCluster`` (``default_threads() // workers``,
+        at least one), one on a remote cluster.
 
     Returns
     -------
@@ -254,6 +318,9 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
         with ``status`` (``done``, ``failed``), ``action`` (``skipped``, ``measured``,
         ``resumed``, ``started``), ``error``, ``output``, ``wall_s``.
     """
+    if threads is not None and (isinstance(threads, bool) or int(threads) != threads
+                                or threads < 1):
+        raise ValueError(f"threads is {threads!r}; expected an integer >= 1")
     if not isinstance(sweep, Sweep):
         sweep = load_sweep(sweep)
     out_dir = pathlib.Path(out_dir).resolve()
@@ -281,6 +348,10 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
                                                                               "started")}
             if action == "measure":
                 rec["wall_s"] = (previous or {}).get("wall_s", (row or {}).get("wall_s"))
+                if rec["wall_s"] is None:            # a run made outside the sweep: its own
+                    from .simulate import run_wall_time
+
+                    rec["wall_s"] = run_wall_time(out_dir / f"{spec.name}.h5")
             todo.append((spec, action))
         index["runs"][spec.name] = rec
     rows = {k: v for k, v in rows.items() if k in index["runs"]}
@@ -307,7 +378,8 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
         owns_client = False
     try:
         nworkers = max(1, len(client.scheduler_info().get("workers", {})) or 1)
-        threads = max(1, default_threads() // nworkers) if own_cluster is not None else 1
+        if threads is None:
+            threads = max(1, default_threads() // nworkers) if own_cluster is not None else 1
         # in the sweep's order (Dask runs the higher priority first)
         futures = {client.submit(_run_one, spec, str(out_dir), action == "resume", threads,
                                  metrics, action != "measure", pure=False,
@@ -385,7 +457,8 @@ def sweep_status(sweep, out_dir) -> list[RunState]:
     """Which runs of a sweep are done, running, failed and left, from its folder; runs nothing.
 
     - ``done``: a ``done`` row in ``results.json`` (or, in a folder from before the rows, the
-      index's ``done`` with the run file there);
+      index's ``done`` with the run file there; or a finished run file of the run's scenario
+      that the sweep did not make, :func:`finished_run`);
     - ``failed``: a ``failed`` row, and no live process writing the run again;
     - ``running``: no row, and a checkpoint or a lock file (``<run>.h5.lock``, which a killed
       run leaves behind): the note says whether a process on this machine holds it, or the run
@@ -424,6 +497,10 @@ def sweep_status(sweep, out_dir) -> list[RunState]:
         elif row is None and _same(spec, entry) and entry.get("status") == "done" \
                 and out.exists():
             states.append(RunState(spec.name, "done", "no row yet (the next sweep measures it)"))
+        elif row is None and not alive and out.exists() and finished_run(spec, out):
+            states.append(RunState(spec.name, "done", "a finished run file the sweep did not "
+                                                      "make, no row yet (the next sweep "
+                                                      "measures it)"))
         elif row is not None and row.get("status") == "failed" and not alive:
             states.append(RunState(spec.name, "failed", str(row.get("error"))))
         elif alive or lock.exists() or (out.exists() and ckpt.exists()):

@@ -29,6 +29,16 @@ about the box's vertical axis (uniform draws of ``numpy.random.default_rng([2012
 seed])``), applied through ``bricks.state.translate``, ``rotate_axis`` and ``rotate_deg``. A state
 ``file`` whose name holds ``{seed}`` (``packings/state-600-seed{seed}.npz``) takes each seed's own
 packing as well.
+
+A case may add seeded runs of its own beside the sweep's, ``seeds = {base = [...]}`` (on those
+bases) or ``seeds = [...]`` (on every base)::
+
+    [cases.case0]
+    seeds = { slope45 = [1, 2] }      # case0-slope45 (unseeded), case0-slope45-seed1, -seed2
+
+The runs go in the cases' order, each case's bases in the order of ``bases``, each run's seeds
+in order. ``order = [...]`` in ``[sweep]`` names runs to go first, in that order (the rest
+follow in the file's order): the order a sweep on a few workers runs them in.
 """
 
 from __future__ import annotations
@@ -187,6 +197,41 @@ def _seeds(value) -> tuple:
     return tuple(value)
 
 
+def _case_seeds(value, case, bases) -> dict:
+    """A case's own seeds (``cases.<case>.seeds``): base -> tuple of seeds."""
+    key = f"cases.{case}.seeds"
+    if isinstance(value, list):
+        value = dict.fromkeys(bases, value)
+    if not isinstance(value, dict):
+        raise SweepError(f"{key} is {value!r}; expected a list of seeds or a table "
+                         "base = [seeds]")
+    out = {}
+    for b, seeds in value.items():
+        if b not in bases:
+            raise SweepError(f"{key} names base {b!r}; expected one of "
+                             f"{', '.join(repr(x) for x in bases)}")
+        try:
+            out[b] = _seeds(seeds)
+        except SweepError as exc:
+            raise SweepError(str(exc).replace("sweep.seeds", f"{key}.{b}")) from None
+    return out
+
+
+def _ordered(runs: list, order, names) -> list:
+    """``runs`` with those named in ``order`` (sweep.order) first, in its order."""
+    if not isinstance(order, list) or not all(isinstance(x, str) for x in order):
+        raise SweepError(f"sweep.order is {order!r}; expected a list of run names")
+    unknown = [x for x in order if x not in names]
+    if unknown:
+        raise SweepError(f"sweep.order names {unknown[0]!r}, which is no run of the sweep; "
+                         f"expected names such as {', '.join(list(names)[:3])}")
+    if len(set(order)) != len(order):
+        twice = next(x for x in order if order.count(x) > 1)
+        raise SweepError(f"sweep.order names {twice!r} twice")
+    first = {name: k for k, name in enumerate(order)}
+    return sorted(runs, key=lambda r: first.get(r.name, len(first)))
+
+
 def load_sweep(source, check_scenarios: bool = True) -> Sweep:
     """Read and check a sweep file.
 
@@ -210,6 +255,16 @@ def load_sweep(source, check_scenarios: bool = True) -> Sweep:
     ...                 check_scenarios=False)
     >>> [(r.name, r.overrides) for r in sw.runs]
     [('a', ()), ('b', ('contact.brick_brick.mu=0.3',))]
+    >>> sw = load_sweep({"sweep": {"base": "s.toml", "order": ["b"]},
+    ...                  "cases": {"a": {}, "b": {}}}, check_scenarios=False)
+    >>> [r.name for r in sw.runs]
+    ['b', 'a']
+
+    Raises
+    ------
+    SweepError
+        A malformed file, naming the key: an unknown key, a bad ``set``, ``seeds`` or
+        ``order``, a seed given twice, two runs of one name, a missing scenario.
     """
     if isinstance(source, dict):
         data, root, name, where = source, pathlib.Path.cwd(), "sweep", "sweep"
@@ -231,9 +286,9 @@ def load_sweep(source, check_scenarios: bool = True) -> Sweep:
     if not isinstance(sw, dict):
         raise SweepError(f"{where} has no [sweep] table; expected one naming base or bases")
     for k in sw:
-        if k not in ("base", "bases", "set", "scale", "seeds"):
+        if k not in ("base", "bases", "set", "scale", "seeds", "order"):
             raise SweepError(f"sweep key sweep.{k} is unknown; expected base, bases, set, scale, "
-                             "seeds")
+                             "seeds, order")
     if ("base" in sw) == ("bases" in sw):
         raise SweepError("sweep needs exactly one of sweep.base or sweep.bases")
     if "base" in sw:
@@ -255,14 +310,20 @@ def load_sweep(source, check_scenarios: bool = True) -> Sweep:
     runs = []
     for case, spec in cases.items():
         _safe_name(case, "case name")
-        if not isinstance(spec, dict) or any(k != "set" for k in spec):
-            raise SweepError(f"cases.{case} may hold only set = [...]; got {spec!r}")
+        if not isinstance(spec, dict) or any(k not in ("set", "seeds") for k in spec):
+            raise SweepError(f"cases.{case} may hold only set = [...] and seeds; got {spec!r}")
         over = _strings(spec.get("set", []), f"cases.{case}.set")
+        own = _case_seeds(spec["seeds"], case, bases) if "seeds" in spec else {}
         for b, file in bases.items():
             path = pathlib.Path(file)
             path = path if path.is_absolute() else root / path
             run = f"{case}-{b}" if b else case
-            for seed in seeds:
+            extra_seeds = own.get(b, ())
+            twice = set(extra_seeds) & set(seeds)
+            if twice:
+                raise SweepError(f"cases.{case}.seeds gives seed {min(twice)} on "
+                                 f"{b or 'the base'}, which sweep.seeds already runs")
+            for seed in (*seeds, *extra_seeds):
                 extra = ()
                 if seed is not None:
                     if not path.exists():
@@ -274,6 +335,8 @@ def load_sweep(source, check_scenarios: bool = True) -> Sweep:
     names = [r.name for r in runs]
     if len(set(names)) != len(names):
         raise SweepError("two runs of the sweep have the same name; rename a case or a base")
+    if "order" in sw:
+        runs = _ordered(runs, sw["order"], dict.fromkeys(names))
     if check_scenarios:
         from .scenario import load_scenario
 

@@ -37,7 +37,7 @@ from flowpost.validation.claims_sensitivity import CHECKS as CHECKS_5
 
 __all__ = ["ClaimRow", "comparison_record", "read_record", "record_measures", "check_claims",
            "format_claims", "section_claims", "SECTIONS", "SERIES", "FLOW_WINDOW", "SIMILAR",
-           "SAME_DENSITY", "MARGIN", "MUCH", "LARGE_PART", "MOST", "SURVIVES"]
+           "SAME_DENSITY", "MARGIN", "MUCH", "LARGE_PART", "MOST", "SURVIVES", "reading_tables"]
 
 SIMILAR = 0.15
 """Two values are similar (almost identical) when they differ by at most this fraction of
@@ -594,3 +594,44 @@ def format_claims(rows, labels) -> str:
         if r.note:
             lines.append(f"    ({r.note})")
     return "\n".join(lines)
+
+
+def reading_tables(rows, readings=None) -> list[dict]:
+    """Sect. 5's claims on a sweep's rows under each reading of R and W, scale by scale.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        A sweep's rows (:func:`flowpost.sensitivity.read_rows`).
+    readings : sequence of str, optional
+        Names or letters of :data:`flowpost.sensitivity.READINGS`; default all four.
+
+    Returns
+    -------
+    list of dict
+        One per scale of the done rows (:func:`flowpost.sensitivity.by_scale`: reduced and
+        full-size rows are never pooled), largest first: ``scale`` (bricks, dt), ``words``, ``n_rows`` and
+        ``readings``, reading name -> the :class:`ClaimRow` list of :func:`check_claims` on
+        :func:`flowpost.sensitivity.rows_for_reading`.
+    """
+    from flowpost import sensitivity as sens
+
+    names = [sens.reading_keys(r)[0] for r in (readings or sens.READINGS)]
+    uses_rw = {c["id"] for c in section_claims("5")["claims"]} - {"slope_raises_both_angles"}
+    out = []
+    # a failed run's row records no scale and counts in no cell: the done rows are grouped
+    done = [r for r in rows if r.get("status", "done") == "done"] or list(rows)
+    for scale, group in sens.by_scale(done).items():
+        tables = {}
+        for name in names:
+            letter, r_key, w_key = sens.READINGS[name][:3]
+            claims = check_claims([sens.rows_for_reading(group, name)], section="5")
+            if not any(r.get(r_key) is not None and r.get(w_key) is not None for r in group):
+                why = (f"no row holds R and W of reading {letter} ({name}: {r_key}, {w_key}); "
+                       "rows made before the readings existed hold reading a only")
+                claims = [c._replace(note=why, values=("-",), comparison="")
+                          if c.id in uses_rw else c for c in claims]
+            tables[name] = claims
+        out.append({"scale": scale, "words": sens.scale_words(scale), "n_rows": len(group),
+                    "readings": tables})
+    return out

@@ -14,8 +14,9 @@ import math
 
 from flowpost import sensitivity as sens
 
-__all__ = ["CHECKS", "LITTLE_SD", "LITTLE_SHARE", "LIMITED_SHARE", "STRONG_SD",
-           "CONSIDERABLE_SD", "CONSIDERABLE_SHARE", "SLIGHT_SHARE"]
+__all__ = ["CHECKS", "TABLE_2", "PARTIAL", "partial_verdict", "LITTLE_SD",
+           "LITTLE_SHARE", "LIMITED_SHARE", "STRONG_SD", "CONSIDERABLE_SD", "CONSIDERABLE_SHARE",
+           "SLIGHT_SHARE"]
 
 # Sect. 5: effects in units of the pooled seed sd (z) and as a share of the largest case effect
 LITTLE_SD = 2.0
@@ -70,8 +71,48 @@ def _absent(rows, numbers, slopes, quantities) -> str:
     return "no run for " + ", ".join(gone[:4]) + more if gone else ""
 
 
-def _all_cases(rows) -> tuple:
-    return tuple(sorted({k for r in rows if (k := sens.case_number(r.get("case"))) is not None}))
+TABLE_2 = (0, *sorted(k for pair in sens.PARAMETERS.values() for k in pair))
+"""The study's cases (Table 2): every one on every slope is a cell the slope claims need."""
+PARTIAL = "on the cells present: "
+"""How the note of a claim with missing cells begins when the cells present decide it: then
+``pass`` or ``FAIL`` (:func:`partial_verdict`)."""
+
+
+def partial_verdict(row) -> str | None:
+    """The verdict of an ``n/a`` claim on the cells present (``pass`` or ``FAIL``), None when
+    the claim has a verdict of its own or the cells present decide nothing.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as R
+    >>> partial_verdict(R(verdict="n/a", note=PARTIAL + "FAIL; no run for case 1 at 45 deg"))
+    'FAIL'
+    >>> partial_verdict(R(verdict="pass", note=""))
+    """
+    note = getattr(row, "note", "") or ""
+    if row.verdict != "n/a" or not note.startswith(PARTIAL):
+        return None
+    return note[len(PARTIAL):].split(";")[0].split(" ")[0]
+
+
+def _decide(rows, missing, items, judge):
+    """A claim on the items its cells give: ``judge(items)`` (:func:`_verdict`'s tuple) when
+    every cell is there; ``n/a`` with the verdict of the cells present in the note when some
+    are missing (:data:`PARTIAL`); ``n/a`` naming what is missing when no item exists. A seed
+    scatter borrowed from other slopes (:func:`flowpost.sensitivity.scatter`) is said."""
+    if not items:
+        return ("-",), "", "n/a", missing or "no cell of the claim has a run"
+    values, text, verdict, note = judge(items)
+    borrowed = sens.scatter_source(rows)
+    if borrowed and verdict != "n/a":
+        note = f"{note}; {borrowed}" if note else borrowed
+    if missing and verdict != "n/a":
+        note = (f"{PARTIAL}{verdict} ({len(items)} items; shares over the cases present); "
+                f"{missing}" + (f"; {note}" if note else ""))
+        verdict = "n/a"
+    elif missing:
+        note = f"{missing}; {note}" if note else missing
+    return values, text, verdict, note
 
 
 def _verdict(items, ok, pick, what, rule) -> tuple:
@@ -113,60 +154,74 @@ def _slope_items(rows, quantity, low, high) -> list:
             for e in sens.slope_effects(rows, quantity, low, high)]
 
 
+def _complete(rows, quantities) -> list:
+    """The rows with a finite value of every one of ``quantities``: a claim is decided on the
+    same runs for all its quantities, so a cell is there or missing for all of them."""
+    return [r for r in rows if all(math.isfinite(sens._finite(r.get(q))) for q in quantities)]
+
+
 def _case_claim(rows, numbers, quantities, share, word):
+    rows = _complete(rows, quantities)
     missing = _absent(rows, (0, *numbers), sens.SLOPES, quantities)
-    if missing:
-        return ("-",), "", "n/a", missing
-    return _verdict(_case_items(rows, numbers, quantities), lambda it: _little(it, share),
-                    "largest |z|", "case effects",
-                    f"{word}: |z| <= {LITTLE_SD:g} or share <= {share:g}")
+    return _decide(rows, missing, _case_items(rows, numbers, quantities),
+                   lambda items: _verdict(items, lambda it: _little(it, share), "largest |z|",
+                                          "case effects",
+                                          f"{word}: |z| <= {LITTLE_SD:g} or share <= "
+                                          f"{share:g}"))
+
+
+def _needs_z(judge):
+    """``judge`` unless an item has no z (no seed scatter at all): then ``n/a``."""
+    def run(items):
+        if any(math.isnan(it["z"]) for it in items):
+            return ("-",), "", "n/a", _NO_SCATTER
+        return judge(items)
+    return run
 
 
 @_claim5
 def _slope_raises_both_angles(rows):
-    missing = _absent(rows, _all_cases(rows) or (0,), sens.SLOPES, sens.ANGLES)
-    if missing:
-        return ("-",), "", "n/a", missing
+    rows = _complete(rows, sens.ANGLES)
+    missing = _absent(rows, TABLE_2, sens.SLOPES, sens.ANGLES)
     items = []
     for q in sens.ANGLES:
         steps = [{e["case"]: e["effect"] for e in _slope_items(rows, q, a, b)}
                  for a, b in ((37.5, 45.0), (45.0, 65.0))]
         for it in _slope_items(rows, q, 37.5, 65.0):
-            items.append(dict(it, rising=all(step[it["case"]] > 0 for step in steps)))
-    if any(math.isnan(it["z"]) for it in items):
-        return ("-",), "", "n/a", _NO_SCATTER
-    return _verdict(items, lambda it: it["rising"] and it["z"] >= CONSIDERABLE_SD
-                    and it["share"] >= CONSIDERABLE_SHARE, "smallest z", "cases x angles",
-                    "considerable, larger on steeper slopes: rising from 37.5 to 45 to 65 deg, "
-                    f"and 37.5 -> 65 deg z >= {CONSIDERABLE_SD:g}, share >= "
-                    f"{CONSIDERABLE_SHARE:g}")
+            if all(it["case"] in step for step in steps):
+                items.append(dict(it, rising=all(step[it["case"]] > 0 for step in steps)))
+    return _decide(rows, missing, items, _needs_z(lambda items: _verdict(
+        items, lambda it: it["rising"] and it["z"] >= CONSIDERABLE_SD
+        and it["share"] >= CONSIDERABLE_SHARE, "smallest z", "cases x angles",
+        "considerable, larger on steeper slopes: rising from 37.5 to 45 to 65 deg, "
+        f"and 37.5 -> 65 deg z >= {CONSIDERABLE_SD:g}, share >= {CONSIDERABLE_SHARE:g}")))
 
 
 @_claim5
 def _slope_little_on_dimensions(rows):
-    missing = _absent(rows, _all_cases(rows) or (0,), (37.5, 45.0), sens.DIMENSIONS)
-    if missing:
-        return ("-",), "", "n/a", missing
+    rows = _complete(rows, sens.DIMENSIONS)
+    missing = _absent(rows, TABLE_2, (37.5, 45.0), sens.DIMENSIONS)
     items = [it for q in sens.DIMENSIONS for it in _slope_items(rows, q, 37.5, 45.0)]
-    return _verdict(items, lambda it: _little(it, LITTLE_SHARE), "largest |z|", "cases x R, W",
-                    f"minor: |z| <= {LITTLE_SD:g} or share <= {LITTLE_SHARE:g}")
+    return _decide(rows, missing, items, lambda items: _verdict(
+        items, lambda it: _little(it, LITTLE_SHARE), "largest |z|", "cases x R, W",
+        f"minor: |z| <= {LITTLE_SD:g} or share <= {LITTLE_SHARE:g}"))
 
 
 @_claim5
 def _steep_slope_slightly_wider_longer(rows):
-    missing = _absent(rows, _all_cases(rows) or (0,), sens.SLOPES, sens.DIMENSIONS)
-    if missing:
-        return ("-",), "", "n/a", missing
+    rows = _complete(rows, sens.DIMENSIONS)
+    missing = _absent(rows, TABLE_2, sens.SLOPES, sens.DIMENSIONS)
     items = []
     for q in sens.DIMENSIONS:
         from_gentle = {e["case"]: e for e in _slope_items(rows, q, 37.5, 65.0)}
         for it in _slope_items(rows, q, 45.0, 65.0):
-            # the increase over the nearer of the two gentler slopes
-            items.append(min(it, from_gentle[it["case"]], key=lambda e: e["effect"]))
-    return _verdict(items, lambda it: it["effect"] > 0 and it["share"] <= SLIGHT_SHARE,
-                    "smallest z", "cases x R, W",
-                    "slightly larger: the 65 deg mean above both gentler slopes' in every "
-                    f"case, by at most share {SLIGHT_SHARE:g}")
+            if it["case"] in from_gentle:
+                # the increase over the nearer of the two gentler slopes
+                items.append(min(it, from_gentle[it["case"]], key=lambda e: e["effect"]))
+    return _decide(rows, missing, items, lambda items: _verdict(
+        items, lambda it: it["effect"] > 0 and it["share"] <= SLIGHT_SHARE, "smallest z",
+        "cases x R, W", "slightly larger: the 65 deg mean above both gentler slopes' in every "
+        f"case, by at most share {SLIGHT_SHARE:g}"))
 
 
 @_claim5
@@ -184,19 +239,19 @@ def _mu_bb_limited(rows):
 @_claim5
 def _mu_bs_strong(rows):
     numbers = sens.PARAMETERS["mu_BS"]
+    rows = _complete(rows, sens.FIG10_QUANTITIES)
     missing = _absent(rows, (0, *numbers), sens.SLOPES, sens.FIG10_QUANTITIES)
-    if missing:
-        return ("-",), "", "n/a", missing
     items = []
     for q in sens.FIG10_QUANTITIES:
         for slope in sens.SLOPES:
             # the larger of the two cases' effects on q at this slope
-            items.append(max((e for e in _case_items(rows, numbers, [q])
-                              if abs(e["slope_deg"] - slope) < 0.05),
-                             key=lambda e: abs(e["effect"])))
-    if any(math.isnan(it["z"]) for it in items):
-        return ("-",), "", "n/a", _NO_SCATTER
-    return _verdict(items, lambda it: abs(it["z"]) >= STRONG_SD and it["share"] >= 1 - 1e-9,
-                    "smallest |z|", "quantities x slopes",
-                    f"strong: the larger of cases 7, 8 has |z| >= {STRONG_SD:g} and is the "
-                    "largest case effect (share 1) on R, W, phi_CM and phi_ap at every slope")
+            here = [e for e in _case_items(rows, numbers, [q])
+                    if abs(e["slope_deg"] - slope) < 0.05]
+            if here:
+                items.append(max(here, key=lambda e: abs(e["effect"])))
+    return _decide(rows, missing, items, _needs_z(lambda items: _verdict(
+        items, lambda it: abs(it["z"]) >= STRONG_SD and it["share"] >= 1 - 1e-9,
+        "smallest |z|", "quantities x slopes",
+        f"strong: the larger of cases 7, 8 has |z| >= {STRONG_SD:g} and is the largest case "
+        "effect (share 1) on R, W, phi_CM and phi_ap at every slope")))
+

@@ -257,3 +257,152 @@ def test_seed_turn_composes_with_the_scenarios_own_placement():
     assert per["bricks.state.file"] == '"p/state-seed3.npz"'
     with pytest.raises(SweepError, match="bricks.fill .* or bricks.state"):
         seed_overrides({"bricks": {"list": []}}, 0)
+
+
+# -- run order, a case's own seeds, runs made outside the sweep ------------------------------
+
+
+def test_order_puts_the_named_runs_first_and_the_rest_in_the_file_s_order(tmp_path):
+    path = _write(tmp_path, {"ref": [], "lowmu": ["contact.brick_substrate.mu=0.3"]},
+                  bases=True)
+    text = path.read_text().replace("[sweep]\n", '[sweep]\norder = ["lowmu-flat", "ref-flat"]\n')
+    path.write_text(text)
+    assert [r.name for r in load_sweep(path).runs] == ["lowmu-flat", "ref-flat", "ref-steep",
+                                                       "lowmu-steep"]
+    for order, match in ((["nope"], "names 'nope', which is no run"),
+                         (["ref-flat", "ref-flat"], "names 'ref-flat' twice"),
+                         ("ref-flat", "is 'ref-flat'; expected a list of run names")):
+        with pytest.raises(SweepError, match=f"sweep.order {match}"):
+            load_sweep({"sweep": {"bases": {"flat": "a.toml"}, "order": order},
+                        "cases": {"ref": {}}}, check_scenarios=False)
+
+
+def test_a_case_s_own_seeds_run_beside_its_unseeded_run(tmp_path):
+    """``[cases.case0] seeds = {slope45 = [1, 2]}``: case0-slope45 unseeded and seeds 1 and 2
+    with the sweep's seed perturbation, only on that base and only for that case."""
+    import pathlib
+
+    from flowpost.engine.sweep import seed_overrides
+
+    examples = pathlib.Path(__file__).parents[2] / "examples"
+    sw = load_sweep({"sweep": {"bases": {"slope45": str(examples / "reference-small.toml"),
+                                         "slope65": str(examples / "reference-small-65.toml")},
+                               "set": ["time.t_max=2.5"]},
+                     "cases": {"case0": {"seeds": {"slope45": [1, 2]}},
+                               "case7": {"set": ["contact.brick_substrate.mu=0.30"]}}},
+                    check_scenarios=False)
+    runs = {r.name: r for r in sw.runs}
+    assert list(runs) == ["case0-slope45", "case0-slope45-seed1", "case0-slope45-seed2",
+                          "case0-slope65", "case7-slope45", "case7-slope65"]
+    assert runs["case0-slope45"].overrides == ("time.t_max=2.5",)
+    assert runs["case0-slope45"].seed is None and runs["case0-slope45-seed2"].seed == 2
+    # the same perturbation a sweep-wide seed 1 gives (the reduced study's)
+    assert runs["case0-slope45-seed1"].overrides == ("time.t_max=2.5", *seed_overrides(
+        examples / "reference-small.toml", 1, ("time.t_max=2.5",)))
+    # a list: on every base
+    sw = load_sweep({"sweep": {"bases": {"a": str(examples / "reference-small.toml"),
+                                         "b": str(examples / "reference-small-65.toml")}},
+                     "cases": {"c": {"seeds": [3]}}}, check_scenarios=False)
+    assert [r.name for r in sw.runs] == ["c-a", "c-a-seed3", "c-b", "c-b-seed3"]
+    bad = [({"slope99": [1]}, "cases.c.seeds names base 'slope99'"),
+           ({"a": [1, 1]}, "cases.c.seeds.a .* appears twice"),
+           ("1", "cases.c.seeds is '1'; expected a list of seeds or a table")]
+    for value, match in bad:
+        with pytest.raises(SweepError, match=match):
+            load_sweep({"sweep": {"bases": {"a": "x.toml"}},
+                        "cases": {"c": {"seeds": value}}}, check_scenarios=False)
+    with pytest.raises(SweepError, match="seed 0 on a, which sweep.seeds already runs"):
+        load_sweep({"sweep": {"bases": {"a": str(examples / "reference-small.toml")},
+                              "seeds": [0]}, "cases": {"c": {"seeds": [0]}}},
+                   check_scenarios=False)
+    with pytest.raises(SweepError, match="may hold only set = \\[...\\] and seeds"):
+        load_sweep({"sweep": {"base": "x.toml"}, "cases": {"c": {"seed": [0]}}},
+                   check_scenarios=False)
+
+
+def _metrics(path):
+    """A picklable metrics function: the run file's frame count."""
+    return {"n_frames_measured": flowpost.open_run(path).n_frames}
+
+
+def test_a_finished_run_made_outside_the_sweep_is_measured_not_rerun(tmp_path, client):
+    """A run written by ``flowpost simulate`` into the sweep's folder under the run's name, with
+    no index entry and no row, is adopted: measured, its file untouched, its own wall time in
+    the row; so is one written before runs recorded why they ended (no ``finished``
+    attribute), told by its last frame and its kinetic energies."""
+    import h5py
+
+    from flowpost.engine.simulate import SimulationInterrupted, run_finished, run_wall_time
+    from flowpost.engine.sweep import finished_run
+
+    cases = {"ref": [], "stops": ["time.stop_after=0.002", "time.stop_kinetic_energy=1e9"],
+             "cut": []}
+    path = _write(tmp_path, cases)
+    sweep = load_sweep(path)
+    specs = {r.name: r for r in sweep.runs}
+    out = tmp_path / "out"
+    out.mkdir()
+    # to t_max (7 frames), and stopped by the rule at its first frame past stop_after
+    for name in ("ref", "stops"):
+        simulate(load_scenario(tmp_path / "tiny.toml", overrides=cases[name]),
+                 out / f"{name}.h5", progress=False)
+    with flowpost.open_run(out / "ref.h5") as a, flowpost.open_run(out / "stops.h5") as b:
+        assert a.n_frames == 7 and b.n_frames == 3                   # t = 0, 0.001, 0.002
+    assert run_finished(out / "ref.h5") == "t_max"
+    assert run_finished(out / "stops.h5") == "stop rule"
+    # the run of the stop rule as a file from before the attribute: told by its frames
+    with h5py.File(out / "stops.h5", "r+") as f:
+        del f.attrs["finished"]
+    assert run_finished(out / "stops.h5") is None
+    import shutil
+
+    old_ref = tmp_path / "old-ref.h5"                               # and one run to t_max
+    shutil.copy(out / "ref.h5", old_ref)
+    with h5py.File(old_ref, "r+") as f:
+        del f.attrs["finished"]
+    assert finished_run(specs["ref"], old_ref)
+    # stopped on request after one frame: a wall time and a checkpoint, but not its end
+    with pytest.raises(SimulationInterrupted):
+        simulate(load_scenario(tmp_path / "tiny.toml"), out / "cut.h5", progress=False,
+                 stop_requested=lambda: True)
+    assert run_wall_time(out / "cut.h5") is not None
+    assert finished_run(specs["ref"], out / "ref.h5")
+    assert finished_run(specs["stops"], out / "stops.h5")
+    assert not finished_run(specs["cut"], out / "cut.h5")
+    assert not finished_run(specs["stops"], out / "ref.h5")          # another scenario
+    assert not finished_run(specs["ref"], out / "gone.h5")
+
+    from flowpost.engine.sweep import sweep_status
+
+    states = {s.name: s for s in sweep_status(sweep, out)}
+    assert states["ref"].state == "done" and "did not make" in states["ref"].note
+    assert states["cut"].state == "running"
+
+    mtimes = {n: (out / f"{n}.h5").stat().st_mtime_ns for n in ("ref", "stops")}
+    walls = {n: run_wall_time(out / f"{n}.h5") for n in ("ref", "stops")}
+    runs = run_sweep(sweep, out, client=client, metrics=_metrics, threads=1)["runs"]
+    assert runs["ref"]["action"] == runs["stops"]["action"] == "measured"
+    assert runs["cut"]["action"] == "resumed" and runs["cut"]["status"] == "done"
+    for n in ("ref", "stops"):
+        assert (out / f"{n}.h5").stat().st_mtime_ns == mtimes[n]        # not rerun
+    rows = {r["name"]: r for r in json.loads((out / "results.json").read_text())["rows"]}
+    assert rows["ref"]["n_frames_measured"] == 7 and rows["stops"]["n_frames_measured"] == 3
+    assert rows["ref"]["wall_s"] == pytest.approx(walls["ref"], abs=1e-3)
+    assert rows["cut"]["n_frames_measured"] == 7
+
+
+def test_threads_must_be_a_positive_integer(tmp_path):
+    path = _write(tmp_path, {"ref": []})
+    with pytest.raises(ValueError, match="threads is 0; expected an integer >= 1"):
+        run_sweep(path, tmp_path / "o", threads=0)
+
+
+def test_cli_sweep_threads(tmp_path, capsys):
+    from flowpost.cli import main
+
+    path = _write(tmp_path, {"ref": []})
+    assert main(["sweep", str(path), "-o", str(tmp_path / "o"), "--workers", "1",
+                 "--threads", "1"]) == 0
+    assert "1 of 1 runs done" in capsys.readouterr().out
+    assert main(["sweep", str(path), "-o", str(tmp_path / "o"), "--threads", "0"]) == 2
+    assert "--threads is 0; expected at least 1" in capsys.readouterr().err

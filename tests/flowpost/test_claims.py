@@ -6,7 +6,6 @@ from __future__ import annotations
 import copy
 import json
 import shutil
-import subprocess
 import sys
 
 import numpy as np
@@ -15,6 +14,7 @@ import xarray as xr
 
 from flowpost.validation import claims
 from flowpost.validation.claims import check_claims, comparison_record, read_record, section_claims
+from tests._progress import run_watched
 
 NAN = None
 
@@ -193,7 +193,7 @@ def test_read_record_refuses_what_is_not_a_record(tmp_path):
 def _cli(*args):
     exe = shutil.which("flowpost")
     cmd = [exe] if exe else [sys.executable, "-m", "flowpost.cli"]
-    return subprocess.run([*cmd, *map(str, args)], capture_output=True, text=True, timeout=120)
+    return run_watched([*cmd, *map(str, args)])
 
 
 def test_validate_section_6_prints_the_claims_table(tmp_path):

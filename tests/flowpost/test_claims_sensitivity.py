@@ -11,14 +11,15 @@ from __future__ import annotations
 import copy
 import json
 import shutil
-import subprocess
 import sys
 
 import pytest
 
 from flowpost import sensitivity
 from flowpost.validation import claims
+from flowpost.validation import claims_sensitivity as claims_5
 from flowpost.validation.claims import check_claims, section_claims
+from tests._progress import run_watched
 
 SD = {"runout": 0.01, "width": 0.02, "travel_angle_deg": 0.3, "fahrboeschung_deg": 0.3}
 """The seed sd of each quantity (m, m, degrees, degrees)."""
@@ -181,7 +182,7 @@ def test_missing_cells_and_unknown_scatter_give_n_a_with_the_reason():
 def _cli(*args):
     exe = shutil.which("flowpost")
     cmd = [exe] if exe else [sys.executable, "-m", "flowpost.cli"]
-    return subprocess.run([*cmd, *map(str, args)], capture_output=True, text=True, timeout=120)
+    return run_watched([*cmd, *map(str, args)])
 
 
 def test_validate_section_5_prints_the_claims_table(tmp_path):
@@ -195,7 +196,11 @@ def test_validate_section_5_prints_the_claims_table(tmp_path):
     assert "10.0 sd" in out.stdout
     assert "6 pass, 0 fail, 0 n/a" in out.stdout
     got = json.loads(_cli("validate", "--section", "5", "--json", path).stdout)
-    assert got["counts"] == {"pass": 6, "FAIL": 0, "n/a": 0}
+    (scale,) = got["scales"]
+    assert scale["n_rows"] == 81 and scale["n_particles"] is None
+    assert scale["readings"]["main03"]["counts"] == {"pass": 6, "FAIL": 0, "n/a": 0}
+    # the synthetic rows hold reading a only: the others' R and W claims are n/a
+    assert scale["readings"]["envelope"]["counts"] == {"pass": 1, "FAIL": 0, "n/a": 5}
     assert got["runs"] == [{"role": "study", "input": str(path), "input_kind": "results"}]
     # one claim failing: exit 1 with --strict
     rows = move(study_rows(), 0.35, 3, 45.0, "runout")
@@ -207,3 +212,127 @@ def test_validate_section_5_prints_the_claims_table(tmp_path):
     path.write_text('{"rows": []}')
     empty = _cli("validate", "--section", "5", path)
     assert empty.returncode == 2 and "holds no rows" in empty.stderr
+
+
+# -- readings, scales and the full-size study ----------------------------------------------------
+
+
+def with_readings(rows, moved=None):
+    """``rows`` with every reading's R and W (:data:`flowpost.sensitivity.READINGS`) equal to
+    reading a's, but ``moved``: reading -> a function changing that reading's rows in place."""
+    out = copy.deepcopy(rows)
+    for r in out:
+        r["n_particles"], r["dt"] = 6300, 5e-6
+        for _, r_key, w_key, n_key, _ in sensitivity.READINGS.values():
+            r[r_key], r[w_key], r[n_key] = r["runout"], r["width"], 100
+    for name, change in (moved or {}).items():
+        _, r_key, w_key, _ = sensitivity.reading_keys(name)
+        change(out, r_key, w_key)
+    return out
+
+
+def test_each_reading_is_judged_on_its_own_r_and_w():
+    def wider_at_45(rows, r_key, w_key):        # the case of slope_little_on_dimensions' MOVE
+        for r in rows:
+            if r["slope_deg"] == 45.0:
+                r[r_key] += 0.1
+    rows = with_readings(study_rows(), {"envelope": wider_at_45})
+    (table,) = claims.reading_tables(rows)
+    assert table["scale"] == (6300, 5e-6) and table["n_rows"] == 81
+    got = {name: {r.id: r.verdict for r in t} for name, t in table["readings"].items()}
+    assert list(got) == list(sensitivity.READINGS)
+    for name in ("main03", "main05", "front"):
+        assert set(got[name].values()) == {"pass"}, name
+    assert got["envelope"]["slope_little_on_dimensions"] == "FAIL"
+    assert got["envelope"]["slope_raises_both_angles"] == "pass"     # angles: one reading
+    only = claims.reading_tables(rows, ["d"])[0]["readings"]
+    assert list(only) == ["envelope"]
+
+
+def test_reduced_and_full_size_rows_are_never_pooled():
+    full = with_readings(study_rows())
+    reduced = copy.deepcopy(study_rows())
+    for r in reduced:
+        r["n_particles"] = 600
+        r["runout"] += 5.0                    # pooled, this would be a huge seed scatter
+    tables = claims.reading_tables(full + reduced, ["a"])
+    assert [t["scale"] for t in tables] == [(6300, 5e-6), (600, None)]
+    assert [t["n_rows"] for t in tables] == [81, 81]
+    for t in tables:
+        assert {r.verdict for r in t["readings"]["main03"]} == {"pass"}
+        e = sensitivity.case_effects([r for r in (full if t["scale"][0] == 6300 else reduced)],
+                                     ["runout"])[0]
+        assert e["seed_sd"] == pytest.approx(SD["runout"])
+
+
+def _one_run_a_cell(rows):
+    """The full-size design: seed 0 of every cell, and all three of case 0 at 45 degrees."""
+    return [r for r in rows if r["seed"] == 0 or (r["case"] == "case0"
+                                                   and r["slope_deg"] == 45.0)]
+
+
+def test_one_run_a_cell_borrows_the_scatter_of_case_0_at_45_degrees():
+    rows = _one_run_a_cell(study_rows())
+    assert len(rows) == 27 + 2
+    table = sensitivity.cells(rows, "runout")
+    assert table[("case0", 45.0)].n == 3 and table[("case7", 65.0)].n == 1
+    # 65 degrees has no cell of two runs: it takes case 0 at 45 degrees' sd, pooled
+    assert sensitivity.scatter(table, 65.0) == (pytest.approx(SD["runout"]), True)
+    assert sensitivity.scatter(table, 45.0) == (pytest.approx(SD["runout"]), False)
+    e = {(x["case"], x["slope_deg"]): x for x in sensitivity.case_effects(rows, ["runout"])}
+    # case 7 at 65 deg: seed 0 is the cell mean - sd, case 0 at 65 deg likewise
+    assert e[("case7", 65.0)]["z"] == pytest.approx(0.30 / SD["runout"])
+    got = {r.id: r for r in check_claims([rows], section="5")}
+    assert got["mu_bs_strong"].verdict == "pass"
+    assert "borrowed from case0 at 45 deg (3 runs), pooled" in got["mu_bs_strong"].note
+    assert {r.verdict for r in got.values()} == {"pass"}
+    # no cell of two runs anywhere: the claims that need z are n/a again
+    bare = [r for r in rows if r["seed"] == 0]
+    assert {r.id: r.verdict for r in check_claims([bare], section="5")}["mu_bs_strong"] == "n/a"
+
+
+def test_missing_cells_give_n_a_with_the_verdict_of_the_cells_present():
+    # the first full-size cells only: case 0 on the three slopes, case 7 at 45, case 3 at 65
+    keep = {("case0", 37.5), ("case0", 45.0), ("case0", 65.0), ("case7", 45.0),
+            ("case3", 65.0)}
+    rows = [r for r in _one_run_a_cell(study_rows()) if (r["case"], r["slope_deg"]) in keep]
+    # case 0's W lower at 65 degrees than at 45: the claim fails on the cells present
+    move(rows, -0.1, 0, 65.0, "width")
+    got = {r.id: r for r in check_claims([rows], section="5")}
+    steep = got["steep_slope_slightly_wider_longer"]
+    assert steep.verdict == "n/a" and claims_5.partial_verdict(steep) == "FAIL"
+    assert "no run for case 1 at 37.5 deg" in steep.note
+    assert "case0 W" in steep.comparison
+    # nothing of cases 1, 2, 5, 6: no verdict at all
+    damping = got["damping_little_on_dimensions"]
+    assert damping.verdict == "n/a" and claims_5.partial_verdict(damping) is None
+    # case 7 at 45 degrees is mu_BS's only effect there: strong so far
+    assert claims_5.partial_verdict(got["mu_bs_strong"]) == "pass"
+
+
+def test_validate_reading_prints_one_table_of_every_reading(tmp_path):
+    path = tmp_path / "rows.json"
+    rows = with_readings(study_rows(), {"b": lambda rs, r_key, w_key: move(
+        rs, 0.1, None, 45.0, r_key)})
+    small = copy.deepcopy(study_rows())
+    for r in small:
+        r["n_particles"], r["dt"] = 600, 2e-5
+    path.write_text(json.dumps({"rows": rows + small}))
+    out = _cli("validate", "--section", "5", path)
+    assert out.returncode == 0, out.stderr
+    text = out.stdout
+    assert "6300 bricks, dt = 5e-06 s: 81 rows" in text and "600 bricks, dt = 2e-05 s: 81 rows" in text
+    line = next(ln for ln in text.splitlines() if ln.startswith("slope_little_on_dimensions "))
+    assert line.split()[1:] == ["pass", "FAIL", "pass", "pass"]       # readings a, b, c, d
+    assert "b main05" in text and "d envelope" in text
+    one = _cli("validate", "--section", "5", "--reading", "envelope", path)
+    heads = [ln.split()[1:] for ln in one.stdout.splitlines() if ln.startswith("claim ")
+             and "para" not in ln]
+    assert one.returncode == 0 and heads == [["d", "envelope"], ["d", "envelope"]]
+    strict = _cli("validate", "--section", "5", "--reading", "b", "--strict", path)
+    assert strict.returncode == 1
+    assert _cli("validate", "--section", "5", "--reading", "d", "--strict", path).returncode == 0
+    bad = _cli("validate", "--section", "5", "--reading", "e", path)
+    assert bad.returncode == 2 and "reading is 'e'; expected one of a (main03)" in bad.stderr
+    wrong = _cli("validate", "--section", "6", "--reading", "a", path, path, path)
+    assert wrong.returncode == 2 and "--reading" in wrong.stderr
