@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import os
 import pathlib
-import subprocess
 import sys
 import textwrap
 
 import pytest
 
 from flowpost.core import kernel_cache
+from tests._progress import run_watched
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -71,8 +71,8 @@ def _edit_callee(pkg, value):
 
 
 def _call(tmp_path, env, guard):
-    out = subprocess.run([sys.executable, "-c", RUN.format(tmp=str(tmp_path), guard=guard)],
-                         env=env, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    out = run_watched([sys.executable, "-c", RUN.format(tmp=str(tmp_path), guard=guard)],
+                      env=env, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     return int(out.stdout.split()[-1])
 
@@ -131,8 +131,7 @@ def test_the_packages_stamp_their_cache_and_drop_entries_of_other_sources(tmp_pa
             print(cache_folder(pkg / "_contact_kernels.py" if name == "flowpost.engine"
                                else pkg / "_alpha_kernels.py"))
         """)
-    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=tmp_path,
-                         capture_output=True, text=True, timeout=300)
+    out = run_watched([sys.executable, "-c", code], env=env, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     folders = [pathlib.Path(line) for line in out.stdout.split()]
     assert all(cache in f.parents for f in folders)
@@ -145,8 +144,7 @@ def test_the_packages_stamp_their_cache_and_drop_entries_of_other_sources(tmp_pa
     (fp / "_alpha_kernels.boundary_faces-1.py311.nbc").write_bytes(b"old")
     (eng / "unrelated.thing-1.py311.nbi").write_bytes(b"keep")
     load = "import flowpost.engine._config, flowpost._config"
-    out = subprocess.run([sys.executable, "-c", load], env=env, cwd=tmp_path,
-                         capture_output=True, text=True, timeout=300)
+    out = run_watched([sys.executable, "-c", load], env=env, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     assert not (eng / "_contact_kernels.all_forces-1.py311.nbi").exists()
     assert not (fp / "_alpha_kernels.boundary_faces-1.py311.nbc").exists()

@@ -20,6 +20,8 @@ import zipfile
 
 import pytest
 
+from tests._progress import run_watched
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 
@@ -66,9 +68,8 @@ def _source_copy(dest: pathlib.Path) -> pathlib.Path:
 def test_wheel_installs_and_runs_from_another_folder(tmp_path):
     src = _source_copy(tmp_path)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PIP_REQUIRE_VIRTUALENV")}
-    built = subprocess.run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "-q",
-                            "-w", str(tmp_path / "dist")], capture_output=True, text=True,
-                           env=env, timeout=600)
+    built = run_watched([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "-q",
+                         "-w", str(tmp_path / "dist")], env=env)
     if built.returncode and "No matching distribution" in built.stderr:
         pytest.skip("the build backend (setuptools>=68) cannot be installed here")
     assert built.returncode == 0, built.stderr
@@ -78,31 +79,30 @@ def test_wheel_installs_and_runs_from_another_folder(tmp_path):
         assert z.read(top).decode().split() == ["flowpost"]
         assert {n.split("/")[0] for n in z.namelist() if "dist-info" not in n} == {"flowpost"}
     venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, env=env, timeout=300)
+    run_watched([sys.executable, "-m", "venv", str(venv)], check=True, env=env)
     python = venv / "bin" / "python"
     # This interpreter's packages, after the new environment's own. Not --system-site-packages:
     # run from a virtual environment, that gives the base interpreter's packages, not the
     # environment's. A path named in a .pth file is not a site directory, so the editable
     # install's finder (a .pth of this interpreter's) does not follow, and flowpost (the engine
     # with it) comes from the wheel.
-    purelib = subprocess.run([str(python), "-c", "import sysconfig; "
-                              "print(sysconfig.get_paths()['purelib'])"], check=True, env=env,
-                             capture_output=True, text=True, timeout=60).stdout.strip()
+    purelib = run_watched([str(python), "-c", "import sysconfig; "
+                           "print(sysconfig.get_paths()['purelib'])"], check=True,
+                          env=env).stdout.strip()
     (pathlib.Path(purelib) / "outer-packages.pth").write_text(
         "\n".join(_site.getsitepackages()) + "\n")
-    subprocess.run([str(python), "-m", "pip", "install", "--no-deps", "--no-index", "-q",
-                    str(wheel)], check=True, env=env, timeout=300)
+    run_watched([str(python), "-m", "pip", "install", "--no-deps", "--no-index", "-q",
+                 str(wheel)], check=True, env=env)
     work = tmp_path / "elsewhere"
     work.mkdir()
 
     def run(*args):
-        r = subprocess.run([str(venv / "bin" / "flowpost"), *args], cwd=work, env=env,
-                           capture_output=True, text=True, timeout=300)
+        r = run_watched([str(venv / "bin" / "flowpost"), *args], cwd=work, env=env)
         assert r.returncode == 0, r.stderr
         return r.stdout
 
     assert "--scenario" in run("demo", "--help")
-    check = subprocess.run(
+    check = run_watched(
         [str(python), "-c",
          "import flowpost, flowpost.engine.demo, flowpost.engine.scenario\n"
          "from flowpost.data import make_run_file\n"
@@ -111,7 +111,7 @@ def test_wheel_installs_and_runs_from_another_folder(tmp_path):
          "flowpost.engine.scenario.load_scenario(p)\n"
          "make_run_file('run.h5', n_frames=3, n_particles=20)\n"
          "assert sorted(flowpost.__all__) == sorted(dir(flowpost)) or flowpost.alpha_shape\n"],
-        cwd=work, env=env, capture_output=True, text=True, timeout=300)
+        cwd=work, env=env)
     assert check.returncode == 0, check.stderr
     site = str(venv)
     for line in check.stdout.splitlines():          # everything from the wheel, not the tree

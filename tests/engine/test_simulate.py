@@ -1,5 +1,4 @@
 import importlib
-import subprocess
 import sys
 
 import numpy as np
@@ -9,6 +8,7 @@ import flowpost
 from flowpost import engine
 from flowpost.engine.scenario import load_scenario
 from flowpost.engine.simulate import SimulationError, SimulationInterrupted, checkpoint_path, simulate
+from tests._progress import Watched, run_watched
 
 simulate_mod = importlib.import_module("flowpost.engine.simulate")
 
@@ -34,11 +34,9 @@ def test_run_file_opens_and_matches_scenario(collapse_run):
     x0 = run.frame(0).position[:, 0].mean()
     x1 = run.frame(30).position[:, 0].mean()
     assert x1 > x0 + 0.05
-    out = subprocess.run([sys.executable, "-m", "flowpost.cli", "info", str(collapse_run)],
-                         capture_output=True, text=True)
+    out = run_watched([sys.executable, "-m", "flowpost.cli", "info", str(collapse_run)])
     if out.returncode != 0:  # the CLI may be a console script only
-        out = subprocess.run(["flowpost", "info", str(collapse_run)], capture_output=True,
-                             text=True)
+        out = run_watched(["flowpost", "info", str(collapse_run)])
     assert out.returncode == 0, out.stderr
     assert "60" in out.stdout
 
@@ -120,7 +118,11 @@ def test_stop_request_saves_a_checkpoint_before_the_first_one_is_due(tmp_path):
 def test_wall_time_sums_the_stretches_of_a_resumed_run(tmp_path):
     """The run file's ``wall_s`` is the first stretch's time plus the second's: each stretch
     is slowed by known sleeps (0.2 s a frame, then 0.3 s), so the sums have floors, and the
-    time measured around the second call bounds it from above."""
+    time measured around the second call bounds it from above.
+
+    No bound here depends on the machine's speed: a slower machine only adds to both sides of
+    each inequality (the sleeps are floors, the time measured around the call contains the time
+    the call measures)."""
     import time
 
     import h5py
@@ -160,21 +162,19 @@ def test_wall_time_sums_the_stretches_of_a_resumed_run(tmp_path):
         assert np.isnan(f.attrs["wall_s"])
 
 
-def _start_until(cmd, ready, timeout=120.0):
-    """Start ``cmd`` and return its process once ``ready()`` holds (or it ended, or timed out)."""
-    import time
+def _start_until(cmd, ready, waiting_for, watch):
+    """Start ``cmd`` and return it (a :class:`Watched`) once ``ready()`` holds or it ended.
 
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and proc.poll() is None and not ready():
-        time.sleep(0.05)
+    However long that takes (a first run compiles the engine): the guard fails the test only
+    after minutes without a new line or a change in ``watch``."""
+    proc = Watched(cmd, watch=watch)
+    proc.wait_until(ready, waiting_for)
     return proc
 
 
 def test_sigterm_stops_the_command_at_a_frame_with_a_checkpoint(tmp_path):
     """``kill -TERM`` of a real ``flowpost simulate`` process: it ends with status 143 at the
     end of a frame, says how to resume, and ``--resume`` finishes the run."""
-    import os
     import signal
 
     run = tmp_path / "run.h5"
@@ -188,16 +188,17 @@ def test_sigterm_stops_the_command_at_a_frame_with_a_checkpoint(tmp_path):
         except Exception:  # not written yet
             return False
 
-    proc = _start_until(cmd, two_frames_written)
-    assert proc.poll() is None, "the run ended before it could be stopped"
-    os.kill(proc.pid, signal.SIGTERM)
-    _out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 143, err
+    with _start_until(cmd, two_frames_written, "two frames in the run file", [run]) as proc:
+        assert proc.poll() is None, "the run ended before it could be stopped"
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait("the run to stop at the end of a frame after SIGTERM") == 143, \
+            proc.stderr
+        err = proc.stderr
     assert "--resume" in err
     assert checkpoint_path(run).exists()
     stopped_at = flowpost.open_run(run).n_frames
     assert 2 <= stopped_at < 61
-    done = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
+    done = run_watched(cmd + ["--resume"], watch=[run], waiting_for="the resumed run to finish")
     assert done.returncode == 0, done.stderr
     with flowpost.open_run(run) as r:
         assert r.n_frames == 61
@@ -214,18 +215,18 @@ def test_a_second_writer_of_a_running_run_is_refused(tmp_path):
     cmd = [sys.executable, "-m", "flowpost.cli", "simulate", DATA, "-o", str(run),
            "--threads", "1", "--no-progress", "--set", "time.t_max=0.4",
            "--set", "output.checkpoint_every=2"]
-    proc = _start_until(cmd, checkpoint_path(run).exists)
-    assert proc.poll() is None, "the run ended before a second writer could try"
-    sc = load_scenario(DATA, overrides=["time.t_max=0.4", "output.checkpoint_every=2"])
-    with pytest.raises(RunFileBusy, match=f"PID {proc.pid}"):
-        simulate(sc, run, progress=False, resume=True)
-    with pytest.raises(RunFileBusy):
-        simulate(sc, run, progress=False, overwrite=True)
-    # the command line says so in one line, with the bad-input status
-    second = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=120)
-    assert second.returncode == 2 and "being written by another process" in second.stderr
-    _out, err = proc.communicate(timeout=300)
-    assert proc.returncode == 0, err
+    with _start_until(cmd, checkpoint_path(run).exists, "the run's first checkpoint",
+                      [run]) as proc:
+        assert proc.poll() is None, "the run ended before a second writer could try"
+        sc = load_scenario(DATA, overrides=["time.t_max=0.4", "output.checkpoint_every=2"])
+        with pytest.raises(RunFileBusy, match=f"PID {proc.pid}"):
+            simulate(sc, run, progress=False, resume=True)
+        with pytest.raises(RunFileBusy):
+            simulate(sc, run, progress=False, overwrite=True)
+        # the command line says so in one line, with the bad-input status
+        second = run_watched(cmd + ["--resume"], waiting_for="the second writer to be refused")
+        assert second.returncode == 2 and "being written by another process" in second.stderr
+        assert proc.wait("the first run to finish") == 0, proc.stderr
     with flowpost.open_run(run) as r:
         assert r.n_frames == 41  # 0 to 0.4 s every 0.01 s: nothing lost
     assert not (tmp_path / "run.h5.lock").exists()

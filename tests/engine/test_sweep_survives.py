@@ -8,7 +8,6 @@ The runs are tests/engine/test_sweep.py's tiny scenario (three bricks, a few ms 
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import json
 import os
@@ -16,13 +15,13 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 
 from flowpost.engine.sweep import RESULTS_NAME, load_sweep, run_sweep, sweep_status
 from flowpost.sensitivity import SHARE_KEYS, run_row
+from tests._progress import Watched, wait_until
 
 from .test_sweep import _write, client  # noqa: F401  (client: the LocalCluster fixture)
 
@@ -169,15 +168,13 @@ def _flowpost():
     return [exe] if exe else [sys.executable, "-m", "flowpost.cli"]
 
 
-def _gone(pgid, timeout):
-    """Wait until no process of the group is left; True when none is."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        try:
-            os.killpg(pgid, 0)
-        except ProcessLookupError:
-            return True
-        time.sleep(0.2)
+def _gone(pgid) -> bool:
+    """No process of the group is left (zombies awaiting their parent aside: none here, the
+    group's leader is this test's child and reaped by it)."""
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return True
     return False
 
 
@@ -192,38 +189,32 @@ def test_a_killed_sweep_rerun_redoes_no_finished_run(tmp_path, how, capsys):
     path.write_text(text)
     out = tmp_path / "out"
     ckpt = out / "b.h5.checkpoint.npz"
-    proc = subprocess.Popen([*_flowpost(), "sweep", str(path), "-o", str(out), "--workers", "1"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
-    pgid = proc.pid
-    try:
-        end = time.monotonic() + 240
-        while True:
+    # its own session (Watched's default): the sweep, its scheduler and its workers are one
+    # process group, killed together at the end of the block whatever happened
+    with Watched([*_flowpost(), "sweep", str(path), "-o", str(out), "--workers", "1"],
+                 watch=[out]) as proc:
+        pgid = proc.pid
+
+        def b_running():
             rows = _rows(out) if (out / RESULTS_NAME).exists() else {}
-            if rows.get("a", {}).get("status") == "done" and "b" not in rows and ckpt.exists():
-                break
-            assert proc.poll() is None, f"the sweep ended before it was killed:\n" \
-                                        f"{proc.stdout.read()}"
-            assert time.monotonic() < end, "run b did not start within 240 s"
-            time.sleep(0.05)
+            return rows.get("a", {}).get("status") == "done" and "b" not in rows and ckpt.exists()
+
+        assert proc.wait_until(b_running, "run a's row and run b's first checkpoint"), \
+            f"the sweep ended before it was killed:\n{proc.stdout}{proc.stderr}"
         first = _rows(out)
         mtime_a = _mtimes(out, ("a",))
         if how == "sigterm":
-            os.kill(proc.pid, signal.SIGTERM)
-            assert proc.wait(timeout=120) == 143, proc.stdout.read()
-            assert "stopped by SIGTERM" in proc.stdout.read()
-            # the cluster was closed: no worker is left behind
-            assert _gone(pgid, 60), "the sweep's workers outlived it"
+            proc.send_signal(signal.SIGTERM)
+            assert proc.wait("the sweep to stop after SIGTERM") == 143, proc.stdout + proc.stderr
+            assert "stopped by SIGTERM" in proc.stdout + proc.stderr
+            # the cluster was closed: no worker is left behind (a worker that outlived the
+            # sweep fails the guard, minutes later, with this message)
+            wait_until(lambda: _gone(pgid), waiting_for="the sweep's workers to end with it")
         else:
             os.killpg(pgid, signal.SIGKILL)
-            proc.wait(timeout=60)
-            assert _gone(pgid, 30)
-    finally:
-        if proc.poll() is None or not _gone(pgid, 0.1):
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(pgid, signal.SIGKILL)
-            proc.wait(timeout=60)
-        proc.stdout.close()
+            proc.wait("the sweep to die of SIGKILL")
+            wait_until(lambda: _gone(pgid), waiting_for="every process of the sweep to die of "
+                                                        "SIGKILL")
 
     assert "b" not in first and first["a"]["status"] == "done"
     status = {s.name: s for s in sweep_status(load_sweep(path), out)}

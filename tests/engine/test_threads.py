@@ -4,13 +4,13 @@ load average."""
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
 
 import pytest
 
 from flowpost.core.cpus import available_cpus
 from flowpost.engine.threads import default_threads
+from tests._progress import run_watched
 
 
 def test_the_default_is_the_affinity_mask_not_the_load(monkeypatch):
@@ -32,6 +32,5 @@ def test_a_process_pinned_to_one_cpu_gets_one_thread():
     code = ("import os; os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]}); "
             "from flowpost.engine.threads import set_threads; print(set_threads())")
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=env, timeout=120, check=True)
+    out = run_watched([sys.executable, "-c", code], env=env, check=True)
     assert out.stdout.strip() == "1"

@@ -2,7 +2,6 @@
 
 import csv
 import shutil
-import subprocess
 import sys
 
 import numpy as np
@@ -12,6 +11,7 @@ import xarray as xr
 from flowpost.data import make_run_file
 from flowpost.plots.compare import band_series, fig_band
 from flowpost.validation.validate import band_table
+from tests._progress import run_watched
 
 FLOWPOST = shutil.which("flowpost")
 
@@ -78,8 +78,8 @@ def test_cli_compare_band(tmp_path):
             for k in (1, 2)]
     cmd = [FLOWPOST] if FLOWPOST else [sys.executable, "-m", "flowpost.cli"]
     out = tmp_path / "band.png"
-    r = subprocess.run([*cmd, "compare", "--band", *map(str, runs), "-o", str(out),
-                        "--workers", "1"], capture_output=True, text=True, timeout=300)
+    r = run_watched([*cmd, "compare", "--band", *map(str, runs), "-o", str(out),
+                     "--workers", "1"])
     assert r.returncode == 0, r.stderr
     assert out.stat().st_size > 5000
     with open(out.with_suffix(".csv")) as f:
@@ -89,10 +89,8 @@ def test_cli_compare_band(tmp_path):
     assert float(rows[2]["share_bs_tangential"]) == pytest.approx(0.6)
     assert float(rows[3]["share_bs_tangential"]) == pytest.approx(0.0, abs=1e-12)
     assert "share_bs_tangential" in r.stdout and "over 2 runs" in r.stdout
-    again = subprocess.run([*cmd, "compare", "--band", *map(str, runs), "-o", str(out)],
-                           capture_output=True, text=True, timeout=300)
+    again = run_watched([*cmd, "compare", "--band", *map(str, runs), "-o", str(out)])
     assert again.returncode == 2 and "exists; pass --force" in again.stderr
-    missing = subprocess.run([*cmd, "compare", "--band", str(tmp_path / "no.h5"), "-o",
-                              str(tmp_path / "x.png")], capture_output=True, text=True,
-                             timeout=300)
+    missing = run_watched([*cmd, "compare", "--band", str(tmp_path / "no.h5"), "-o",
+                           str(tmp_path / "x.png")])
     assert missing.returncode == 2 and "no.h5: no such run or analysis file" in missing.stderr

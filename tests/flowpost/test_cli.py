@@ -2,20 +2,19 @@
 
 import re
 import shutil
-import subprocess
 import sys
 
 import pytest
 
 from flowpost.data import make_run_file
+from tests._progress import run_watched
 
 FLOWPOST = shutil.which("flowpost")
 
 
 def _run(*args, check=False):
     cmd = [FLOWPOST] if FLOWPOST else [sys.executable, "-m", "flowpost.cli"]
-    return subprocess.run([*cmd, *map(str, args)], capture_output=True, text=True, timeout=120,
-                          check=check)
+    return run_watched([*cmd, *map(str, args)], check=check)
 
 
 def test_info_prints_the_counts(tmp_path):
@@ -58,8 +57,7 @@ def test_info_imports_nothing_heavy(tmp_path):
     code = ("import sys, flowpost.cli as c; c.main(['info', sys.argv[1]]); "
             "heavy = [m for m in ('numba', 'pyvista', 'vtk', 'flowpost.engine', 'xarray', 'matplotlib', "
             "'dask') if m in sys.modules]; print('HEAVY', heavy)")
-    r = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True,
-                       check=True)
+    r = run_watched([sys.executable, "-c", code, str(path)], check=True)
     assert "HEAVY []" in r.stdout
 
 

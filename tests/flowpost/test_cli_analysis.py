@@ -3,17 +3,16 @@
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 
 import pytest
 
 from flowpost.data import make_run_file
+from tests._progress import run_watched
 
 
 def flowpost(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "flowpost.cli", *map(str, args)], cwd=cwd,
-                          capture_output=True, text=True, timeout=300)
+    return run_watched([sys.executable, "-m", "flowpost.cli", *map(str, args)], cwd=cwd)
 
 
 @pytest.fixture(scope="module")

@@ -8,13 +8,13 @@ from __future__ import annotations
 import os
 import pathlib
 import shutil
-import subprocess
 import sys
 
 import pytest
 
 import flowpost
 from flowpost.cli import main
+from tests._progress import run_watched
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -71,8 +71,7 @@ def test_prepare_offers_the_engine_s_placements():
 def test_removed_module_entry_points_name_their_command(tmp_path, module, args, made, command):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]))
-    r = subprocess.run([sys.executable, "-m", module, *args],
-                       cwd=tmp_path, capture_output=True, text=True, timeout=300, env=env)
+    r = run_watched([sys.executable, "-m", module, *args], cwd=tmp_path, env=env)
     assert r.returncode == 1, (r.returncode, r.stderr)
     assert f"python -m {module} was removed" in r.stderr and command in r.stderr
     assert not (tmp_path / made).exists()

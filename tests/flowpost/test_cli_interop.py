@@ -4,13 +4,13 @@
 import os
 import re
 import shutil
-import subprocess
 import sys
 
 import h5py
 import numpy as np
 
 from flowpost.data import make_run_file
+from tests._progress import run_watched
 from tests.flowpost.test_readers import write_dump
 
 FLOWPOST = shutil.which("flowpost")
@@ -21,8 +21,7 @@ def _cmd():
 
 
 def _run(*args, **kw):
-    return subprocess.run([*_cmd(), *map(str, args)], capture_output=True, text=True,
-                          timeout=300, **kw)
+    return run_watched([*_cmd(), *map(str, args)], **kw)
 
 
 def _one_line_error(r, *needles):
@@ -105,8 +104,7 @@ def test_broken_pipe_exits_quietly_with_status_0(tmp_path):
     path = make_run_file(tmp_path / "run.h5", n_frames=2, n_particles=3)
     read, write = os.pipe()
     os.close(read)                     # the reader has gone before flowpost writes
-    proc = subprocess.run([*_cmd(), "info", str(path)], stdout=write, stderr=subprocess.PIPE,
-                          text=True, timeout=120)
+    proc = run_watched([*_cmd(), "info", str(path)], stdout=write)     # stderr read
     os.close(write)
     assert proc.returncode == 0
     assert proc.stderr == ""

@@ -1,16 +1,20 @@
 """Damaged files: seeded random corruption, truncation and line edits, each read in a subprocess
-with a time limit. Every outcome must be a clean read or a RunFileError naming the file, within
-2 s: never a hang, a traceback, or frames of zeros.
+under a hang guard. Every outcome must be a clean read or a RunFileError naming the file, within
+2 s of CPU time: never a hang, a traceback, or frames of zeros.
+
+The reader runs in a subprocess, tests/flowpost/_fuzz_worker.py (the other readers' fuzz tests
+use it too; the last tests here check it). The time a read may take is CPU time
+(:func:`time.process_time` in the worker), which other work on the machine does not change; a
+read of these few-kilobyte files takes milliseconds, so 2 s of it means a pathological loop. A
+read that never answers is a hang: the guard (tests/_progress.py) fails the test naming the
+file, after minutes without an answer.
 
 The default run (a few hundred trials) takes well under a minute; set ``FLOWPOST_FUZZ_SCALE=10``
 (or any factor) for more trials, and ``FLOWPOST_FUZZ_SEED`` to explore other seeds.
 """
 
-import json
 import os
-import select
 import shutil
-import subprocess
 import sys
 import time
 
@@ -18,110 +22,48 @@ import numpy as np
 import pytest
 
 from flowpost.data import make_run_file
+from flowpost.io import RunFileError, open_run
+from tests._progress import run_watched
+from tests.flowpost._fuzz_worker import ReaderWorker, faults
 
 SCALE = float(os.environ.get("FLOWPOST_FUZZ_SCALE", "1"))
 SEED = int(os.environ.get("FLOWPOST_FUZZ_SEED", "2012"))
-TRIAL_LIMIT_S = 2.0          # what the issue asks of every read
-KILL_AFTER_S = 20.0          # a trial still running then is a hang (slack for a loaded machine)
-
-# Reads one trial per stdin line ({"path", "options"}), prints one JSON result per line.
-_WORKER = r"""
-import json, sys, time, traceback
-import numpy as np
-from flowpost.io import RunFileError, open_run
-import flowpost.io.readers.h5md, flowpost.io.readers.lammps, pandas, xarray  # not the trial
-
-for line in sys.stdin:
-    trial = json.loads(line)
-    t0 = time.perf_counter()
-    out = {"k": trial["k"]}
-    try:
-        with open_run(trial["path"], **trial["options"]) as run:
-            zero_frames = []
-            frames = 0
-            for i in range(run.n_frames):
-                fr = run.frame(i)
-                pos = fr.position if fr.present is None else fr.position[fr.present]
-                if pos.size and not np.any(pos):
-                    zero_frames.append(i)
-                frames += 1
-            _ = run.energy
-            out.update(outcome="read", n_frames=run.n_frames, n_particles=run.n_particles,
-                       zero_frames=zero_frames)
-    except RunFileError as exc:
-        out.update(outcome="error", message=str(exc))
-    except Exception:
-        out.update(outcome="traceback", message=traceback.format_exc())
-    out["seconds"] = time.perf_counter() - t0
-    print(json.dumps(out), flush=True)
-"""
 
 
-class Worker:
-    """A reader subprocess fed one trial at a time; killed and replaced when a trial hangs."""
-
-    def __init__(self):
-        self.proc = None
-
-    def start(self):
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
-        self.proc = subprocess.Popen([sys.executable, "-c", _WORKER], stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
-                                     env=env)
-
-    def run(self, k, path, options):
-        if self.proc is None or self.proc.poll() is not None:
-            self.start()
-        self.proc.stdin.write(json.dumps({"k": k, "path": str(path), "options": options}) + "\n")
-        self.proc.stdin.flush()
-        deadline = time.monotonic() + KILL_AFTER_S
-        while True:
-            left = deadline - time.monotonic()
-            ready, _, _ = select.select([self.proc.stdout], [], [], max(left, 0))
-            if ready:
-                line = self.proc.stdout.readline()
-                if not line:   # the worker died (a crash in C code)
-                    self.proc = None
-                    return {"k": k, "outcome": "died"}
-                return json.loads(line)
-            if left <= 0:
-                self.close()
-                return {"k": k, "outcome": "hang"}
-
-    def close(self):
-        if self.proc is not None:
-            self.proc.kill()
-            self.proc.wait()
-            self.proc.stdin.close()
-            self.proc.stdout.close()
-            self.proc = None
+def read_run(trial):
+    """The worker's reading of one damaged file (tests/flowpost/_fuzz_worker.py): every frame
+    and the energy, and which frames are all zeros."""
+    with open_run(trial["path"], **trial["options"]) as run:
+        zero_frames = []
+        for i in range(run.n_frames):
+            fr = run.frame(i)
+            pos = fr.position if fr.present is None else fr.position[fr.present]
+            if pos.size and not np.any(pos):
+                zero_frames.append(i)
+        _ = run.energy
+        return dict(outcome="read", n_frames=run.n_frames, n_particles=run.n_particles,
+                    zero_frames=zero_frames)
 
 
 @pytest.fixture(scope="module")
 def worker():
-    w = Worker()
-    yield w
-    w.close()
+    with ReaderWorker(read_run, preload=("flowpost.io.readers.h5md", "flowpost.io.readers.lammps",
+                                         "pandas", "xarray")) as w:
+        yield w
 
 
 def _check(results, paths, original_frames):
     """Every outcome a clean read (no frame of zeros, no frame that was never there) or a
-    one-line RunFileError naming the file, each within TRIAL_LIMIT_S."""
+    one-line RunFileError naming the file, each within CPU_LIMIT_S of CPU time."""
     bad = []
     for r in results:
         path = str(paths[r["k"]])
-        if r["outcome"] in ("hang", "died", "traceback"):
-            bad.append((path, r["outcome"], r.get("message", path)[-400:]))
-        elif r["outcome"] == "error":
-            if path not in r["message"] or "\n" in r["message"]:
-                bad.append((path, "message does not name the file on one line", r["message"]))
-        else:
+        bad += [(path, *fault) for fault in faults(r, [path])]
+        if r["outcome"] == "read":
             if r["zero_frames"]:
                 bad.append((path, "frames of zeros", r["zero_frames"]))
             if r["n_frames"] > original_frames:
                 bad.append((path, "more frames than written", r["n_frames"]))
-        if r["outcome"] in ("read", "error") and r["seconds"] > TRIAL_LIMIT_S:
-            bad.append((path, f"took {r['seconds']:.2f} s", r["outcome"]))
     kinds = sorted({b[1] + ": " + str(b[2])[-160:] for b in bad})
     assert not bad, f"{len(bad)} of {len(results)} trials failed: {kinds[:6]}"
 
@@ -152,7 +94,7 @@ def test_random_byte_corruption_of_a_run_file(tmp_path, worker, original):
         path = tmp_path / f"corrupt{k:04d}.h5"
         path.write_bytes(bytes(damaged))
         paths.append(path)
-        results.append(worker.run(k, path, {}))
+        results.append(worker.run(k, path, options={}))
     _check(results, paths, 4)
     # the trial is a real test: some damage is found, and some damage is harmless
     outcomes = {r["outcome"] for r in results}
@@ -168,7 +110,7 @@ def test_truncation_at_random_lengths(tmp_path, worker, original):
         path = tmp_path / f"cut{k:04d}.h5"
         path.write_bytes(data[:n])
         paths.append(path)
-        results.append(worker.run(k, path, {}))
+        results.append(worker.run(k, path, options={}))
     _check(results, paths, 4)
     # a truncated HDF5 file is never read: it is cut short of its recorded end
     for n, r in zip(lengths, results, strict=True):
@@ -233,7 +175,7 @@ def test_random_line_edits_of_a_dump(tmp_path, worker):
         path.parent.mkdir()
         path.write_text(_edit(base, rng))
         paths.append(path)
-        results.append(worker.run(k, path, {"dt": 1e-5}))
+        results.append(worker.run(k, path, options={"dt": 1e-5}))
     _check(results, paths, 3)
     outcomes = {r["outcome"] for r in results}
     assert outcomes == {"read", "error"}, outcomes
@@ -246,7 +188,7 @@ def test_random_line_edits_of_a_dump(tmp_path, worker):
 
 def test_damaged_files_through_the_command_line(tmp_path, original):
     """A real `flowpost info` process on a few damaged copies: exit 0 or 2 (bad input), one line
-    on stderr naming the file, no traceback, well within the time limit."""
+    on stderr naming the file, no traceback, no hang."""
     flowpost = shutil.which("flowpost")
     cmd = [flowpost] if flowpost else [sys.executable, "-m", "flowpost.cli"]
     rng = np.random.default_rng(SEED + 3)
@@ -260,12 +202,63 @@ def test_damaged_files_through_the_command_line(tmp_path, original):
                 damaged[at] = int(rng.integers(256))
         path = tmp_path / f"cli{k}.h5"
         path.write_bytes(bytes(damaged))
-        t0 = time.monotonic()
-        r = subprocess.run([*cmd, "info", str(path)], capture_output=True, text=True,
-                           timeout=KILL_AFTER_S)
-        assert time.monotonic() - t0 < KILL_AFTER_S
+        r = run_watched([*cmd, "info", str(path)], waiting_for=f"`flowpost info` on {path}")
         assert r.returncode in (0, 2), (path, r.returncode, r.stderr)
         assert "Traceback" not in r.stderr
         if r.returncode == 2:
             lines = r.stderr.strip().splitlines()
             assert len(lines) == 1 and str(path) in lines[0], r.stderr
+
+
+# -- the worker itself (tests/flowpost/_fuzz_worker.py) -------------------------------------------
+
+
+def act(trial):
+    """A reading function that does what the trial says: the outcomes a real reader can have."""
+    if trial["do"] == "spin":                  # a loop of trial["cpu_s"] CPU seconds
+        t0 = time.process_time()
+        while time.process_time() - t0 < trial["cpu_s"]:
+            pass
+    elif trial["do"] == "exit":                # a crash in C code, as the worker sees it
+        print(f"dying on {trial['path']}", file=sys.stderr, flush=True)
+        os._exit(3)
+    elif trial["do"] == "refuse":
+        raise RunFileError(trial["path"], "line 2", "is bad; expected good")
+    elif trial["do"] == "raise":
+        return 1 / 0
+    elif trial["do"] == "sleep":               # never answers
+        time.sleep(3600)
+    print("a library's chatter on stdout", flush=True)
+    return {"outcome": "read", "path_seen": trial["path"]}
+
+
+def test_the_worker_answers_each_outcome_and_starts_again_after_a_crash():
+    with ReaderWorker(act) as w:
+        r = w.run(0, "a.dat", do="spin", cpu_s=0.3)
+        assert (r["k"], r["outcome"], r["path_seen"]) == (0, "read", "a.dat")
+        assert r["cpu_seconds"] >= 0.3                       # what it spent, in CPU time
+        assert faults(r, ["a.dat"]) == []
+        assert [f for f, _ in faults(dict(r, cpu_seconds=2.5), ["a.dat"])] == [
+            "took 2.50 s of CPU"]
+        r = w.run(1, "b.dat", do="exit")
+        assert r["outcome"] == "died" and "dying on b.dat" in r["message"], r
+        assert faults(r, ["b.dat"])[0][0] == "died"
+        r = w.run(2, "c.dat", do="refuse")                   # a new worker
+        assert (r["k"], r["outcome"]) == (2, "error")
+        assert r["message"] == "c.dat at line 2: is bad; expected good"
+        assert faults(r, ["c.dat"]) == []
+        assert faults(r, ["other.dat"])[0][0] == "the message is not one line naming the file"
+        r = w.run(3, "d.dat", do="raise")
+        assert r["outcome"] == "traceback" and "ZeroDivisionError" in r["message"]
+        assert faults(r, ["d.dat"])[0][0] == "traceback"
+        assert w.run(4, "e.dat", do="nothing")["path_seen"] == "e.dat"
+
+
+def test_a_trial_never_answered_fails_the_test_naming_the_file():
+    with ReaderWorker(act) as w:
+        assert w.run(0, "a.dat", do="nothing")["outcome"] == "read"   # started, default guard
+        w.proc.idle = 1.5                            # then a sleep of an hour: quiet for sure
+        with pytest.raises(AssertionError) as err:
+            w.run(1, "stuck.dat", do="sleep")
+        assert "the reader's answer on stuck.dat" in str(err.value)
+        assert w.proc.poll() is not None                     # the guard stopped the worker

@@ -2,13 +2,13 @@
 
 import json
 import shutil
-import subprocess
 import sys
 
 import numpy as np
 import pytest
 import xarray as xr
 
+from tests._progress import run_watched
 from tests.flowpost.test_readers import write_dump
 
 SPEED = 1.0      # m/s along the input x (the flow)
@@ -35,7 +35,7 @@ def _flowing_block(path):
 def _flowpost(*args):
     exe = shutil.which("flowpost")
     cmd = [exe] if exe else [sys.executable, "-m", "flowpost.cli"]
-    return subprocess.run([*cmd, *map(str, args)], capture_output=True, text=True, timeout=600)
+    return run_watched([*cmd, *map(str, args)])
 
 
 def test_lammps_dump_through_analyse_and_report(tmp_path):

@@ -1,12 +1,9 @@
 """Run files: write -> read round trips, the kill test, and the bad-input table."""
 
-import os
 import re
 import signal
-import subprocess
 import sys
 import textwrap
-import time
 
 import h5py
 import numpy as np
@@ -26,6 +23,7 @@ from flowpost.io import (
     box_shape,
     open_run,
 )
+from tests._progress import Watched
 
 L, H, W = BRICK_SIZE
 
@@ -166,7 +164,8 @@ def test_corners_of_a_brick_turned_90_degrees_about_y(tmp_path):
     np.testing.assert_allclose(np.ptp(c, axis=0), [W, H, L], atol=1e-15)
 
 
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=20, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(n=st.integers(1, 6), n_frames=st.integers(1, 4),
        data=arrays(np.float64, (4, 6, 3), elements=st.floats(-1e3, 1e3)))
 def test_round_trip_property(tmp_path, n, n_frames, data):
@@ -246,17 +245,13 @@ _KILLED_WRITER = textwrap.dedent("""
 
 def test_killed_writer_leaves_a_readable_file(tmp_path):
     path = tmp_path / "killed.h5"
-    proc = subprocess.Popen([sys.executable, "-c", _KILLED_WRITER, str(path)],
-                            stdout=subprocess.PIPE, text=True)
-    k = -1
-    deadline = time.monotonic() + 60
-    for line in proc.stdout:  # kill as soon as k >= 30 frames are reported flushed
-        k = int(line)
-        if k >= 30 or time.monotonic() > deadline:
-            break
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    proc.stdout.close()
+    with Watched([sys.executable, "-c", _KILLED_WRITER, str(path)]) as proc:
+        # kill once frame 30 is reported flushed, however long that takes
+        assert proc.wait_until(lambda: len(proc.lines()) > 30, "frame 30 to be flushed")
+        proc.send_signal(signal.SIGKILL)
+        proc.wait("the writer to die of SIGKILL")
+        # every line it printed has been read: frames 0..k were flushed before the kill
+        k = int(proc.lines()[-1])
     assert k >= 30
     with open_run(path) as run:
         # frames 0..k were reported flushed; the one in progress may or may not be complete

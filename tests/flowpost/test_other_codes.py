@@ -5,7 +5,6 @@ matches a value derived by hand, in SI."""
 import importlib.util
 import pathlib
 import shutil
-import subprocess
 import sys
 
 import h5py
@@ -13,6 +12,7 @@ import numpy as np
 
 from flowpost.analysis.pipeline import analyse, from_first_particles
 from flowpost.io import open_run
+from tests._progress import run_watched
 
 CORPUS = pathlib.Path(__file__).parents[1] / "data" / "other-codes"
 FLOWPOST = shutil.which("flowpost")
@@ -21,8 +21,7 @@ AMU = 1e-3 / 6.02214076e23          # kg, one g/mol
 
 def _info(*args):
     cmd = [FLOWPOST] if FLOWPOST else [sys.executable, "-m", "flowpost.cli"]
-    r = subprocess.run([*cmd, "info", *map(str, args)], capture_output=True, text=True,
-                       timeout=120)
+    r = run_watched([*cmd, "info", *map(str, args)])
     assert r.returncode == 0, r.stderr
     return r.stdout
 

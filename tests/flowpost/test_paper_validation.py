@@ -4,7 +4,6 @@ the paper's marks on Figs. 7 and 9."""
 import json
 import math
 import shutil
-import subprocess
 import sys
 
 import numpy as np
@@ -16,6 +15,7 @@ from flowpost.data import make_run_file
 from flowpost.report import report_metrics
 from flowpost.validation.reference import PAPER_N_PARTICLES, paper_citation, paper_reference, paper_value
 from flowpost.validation.validate import format_table, validate
+from tests._progress import run_watched
 
 FLOWPOST = shutil.which("flowpost")
 MECHS = ["bs_tangential", "bs_normal", "bb_tangential", "bb_normal"]
@@ -23,7 +23,7 @@ MECHS = ["bs_tangential", "bs_normal", "bb_tangential", "bb_normal"]
 
 def _run(*args):
     cmd = [FLOWPOST] if FLOWPOST else [sys.executable, "-m", "flowpost.cli"]
-    return subprocess.run([*cmd, *map(str, args)], capture_output=True, text=True, timeout=300)
+    return run_watched([*cmd, *map(str, args)])
 
 
 def _dataset(n_particles=6300, shares=(0.70, 0.05, 0.20, 0.05)):
@@ -188,7 +188,8 @@ def test_figures_mark_the_papers_values():
     assert len(finals) == 1 and np.allclose(finals[0].get_ydata(), 1.4)
     assert not any(ln.get_marker() == "*" for ln in fig_7(ds, paper=False).axes[0].lines)
     texts = " ".join(t.get_text() for t in fig_9(ds).axes[0].texts)
-    assert "BS friction: 66.2 % / 70.0 %" in texts and "BB friction: 24.2 % / 20.0 %" in texts
+    # shares as fractions of 1, as in every output (flowpost.report.UNITS)
+    assert "BS friction: 0.662 / 0.700" in texts and "BB friction: 0.242 / 0.200" in texts
     assert not fig_9(ds, paper=False).axes[0].texts
 
 

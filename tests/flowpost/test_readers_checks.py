@@ -1,20 +1,20 @@
 """Other codes' files that used to read silently wrong, and damaged HDF5 files: each case of
 issue 13 ("never a hang, never a silent wrong answer") has a test here."""
 
-import os
+import ctypes
 import signal
 import struct
 import subprocess
 import sys
-import time
 
 import h5py
 import numpy as np
 import pytest
 
 from flowpost.data import make_run_file
-from flowpost.io import RunFileError, open_run
-from flowpost.io.hdf5 import SIGNATURE, open_hdf5, read_superblock
+from flowpost.io import RunFileError, hdf5, open_run
+from flowpost.io.hdf5 import SIGNATURE, SWMR_READ_ATTEMPTS, open_hdf5, read_superblock
+from tests._progress import Watched, run_watched
 from tests.flowpost.test_readers import write_dump
 
 HEADER = ("ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS ff ff ff\n"
@@ -317,20 +317,35 @@ sys.stdin.readline()
 """
 
 
+def _read_attempts(f) -> int:
+    """The SWMR metadata read attempts HDF5 makes on the open file ``f`` (read back from the
+    library: h5py does not wrap ``H5Pget_metadata_read_attempts``)."""
+    fn = hdf5._hdf5_library().H5Pget_metadata_read_attempts
+    fn.argtypes = [ctypes.c_int64, ctypes.POINTER(ctypes.c_uint)]
+    fn.restype = ctypes.c_int
+    n = ctypes.c_uint(0)
+    assert fn(f.id.get_access_plist().id, ctypes.byref(n)) >= 0
+    return n.value
+
+
 def test_damaged_file_of_a_killed_writer_fails_fast(tmp_path):
-    """The SWMR flag stays set when a writer is killed: the reader opens such a file in SWMR mode,
-    whose metadata read retries are bounded, so damage is an error within 2 s, not a hang."""
+    """The SWMR flag stays set when a writer is killed: the reader opens such a file in SWMR mode
+    with its metadata read attempts bounded (HDF5's default is 100, with growing sleeps between
+    them: a minute or more on a damaged file), so damage is an error after a few quick retries,
+    not a hang. The bound is read back from HDF5, not timed: how long retries take depends on
+    the machine."""
     path = tmp_path / "killed.h5"
-    proc = subprocess.Popen([sys.executable, "-c", _KILLED, str(path)], stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, text=True)
-    assert proc.stdout.readline().strip() == "written"
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    proc.stdin.close()
-    proc.stdout.close()
+    with Watched([sys.executable, "-c", _KILLED, str(path)], stdin=subprocess.PIPE) as proc:
+        assert proc.wait_until(lambda: proc.lines() == ["written"], "five frames written")
+        proc.send_signal(signal.SIGKILL)
+        proc.wait("the writer to die of SIGKILL")
     assert read_superblock(path).swmr_write
     with open_run(path) as run:
         assert run.n_frames == 5
+    with open_hdf5(path) as f:
+        assert f.swmr_mode and _read_attempts(f) == SWMR_READ_ATTEMPTS
+    with h5py.File(path, "r", swmr=True) as f:      # what the bound replaces
+        assert _read_attempts(f) > 4 * SWMR_READ_ATTEMPTS
     data = bytearray(path.read_bytes())
     rng = np.random.default_rng(0)
     failures = 0
@@ -340,7 +355,6 @@ def test_damaged_file_of_a_killed_writer_fails_fast(tmp_path):
             damaged[at] ^= 0xFF
         bad = tmp_path / f"bad{k}.h5"
         bad.write_bytes(bytes(damaged))
-        t0 = time.perf_counter()
         try:
             with open_run(bad) as run:
                 for i in range(run.n_frames):
@@ -348,7 +362,6 @@ def test_damaged_file_of_a_killed_writer_fails_fast(tmp_path):
         except RunFileError as exc:
             failures += 1
             assert str(bad) in str(exc)
-        assert time.perf_counter() - t0 < 2.0
     assert failures > 0
 
 
@@ -368,10 +381,8 @@ def test_global_heap_that_would_loop_hdf5_forever_is_refused(tmp_path):
     bad.write_bytes(bytes(data))
     code = ("import sys; from flowpost.io import open_run, RunFileError\n"
             "try:\n    open_run(sys.argv[1])\nexcept RunFileError as e:\n    print(e)\n")
-    t0 = time.monotonic()
-    r = subprocess.run([sys.executable, "-c", code, str(bad)], capture_output=True, text=True,
-                       timeout=60)
-    assert time.monotonic() - t0 < 20
+    r = run_watched([sys.executable, "-c", code, str(bad)],
+                    waiting_for="open_run to refuse the heap (a regression hangs here)")
     assert f"global heap at byte {at} is damaged (object 0 at byte {nxt} has size 0)" in r.stdout
     assert str(bad) in r.stdout
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import math
 import shutil
-import subprocess
 import sys
 
 import matplotlib.image as mpimg
@@ -21,6 +20,7 @@ from flowpost.io.readers import sphere_shape
 from flowpost.plots import FIGURES
 from flowpost.plots.envelope import fig_A2
 from flowpost.plots.views import render_frame
+from tests._progress import run_watched
 from tests.flowpost.test_readers import write_dump
 
 RADIUS = 0.005           # m, the synthetic H5MD run's spheres
@@ -33,7 +33,7 @@ EVERY = 2500             # steps between dumped frames (0.05 s)
 def _flowpost(*args):
     exe = shutil.which("flowpost")
     cmd = [exe] if exe else [sys.executable, "-m", "flowpost.cli"]
-    return subprocess.run([*cmd, *map(str, args)], capture_output=True, text=True, timeout=600)
+    return run_watched([*cmd, *map(str, args)])
 
 
 def _coloured(png, rows=(0.0, 1.0), cols=(0.0, 1.0)) -> float:

@@ -8,10 +8,10 @@ from __future__ import annotations
 import io
 import math
 import shutil
-import subprocess
 import sys
 
 import matplotlib as mpl
+import matplotlib.image  # noqa: F401  (mpl.image below: a submodule that is not imported with mpl)
 import numpy as np
 import pytest
 import xarray as xr
@@ -26,6 +26,7 @@ from flowpost.layering import height_layers, initial_height
 from flowpost.plots.flows import FLOW_WINDOW, nearest_field_times
 from flowpost.plots.runs import layer_greys, run_labels
 from flowpost.report import MissingFiguresError, write_comparison
+from tests._progress import run_watched
 from tests.flowpost.test_readers import write_dump
 
 AMPLITUDE, WAVELENGTH = 0.016, 0.062     # m, case B's relief (examples/case-B.toml)
@@ -129,16 +130,17 @@ def test_fig11_of_a_planar_slope_says_so(bricks):
 # -- Fig. 12 --------------------------------------------------------------------------------------
 
 
-def test_fig12_shares_one_colour_scale(bricks):
+def test_fig12_colours_each_run_on_its_own_scale(bricks):
     analyses = [ds for _, ds in bricks]
     fig = plots.fig_12(analyses)
-    assert len(fig.axes) == 2 * 3 + 1
-    colls = [c for ax in fig.axes[:-1] for c in ax.collections if isinstance(c, PolyCollection)]
+    assert len(fig.axes) == 2 * 3 + 3                 # two views and a colour bar per run
+    colls = [c for ax in fig.axes[:6] for c in ax.collections if isinstance(c, PolyCollection)]
     assert len(colls) == 6
-    assert len({id(c.norm) for c in colls}) == 1
-    ys = np.concatenate([ds.deposit_surface_points.values[:, 1] for ds in analyses])
-    norm = colls[0].norm
-    assert (norm.vmin, norm.vmax) == (ys.min(), ys.max())
+    # a deposit high on the slope (case B) does not turn the others uniformly dark
+    for k, ds in enumerate(analyses):
+        ys = ds.deposit_surface_points.values[:, 1]
+        for c in colls[2 * k:2 * k + 2]:
+            assert (c.norm.vmin, c.norm.vmax) == (ys.min(), ys.max())
     # to scale, with the same limits for every run
     tops, sides = fig.axes[0:6:2], fig.axes[1:6:2]
     for group in (tops, sides):
@@ -297,7 +299,7 @@ def test_a_figure_that_fails_is_named_and_the_others_are_written(bricks, tmp_pat
 
 def _flowpost(*args):
     cmd = [FLOWPOST] if FLOWPOST else [sys.executable, "-m", "flowpost.cli"]
-    return subprocess.run([*cmd, *map(str, args)], capture_output=True, text=True, timeout=600)
+    return run_watched([*cmd, *map(str, args)])
 
 
 def test_cli_compare_figures(bricks, tmp_path):

@@ -16,6 +16,7 @@ import tempfile
 import pytest
 
 from flowpost.warmup import Warmup, kernels_cached, start_warmup, warm_kernels
+from tests._progress import wait_until
 
 
 def _child(code: str) -> Warmup:
@@ -24,26 +25,36 @@ def _child(code: str) -> Warmup:
     return Warmup(proc, log)
 
 
+def _ended(w: Warmup) -> Warmup:
+    """``w`` once its child has ended, however long the machine takes to start Python; then
+    :meth:`Warmup.wait` (no time limit) reports on an ended child."""
+    wait_until(lambda: w.process.poll() is not None, waiting_for="the warm-up child to end")
+    return w
+
+
 def test_a_failed_warmup_reports_false_and_logs_why(caplog):
-    w = _child("import sys; sys.stderr.write('no kernels today'); sys.exit(3)")
+    w = _ended(_child("import sys; sys.stderr.write('no kernels today'); sys.exit(3)"))
     with caplog.at_level(logging.INFO, logger="flowpost.warmup"):
-        assert w.wait(timeout=60) is False
+        assert w.wait() is False
     assert "exit status 3" in caplog.text and "no kernels today" in caplog.text
 
 
 def test_a_successful_warmup_reports_true():
-    assert _child("pass").wait(timeout=60) is True
+    assert _ended(_child("pass")).wait() is True
 
 
 def test_a_warmup_past_its_time_is_stopped():
+    # Not a verdict on speed: the child sleeps 60 s, so it cannot have ended 0.5 s after its
+    # start on any machine (a slower one only makes that surer); what is tested is what the
+    # warm-up does at its time limit.
     w = _child("import time; time.sleep(60)")
     assert w.wait(timeout=0.5) is False
     assert w.process.poll() is not None        # stopped, not left running
 
 
 def test_stop_after_the_end_is_harmless():
-    w = _child("pass")
-    assert w.wait(timeout=60)
+    w = _ended(_child("pass"))
+    assert w.wait()
     w.stop()
     assert w.process.returncode == 0
 
