@@ -1,9 +1,10 @@
 """Exports for the viewers and spreadsheets DEM users already have.
 
 - :func:`export_vtk`: a ParaView time series of a run: ``bricks.pvd`` (one ``.vtp`` per frame: each
-  particle's polyhedron with its velocity, angular velocity, speed and, optionally, solid fraction as
-  cell data), ``envelope.pvd`` (the alpha envelope of each frame as a surface) and
-  ``substrate.vtp``.
+  particle's polyhedron with its velocity, angular velocity, speed, whether the eviction kept it
+  and, optionally, solid fraction as cell data), ``envelope.pvd`` (the alpha envelope of each
+  frame's kept particles as a surface, defined as :func:`flowpost.analyse` defines its
+  ``volume``: the same eviction first, the same alpha) and ``substrate.vtp``.
 - :func:`export_csv`: an analysis file's time series and deposit metrics as CSV.
 """
 
@@ -14,7 +15,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from flowpost.core.checks import as_positive
+from flowpost.core.checks import as_nonnegative, as_positive
 
 __all__ = ["export_vtk", "export_csv"]
 
@@ -46,9 +47,10 @@ def _write_pvd(path: pathlib.Path, entries: list[tuple[float, str]]) -> None:
     tmp.replace(path)
 
 
-def bricks_polydata(run, i: int, solid_fraction=None):
+def bricks_polydata(run, i: int, solid_fraction=None, kept=None):
     """The particles of frame ``i`` as a ``pyvista.PolyData``: polyhedra (or, for spheres, points
-    with a ``radius`` array), with per-particle cell data."""
+    with a ``radius`` array), with per-particle cell data (``kept``, an (N,) bool array, as a
+    0/1 ``kept`` array: 1 where the eviction kept the particle)."""
     import pyvista as pv
 
     from flowpost.core.quaternion import rotate
@@ -64,6 +66,8 @@ def bricks_polydata(run, i: int, solid_fraction=None):
         data["angular_velocity"] = fr.angular_velocity[keep]
     if solid_fraction is not None:
         data["solid_fraction"] = np.asarray(solid_fraction)[keep]
+    if kept is not None:
+        data["kept"] = np.asarray(kept, dtype=np.uint8)[keep]
     if spheres:
         mesh = pv.PolyData(fr.position[keep])
         radius = np.array([s.sweep_radius for s in run.shapes])[run.species[keep]]
@@ -100,8 +104,16 @@ def bricks_polydata(run, i: int, solid_fraction=None):
 
 
 def export_vtk(run, directory, alpha: float = 0.05, frames=None, solid_fraction: bool = False,
-               n_neighbors: int = 50, progress: bool | None = None, force: bool = False) -> pathlib.Path:
+               n_neighbors: int = 50, progress: bool | None = None, force: bool = False,
+               evict_radius: float = 0.03) -> pathlib.Path:
     """Write a ParaView time series of a run.
+
+    The envelope of a frame is the one :func:`flowpost.analyse` measures with the same ``alpha``
+    and ``evict_radius`` (its defaults are these): the isolated particles are evicted first
+    (Appendix A1), then the alpha shape of the kept particles' corners (of their centres for a
+    run without them) is drawn, and its volume is the analysis' ``volume`` at that frame. Each
+    envelope file records ``volume`` (m^3), ``alpha`` (m), ``evict_radius`` (m) and ``n_kept`` as
+    field data; the bricks carry ``kept`` (1: kept, 0: evicted).
 
     Parameters
     ----------
@@ -112,6 +124,10 @@ def export_vtk(run, directory, alpha: float = 0.05, frames=None, solid_fraction:
     alpha : float, m
         Alpha of the envelope (a Delaunay tetrahedron of the corners is kept when its circumradius
         is < alpha; see docs/algorithms.md).
+    evict_radius : float, m
+        Isolation distance of the eviction before the envelope (Appendix A1; the analysis'
+        default). 0 evicts nothing: the envelope of every particle, larger than the analysis'
+        once bricks fly off.
     frames : sequence of int, optional
         Frames to export (default all).
     solid_fraction : bool
@@ -132,10 +148,12 @@ def export_vtk(run, directory, alpha: float = 0.05, frames=None, solid_fraction:
     import pyvista as pv
     from tqdm.auto import tqdm
 
+    from flowpost.fronts.eviction import evict_isolated
     from flowpost.geometry.alpha import alpha_shape
     from flowpost.io import open_run
 
     alpha = as_positive(alpha, "alpha")
+    evict_radius = as_nonnegative(evict_radius, "evict_radius")
     own = not hasattr(run, "frame")
     run = open_run(run) if own else run
     try:
@@ -157,27 +175,35 @@ def export_vtk(run, directory, alpha: float = 0.05, frames=None, solid_fraction:
                     empty = pv.PolyData()
                     if kind == "envelope":
                         empty.field_data["volume"] = [0.0]
+                        empty.field_data["alpha"] = [alpha]
+                        empty.field_data["evict_radius"] = [evict_radius]
+                        empty.field_data["n_kept"] = [0]
                     empty.save(out / name)
                     entries.append((float(run.time[j]), name))
                 continue
+            fr = run.frame(j)
             sf = None
             if solid_fraction:
                 from flowpost.geometry.fraction import solid_fraction as _sf
 
-                fr = run.frame(j)
                 sf = _sf(run.corners(j), fr.position, run.particle_volume, n_neighbors=n_neighbors,
                          alpha=alpha)
+            # the analysis' envelope (flowpost.analysis.frame_analysis.analyse_frame): the
+            # present particles, the isolated ones evicted, the alpha shape of the rest's corners
+            kept = np.ones(run.n_particles, bool) if fr.present is None else fr.present.copy()
+            if evict_radius > 0:
+                kept[kept] = evict_isolated(fr.position[kept], evict_radius)
             name = f"bricks_{j:05d}.vtp"
-            bricks_polydata(run, j, sf).save(out / name)
+            bricks_polydata(run, j, sf, kept=kept).save(out / name)
             bricks.append((float(run.time[j]), name))
-            corners = run.corners(j)
-            fr_present = run.frame(j).present
-            if fr_present is not None:
-                corners = corners[fr_present]
-            shape = alpha_shape(corners.reshape(-1, 3), alpha)
+            points = run.corners(j) if run.has_corners else fr.position[:, None, :]
+            shape = alpha_shape(points[kept].reshape(-1, 3), alpha)
             surface = shape.surface() if shape.n_components else pv.PolyData()
             ename = f"envelope_{j:05d}.vtp"
             surface.field_data["volume"] = [shape.volume]
+            surface.field_data["alpha"] = [alpha]
+            surface.field_data["evict_radius"] = [evict_radius]
+            surface.field_data["n_kept"] = [int(kept.sum())]
             surface.save(out / ename)
             envelopes.append((float(run.time[j]), ename))
         _write_pvd(out / "bricks.pvd", bricks)
@@ -192,6 +218,31 @@ def export_vtk(run, directory, alpha: float = 0.05, frames=None, solid_fraction:
     finally:
         if own:
             run.close()
+
+
+def _open_analysis(path):
+    """The analysis file at ``path``, or one line naming it when it is missing, truncated or not
+    an analysis (rather than NetCDF's bare "HDF error")."""
+    import xarray as xr
+
+    from flowpost.io.hdf5 import check_hdf5_file, read_superblock
+
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such analysis file")
+    if read_superblock(path) is not None:
+        check_hdf5_file(path)             # truncated or damaged: RunFileError naming the file
+    try:
+        ds = xr.open_dataset(path)
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{path} is not an analysis file written by flowpost analyse "
+                         f"({type(exc).__name__}); expected its NetCDF or .h5 output") from None
+    if not ds.data_vars:
+        # a run file opens as an empty root group: its data lie in H5MD's groups
+        ds.close()
+        raise ValueError(f"{path} holds no analysis variables (a run file?); expected the "
+                         "output of flowpost analyse (flowpost analyse RUN -o OUT.nc)")
+    return ds
 
 
 def export_csv(analysis, directory, force: bool = False) -> list[pathlib.Path]:
@@ -215,7 +266,7 @@ def export_csv(analysis, directory, force: bool = False) -> list[pathlib.Path]:
     """
     import xarray as xr
 
-    ds = analysis if isinstance(analysis, xr.Dataset) else xr.open_dataset(analysis)
+    ds = analysis if isinstance(analysis, xr.Dataset) else _open_analysis(analysis)
     out = pathlib.Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     written = []

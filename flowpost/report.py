@@ -1,5 +1,7 @@
 """One-page report of a run: every figure as PNG, a metrics table (JSON and CSV) and an
-``index.html`` showing them with the run's scenario (``flowpost report``).
+``index.html`` showing them (``flowpost report``): a short summary first (the headline numbers,
+beside the paper's for one of its reference runs, and the units), then the figures, then the
+full table with what each count and front means, the run and its scenario.
 
 The analysis is computed once and kept in the report folder (``analysis.nc``); a later report of
 the same run reuses it. An analysis file of another run is refused (its fingerprint differs).
@@ -21,7 +23,8 @@ import numpy as np
 from flowpost.energy import KINETIC_NAMES, STOP_FRACTION, stop_time
 
 __all__ = ["write_report", "write_comparison", "report_metrics", "MissingFiguresError",
-           "ANALYSIS_NAME", "COMPARE_CAPTIONS",
+           "ANALYSIS_NAME", "COMPARE_CAPTIONS", "UNITS", "paper_scenario", "summary_rows",
+           "count_legend",
            "front_arrival_time", "stop_time", "share_away_from_break", "STOP_FRACTION",
            "AWAY_FROM_BREAK"]
 
@@ -29,19 +32,38 @@ logger = logging.getLogger(__name__)
 
 ANALYSIS_NAME = "analysis.nc"
 _CAPTIONS = {
-    "fig4": "Perspective views of the flow, particles coloured by speed (Fig. 4).",
-    "fig5": "(a) Top and side views of the deposit; (b) front velocity against front position "
-            "on the horizontal plane (Fig. 5).",
-    "fig6": "Top and side views of the deposit's alpha envelope, coloured by altitude (Fig. 6).",
-    "fig7": "Relative volume V/V0 of the alpha envelope over time (Fig. 7).",
-    "fig8": "Velocity magnitude, angular velocity magnitude and solid fraction in the plane of "
-            "symmetry (Fig. 8).",
-    "fig9": "(a) Energies over time; (b) cumulative dissipation per X segment (Fig. 9).",
+    "fig4": "Perspective views of the flow, particles coloured by speed, one camera for every "
+            "view; the X axis drawn on the substrate beside the flow is the scale (Fig. 4).",
+    "fig5": "(a) Top and side views of the deposit, to scale and with the same X range; (b) front "
+            "velocity against front position on the horizontal plane (Fig. 5). Red: the "
+            "decelerating fit, the concave piecewise-linear fit of the front's x(t) (the front "
+            "never moves back nor speeds up), whose velocity is therefore a staircase that only "
+            "steps down, as the paper's stages; grey: the local slope of x(t), which shows the "
+            "surges the fit smooths over.",
+    "fig6": "Top and side views of the deposit's alpha envelope, to scale with the same X range, "
+            "coloured by altitude (Fig. 6).",
+    "fig7": "Relative volume V/V0 of the alpha envelope over time (Fig. 7); the paper's marks are "
+            "those of its run of 6,300 bricks.",
+    "fig8": "Velocity magnitude (m/s), angular velocity magnitude (rad/s) and solid fraction (a "
+            "fraction of 1) in the plane of symmetry (Fig. 8, whose units are degree/s and %: "
+            "1 rad/s = 57.3 degree/s). Each time is cropped to the flow, with the substrate line "
+            "below it, and drawn to scale.",
+    "fig9": "(a) Energies over time, the potential m g Y from Y = 0 (the horizontal plane), with "
+            "the paper's dissipation shares beside this run's (in red when the share of "
+            "collisions is above the paper's bound); (b) cumulative dissipation per X segment "
+            "over the segments holding at least 1 % of the largest one's (Fig. 9).",
     "figA1": "x-density: one frame, the raw (X, t) surface, the smoothed one with X_min(t) and "
              "X_max(t) (Fig. A1).",
     "figA2": "Steps of the envelope: particles, their corners, convex hull, alpha envelope "
              "(Fig. A2).",
 }
+
+UNITS = ("Units are SI throughout (m, s, J, m^3; angles in degrees, volumes also in L where "
+         "marked): shares of the dissipation and solid fractions are fractions of 1 (0.662 is "
+         "66.2 %) in this page, its figures and every file (metrics.json, metrics.csv, the "
+         "analysis, flowpost export --csv); angular velocities are in rad/s (the paper's Fig. 8 "
+         "gives degree/s: 1 rad/s = 57.3 degree/s).")
+"""The report's statement of its units, shown on its page."""
 
 
 class MissingFiguresError(RuntimeError):
@@ -145,17 +167,26 @@ def report_metrics(ds) -> list[tuple[str, float | int | str | None, str, str]]:
         rows.append((name, value, unit, text))
 
     add("n_frames", int(ds.sizes["time"]), "1", "frames analysed")
-    add("n_particles", int(ds.attrs.get("run_n_particles", 0)), "1", "particles")
+    n_all = int(ds.attrs.get("run_n_particles", 0))
+    add("n_particles", n_all, "1", "particles in the run, all of them")
+    if "n_kept" in ds:
+        add("n_kept_final", int(ds.n_kept[-1]), "1",
+            "particles the eviction keeps at the last frame: those with another centre within "
+            "the eviction radius (Appendix A1); the envelope and the fronts are theirs")
     add("duration", float(ds.time[-1] - ds.time[0]), "s", "time span of the frames")
     for name, unit, text in (
-            ("runout", "m", "R, transition line to deposit front"),
+            ("runout", "m", "R, from the break in slope to the deposit's farthest point (its "
+                            "particles' corners) at the last frame"),
             ("length", "m", "L, deposit length along X"),
             ("width", "m", "W, deposit width along Z"),
             ("height", "m", "H, deposit height above the substrate"),
             ("x_cm", "m", "X_CM, X of the deposit's centre of mass"),
             ("travel_angle_deg", "degree", "phi_CM, travel angle of the centre of mass"),
             ("fahrboeschung_deg", "degree", "phi_ap, fahrboeschung"),
-            ("n_deposit", "1", "particles in the deposit")):
+            ("n_deposit", "1", "particles in the deposit: the largest group of kept particles "
+                               "linked by centre distances within the eviction radius at the "
+                               "last frame (smaller groups that left the flow are not in it); "
+                               "R, L, W, H and X_CM are its")):
         value = _scalar(ds, name)
         add(name, int(value) if name == "n_deposit" and value is not None else value, unit, text)
     ratio = ds.volume_ratio.values
@@ -179,16 +210,21 @@ def report_metrics(ds) -> list[tuple[str, float | int | str | None, str, str]]:
         add("front_arrival_time", front_arrival_time(ds), "s",
             "when the front X_max reaches the break in slope (interpolated between frames)")
         add("front_final_x", float(ds.x_max[-1]) - xt, "m",
-            "front X_max at the last frame, from the break in slope")
+            "front X_max at the last frame, from the break in slope: where the smoothed "
+            "x-density of the kept centres falls below the threshold (Appendix A), so behind "
+            "the deposit's farthest corner (runout)")
     if "v_front" in ds and np.isfinite(ds.v_front.values).any():
         add("front_velocity_max", float(np.nanmax(ds.v_front.values)), "m/s",
             "largest front velocity")
     if all(k in ds for k in KINETIC_NAMES):
         add("stop_time", stop_time(ds), "s",
             f"from when the kinetic energy stays below {STOP_FRACTION:g} of its peak")
-    add("n_evicted_final", int(ds.n_evicted[-1]), "1", "isolated particles at the last frame")
+    add("n_evicted_final", int(ds.n_evicted[-1]), "1",
+        "particles evicted as isolated at the last frame: those present and not kept "
+        "(n_particles - n_kept_final when every particle is present)")
+    share = "share of the energy dissipated (a fraction of 1)"
     for key, text in MECHANISM_LABELS.items():
-        add(f"share_{key}", _scalar(ds, f"share_{key}"), "1", f"share of dissipation: {text}")
+        add(f"share_{key}", _scalar(ds, f"share_{key}"), "1", f"{share}: {text}")
     paper = {f"share_{key}" for key in MECHANISM_LABELS}
     for name in ds.data_vars:
         # A further wall class's shares (e.g. the release box's walls, class "box").
@@ -196,13 +232,13 @@ def report_metrics(ds) -> list[tuple[str, float | int | str | None, str, str]]:
                 and name not in paper):
             cls, mech = str(name)[len("share_"):].rsplit("_", 1)
             text = MECHANISM_WORDS[mech]
-            add(str(name), _scalar(ds, name), "1", f"share of dissipation: {cls} walls, {text}")
+            add(str(name), _scalar(ds, name), "1", f"{share}: {cls} walls, {text}")
     bs_n, bb_n = _scalar(ds, "share_bs_normal"), _scalar(ds, "share_bb_normal")
     add("share_collisions", None if bs_n is None or bb_n is None else bs_n + bb_n, "1",
-        "share of dissipation: brick-substrate and brick-brick normal damping")
+        f"{share}: brick-substrate and brick-brick normal damping")
     add("share_bs_tangential_away", share_away_from_break(ds), "1",
-        f"brick-substrate friction's share of the dissipation in segments centred more than "
-        f"{AWAY_FROM_BREAK:g} m from the break in slope")
+        f"brick-substrate friction's share (a fraction of 1) of the dissipation in segments "
+        f"centred more than {AWAY_FROM_BREAK:g} m from the break in slope")
     add("dissipated_final", _scalar(ds, "dissipated_final"), "J", "energy dissipated in all")
     released = (float(ds.potential[0] - ds.potential[-1]) if "potential" in ds else math.nan)
     dissipated = _scalar(ds, "dissipated_final")
@@ -346,33 +382,147 @@ def _fmt(value) -> str:
 
 _STYLE = ("<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;"
           "color:#222}img{max-width:100%;border:1px solid #ddd}table{border-collapse:collapse}"
-          "td,th{border:1px solid #ccc;padding:3px 8px;text-align:left}"
-          "pre{background:#f6f6f6;padding:1em;overflow-x:auto}figure{margin:2em 0}"
-          ".err{color:#a00}</style></head><body>")
+          "td,th{border:1px solid #ccc;padding:3px 8px;text-align:left;vertical-align:top}"
+          "td.num{text-align:right;white-space:nowrap}"
+          "pre{background:#f6f6f6;padding:1em;overflow-x:auto}"
+          "pre.wrap{white-space:pre-wrap;overflow-wrap:anywhere}figure{margin:2em 0}"
+          ".err{color:#a00}.note{color:#555;font-size:90%}</style></head><body>")
+
+#: the summary's rows: (metric, what it is, shown unit, factor from the metric's unit)
+_HEADLINE = (
+    ("n_particles", "particles", "", 1.0),
+    ("volume_ratio_max", "largest V/V0 (Fig. 7)", "", 1.0),
+    ("volume_ratio_max_time", "time of the largest V/V0", "s", 1.0),
+    ("volume_ratio_final", "V/V0 at the end", "", 1.0),
+    ("front_arrival_time", "front X_max at the break in slope", "s", 1.0),
+    ("stop_time", "motion stops", "s", 1.0),
+    ("volume_final", "deposit envelope volume", "L", 1e3),
+    ("runout", "run-out R: break to the deposit's farthest corner", "m", 1.0),
+    ("front_final_x", "front X_max at the end, from the break", "m", 1.0),
+    ("share_bs_tangential", "share of the dissipation: brick-substrate friction", "", 1.0),
+    ("share_bb_tangential", "share of the dissipation: brick-brick friction", "", 1.0),
+    ("share_collisions", "share of the dissipation: collisions (normal damping)", "", 1.0),
+    ("share_bs_tangential_away", f"brick-substrate friction's share farther than "
+                                 f"{AWAY_FROM_BREAK:g} m from the break", "", 1.0),
+)
+
+
+def paper_scenario(ds) -> bool:
+    """Whether the analysed run is one of the paper's reference runs, whose numbers the summary
+    sets beside the paper's: its scenario's ``name`` starts with ``reference`` (the examples'
+    ``reference*.toml``) and its slope is the paper's 45 degrees.
+
+    Examples
+    --------
+    >>> import xarray as xr
+    >>> paper_scenario(xr.Dataset(attrs={"scenario": 'name = "reference-small"',
+    ...                                  "slope_angle_deg": 45.0}))
+    True
+    >>> paper_scenario(xr.Dataset(attrs={"scenario": 'name = "synthetic"',
+    ...                                  "slope_angle_deg": 45.0}))
+    False
+    """
+    import tomllib
+
+    try:
+        name = str(tomllib.loads(str(ds.attrs.get("scenario", ""))).get("name", ""))
+    except tomllib.TOMLDecodeError:
+        return False
+    slope = ds.attrs.get("slope_angle_deg")
+    return (name.startswith("reference") and slope is not None
+            and abs(float(slope) - 45.0) < 1e-6)
+
+
+def summary_rows(ds, rows) -> list[tuple[str, str, str, str, str]]:
+    """The summary's rows: ``(metric, what, this run, paper, unit)`` as text, the paper's value
+    (Mollon et al. 2012) only where :func:`paper_scenario` holds and the paper states one; a
+    value that depends on the release's size (a volume, a distance) gets the paper's with its
+    6,300 bricks named when this run has another number of them, and a share above the
+    paper's bound says so."""
+    from flowpost.validation.reference import PAPER_N_PARTICLES, paper_value
+
+    values = {name: value for name, value, *_ in rows}
+    compare = paper_scenario(ds)
+    n = values.get("n_particles") or 0
+    out = []
+    for name, what, unit, factor in _HEADLINE:
+        if name not in values:
+            continue
+        value = values[name]
+        ours = "n/a" if value is None else (f"{value:,}" if isinstance(value, int)
+                                            else f"{value * factor:.3g}")
+        paper = ""
+        if compare:
+            try:
+                ref = paper_value(name)
+            except KeyError:
+                ref = None
+            if ref is not None:
+                paper = (f"{ref.value:,.0f}" if name == "n_particles"
+                         else f"{ref.value * factor:.3g}")
+                if ref.compare == "at_most":
+                    paper = "<= " + paper
+                    if value is not None and value > ref.value:
+                        ours += " (above the paper's bound)"
+                if ref.extensive and n != PAPER_N_PARTICLES:
+                    paper += f" (at {PAPER_N_PARTICLES:,} particles)"
+        out.append((name, what, ours, paper, unit))
+    return out
+
+
+def count_legend(rows) -> str:
+    """What the table's counts and fronts are, with this run's numbers, as one paragraph."""
+    v = {name: value for name, value, *_ in rows}
+
+    def num(name, unit=""):
+        x = v.get(name)
+        return "n/a" if x is None else (f"{x:,}" if isinstance(x, int) else f"{x:.3g}{unit}")
+
+    return (f"Counts: n_particles ({num('n_particles')}) is every particle of the run; "
+            f"n_kept_final ({num('n_kept_final')}) those the eviction keeps at the last frame "
+            f"(another centre within the eviction radius), n_evicted_final "
+            f"({num('n_evicted_final')}) the isolated rest; n_deposit ({num('n_deposit')}) the "
+            "deposit, the largest group of kept particles linked within the eviction radius "
+            "(the deposit metrics R, L, W, H, X_CM are its). Fronts: runout "
+            f"({num('runout', ' m')}) reaches the deposit's farthest brick corner; "
+            f"front_final_x ({num('front_final_x', ' m')}) is the x-density front X_max of the "
+            "kept centres (where the smoothed particles per segment fall below the threshold), "
+            "which lies behind it.")
 
 
 def _html(run_path, ds, rows, figures, failures, summary, scenario, how) -> str:
     e = html.escape
+    compare = paper_scenario(ds)
+    head = ("<tr><th>metric</th><th>what</th><th>this run</th>"
+            + ("<th>paper (Mollon et al. 2012)</th>" if compare else "") + "<th>unit</th></tr>")
     parts = [
         "<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
         f"<title>flowpost report: {e(run_path.name)}</title>",
         _STYLE,
         f"<h1>Report of {e(run_path.name)}</h1>",
-        f"<p>Analysis {e(how)} with alpha = {e(_fmt(ds.attrs.get('alpha')))} m, eviction "
-        f"radius {e(_fmt(ds.attrs.get('evict_radius')))} m, x-density segments of "
+        "<h2>Summary</h2>",
+        "<p>" + ("The run is one of the paper's reference runs: its numbers stand beside the "
+                 "paper's (<code>flowpost validate</code> gives the verdicts)." if compare else
+                 "The headline numbers (the paper's stand beside them for a run of its "
+                 "reference scenarios).") + "</p>",
+        f"<table>{head}",
+    ]
+    for name, what, ours, paper, unit in summary_rows(ds, rows):
+        parts.append(f"<tr><td>{e(name)}</td><td>{e(what)}</td><td class='num'>{e(ours)}</td>"
+                     + (f"<td class='num'>{e(paper)}</td>" if compare else "")
+                     + f"<td>{e(unit or '1')}</td></tr>")
+    parts += [
+        "</table>",
+        f"<p class='note'>{e(UNITS)}</p>",
+        f"<p class='note'>Analysis {e(how)} with alpha = {e(_fmt(ds.attrs.get('alpha')))} m, "
+        f"eviction radius {e(_fmt(ds.attrs.get('evict_radius')))} m, x-density segments of "
         f"{e(_fmt(ds.attrs.get('bin_width')))} m, threshold {e(_fmt(ds.attrs.get('threshold')))}"
         f"{e(_smoothing_text(ds))}"
         f" (Mollon et al. 2012, Appendix A). Files: <a href='metrics.json'>metrics.json</a>, "
         f"<a href='metrics.csv'>metrics.csv</a>, <a href='{ANALYSIS_NAME}'>{ANALYSIS_NAME}</a>."
         "</p>",
-        "<h2>Run</h2>", f"<pre>{e(summary)}</pre>",
-        "<h2>Metrics</h2>", "<table><tr><th>name</th><th>value</th><th>unit</th>"
-                            "<th>description</th></tr>",
+        "<h2>Figures</h2>",
     ]
-    for name, value, unit, text in rows:
-        parts.append(f"<tr><td>{e(name)}</td><td>{e(_fmt(value))}</td><td>{e(unit)}</td>"
-                     f"<td>{e(text)}</td></tr>")
-    parts.append("</table><h2>Figures</h2>")
     if failures:
         parts.append(f"<p class='err'>{len(failures)} figure(s) could not be drawn: "
                      f"{e(', '.join(failures))} (the reason is in each one's place below).</p>")
@@ -383,7 +533,13 @@ def _html(run_path, ds, rows, figures, failures, summary, scenario, how) -> str:
         elif name in failures:
             parts.append(f"<p class='err'><b>{name}</b> could not be drawn: "
                          f"{e(failures[name])}</p>")
-    parts.append("<h2>Scenario</h2>")
+    parts += ["<h2>Metrics</h2>", f"<p>{e(count_legend(rows))}</p>",
+              "<table><tr><th>name</th><th>value</th><th>unit</th><th>description</th></tr>"]
+    for name, value, unit, text in rows:
+        parts.append(f"<tr><td>{e(name)}</td><td class='num'>{e(_fmt(value))}</td>"
+                     f"<td>{e(unit)}</td><td>{e(text)}</td></tr>")
+    parts += ["</table>", "<h2>Run</h2>", f"<pre class='wrap'>{e(summary)}</pre>",
+              "<h2>Scenario</h2>"]
     if scenario.strip():
         n_lines = len(scenario.splitlines())
         parts.append(f"<details{' open' if n_lines <= 200 else ''}><summary>the scenario the run "
@@ -401,8 +557,8 @@ COMPARE_CAPTIONS = {
     "fig11": "(a) The substrate's relief in the plane of symmetry, with the amplitude (peak to "
              "trough) and wavelength of its undulations, or the planar slope; (b) side views of "
              "the flow at several times, particles coloured by speed (Fig. 11; the first run).",
-    "fig12": "Top and side views of the final deposit envelopes, coloured by altitude on one "
-             "scale (Fig. 12).",
+    "fig12": "Top and side views of the final deposit envelopes, to scale with common limits, "
+             "each coloured by altitude on its own scale (its colour bar beside it) (Fig. 12).",
     "fig13": "The particles of the release and of the deposit, coloured by their initial layer "
              "from black (bottom) to white (top), with Spearman's rank correlation of the "
              "initial and final heights (Fig. 13).",

@@ -85,7 +85,9 @@ def map_frames(task, frames, workers: int = 1, scheduler=None, progress: bool = 
         Frame indices.
     workers : int
         1 (or a single frame): in this process, closing :data:`OPEN_RUNS` afterwards; more: a
-        pool of that many processes, started with ``spawn``.
+        pool of that many processes, started with ``spawn``, except when the caller is a script
+        without an ``if __name__ == "__main__":`` block (each spawned worker would run the whole
+        script again): then in this process, said in an INFO log record.
     scheduler : str or distributed.Client, optional
         A Dask scheduler address or client: the frames are computed on that cluster (``workers``
         is then ignored).
@@ -111,7 +113,7 @@ def map_frames(task, frames, workers: int = 1, scheduler=None, progress: bool = 
     try:
         if scheduler is not None:
             return _map_dask(task, frames, scheduler, bar)
-        if workers == 1 or len(frames) <= 1:
+        if workers == 1 or len(frames) <= 1 or _unguarded_script():
             out = []
             with OPEN_RUNS:                 # this process's handles: closed when done
                 for i in frames:
@@ -123,6 +125,36 @@ def map_frames(task, frames, workers: int = 1, scheduler=None, progress: bool = 
     finally:
         if bar is not None:
             bar.close()
+
+
+def _unguarded_script() -> bool:
+    """Whether ``__main__`` is a script file with no ``if __name__ == "__main__":`` test anywhere.
+
+    ``spawn`` starts each worker by running the parent's script (as ``__mp_main__``): without that
+    test, the worker would call the analysis again and die in Python's "bootstrapping phase"
+    error (a ``BrokenProcessPool`` in the parent). Interactive sessions, ``python -c`` and
+    notebooks have no script file, and console scripts carry the test: they get the pool.
+    """
+    import ast
+    import logging
+    import sys
+
+    path = getattr(sys.modules.get("__main__"), "__file__", None)
+    try:
+        with open(path, "rb") as f:
+            tree = ast.parse(f.read())
+    except (TypeError, OSError, SyntaxError, ValueError):
+        return False
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Compare) and len(node.ops) == 1
+                and isinstance(node.ops[0], ast.Eq)
+                and {ast.dump(node.left), ast.dump(node.comparators[0])}
+                == {ast.dump(ast.Name("__name__", ast.Load())), ast.dump(ast.Constant("__main__"))}):
+            return False
+    logging.getLogger(__name__).info(
+        "%s has no 'if __name__ == \"__main__\":' block: computing the frames in this process "
+        "(put the call under one to use worker processes)", path)
+    return True
 
 
 def _map_pool(task, frames, workers, bar):

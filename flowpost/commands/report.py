@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
-from flowpost.commands._input import add_input_options, open_input
+from flowpost.commands._input import (
+    add_input_options,
+    add_run_argument,
+    is_analysis,
+    open_input,
+)
 
 
 def _cmd_report(args) -> int:
     from flowpost.report import write_report
 
+    if args.analysis is not None:
+        is_analysis(args.analysis)      # a truncated or damaged .nc: one line naming it
     with open_input(args) as run:
         index = write_report(run, args.output, analysis=args.analysis, force=args.force,
                              progress=None, workers=args.workers, measured=args.measured,
@@ -23,8 +30,7 @@ def add_parser(sub) -> None:
                                    "showing them with the run's scenario. A figure that cannot "
                                    "be drawn is named with its reason on stderr and in the "
                                    "page, and the exit status is 1 unless --allow-missing.")
-    p.add_argument("run", metavar="RUN", help="run file (flowpost H5MD, another code's H5MD, or a "
-                                              "LAMMPS/LIGGGHTS dump)")
+    add_run_argument(p)
     p.add_argument("-o", "--output", metavar="DIR", help="report folder "
                    "(default <run>_report beside the run)")
     p.add_argument("--analysis", metavar="FILE",

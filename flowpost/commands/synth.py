@@ -7,8 +7,12 @@ from __future__ import annotations
 def _cmd_synth(args) -> int:
     from flowpost.data import make_run_file
 
-    path = make_run_file(args.output, n_frames=args.frames, n_particles=args.particles,
-                         seed=args.seed, overwrite=args.overwrite)
+    try:
+        path = make_run_file(args.output, n_frames=args.frames, n_particles=args.particles,
+                             seed=args.seed, overwrite=args.overwrite)
+    except FileExistsError:
+        # the library says "pass overwrite=True": here the flag is what to pass
+        raise FileExistsError(f"{args.output} exists; pass --overwrite to replace it") from None
     print(f"wrote {path}")
     return 0
 

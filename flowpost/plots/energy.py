@@ -17,29 +17,39 @@ __all__ = ["fig_9", "draw_energies", "draw_segment_dissipation", "has_energies"]
 
 
 def _paper_shares(ax, results) -> None:
-    """The paper's dissipation shares (Sect. 4.2, Fig. 9a) beside ours, as a text box."""
+    """The paper's dissipation shares (Sect. 4.2, Fig. 9a) beside ours, as a text box; a share
+    of collisions above the paper's bound is flagged (a red box and a note)."""
     from flowpost.validation.reference import paper_value
 
-    lines = ["dissipation shares: paper / this run"]
+    lines = ["shares of the energy dissipated", "(fractions of 1): paper / this run"]
+    above = False
     for key, label in (("share_bs_tangential", "BS friction"), ("share_bb_tangential", "BB friction"),
                        ("share_collisions", "collisions (BS + BB normal)")):
         ref = paper_value(key)
         if key == "share_collisions":
             parts = [results[k] for k in ("share_bs_normal", "share_bb_normal") if k in results]
             ours = float(sum(parts)) if len(parts) == 2 else np.nan
-            paper = f"<= {100 * ref.value:.1f} %"
+            paper = f"<= {ref.value:.3f}"
+            above = bool(np.isfinite(ours) and ours > ref.value)
         else:
             ours = float(results[key]) if key in results else np.nan
-            paper = f"{100 * ref.value:.1f} %"
-        mine = f"{100 * ours:.1f} %" if np.isfinite(ours) else "n/a"
+            paper = f"{ref.value:.3f}"
+        mine = f"{ours:.3f}" if np.isfinite(ours) else "n/a"
         lines.append(f"{label}: {paper} / {mine}")
+    if above:
+        lines.append("collisions ABOVE the paper's bound")
+    colour = "#c0392b" if above else "#e67e22"
     ax.text(1.01, 0.0, "\n".join(lines), transform=ax.transAxes, ha="left", va="bottom",
-            fontsize=7, bbox={"boxstyle": "round", "fc": "white", "ec": "#e67e22", "alpha": 0.9})
+            fontsize=7, color="#a00000" if above else "k",
+            bbox={"boxstyle": "round", "fc": "white", "ec": colour, "alpha": 0.9,
+                  "lw": 1.6 if above else 1.0})
 
 
 def fig_9(results, fig=None, paper: bool = True):
-    """Fig. 9: (a) potential energy, kinetic energies (X, Y, Z, rotation) and the four cumulative
-    dissipations over time; (b) cumulative dissipation per X segment by mechanism at the end.
+    """Fig. 9: (a) potential energy (m g Y, zero at Y = 0: the horizontal plane), kinetic
+    energies (X, Y, Z, rotation) and the four cumulative dissipations over time; (b) cumulative
+    dissipation per X segment by mechanism at the end, over the segments that hold 1 % of the
+    largest one's or more (what lies beyond is said in the panel).
 
     A run without energies gets panels that say so; one without dissipation (energies recomputed
     from the velocities) shows the potential and kinetic energies only.
@@ -50,8 +60,10 @@ def fig_9(results, fig=None, paper: bool = True):
         From :func:`flowpost.analyse`.
     fig : matplotlib.figure.Figure, optional
     paper : bool
-        Show the paper's dissipation shares (Sect. 4.2: brick-substrate friction 66.2 %,
-        brick-brick friction 24.2 %, collisions small) beside this run's in panel (a).
+        Show the paper's dissipation shares (Sect. 4.2: brick-substrate friction 0.662,
+        brick-brick friction 0.242, collisions at most 0.096; fractions of the energy
+        dissipated) beside this run's in panel (a), a share of collisions above that bound
+        flagged in red.
 
     Returns
     -------
@@ -106,7 +118,8 @@ def draw_energies(ax, results, paper: bool = False, legend: bool = True,
         no_data(ax, "this run file has no energies\n(and no velocities to recompute them)")
         return
     if "potential" in results:
-        ax.plot(t, results.potential, color="k", lw=2, label="potential")
+        ax.plot(t, results.potential, color="k", lw=2,
+                label="potential m g Y\n(zero at Y = 0, the horizontal plane)")
     for name, label in KINETIC_LABELS.items():
         if name in results and np.isfinite(results[name].values).any():
             ax.plot(t, results[name], _KINETIC_STYLES[name], color="#2ca02c", lw=1.5,
@@ -161,9 +174,17 @@ def draw_segment_dissipation(ax, results, legend: bool = True,
                color=MECHANISM_COLOURS[m], edgecolor="white", lw=0.3,
                label=MECHANISM_LABELS[m])
         bottom = bottom + val
-    used = np.flatnonzero(bottom > 0)
+    # the axis spans the segments where something happens: 1 % of the largest segment's
+    # dissipation or more; what lies beyond is said
+    used = np.flatnonzero(bottom >= 0.01 * bottom.max()) if bottom.max() > 0 else []
     if len(used):
-        ax.set_xlim(edges[used[0]] - widths[0], edges[used[-1] + 1] + widths[0])
+        first, last = used[0], used[-1]
+        ax.set_xlim(edges[first] - widths[first], edges[last + 1] + widths[last])
+        outside = 1.0 - bottom[first:last + 1].sum() / bottom.sum()
+        if outside > 0:
+            ax.text(0.99, 0.98, f"{100 * outside:.2g} % of the dissipation lies in segments\n"
+                    "outside this range (each < 1 % of the largest)", transform=ax.transAxes,
+                    ha="right", va="top", fontsize=7, color="0.35")
     ax.axvline(float(results.attrs.get("transition_x", 0.0)), color="0.4", ls="--", lw=1)
     ax.set_xlabel(f"X (m), segments of {float(np.median(widths)):.2g} m")
     ax.set_ylabel("cumulative dissipation (J)")

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flowpost.plots._style import new_figure, no_data, plan_views, substrate_profile, to_scale
+from flowpost.plots._style import new_figure, no_data, plan_views, substrate_profile
 
 __all__ = ["fig_6", "fig_A2", "particle_polygons", "sphere_radius", "present_particles",
            "open_results_run", "draw_projected_faces", "drawn_as_spheres"]
@@ -161,7 +161,8 @@ def draw_projected_faces(ax, points, faces, i, j, depth_axis, colour_values, nor
 
 
 def fig_6(results, fig=None):
-    """Fig. 6: top and side views of the final deposit's alpha envelope, coloured by altitude.
+    """Fig. 6: top and side views of the final deposit's alpha envelope, coloured by altitude
+    (viridis), to scale with the same X range.
 
     Parameters
     ----------
@@ -183,18 +184,15 @@ def fig_6(results, fig=None):
         return fig
     pts = results.deposit_surface_points.values
     faces = results.deposit_surface_faces.values
-    fig, top, side = plan_views(fig, pts, extra_width=1.2)
+    fig, top, side = plan_views(fig, pts, results, extra_width=1.2)
     alt = pts[faces][:, :, 1].mean(axis=1)
-    cmap = mpl.colormaps["jet"]
+    cmap = mpl.colormaps["viridis"]
     norm = mpl.colors.Normalize(float(pts[:, 1].min()), float(pts[:, 1].max()) or 1e-9)
     # top view seen from +Y: highest faces last; side view seen from +Z: nearest (largest z) last
     draw_projected_faces(top, pts, faces, 0, 2, 1, alt, norm, cmap)
     draw_projected_faces(side, pts, faces, 0, 1, 2, alt, norm, cmap)
-    lo, hi = pts[:, 0].min(), pts[:, 0].max()
-    pad = 0.05 * (hi - lo + 1e-9)
-    substrate_profile(side, results, (lo - pad, hi + pad))
+    substrate_profile(side, results, side.get_xlim())
     for ax, name in ((top, "Z (m)"), (side, "Y (m)")):
-        to_scale(ax, (lo - pad, hi + pad))
         ax.set_ylabel(name)
     side.set_xlabel("X (m)")
     top.set_title(f"Deposit envelope (alpha = {results.attrs.get('alpha', 0.05):g} m): top view",

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flowpost.plots._style import new_figure, no_data, substrate_profile, to_scale
+from flowpost.plots._style import new_figure, no_data, substrate_profile
 
 __all__ = ["fig_5", "fig_7", "fig_A1", "read_contour_csv"]
 
@@ -47,6 +47,11 @@ def fig_5(results, measured=None, fig=None):
     (b) front velocity against front position on the horizontal plane
     (:func:`flowpost.fronts.front.front_on_plane` of ``x_max_raw``: non-decreasing in X, never negative).
 
+    The two views of (a) are drawn to scale with the same X range. Panel (b) draws the
+    decelerating fit, the concave piecewise-linear fit of the front's x(t) (the front never
+    moves back nor speeds up; docs/algorithms.md): its velocity is a staircase that only steps
+    down, the paper's stages; the local slope of x(t) beside it shows what it smooths over.
+
     Parameters
     ----------
     results : xarray.Dataset
@@ -59,25 +64,37 @@ def fig_5(results, measured=None, fig=None):
     -------
     matplotlib.figure.Figure
     """
-    fig = new_figure(fig, (11.0, 5.5))
-    grid = fig.add_gridspec(2, 2, width_ratios=(1.3, 1.0))
-    top, side = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[1, 0])
-    vel = fig.add_subplot(grid[:, 1])
+    from flowpost.plots._style import plan_ranges, plan_views
+
     if measured is not None and not isinstance(measured, dict):
         measured = read_contour_csv(measured)
     pts = results.deposit_surface_points.values if "deposit_surface_points" in results else None
     faces = results.deposit_surface_faces.values if pts is not None else None
-    if pts is None or len(faces) == 0:
+    has_deposit = pts is not None and len(faces) > 0
+    extra = None
+    if has_deposit and measured is not None:
+        m = len(measured["x"])
+        extra = np.column_stack([measured["x"]] + [measured.get(k, np.full(m, np.nan))
+                                                   for k in ("y", "z")])
+    # the views fill their column (6.2 in): the figure as tall as they need
+    height = 5.5
+    if has_deposit:
+        x, z, y = plan_ranges(pts, results, extra)
+        span = x[1] - x[0]
+        height = float(np.clip(6.2 * (max(z[1] - z[0], 0.12 * span)
+                                      + max(y[1] - y[0], 0.12 * span)) / span + 1.5, 4.5, 9.0))
+    fig = new_figure(fig, (11.0, height))
+    grid = fig.add_gridspec(1, 2, width_ratios=(1.3, 1.0))
+    if not has_deposit:
+        sub = grid[0, 0].subgridspec(2, 1)
+        top, side = fig.add_subplot(sub[0]), fig.add_subplot(sub[1])
         no_data(top, "no deposit envelope")
         no_data(side, "no deposit envelope")
     else:
+        _, top, side = plan_views(fig, pts, results, extra=extra, grid=grid[0, 0])
         _silhouette(top, pts, faces, 0, 2, "#4a7ab5")
         _silhouette(side, pts, faces, 0, 1, "#4a7ab5")
-        lo, hi = pts[:, 0].min(), pts[:, 0].max()
-        pad = 0.05 * (hi - lo + 1e-9)
-        substrate_profile(side, results, (lo - pad, hi + pad))
-        for ax in (top, side):
-            to_scale(ax, (lo - pad, hi + pad))
+        substrate_profile(side, results, side.get_xlim())
         if measured is not None:
             for ax, key in ((top, "z"), (side, "y")):
                 if key in measured:
@@ -89,6 +106,7 @@ def fig_5(results, measured=None, fig=None):
     side.set_ylabel("Y (m)")
     side.set_xlabel("X (m)")
 
+    vel = fig.add_subplot(grid[0, 1])          # the third axes, after the two views
     _front_velocity(vel, results)
     vel.set_xlabel("front position on the horizontal plane, X (m)")
     vel.set_ylabel("front velocity (m/s)")
@@ -125,9 +143,9 @@ def _front_velocity(ax, results) -> None:
         # the decelerating fit (the front never moves back nor speeds up: the paper's stages),
         # and the local slope beside it, which shows the surges that fit smooths over
         ax.plot(curve.x_decelerating.values, curve.velocity_decelerating.values, "o-", ms=3,
-                color="#c0392b", label="simulated front, decelerating fit")
+                color="#c0392b", label="decelerating fit: concave piecewise-linear x(t)")
         ax.plot(curve.x.values[drawn], curve.velocity.values[drawn], "-", lw=0.8,
-                color="0.55", label=f"local slope over +-{bandwidth:g} s")
+                color="0.55", label=f"local slope of x(t) over +-{bandwidth:.2g} s")
         ax.set_xlim(left=0.0)
         ax.set_ylim(bottom=0.0)
         ax.legend(fontsize=8)
@@ -136,13 +154,17 @@ def _front_velocity(ax, results) -> None:
 def fig_7(results, ax=None, paper: bool = True):
     """Fig. 7: relative volume V/V0 of the alpha envelope over time.
 
+    The legend stands right of the panel, clear of the curve and of the line of the front's
+    arrival at the slope change.
+
     Parameters
     ----------
     results : xarray.Dataset
     ax : matplotlib.axes.Axes, optional
     paper : bool
         Mark the paper's values (Sect. 4.1): a star at the peak (0.64 s, 1.9) and a dotted line
-        at the final 1.4.
+        at the final 1.4. They are the paper's run of 6,300 bricks: the legend says so, and
+        how many this run has when they differ (``attrs["run_n_particles"]``).
 
     Returns
     -------
@@ -154,22 +176,23 @@ def fig_7(results, ax=None, paper: bool = True):
     >>> t = np.linspace(0, 1.4, 15)
     >>> v = 0.04 * (1 + 0.9 * np.sin(np.pi * t / 1.4))
     >>> ds = xr.Dataset({"volume": ("time", v), "volume_ratio": ("time", v / v[0])},
-    ...                 coords={"time": t})
-    >>> len(fig_7(ds).axes)
-    1
+    ...                 coords={"time": t}, attrs={"run_n_particles": 600})
+    >>> fig = fig_7(ds)
+    >>> len(fig.axes), fig.axes[0].get_legend().get_title().get_text().splitlines()
+    (1, ["the paper's marks: its run of 6,300 bricks", '(this run: 600)'])
     """
     if ax is None:
-        fig = new_figure(None, (6.5, 4.0))
+        fig = new_figure(None, (8.6, 4.0))
         ax = fig.add_subplot()
     else:
         fig = ax.figure
     t, r = results.time.values, results.volume_ratio.values
-    ax.plot(t, r, "-", color="#1f4e79", lw=1.8, marker="o" if len(t) < 30 else None, ms=3)
+    ax.plot(t, r, "-", color="#1f4e79", lw=1.8, marker="o" if len(t) < 30 else None, ms=3,
+            label="V/V0 of this run")
     if np.isfinite(r).any():
         k = int(np.nanargmax(r))
         ax.plot(t[k], r[k], "o", color="#c0392b", ms=6, label=f"max {r[k]:.2f} at t = {t[k]:.2f} s")
         ax.plot(t[-1], r[-1], "s", color="#1f4e79", ms=5, label=f"final {r[-1]:.2f}")
-        ax.legend(loc="lower right", fontsize=8)
         ax.set_ylim(0.0, max(1.05 * float(np.nanmax(r)), 1.1))
     xt = float(results.attrs.get("transition_x", 0.0))
     if "x_max" in results:
@@ -179,8 +202,9 @@ def fig_7(results, ax=None, paper: bool = True):
             ax.text(t[reached[0]], 0.03, " front at the slope change", transform=ax.get_xaxis_transform(),
                     fontsize=8, color="0.35")
     ax.axhline(1.0, color="0.7", lw=0.8)
+    title = None
     if paper:
-        from flowpost.validation.reference import paper_value
+        from flowpost.validation.reference import PAPER_N_PARTICLES, paper_value
 
         peak, when = paper_value("volume_ratio_max"), paper_value("volume_ratio_max_time")
         final = paper_value("volume_ratio_final")
@@ -188,9 +212,14 @@ def fig_7(results, ax=None, paper: bool = True):
                 label=f"paper: max {peak.value:g} at t = {when.value:g} s")
         ax.axhline(final.value, color="#e67e22", ls=":", lw=1.2,
                    label=f"paper: final {final.value:g}")
-        ax.legend(loc="lower right", fontsize=8)
         top = max(ax.get_ylim()[1], 1.05 * peak.value)
         ax.set_ylim(0.0, top)
+        n = int(results.attrs.get("run_n_particles", 0) or 0)
+        title = f"the paper's marks: its run of {PAPER_N_PARTICLES:,} bricks"
+        if n and n != PAPER_N_PARTICLES:
+            title += f"\n(this run: {n:,})"
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, title=title,
+              title_fontsize=8, alignment="left")
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("relative volume V/V0")
     v0 = float(results.volume[0]) * 1e3

@@ -385,8 +385,9 @@ def fig_11(results, run=None, times=None, fig=None, labels=None):
 
 def fig_12(results, labels=None, fig=None):
     """Fig. 12: top (X-Z) and side (X-Y) views of the final deposit envelopes of several runs,
-    one pair of rows per run, coloured by altitude Y on one colour scale, to scale with common
-    limits, the idealised substrate on the side views.
+    one pair of rows per run, coloured by altitude Y (viridis) on each run's own scale (its
+    colour bar beside it: a deposit high on the slope does not turn a low one uniformly dark),
+    to scale with common limits, the idealised substrate on the side views.
 
     Parameters
     ----------
@@ -408,7 +409,7 @@ def fig_12(results, labels=None, fig=None):
     ...                   "deposit_surface_faces": (("surface_face", "corner"),
     ...                                             [[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]])})
     >>> fig = fig_12([env, env.isel(surface_face=slice(0, 0))], labels=["A", "B"])
-    >>> len(fig.axes)          # two views per run and one colour bar
+    >>> len(fig.axes)          # two views per run and a colour bar per run with an envelope
     5
     """
     import matplotlib as mpl
@@ -433,11 +434,9 @@ def fig_12(results, labels=None, fig=None):
     fig = new_figure(fig, (width + 1.4, height))
     axes = fig.subplots(2 * len(runs), 1, squeeze=False,
                         gridspec_kw={"height_ratios": [top_h, side_h] * len(runs)})[:, 0]
-    cmap = mpl.colormaps["jet"]
-    norm = mpl.colors.Normalize(float(lo[1]), float(hi[1]) if hi[1] > lo[1] else lo[1] + 1e-9)
+    cmap = mpl.colormaps["viridis"]
     pad = 0.05 * (hi[0] - lo[0] + 1e-9)
     x_range = (lo[0] - pad, hi[0] + pad)
-    drawn = []
     for k, (ds, name, ok) in enumerate(zip(runs, names, has, strict=True)):
         top, side = axes[2 * k], axes[2 * k + 1]
         if not ok:
@@ -447,6 +446,8 @@ def fig_12(results, labels=None, fig=None):
         pts = ds.deposit_surface_points.values
         faces = ds.deposit_surface_faces.values
         alt = pts[faces][:, :, 1].mean(axis=1)
+        y0, y1 = float(pts[:, 1].min()), float(pts[:, 1].max())
+        norm = mpl.colors.Normalize(y0, y1 if y1 > y0 else y0 + 1e-9)
         # top view seen from +Y: highest faces last; side view seen from +Z: nearest last
         draw_projected_faces(top, pts, faces, 0, 2, 1, alt, norm, cmap)
         draw_projected_faces(side, pts, faces, 0, 1, 2, alt, norm, cmap)
@@ -460,11 +461,9 @@ def fig_12(results, labels=None, fig=None):
             ax.set_ylabel(label)
         top.set_title(f"{name}: deposit envelope, top view", fontsize=10, loc="left")
         side.set_title(f"{name}: side view", fontsize=10, loc="left")
-        drawn += [top, side]
+        fig.colorbar(mpl.cm.ScalarMappable(norm, cmap), ax=[top, side], shrink=0.9,
+                     label=f"{name}: altitude Y (m)")
     axes[-1].set_xlabel("X (m)")
-    if drawn:
-        fig.colorbar(mpl.cm.ScalarMappable(norm, cmap), ax=list(axes), label="altitude Y (m)",
-                     shrink=0.8)
     return fig
 
 

@@ -85,10 +85,45 @@ def _offscreen():
             vtkLogger.SetStderrVerbosity(vtkLogger.ConvertToVerbosity(verbosity))
 
 
-def render_frame(run, i: int, clim, window_size=(900, 600), camera=None) -> np.ndarray:
+def _ground_axis(plotter, run, x_range, z: float) -> None:
+    """An X axis drawn on the substrate at ``z`` (m): a black line along the substrate's profile
+    over ``x_range`` (m) with a tick and a label every 0.1, 0.2 or 0.5 m, the labels anchored at
+    their 3-D points (so that they sit where they measure in the perspective view) and never
+    hidden."""
+    import pyvista as pv
+
+    from flowpost.deposit import substrate_height
+
+    theta = run.scene.get("slope_angle_deg")
+    theta = float(theta) if theta is not None and np.isfinite(float(theta)) else None
+    xt = float(run.scene.get("transition_x", 0.0))
+    lo, hi = x_range
+    step = next(s for s in (0.1, 0.2, 0.5, 1.0) if (hi - lo) / s <= 6)
+    ticks = np.arange(np.ceil(lo / step) * step, hi + 1e-9, step)
+    xs = np.unique(np.concatenate([np.linspace(lo, hi, 60), ticks, [xt] if lo < xt < hi else []]))
+
+    def at(x):
+        x = np.atleast_1d(np.asarray(x, dtype=np.float64))
+        return np.column_stack([x, substrate_height(x, theta, xt) + 0.002, np.full(len(x), z)])
+
+    plotter.add_mesh(pv.lines_from_points(at(xs)), color="black", line_width=3)
+    for x in ticks:
+        a, b = at([x])[0], at([x])[0] + [0.0, 0.0, 0.03]
+        plotter.add_mesh(pv.Line(a, b), color="black", line_width=3)
+    labels = [f"{x:.1f}".replace("-0.0", "0.0") for x in ticks]
+    labels[-1] += " m"
+    points = at(ticks) + [0.0, 0.0, 0.07]
+    plotter.add_point_labels(points, [f"X = {labels[0]}", *labels[1:]], font_size=30,
+                             text_color="black", shape=None, show_points=False,
+                             always_visible=True, justification_horizontal="center")
+
+
+def render_frame(run, i: int, clim, window_size=(900, 600), camera=None,
+                 ground_axis=None) -> np.ndarray:
     """(H, W, 3) uint8 image of frame ``i``: the particles present coloured by speed (m/s)
     (bricks as polyhedra, spheres as spheres) over the substrate, seen from the side and above,
-    behind the release."""
+    behind the release; with ``ground_axis`` (``(x0, x1, z)``, m) an X axis with ticks drawn on
+    the substrate at ``z`` from ``x0`` to ``x1``."""
     import pyvista as pv
 
     with _offscreen():
@@ -101,6 +136,8 @@ def render_frame(run, i: int, clim, window_size=(900, 600), camera=None) -> np.n
             for mesh in _particle_meshes(run, i):
                 plotter.add_mesh(mesh, scalars="speed", cmap="viridis", clim=clim,
                                  show_scalar_bar=False, lighting=True)
+            if ground_axis is not None:
+                _ground_axis(plotter, run, ground_axis[:2], ground_axis[2])
             if camera is not None:
                 plotter.camera_position = camera
             return np.asarray(plotter.screenshot(return_img=True))
@@ -108,9 +145,8 @@ def render_frame(run, i: int, clim, window_size=(900, 600), camera=None) -> np.n
             plotter.close()
 
 
-def _camera(run, frames):
-    """One camera for every view: looking at the centre of the flow's extent, from the +Z side,
-    above and ahead, far enough to hold every frame."""
+def _extent(run, frames) -> tuple[np.ndarray, np.ndarray]:
+    """The smallest and largest X, Y, Z of the particles' centres over ``frames``, m."""
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for i in frames:
         p = run.frame(int(i)).position
@@ -119,6 +155,13 @@ def _camera(run, frames):
             lo, hi = np.minimum(lo, p.min(axis=0)), np.maximum(hi, p.max(axis=0))
     if not np.all(np.isfinite(lo)):                   # no particle in any of the frames
         lo, hi = np.full(3, -0.5), np.full(3, 0.5)
+    return lo, hi
+
+
+def _camera(run, frames):
+    """One camera for every view: looking at the centre of the flow's extent, from the +Z side,
+    above and ahead, far enough to hold every frame."""
+    lo, hi = _extent(run, frames)
     centre = (lo + hi) / 2
     size = float(np.max(hi - lo)) + 0.2
     eye = centre + size * np.array([0.45, 0.75, 1.3])
@@ -129,7 +172,8 @@ def fig_4(results, run=None, frames=None, fig=None):
     """Fig. 4: perspective views of the flow at several times (default the analysis' field
     times, at most 6), the particles present coloured by speed: polyhedra (bricks) as their
     faces, spheres as spheres of their radius (and polyhedra of a run without orientations as
-    spheres of their volume).
+    spheres of their volume). Every view has the same camera and an X axis drawn on the
+    substrate beside the flow (ticks every 0.1-0.5 m, labelled in m) as its scale.
 
     Parameters
     ----------
@@ -170,7 +214,10 @@ def fig_4(results, run=None, frames=None, fig=None):
                     vmax = max(vmax, float(np.percentile(speed, 99)))
         clim = (0.0, vmax or 1.0)
         camera = _camera(run, frames)
-        images = [(run.time[i], render_frame(run, i, clim, camera=camera)) for i in frames]
+        lo, hi = _extent(run, frames)
+        axis = (float(lo[0]) - 0.05, float(hi[0]) + 0.05, float(hi[2]) + 0.05)
+        images = [(run.time[i], render_frame(run, i, clim, camera=camera, ground_axis=axis))
+                  for i in frames]
     finally:
         if opened:
             run.close()

@@ -94,7 +94,7 @@ def test_fig8_maps():
     assert len(fig.axes) == 2 * 3 + 3
     assert_not_blank(fig)
     # the speed colour bar spans the speeds inside the disc (1.3 .. 1.7), from 0
-    cbar = [ax for ax in fig.axes if ax.get_label() == "<colorbar>"][0]
+    cbar = [ax for ax in fig.axes if ax.get_xlabel() == "velocity magnitude (m/s)"][0]
     lo, hi = sorted(cbar.get_xlim())
     assert lo == pytest.approx(0.0)
     assert 1.6 < hi <= 1.7 + 1e-9
