@@ -169,9 +169,10 @@ def run_finished(output) -> str | None:
     """Why the run in ``output`` ended (``"stop rule"``, ``"t_max"``), or None for a run that
     has not ended (stopped, killed, still running) or was written before the attribute
     existed."""
-    import h5py
+    from flowpost.io.hdf5 import open_hdf5
 
-    with h5py.File(output, "r") as f:
+    # open_hdf5: a file left by a killed writer (marked as being written) opens read-only
+    with open_hdf5(output) as f:
         v = f.attrs.get("finished")
     return None if v is None else (v.decode() if isinstance(v, bytes) else str(v))
 
@@ -179,9 +180,9 @@ def run_finished(output) -> str | None:
 def run_wall_time(output) -> float | None:
     """The run file's ``wall_s`` attribute (seconds), or None for a file without one (written
     before it existed, by another program, or by a run killed before its end)."""
-    import h5py
+    from flowpost.io.hdf5 import open_hdf5
 
-    with h5py.File(output, "r") as f:
+    with open_hdf5(output) as f:
         v = f.attrs.get("wall_s")
     return None if v is None else float(v)
 
