@@ -162,8 +162,10 @@ def advance(nsteps, pending, finish, dt, gravity, skin, vmax_step,
     gap = gap_with_room(gap, P)
     wpf, wpe, wovf = work_with_room(wpf, wpe, wovf, W)
     # Pairs that cannot touch yet are skipped: their distance bound at the pose of the last
-    # list build (xref, rref) against how far their bodies have moved since.
-    pair_gaps(pairs, xref, rref, species, half, rad, gap[:P])
+    # list build (xref, rref) against how far their bodies have moved since. A call that
+    # continues a pending one finds the bounds of the same build in ``gap`` already.
+    if not pending:
+        pair_gaps(pairs, xref, rref, species, half, rad, gap[:P])
     for _ in range(nsteps):
         if pending:  # forces of the last step computed but not yet reduced and kicked
             reduce_kick_drift(mass, gravity, boff, bent, pf[:P], woff, wpf[:W], force, torque,

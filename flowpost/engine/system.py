@@ -332,7 +332,7 @@ class System:
         """Advance ``nsteps`` steps (fewer if the run became unstable).
 
         With an adaptive thread count (:func:`flowpost.engine.threads.governor`) the steps run
-        in chunks of about a quarter of a second, each on the thread count the governor picks;
+        in chunks of about a second, each on the thread count the governor picks;
         any split of the steps gives the same numbers as one call."""
         from .threads import governor
 

@@ -99,6 +99,9 @@ class ThreadGovernor:
     chunk_s : float, s
         Wall time a chunk of steps aims at: long enough that timing noise and a switch's cost
         are small beside it, short enough to follow the load.
+    min_steps : int
+        The fewest steps in a chunk (half as many in a probe): a chunk boundary costs a
+        little (the thread count set, the chunk timed), so a slow machine still cuts few.
     probe_min, probe_max : int
         Chunks between probes, at first and at most.
     jump : float
@@ -120,8 +123,8 @@ class ThreadGovernor:
     1
     """
 
-    def __init__(self, threads: int, chunk_s: float = 0.25, probe_min: int = 4,
-                 probe_max: int = 128, jump: float = 1.5):
+    def __init__(self, threads: int, chunk_s: float = 1.0, probe_min: int = 4,
+                 probe_max: int = 128, jump: float = 1.5, min_steps: int = 100):
         if int(threads) < 2:
             raise ValueError(f"threads is {threads}; a governor chooses between 1 and at least 2")
         self.counts = (int(threads), 1)
@@ -130,6 +133,7 @@ class ThreadGovernor:
         self.probe_min = int(probe_min)
         self.probe_max = int(probe_max)
         self.jump = float(jump)
+        self.min_steps = int(min_steps)
         self.interval = self.probe_min
         self.until_probe = self.probe_min
         self.per_step = {}          # count -> wall seconds per step of its last chunk
@@ -151,7 +155,9 @@ class ThreadGovernor:
         t = self.per_step.get(self.threads()) or self.per_step.get(self.current)
         if not t:
             return default
-        return max(10, int((self.chunk_s / 4 if self.probing else self.chunk_s) / t))
+        if self.probing:
+            return max(self.min_steps // 2, int(self.chunk_s / 4 / t))
+        return max(self.min_steps, int(self.chunk_s / t))
 
     def record(self, threads: int, steps: int, wall_s: float) -> None:
         """Account a chunk of ``steps`` steps run on ``threads`` threads in ``wall_s`` s."""
