@@ -32,11 +32,9 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from flowpost.core.checks import as_array, as_points, as_positive
+from flowpost.fronts.eviction import linked_groups
 
 __all__ = ["DepositMetrics", "deposit_metrics", "run_deposit_metrics", "main_mass", "substrate_height",
            "METRIC_UNITS"]
@@ -101,6 +99,11 @@ def main_mass(centres, radius: float = 0.03, kept=None) -> np.ndarray:
         True for the particles of the largest connected group (ties: the group holding the
         lowest particle index). All False when there is no candidate.
 
+    Notes
+    -----
+    The groups are :func:`flowpost.fronts.eviction.linked_groups` of the candidates: O(N log N)
+    time and O(N) memory however dense the cloud (the links are never listed).
+
     Examples
     --------
     >>> centres = [[0, 0, 0], [0.02, 0, 0], [0.04, 0, 0], [1, 0, 0], [1.01, 0, 0]]
@@ -115,10 +118,8 @@ def main_mass(centres, radius: float = 0.03, kept=None) -> np.ndarray:
     index = np.flatnonzero(candidates)
     if len(index) == 0:
         return out
-    pairs = cKDTree(centres[index]).query_pairs(radius, output_type="ndarray")
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])),
-                       shape=(len(index), len(index)))
-    _, labels = connected_components(graph, directed=False)
+    # the groups numbered by their lowest member: argmax takes the first of the largest
+    labels, _ = linked_groups(centres[index], radius)
     sizes = np.bincount(labels)
     out[index[labels == np.argmax(sizes)]] = True
     return out
@@ -249,7 +250,7 @@ def _mask(kept, n: int, name: str) -> np.ndarray:
     return kept
 
 
-def run_deposit_metrics(run, radius: float = 0.03) -> DepositMetrics:
+def run_deposit_metrics(run, radius: float = 0.03, frames=None) -> DepositMetrics:
     """:func:`deposit_metrics` of a run's last frame against its first (vertices from the shapes,
     masses, transition line and slope angle from the file's scene).
 
@@ -258,6 +259,9 @@ def run_deposit_metrics(run, radius: float = 0.03) -> DepositMetrics:
     run : flowpost.io.Run
     radius : float, m
         Link distance of :func:`main_mass`.
+    frames : (F,) array_like of int, optional
+        The frames analysed, increasing (``flowpost analyse --frames``): the deposit is their
+        last, the release their first with particles. Default every frame.
 
     Examples
     --------
@@ -272,12 +276,19 @@ def run_deposit_metrics(run, radius: float = 0.03) -> DepositMetrics:
     """
     if run.n_frames < 1:
         raise ValueError(f"{run.path} has no frame; expected at least one for deposit metrics")
+    if frames is None:
+        frames = np.arange(run.n_frames)
+    else:
+        frames = np.asarray(frames, dtype=np.int64).reshape(-1)
+        if not len(frames) or frames.min() < 0 or frames.max() >= run.n_frames:
+            raise ValueError(f"frames is {frames.tolist()}; expected frame indices of {run.path} "
+                             f"(0 .. {run.n_frames - 1})")
     # the release is the first frame with particles (LIGGGHTS writes an empty one before insertion)
-    filled = np.flatnonzero(run.particles_per_frame > 0)
+    filled = frames[run.particles_per_frame[frames] > 0]
     if not len(filled):
         raise ValueError(f"{run.path}: every frame is empty; expected particles for deposit metrics")
-    k0 = int(filled[0])
-    first, last = run.frame(k0), run.frame(-1)
+    k0, k1 = int(filled[0]), int(frames[-1])
+    first, last = run.frame(k0), run.frame(k1)
     # particles of both frames only (another code's dump may gain or lose particles)
     both = np.ones(run.n_particles, bool)
     for fr in (first, last):
@@ -287,7 +298,7 @@ def run_deposit_metrics(run, radius: float = 0.03) -> DepositMetrics:
     scene = run.scene
     return deposit_metrics(
         last.position[both], first.position[both],
-        points=run.corners(-1)[both] if has_corners else None,
+        points=run.corners(k1)[both] if has_corners else None,
         initial_points=run.corners(k0)[both] if has_corners else None,
         mass=run.weights[both], radius=radius, transition_x=float(scene.get("transition_x", 0.0)),
         slope_angle_deg=scene.get("slope_angle_deg"))

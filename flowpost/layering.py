@@ -103,7 +103,7 @@ def height_above_substrate(position, slope_angle_deg, transition_x: float = 0.0)
         return np.where(x < xt, slope, beyond)
 
 
-def initial_height(run) -> np.ndarray:
+def initial_height(run, frames=None) -> np.ndarray:
     """Each particle's :func:`height_above_substrate` at the first frame in which it is present,
     m, with the slope angle and transition line of ``run.scene``.
 
@@ -113,6 +113,8 @@ def initial_height(run) -> np.ndarray:
     Parameters
     ----------
     run : flowpost.io.Run
+    frames : (F,) array_like of int, optional
+        The frames searched, in this order (``flowpost analyse --frames``); default all.
 
     Returns
     -------
@@ -134,7 +136,7 @@ def initial_height(run) -> np.ndarray:
     out = np.full(run.n_particles, np.nan)
     missing = np.ones(run.n_particles, bool)
     counts = run.particles_per_frame
-    for i in range(run.n_frames):
+    for i in range(run.n_frames) if frames is None else np.asarray(frames, np.int64).reshape(-1):
         if counts[i] == 0:
             continue                    # an empty frame (before a LIGGGHTS insertion)
         pos = run.frame(i).position
@@ -210,7 +212,7 @@ def initial_layers(run, n_layers: int = 8) -> np.ndarray:
     return height_layers(initial_height(run), n_layers)
 
 
-def layering_correlation(run, frame=-1) -> float:
+def layering_correlation(run, frame=-1, frames=None) -> float:
     """Spearman's rank correlation between each particle's :func:`initial_height` and its
     :func:`height_above_substrate` at ``frame``, over the particles present at both.
 
@@ -224,6 +226,8 @@ def layering_correlation(run, frame=-1) -> float:
     run : flowpost.io.Run
     frame : int
         Frame index (default the last: the deposit; negative counts from the end).
+    frames : (F,) array_like of int, optional
+        The frames the initial heights are searched in (:func:`initial_height`); default all.
 
     Returns
     -------
@@ -247,7 +251,7 @@ def layering_correlation(run, frame=-1) -> float:
     if isinstance(frame, bool) or not isinstance(frame, int | np.integer):
         raise ValueError(f"frame is {frame!r}; expected a frame index (int)")
     theta, xt = scene_slope(run)
-    h0 = initial_height(run)
+    h0 = initial_height(run, frames)
     h1 = height_above_substrate(run.frame(int(frame)).position, theta, xt)
     ok = np.isfinite(h0) & np.isfinite(h1)
     if ok.sum() < 3 or np.ptp(h0[ok]) == 0 or np.ptp(h1[ok]) == 0:

@@ -31,8 +31,13 @@ class FrameResult:
     ----------
     i : int
         Frame index.
-    kept : (N,) ndarray of bool
-        Particles kept by the eviction (False for absent ones).
+    kept_bits : (ceil(N / 8),) ndarray of uint8
+        ``numpy.packbits`` of the particles kept by the eviction (False for absent ones): an
+        eighth of a bool array, since the analysis holds one per frame (:attr:`kept` unpacks it).
+    n_particles : int
+        Particles of the run (N).
+    n_kept : int
+        Particles kept.
     n_present : int
         Particles present in the frame.
     volume : float, m^3
@@ -52,10 +57,18 @@ class FrameResult:
     slope : flowpost.slope_flow.SlopeFlow, optional
         The kept particles' mean angular speeds and vertical velocity gradient on the slope
         (when the run has velocities).
+    x_range : (float, float), m
+        Smallest and largest x of the kept centres (NaN without any): the x-density's segments
+        (:func:`flowpost.fronts.density.default_x_range` over every frame).
+    crossings : (float, float), m
+        ``window_crossings`` of the kept centres (:func:`flowpost.fronts.front.window_crossings`:
+        the unsmoothed tail and front; NaN where no segment holds the threshold).
     """
 
     i: int
-    kept: np.ndarray
+    kept_bits: np.ndarray
+    n_particles: int
+    n_kept: int
     n_present: int
     volume: float
     n_components: int
@@ -65,6 +78,13 @@ class FrameResult:
     surface: tuple | None = None
     fields: dict | None = None
     slope: object | None = None
+    x_range: tuple = (np.nan, np.nan)
+    crossings: tuple = (np.nan, np.nan)
+
+    @property
+    def kept(self) -> np.ndarray:
+        """(N,) bool: the particles kept by the eviction."""
+        return np.unpackbits(self.kept_bits, count=self.n_particles).astype(bool)
 
 
 @dataclass(frozen=True)
@@ -81,6 +101,10 @@ class FrameTask:
         Alpha radius of the envelope.
     evict_radius : float, m
         Isolation distance of the eviction.
+    bin_width : float, m
+        Segment of the x-density and of the tail and front's sliding segment.
+    threshold : float
+        Particles per segment of the tail and front.
     grid : ((X,) ndarray, (Y,) ndarray), optional
         The maps' grid on the plane z = 0, m.
     field_frames : frozenset of int
@@ -93,6 +117,8 @@ class FrameTask:
     options: dict = field(default_factory=dict)
     alpha: float = 0.05
     evict_radius: float = 0.03
+    bin_width: float = 0.01
+    threshold: float = 5.0
     grid: tuple | None = None
     field_frames: frozenset = frozenset()
     surface_frames: frozenset = frozenset()
@@ -103,11 +129,13 @@ class FrameTask:
         run = OPEN_RUNS.get(self.path, self.options)
         return analyse_frame(run, i, self.alpha, self.evict_radius,
                              grid=self.grid if i in self.field_frames else None,
-                             surface=i in self.surface_frames)
+                             surface=i in self.surface_frames, bin_width=self.bin_width,
+                             threshold=self.threshold)
 
 
 def analyse_frame(run, i: int, alpha: float, evict_radius: float, grid=None,
-                  surface: bool = False) -> FrameResult:
+                  surface: bool = False, bin_width: float = 0.01,
+                  threshold: float = 5.0) -> FrameResult:
     """Everything computed on frame ``i`` of an open ``run`` alone.
 
     Examples
@@ -123,24 +151,38 @@ def analyse_frame(run, i: int, alpha: float, evict_radius: float, grid=None,
     """
     from flowpost.energy import frame_energies
     from flowpost.fronts.eviction import evict_isolated
+    from flowpost.fronts.front import window_crossings
     from flowpost.geometry.alpha import alpha_shape
     from flowpost.slope_flow import slope_flow
 
     fr = run.frame(i)
+    n = run.n_particles
     # particles absent from this frame (another code's dump whose atom count changes) are
     # neither kept nor evicted: they are not there
-    present = np.ones(run.n_particles, bool) if fr.present is None else fr.present
-    kept = np.zeros(run.n_particles, bool)
+    present = np.ones(n, bool) if fr.present is None else fr.present
+    kept = np.zeros(n, bool)
     if not present.any():
         # an empty frame (LIGGGHTS writes one before its first insertion): a NaN row
-        return FrameResult(i=i, kept=kept, n_present=0, volume=np.nan, n_components=0,
-                           particle_volume=np.nan, empty=True)
+        return FrameResult(i=i, kept_bits=np.packbits(kept), n_particles=n, n_kept=0,
+                           n_present=0, volume=np.nan, n_components=0, particle_volume=np.nan,
+                           empty=True)
     kept[present] = evict_isolated(fr.position[present], evict_radius)
     points = run.corners(i) if run.has_corners else fr.position[:, None, :]
     envelope = alpha_shape(points[kept].reshape(-1, 3), alpha)
-    out = FrameResult(i=i, kept=kept, n_present=int(present.sum()), volume=envelope.volume,
+    x = fr.position[kept, 0]
+    out = FrameResult(i=i, kept_bits=np.packbits(kept), n_particles=n, n_kept=int(kept.sum()),
+                      n_present=int(present.sum()), volume=envelope.volume,
                       n_components=envelope.n_components,
                       particle_volume=float(run.particle_volume[kept].sum()))
+    if len(x):
+        out.x_range = (float(x.min()), float(x.max()))
+        lo, hi = window_crossings([x], width=bin_width, threshold=threshold)
+        out.crossings = (float(lo[0]), float(hi[0]))
+    if surface:
+        faces = envelope.boundary_faces
+        used, inverse = np.unique(faces, return_inverse=True)
+        out.surface = (envelope.points[used], inverse.reshape(faces.shape))
+    del envelope           # its triangulation is the frame's largest memory: gone before the maps
     if fr.velocity is not None:
         spin = [None if a is None else a[present] for a in (fr.angular_velocity, fr.orientation)]
         out.energy = frame_energies(run.mass[present], run.inertia[present],
@@ -150,10 +192,6 @@ def analyse_frame(run, i: int, alpha: float, evict_radius: float, grid=None,
         out.slope = slope_flow(fr.position[kept], fr.velocity[kept], omega,
                                float(scene.get("slope_angle_deg", np.nan)),
                                float(scene.get("transition_x", 0.0)))
-    if surface:
-        faces = envelope.boundary_faces
-        used, inverse = np.unique(faces, return_inverse=True)
-        out.surface = (envelope.points[used], inverse.reshape(faces.shape))
     if grid is not None:
         out.fields = plane_fields(run, fr, kept, points, alpha, grid)
     return out

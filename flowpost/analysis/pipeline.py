@@ -37,7 +37,9 @@ from flowpost.core.checks import as_int, as_positive
 
 __all__ = ["analyse", "run_fingerprint", "check_matches", "save_analysis", "load_analysis",
            "load_or_analyse", "default_field_frames", "from_first_particles", "nominal_volume",
-           "FIELD_SPACING", "AnalysisParameters", "OpenRuns", "OPEN_RUNS"]
+           "FIELD_SPACING", "AnalysisParameters", "OpenRuns", "OPEN_RUNS", "parse_frames",
+           "select_frames", "frame_memory", "available_memory", "workers_that_fit",
+           "WORKER_BYTES", "POINT_BYTES", "PARTICLE_BYTES"]
 
 logger = logging.getLogger(__name__)
 
@@ -144,16 +146,83 @@ def default_field_frames(n_frames: int, count: int = 6) -> np.ndarray:
     return np.unique(np.round(np.linspace(0, n_frames - 1, count)).astype(np.int64))
 
 
-def _field_frames(run, field_times) -> np.ndarray:
+def _field_frames(run, field_times, frames) -> np.ndarray:
+    """The field frames among the analysed ``frames`` (indices into the run)."""
     if field_times is None:
-        return default_field_frames(run.n_frames)
+        return frames[default_field_frames(len(frames))]
     times = np.atleast_1d(np.asarray(field_times, dtype=np.float64))
     if times.ndim != 1 or not np.all(np.isfinite(times)):
         raise ValueError(f"field_times is {field_times!r}; expected finite times in s")
-    lo, hi = run.time[0], run.time[-1]
+    if not len(times):
+        return np.zeros(0, dtype=np.int64)
+    t = run.time[frames]
+    lo, hi = t[0], t[-1]
     if np.any(times < lo - 1e-12) or np.any(times > hi + 1e-12):
         raise ValueError(f"field_times has values outside the run's {lo:.4g} .. {hi:.4g} s")
-    return np.unique(np.abs(run.time[None, :] - times[:, None]).argmin(axis=1))
+    return frames[np.unique(np.abs(t[None, :] - times[:, None]).argmin(axis=1))]
+
+
+def parse_frames(text: str, name: str = "--frames") -> slice:
+    """``START:STOP:STEP`` (MDAnalysis' and Python's slice convention: STOP excluded, negative
+    values count from the end, each part optional, STEP >= 1) as a slice; a single integer ``I``
+    is the frame I alone.
+
+    Examples
+    --------
+    >>> parse_frames("10:100:5"), parse_frames("::2"), parse_frames("-1")
+    (slice(10, 100, 5), slice(None, None, 2), slice(-1, None, None))
+    """
+    text = str(text).strip()
+    parts = text.split(":")
+    try:
+        if len(parts) > 3 or not text:
+            raise ValueError
+        values = [int(v) if v.strip() else None for v in parts]
+    except ValueError:
+        raise ValueError(f"{name} is {text!r}; expected START:STOP:STEP (integers, each "
+                         "optional, e.g. 0:100:5)") from None
+    if len(values) == 1:
+        i = values[0]
+        return slice(i, None if i == -1 else i + 1)
+    start, stop, step = (values + [None])[:3]
+    if step is not None and step < 1:
+        raise ValueError(f"{name} is {text!r}; expected a STEP >= 1 (the frames are analysed "
+                         "in the order of time)")
+    return slice(start, stop, step)
+
+
+def select_frames(frames, n_frames: int) -> np.ndarray:
+    """The increasing frame indices that ``frames`` selects of a run's ``n_frames``: None (all),
+    a slice or ``"START:STOP:STEP"`` text (:func:`parse_frames`), or increasing indices.
+
+    Examples
+    --------
+    >>> select_frames("2::3", 10).tolist(), select_frames(None, 3).tolist()
+    ([2, 5, 8], [0, 1, 2])
+    """
+    if frames is None:
+        return np.arange(n_frames)
+    if isinstance(frames, str):
+        frames = parse_frames(frames, "frames")
+    if isinstance(frames, slice):
+        if frames.step is not None and frames.step < 1:
+            raise ValueError(f"frames is {frames}; expected a step >= 1")
+        sel = np.arange(n_frames)[frames]
+        what = ":".join("" if v is None else str(v) for v in (frames.start, frames.stop))
+        what += "" if frames.step is None else f":{frames.step}"
+    else:
+        sel = np.asarray(frames)
+        if sel.ndim != 1 or not np.issubdtype(sel.dtype, np.integer):
+            raise ValueError(f"frames is {frames!r}; expected a slice, START:STOP:STEP or frame "
+                             "indices")
+        sel = sel.astype(np.int64)
+        if len(sel) and (sel.min() < 0 or sel.max() >= n_frames or np.any(np.diff(sel) <= 0)):
+            raise ValueError(f"frames is {sel.tolist()}; expected increasing indices of the "
+                             f"run's {n_frames} frames (0 .. {n_frames - 1})")
+        what = str(sel.tolist())
+    if not len(sel):
+        raise ValueError(f"frames {what} selects none of the run's {n_frames} frames")
+    return sel
 
 
 def _grid(run, frames, evict_radius, spacing):
@@ -179,7 +248,7 @@ def _grid(run, frames, evict_radius, spacing):
 def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: float = 0.01,
             threshold: float = 5.0, field_times=None, workers: int | None = None,
             scheduler=None, progress: bool | None = None,
-            field_spacing: float = FIELD_SPACING, smooth=None) -> xr.Dataset:
+            field_spacing: float = FIELD_SPACING, smooth=None, frames=None) -> xr.Dataset:
     """Analyse a run: envelope volume, fronts, energies, fields and deposit metrics.
 
     Parameters
@@ -199,8 +268,11 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
         Times of the symmetry-plane maps (each snapped to the nearest frame); default 6 evenly
         spaced frames.
     workers : int, optional
-        Processes of the pool (default :func:`flowpost.core.cpus.available_cpus`); 1 runs in this
-        process.
+        Processes of the pool (default :func:`flowpost.core.cpus.available_cpus`, fewer where
+        they would not fit in the available memory); 1 runs in this process. Before it starts,
+        the peak memory of a worker is estimated from the largest frame
+        (:func:`frame_memory`): workers that would not fit in the available memory are refused
+        with a ValueError that says how much they need and how many fit.
     scheduler : str or distributed.Client, optional
         A Dask scheduler address (or client): the frames are computed on that cluster, whose
         workers must be able to read the run file at the same path.
@@ -213,6 +285,10 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
         surface (:func:`flowpost.lowess_2d`); ``dt`` is also the half-width of the time smoothing
         of X_min(t) and X_max(t) (:func:`flowpost.fronts.front.particle_front`). Default: 3 segments
         and 3 frame intervals (docs/algorithms.md says why).
+    frames : slice, str or (F,) array_like of int, optional
+        The frames to analyse (:func:`select_frames`: a slice, ``"START:STOP:STEP"`` as
+        MDAnalysis writes it, or increasing indices); default all. The first and last frames of
+        the analysis (V0, the deposit, the release) are then those of the selection.
 
     Returns
     -------
@@ -222,7 +298,8 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
         ``x_max`` (m), ``v_tail``, ``v_front`` (m/s) and the energies (J). Over ``(time, x)``:
         ``x_density`` and ``x_density_smooth``. Over ``(field_time, map_y, map_x)``: ``speed``
         (m/s), ``angular_speed`` (rad/s), ``particle_solid_fraction``. Scalars: the deposit
-        metrics and dissipation shares. ``attrs``: the parameters and :func:`run_fingerprint`.
+        metrics and dissipation shares. ``attrs``: the parameters and :func:`run_fingerprint`
+        (and ``frames``, the analysed frames' indices, when they are not all of the run's).
 
     Examples
     --------
@@ -244,10 +321,11 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
     workers = as_int(workers, "workers", minimum=1)
     if progress is None:
         progress = sys.stderr.isatty()
+    explicit = workers is not None
     if isinstance(run, str | os.PathLike):
         with open_run(run) as opened:
-            return _analyse(opened, params, workers, scheduler, progress)
-    return _analyse(run, params, workers, scheduler, progress)
+            return _analyse(opened, params, workers, explicit, scheduler, progress, frames)
+    return _analyse(run, params, workers, explicit, scheduler, progress, frames)
 
 
 @dataclass(frozen=True)
@@ -281,40 +359,140 @@ class AnalysisParameters:
                    field_spacing=as_positive(field_spacing, "field_spacing"), smooth=smooth)
 
 
-def _prepare(run, params: AnalysisParameters):
+#: resident memory of a worker before its frames (Python, NumPy, SciPy, Numba, xarray, h5py and
+#: the kernels: 270 MiB measured with Numba's cache warm, 160-220 MiB more while they compile, as
+#: on a first run), bytes
+WORKER_BYTES = 512 * 2**20
+#: peak memory of a frame's analysis per point of its envelope's cloud (the envelope's Delaunay
+#: triangulation and shape) and per particle (the frame's arrays), bytes: 1,262 bytes a point
+#: measured on bricks (8 points each), about a fifth more here
+POINT_BYTES = 1300
+PARTICLE_BYTES = 2000
+
+
+def frame_memory(run, frames=None) -> tuple[int, int]:
+    """The estimated peak memory of one worker of :func:`analyse`, from the run's largest frame:
+    ``(bytes, points)``, ``points`` the largest frame's envelope cloud (particles present times
+    the vertices of a particle).
+
+    The estimate is ``WORKER_BYTES + POINT_BYTES * points + PARTICLE_BYTES * particles``, the
+    constants measured on synthetic runs of 25,200 and 100,800 bricks (docs/analysis.md, "What
+    a frame of N particles costs"), rounded up.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> from flowpost.data import make_run_file
+    >>> from flowpost.io import open_run
+    >>> p = make_run_file(os.path.join(tempfile.mkdtemp(), "r.h5"), n_frames=2, n_particles=100)
+    >>> with open_run(p) as run:
+    ...     frame_memory(run)[1]
+    800
+    """
+    frames = np.arange(run.n_frames) if frames is None else np.asarray(frames, np.int64)
+    counts = run.particles_per_frame[frames]
+    particles = int(counts.max()) if len(counts) else 0
+    if particles and run.has_corners:
+        per = int(run.corners(int(frames[np.argmax(counts)])).shape[1])
+    else:
+        per = 1
+    points = particles * per
+    return WORKER_BYTES + POINT_BYTES * points + PARTICLE_BYTES * particles, points
+
+
+def available_memory() -> int:
+    """Memory this process may still take, bytes: the system's available memory
+    (``psutil.virtual_memory().available``), less where a cgroup (a container, a batch job)
+    grants less (``memory.max - memory.current`` of cgroup v2)."""
+    import psutil
+
+    free = int(psutil.virtual_memory().available)
+    base = pathlib.Path("/sys/fs/cgroup")
+    try:
+        limit = (base / "memory.max").read_text().strip()
+        if limit != "max":
+            used = int((base / "memory.current").read_text().strip())
+            free = min(free, int(limit) - used)
+    except (OSError, ValueError):
+        pass
+    return max(free, 0)
+
+
+def workers_that_fit(run, frames, workers: int, explicit: bool = True) -> int:
+    """``workers``, checked against the available memory before the analysis starts.
+
+    Each worker needs :func:`frame_memory` at its peak. When ``workers`` of them would not fit
+    in :func:`available_memory` (this process's own share counted in), a ValueError says in one
+    line how much they need and how many fit; when ``workers`` was not ``explicit`` (the
+    default, one per CPU), the number that fits is used instead (at least one; a frame that does
+    not fit even alone is refused). The maps' frames need no more: their alpha shape of the
+    centres and solid fractions come after the envelope is released.
+    """
+    per, points = frame_memory(run, frames)
+    free = available_memory()
+    # one worker is this process, already loaded; more are a pool of new processes
+    serial = per - WORKER_BYTES <= free
+    fit = int(free // per)
+    if fit < 1 and serial:
+        fit = 1
+    if workers <= fit:
+        return workers
+    gib = 2.0**30
+    what = "the largest frame"
+    if fit < 1:
+        raise ValueError(
+            f"analyse needs about {per / gib:.1f} GiB for {what}, {points:,} points, and "
+            f"{free / gib:.1f} GiB is available: not enough even for --workers 1")
+    if not explicit:
+        logger.info("analyse: %d workers would need about %.1f GiB (%.1f GiB each for %s, %d "
+                    "points) and %.1f GiB is available: using %d", workers, workers * per / gib,
+                    per / gib, what, points, free / gib, fit)
+        return fit
+    raise ValueError(
+        f"analyse with --workers {workers} needs about {workers * per / gib:.1f} GiB "
+        f"({per / gib:.1f} GiB a worker for {what}, {points:,} points) and "
+        f"{free / gib:.1f} GiB is available: --workers {fit} fits")
+
+
+def _prepare(run, params: AnalysisParameters, frames):
     """Check the run, pick the field frames and their grid; the per-frame task and the field
-    frames."""
+    frames (``frames``: the analysed frames' indices)."""
     if run.n_frames < 1:
         raise ValueError(f"{run.path} has no complete frame; expected at least one")
-    n_frames = run.n_frames
-    empty = run.empty_frames
-    if len(empty) == n_frames:
+    empty = np.intersect1d(run.empty_frames, frames)
+    if len(empty) == len(frames):
         raise ValueError(f"{run.path}: every frame is empty (no particles); nothing to analyse")
     mass = np.asarray(run.mass, dtype=np.float64)
     if run.has("velocity") and not np.all(np.isfinite(mass)) and not len(run.energy.data_vars):
         raise ValueError(f"{run.path}: records no mass for {int((~np.isfinite(mass)).sum())} of "
                          f"{len(mass)} particles, and the energies need masses; pass the "
                          "particles' density, --density KG/M3")
-    fields_at = _field_frames(run, params.field_times)
+    fields_at = _field_frames(run, params.field_times, frames)
     fields_at = fields_at[~np.isin(fields_at, empty)]
     grid = (_grid(run, fields_at, params.evict_radius, params.field_spacing) if len(fields_at)
             else None)
     task = FrameTask(path=str(pathlib.Path(run.path).resolve()),
                      options=dict(getattr(run, "open_options", {}) or {}),
-                     alpha=params.alpha, evict_radius=params.evict_radius, grid=grid,
+                     alpha=params.alpha, evict_radius=params.evict_radius,
+                     bin_width=params.bin_width, threshold=params.threshold, grid=grid,
                      field_frames=frozenset(fields_at.tolist()),
-                     surface_frames=frozenset({n_frames - 1}))
+                     surface_frames=frozenset({int(frames[-1])}))
     return task, fields_at
 
 
-def _analyse(run, params: AnalysisParameters, workers, scheduler, progress) -> xr.Dataset:
-    task, fields_at = _prepare(run, params)
-    results = map_frames(task, range(run.n_frames), workers=workers, scheduler=scheduler,
+def _analyse(run, params: AnalysisParameters, workers, explicit, scheduler, progress,
+             frames) -> xr.Dataset:
+    frames = select_frames(frames, run.n_frames)
+    task, fields_at = _prepare(run, params, frames)
+    if scheduler is None:
+        workers = workers_that_fit(run, frames, workers, explicit=explicit)
+    results = map_frames(task, frames, workers=workers, scheduler=scheduler,
                          progress=progress, desc="analyse")
-    return _conclude(run, params, results, fields_at, task.grid)
+    return _conclude(run, params, results, fields_at, task.grid, frames)
 
 
-def _conclude(run, params: AnalysisParameters, results, fields_at, grid) -> xr.Dataset:
+def _conclude(run, params: AnalysisParameters, results, fields_at, grid,
+              frames) -> xr.Dataset:
     """The Dataset from the per-frame results and what needs every frame."""
     from flowpost.core.version import __version__
     from flowpost.deposit import METRIC_UNITS, run_deposit_metrics
@@ -322,12 +500,11 @@ def _conclude(run, params: AnalysisParameters, results, fields_at, grid) -> xr.D
     from flowpost.layering import layering_correlation
 
     alpha, evict_radius = params.alpha, params.evict_radius
-    n_frames = run.n_frames
-    time = run.time
+    n_frames = len(frames)
+    time = run.time[frames]
     coords = {"time": ("time", time, {"units": "s"})}
     ds = xr.Dataset(coords=coords)
-    kept = np.array([r.kept for r in results])                       # (F, N)
-    n_kept = kept.sum(axis=1)
+    n_kept = np.array([r.n_kept for r in results])
     ds["n_kept"] = ("time", n_kept, {"units": "1", "long_name": "particles kept (A1)"})
     n_present = np.array([r.n_present for r in results])
     ds["n_evicted"] = ("time", n_present - n_kept,
@@ -352,9 +529,9 @@ def _conclude(run, params: AnalysisParameters, results, fields_at, grid) -> xr.D
     ds["n_components"] = ("time", np.array([r.n_components for r in results]),
                           {"units": "1", "long_name": "connected regions of the envelope"})
 
-    _add_fronts(ds, run, kept, params.bin_width, params.threshold, params.smooth)
+    _add_fronts(ds, run, results, frames, params.bin_width, params.threshold, params.smooth)
     _add_slope_flow(ds, results)
-    energy = _energy(run, results)
+    energy = _energy(run, results, frames)
     for name, var in energy.data_vars.items():
         ds[name] = ("time", var.values, dict(var.attrs))
     shares = dissipation_shares(energy)
@@ -362,7 +539,8 @@ def _conclude(run, params: AnalysisParameters, results, fields_at, grid) -> xr.D
         unit = "J" if name == "dissipated" else "1"
         ds[f"share_{name}" if name != "dissipated" else "dissipated_final"] = (
             (), value, {"units": unit})
-    seg = segment_dissipation(run.dissipation_by_segment)
+    by_segment = run.dissipation_by_segment
+    seg = segment_dissipation(None if by_segment is None else by_segment.isel(time=frames))
     if seg is not None:
         ds["segment_dissipation"] = seg
         ds = ds.assign_coords(segment_edge=("segment_edge", seg.attrs["segment_edges"],
@@ -377,10 +555,11 @@ def _conclude(run, params: AnalysisParameters, results, fields_at, grid) -> xr.D
     ds["deposit_surface_faces"] = (("surface_face", "corner"), surf_faces.astype(np.int64),
                                    {"units": "1", "long_name": "final envelope triangles"})
 
-    metrics = run_deposit_metrics(run, radius=evict_radius)
+    metrics = run_deposit_metrics(run, radius=evict_radius, frames=frames)
     for name, value in metrics.as_dict().items():
         ds[name] = ((), value, {"units": METRIC_UNITS[name]})
-    ds["layering_correlation"] = ((), layering_correlation(run), {
+    layering = layering_correlation(run, frame=int(frames[-1]), frames=frames)
+    ds["layering_correlation"] = ((), layering, {
         "units": "1", "long_name": "Spearman correlation of the initial height above the slope "
                                    "with the height above the substrate at the last frame"})
 
@@ -394,30 +573,51 @@ def _conclude(run, params: AnalysisParameters, results, fields_at, grid) -> xr.D
         slope_angle_deg=float(scene.get("slope_angle_deg", np.nan)),
         transition_x=float(scene.get("transition_x", 0.0)),
         scenario=run.scenario)
+    if n_frames != run.n_frames:
+        # a subset (--frames): which, as the frames' indices in the run
+        ds.attrs["frames"] = np.asarray(frames, dtype=np.int64)
     return ds
 
 
-def _add_fronts(ds, run, kept, bin_width, threshold, smooth):
-    """x-density of the kept centres, its LOWESS smoothing and the tail and front (A1)."""
-    from flowpost.fronts.density import x_density
-    from flowpost.fronts.front import particle_front
+def _add_fronts(ds, run, results, frames, bin_width, threshold, smooth):
+    """x-density of the kept centres, its LOWESS smoothing and the tail and front (A1).
+
+    Streamed: the frames' tasks gave each frame's x range and sliding-segment crossings
+    (:class:`flowpost.analysis.frame_analysis.FrameResult`); the segments then follow from the
+    ranges of all frames, and each frame's positions are read once more, alone, to count its
+    kept centres in them. Nothing holds every frame's positions.
+    """
+    from flowpost.fronts.density import (
+        bin_edges,
+        default_x_range,
+        density_array,
+        segment_counts,
+    )
+    from flowpost.fronts.front import front_from_crossings
     from flowpost.fronts.lowess import default_bandwidth, lowess_2d
 
-    x = run.trajectory("position")[:, :, 0]
-    if not kept.any():
+    if not any(r.n_kept for r in results):
         return
-    # absent particles (NaN) are never kept; any finite stand-in is masked out by `kept`
-    x = np.where(kept, x, 0.0)
     # empty frames are left out of the density, its smoothing and the fronts, and get NaN rows
-    full = run.particles_per_frame > 0
-    x, time, kept = x[full], run.time[full], kept[full]
-    density = x_density(x, time, bin_width=bin_width, kept=kept)
+    full = run.particles_per_frame[frames] > 0
+    rows_of = [r for r, f in zip(results, full, strict=True) if f]
+    time = run.time[frames][full]
+    ranges = np.array([r.x_range for r in rows_of if r.n_kept], dtype=np.float64)
+    x_range = default_x_range(ranges[:, 0].min(), ranges[:, 1].max(), bin_width)
+    edges = bin_edges(x_range, bin_width)
+    counts = np.zeros((len(rows_of), len(edges) - 1))
+    for k, r in enumerate(rows_of):
+        if r.n_kept:
+            x = run.trajectory("position", slice(r.i, r.i + 1))[0, :, 0]
+            counts[k] = segment_counts(x[r.kept], edges)
+    density = density_array(counts, time, edges, bin_width)
     dx, dt = default_bandwidth(density) if smooth is None else smooth
     smooth = lowess_2d(density, bandwidth=(dx, dt))
     # the front and tail from the particles, not from the smoothed surface, whose threshold
     # crossing runs ahead of a step-like front by about half its neighbourhood (issue 14)
-    front = particle_front(x, time, threshold=threshold, width=bin_width, kept=kept,
-                           smooth_bandwidth=dt)
+    crossings = np.array([r.crossings for r in rows_of], dtype=np.float64).reshape(-1, 2)
+    front = front_from_crossings(time, crossings[:, 0], crossings[:, 1], threshold=threshold,
+                                 width=bin_width, smooth_bandwidth=dt)
 
     def rows(values):
         out = np.full((len(full), *values.shape[1:]), np.nan)
@@ -455,20 +655,22 @@ def _add_slope_flow(ds, results):
                              {"units": "1", "long_name": "flowing particles on the slope"})
 
 
-def _energy(run, results) -> xr.Dataset:
+def _energy(run, results, frames) -> xr.Dataset:
     from flowpost.energy import with_budget
 
     file_energy = run.energy
     if len(file_energy.data_vars):
+        file_energy = file_energy.isel(time=frames)
         file_energy.attrs["energy_source"] = "file"
         return with_budget(file_energy)
+    time = run.time[frames]
     rows = [r.energy for r in results if not r.empty]
     if any(r is None for r in rows):
-        return xr.Dataset(coords={"time": run.time}, attrs={"energy_source": "none"})
+        return xr.Dataset(coords={"time": time}, attrs={"energy_source": "none"})
     nan = dict.fromkeys(rows[0], np.nan)     # an empty frame's row
     rows = [nan if r.empty else r.energy for r in results]
     data = {k: ("time", np.array([r[k] for r in rows]), {"units": "J"}) for k in nan}
-    ds = xr.Dataset(data, coords={"time": ("time", run.time, {"units": "s"})},
+    ds = xr.Dataset(data, coords={"time": ("time", time, {"units": "s"})},
                     attrs={"energy_source": "recomputed"})
     return with_budget(ds)
 

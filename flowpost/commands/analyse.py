@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import pathlib
 
-from flowpost.commands._input import add_input_options, open_input
+from flowpost.commands._input import add_input_options, add_run_argument, open_input
 
 
 def default_output(run_path) -> pathlib.Path:
@@ -56,7 +56,13 @@ def parse_times(text: str) -> list[float]:
 
 
 def _cmd_analyse(args) -> int:
-    from flowpost.analysis.pipeline import analyse, default_field_frames, save_analysis
+    from flowpost.analysis.pipeline import (
+        analyse,
+        default_field_frames,
+        parse_frames,
+        save_analysis,
+        select_frames,
+    )
 
     out = pathlib.Path(args.output) if args.output else default_output(args.run)
     if out.suffix not in (".nc", ".h5", ".hdf5"):
@@ -67,14 +73,16 @@ def _cmd_analyse(args) -> int:
     if args.fields < 0:
         raise ValueError(f"--fields is {args.fields}; expected 0 or more field times")
     field_times = parse_times(args.field_times) if args.field_times else None
+    selection = parse_frames(args.frames) if args.frames else None
     with open_input(args) as run:
         if field_times is None:
-            frames = default_field_frames(run.n_frames, args.fields) if args.fields else []
+            sel = select_frames(selection, run.n_frames)
+            frames = sel[default_field_frames(len(sel), args.fields)] if args.fields else []
             field_times = run.time[frames] if len(frames) else []
         ds = analyse(run, alpha=args.alpha, evict_radius=args.evict_radius,
                      bin_width=args.bin_width, threshold=args.threshold, workers=args.workers,
                      scheduler=args.scheduler, progress=None, smooth=smooth,
-                     field_times=field_times)
+                     field_times=field_times, frames=selection)
     save_analysis(ds, out, force=args.force)
     print(f"wrote {out}: {ds.sizes['time']} frames, runout {float(ds.runout):.3f} m, "
           f"V/V0 max {float(ds.volume_ratio.max()):.2f}")
@@ -87,8 +95,7 @@ def add_parser(sub) -> None:
         description="Compute everything the figures and the report need (Mollon et al. 2012, "
                     "Appendix A) and save it as NetCDF (.nc) or HDF5 (.h5). Frames are processed "
                     "in a process pool, or on a Dask cluster with --scheduler.")
-    p.add_argument("run", metavar="RUN", help="run file (flowpost H5MD, another code's H5MD, or a "
-                                              "LAMMPS/LIGGGHTS dump)")
+    add_run_argument(p)
     p.add_argument("-o", "--output", metavar="OUT", help="output .nc or .h5 "
                    "(default <run>_analysis.nc beside the run)")
     p.add_argument("--alpha", type=float, default=0.05, help="alpha-shape radius, m (0.05)")
@@ -110,6 +117,9 @@ def add_parser(sub) -> None:
     p.add_argument("--field-times", metavar="T1,T2,...", default=None,
                    help="symmetry-plane maps at the frames nearest these times, s (instead of "
                         "--fields; the same times for runs to compare, Fig. 15)")
+    p.add_argument("--frames", metavar="START:STOP:STEP", default=None,
+                   help="analyse these frames only (Python's and MDAnalysis' slice: STOP "
+                        "excluded, negative from the end, e.g. 0:100:5; default all)")
     p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
     add_input_options(p)
     p.set_defaults(handler=_cmd_analyse)

@@ -15,7 +15,7 @@ import xarray as xr
 
 from flowpost.core.checks import as_array, as_positive
 
-__all__ = ["x_density", "bin_edges"]
+__all__ = ["x_density", "bin_edges", "default_x_range", "segment_counts", "density_array"]
 
 
 def as_frames(x_by_frame, name: str, dtype) -> list[np.ndarray]:
@@ -113,17 +113,55 @@ def x_density(x_by_frame, time, bin_width: float = 0.01, x_range=None, kept=None
         nonempty = [x for x in frames if len(x)]
         if not nonempty:
             raise ValueError("x_by_frame holds no particle; give x_range to build an empty surface")
-        lo = min(float(x.min()) for x in nonempty)
-        hi = max(float(x.max()) for x in nonempty)
-        lo = math.floor(lo / bin_width) * bin_width
-        hi = math.ceil(hi / bin_width) * bin_width
-        if hi <= lo:
-            hi = lo + bin_width
-        x_range = (lo, hi)
+        x_range = default_x_range(min(float(x.min()) for x in nonempty),
+                                  max(float(x.max()) for x in nonempty), bin_width)
     elif len(x_range) != 2:
         raise ValueError(f"x_range is {x_range!r}; expected (low, high)")
     edges = bin_edges(x_range, bin_width)
-    counts = _count(frames, edges)
+    return density_array(_count(frames, edges), time, edges, bin_width)
+
+
+def default_x_range(x_lo: float, x_hi: float, bin_width: float) -> tuple[float, float]:
+    """:func:`x_density`'s default range for particles from ``x_lo`` to ``x_hi`` (m): from
+    ``floor(x_lo / bin_width) * bin_width`` to ``ceil(x_hi / bin_width) * bin_width``, one
+    segment when they coincide.
+
+    Examples
+    --------
+    >>> default_x_range(0.012, 0.047, 0.01)
+    (0.01, 0.05)
+    """
+    bin_width = as_positive(bin_width, "bin_width")
+    lo = math.floor(float(x_lo) / bin_width) * bin_width
+    hi = math.ceil(float(x_hi) / bin_width) * bin_width
+    if hi <= lo:
+        hi = lo + bin_width
+    return lo, hi
+
+
+def segment_counts(x, edges) -> np.ndarray:
+    """Particles of one frame per segment of ``edges`` (:func:`bin_edges`), as :func:`x_density`
+    counts them: half-open ``[a, b)`` segments, the last one closed; ``x`` outside uncounted.
+
+    For a density built one frame at a time (``flowpost.analyse`` streams the frames): stack the
+    rows and pass them to :func:`density_array`.
+
+    Examples
+    --------
+    >>> segment_counts(np.array([0.001, 0.002, 0.015, 0.02, 0.5]), bin_edges((0.0, 0.02), 0.01))
+    array([2., 2.])
+    """
+    x = as_array(x, "x", shape=(None,))
+    return _count([x], np.asarray(edges, dtype=np.float64))[0]
+
+
+def density_array(counts, time, edges, bin_width: float) -> xr.DataArray:
+    """The :func:`x_density` DataArray of ``counts`` (F, B) at ``time`` (F,) s on the segments
+    of ``edges`` (B + 1,) m, ``bin_width`` m long (those :func:`bin_edges` was given)."""
+    edges = as_array(edges, "edges", shape=(None,))
+    time = as_array(time, "time", shape=(None,))
+    counts = as_array(counts, "counts", shape=(len(time), len(edges) - 1))
+    bin_width = as_positive(bin_width, "bin_width")
     centres = 0.5 * (edges[:-1] + edges[1:])
     return xr.DataArray(
         counts,

@@ -17,8 +17,9 @@ from flowpost.core.checks import as_array, as_fraction, as_int, as_nonnegative, 
 from flowpost.fronts.density import as_frames, kept_frames
 from flowpost.fronts.lowess import lowess_2d
 
-__all__ = ["track_front", "particle_front", "window_crossings", "smooth_curve", "decelerating_fit",
-           "threshold_crossings", "front_on_plane", "PLANE_BANDWIDTH"]
+__all__ = ["track_front", "particle_front", "front_from_crossings", "window_crossings",
+           "smooth_curve", "decelerating_fit", "threshold_crossings", "front_on_plane",
+           "PLANE_BANDWIDTH"]
 
 #: default half-width in time of the local line of :func:`front_on_plane`, s (docs/algorithms.md)
 PLANE_BANDWIDTH = 0.05
@@ -295,10 +296,51 @@ def particle_front(x_by_frame, time, threshold: float = 5.0, width: float = 0.01
     >>> round(float(fr.x_max[-1]), 9), round(float(fr.v_front.mean()), 9)
     (0.7, 0.2)
     """
+    x_min, x_max = window_crossings(x_by_frame, width, threshold, kept)
+    return front_from_crossings(time, x_min, x_max, threshold=threshold, width=width,
+                                smooth_bandwidth=smooth_bandwidth, iterations=iterations)
+
+
+def front_from_crossings(time, x_min, x_max, threshold: float = 5.0, width: float = 0.01,
+                         smooth_bandwidth: float | None = None,
+                         iterations: int = 0) -> xr.Dataset:
+    """:func:`particle_front` from its per-frame :func:`window_crossings`, computed elsewhere.
+
+    A frame's crossings need that frame alone, so :func:`flowpost.analyse` computes them
+    frame by frame (in its workers) and joins them here: the same Dataset as
+    ``particle_front(x_by_frame, time, ...)`` without every frame's positions in memory.
+
+    Parameters
+    ----------
+    time : (F,) ndarray of float, s
+        Increasing frame times.
+    x_min, x_max : (F,) ndarray of float, m
+        ``window_crossings(...)`` of each frame (NaN where no segment holds ``threshold``).
+    threshold, width
+        Those the crossings were read with (recorded in the attrs).
+    smooth_bandwidth : float, s, optional
+        As for :func:`particle_front`.
+    iterations : int >= 0
+        As for :func:`particle_front`.
+
+    Returns
+    -------
+    xarray.Dataset over ``time``
+        As :func:`particle_front`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 1.0, 11)
+    >>> fr = front_from_crossings(t, 0.1 * t, 0.5 + 0.2 * t)
+    >>> round(float(fr.v_front.mean()), 9), round(float(fr.v_tail.mean()), 9)
+    (0.2, 0.1)
+    """
     time = as_array(time, "time", shape=(None,))
     if len(time) > 1 and not np.all(np.diff(time) > 0):
         raise ValueError("time is not strictly increasing; expected sorted frame times")
-    x_min, x_max = window_crossings(x_by_frame, width, threshold, kept)
+    x_min = as_array(x_min, "x_min", shape=(None,), finite=False)
+    x_max = as_array(x_max, "x_max", shape=(len(x_min),), finite=False)
     if len(x_min) != len(time):
         raise ValueError(f"time has {len(time)} values; expected {len(x_min)} (one per frame)")
     return _front_dataset(time, x_min, x_max, float(threshold), None, smooth_bandwidth,

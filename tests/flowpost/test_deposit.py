@@ -169,3 +169,153 @@ def test_main_mass_matches_the_naive_search():
             np.testing.assert_array_equal(main_mass(c, radius, kept),
                                           naive.main_mass(c, radius, kept),
                                           err_msg=f"trial {trial}, radius {radius}")
+
+
+# -- the groups of linked particles: cells and union-find, against the listed links -------------
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
+
+
+def groups_from_links(centres, radius):
+    """The groups as the deposit metrics first computed them: every link listed by
+    ``cKDTree.query_pairs`` (O(N^2) links for a dense cloud), then
+    ``scipy.sparse.csgraph.connected_components``."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    n = len(centres)
+    pairs = cKDTree(centres).query_pairs(radius, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    count, labels = connected_components(graph, directed=False)
+    return labels, count
+
+
+def clouds(seed):
+    """Clouds that stress the cells: uniform, on a lattice whose spacing is the radius (links
+    decided by the last bit of a squared distance), with duplicates, a dense blob with strays,
+    and clusters so far apart that the cells' coordinates lose their rounding."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 600))
+    yield "uniform", rng.random((n, 3)) * rng.uniform(0.05, 0.6, 3), 0.03
+    grid = np.stack(np.meshgrid(*[np.arange(6)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    lattice = grid[rng.random(len(grid)) < 0.55] * 0.01 + rng.uniform(-1, 1, 3)
+    yield "lattice", lattice, 0.01
+    dup = rng.random((n, 3)) * 0.2
+    yield "duplicates", np.vstack([dup, dup[: n // 2]]), 0.02
+    blob = np.vstack([rng.random((2000, 3)) * 0.01, rng.random((30, 3)) * 2.0])
+    yield "blob and strays", blob, 0.03
+    far = np.vstack([rng.random((50, 3)) * 0.05, rng.random((50, 3)) * 0.05 + 3e8])
+    yield "clusters 3e8 m apart", far, 0.03
+    farther = np.vstack([rng.random((50, 3)) * 0.05, rng.random((50, 3)) * 0.05 + 1e14])
+    yield "clusters 1e14 m apart", farther, 0.03
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_linked_groups_equal_the_listed_links(seed):
+    from flowpost.fronts.eviction import linked_groups
+
+    for name, centres, radius in clouds(seed):
+        labels, count = linked_groups(centres, radius)
+        want, want_count = groups_from_links(centres, radius)
+        assert count == want_count, name
+        np.testing.assert_array_equal(labels, want, err_msg=name)
+
+
+def test_main_mass_equals_the_listed_links_on_random_clouds_with_candidates():
+    rng = np.random.default_rng(11)
+    for trial in range(40):
+        n = int(rng.integers(1, 500))
+        c = rng.random((n, 3)) * rng.uniform(0.05, 0.5, 3)
+        kept = rng.random(n) > 0.3
+        for radius in (0.01, 0.03):
+            got = main_mass(c, radius, kept)
+            want = np.zeros(n, bool)
+            index = np.flatnonzero(kept)
+            if len(index):
+                labels, _ = groups_from_links(c[index], radius)
+                want[index[labels == np.argmax(np.bincount(labels))]] = True
+            np.testing.assert_array_equal(got, want, err_msg=f"trial {trial}, radius {radius}")
+
+
+@pytest.mark.parametrize("name", ["packing-600-seed0-934454dd81dd6f8c.npz",
+                                  "state-6300-seed0.npz"])
+def test_main_mass_on_the_committed_packings(name):
+    from flowpost.fronts.eviction import linked_groups
+
+    centres = np.load(ROOT / "examples" / "packings" / name)["position"]
+    for radius in (0.008, 0.012, 0.016, 0.03):
+        labels, count = linked_groups(centres, radius)
+        want, want_count = groups_from_links(centres, radius)
+        assert count == want_count, radius
+        np.testing.assert_array_equal(labels, want, err_msg=str(radius))
+    # and the main mass of the naive breadth-first search (a distance matrix: 600 bricks only)
+    if len(centres) <= 1000:
+        for radius in (0.012, 0.03):
+            np.testing.assert_array_equal(main_mass(centres, radius),
+                                          naive_main_mass(centres, radius))
+
+
+def naive_main_mass(centres, radius):
+    from tests.flowpost import naive
+
+    return naive.main_mass(centres, radius)
+
+
+def test_a_dense_cloud_is_one_group_without_listing_its_links():
+    """200,000 centres in a 2 cm cube with a 3 cm link: every pair is linked, 2e10 links that
+    the listed-links method would hold (hundreds of GB); the cells link them in O(N)."""
+    from flowpost.fronts.eviction import linked_groups
+
+    c = np.random.default_rng(3).random((200_000, 3)) * 0.02
+    labels, count = linked_groups(c, 0.03)
+    assert count == 1 and not labels.any()
+    assert main_mass(c, 0.03).all()
+
+
+def test_linked_groups_of_nothing_and_bad_input():
+    from flowpost.fronts.eviction import linked_groups
+
+    labels, count = linked_groups(np.zeros((0, 3)), 0.03)
+    assert count == 0 and labels.shape == (0,)
+    with pytest.raises(ValueError, match="radius"):
+        linked_groups(np.zeros((3, 3)), -1.0)
+    with pytest.raises(ValueError, match="centres"):
+        linked_groups(np.zeros((3, 2)), 0.03)
+
+
+def test_run_deposit_metrics_of_a_frame_selection(tmp_path):
+    from flowpost.data import make_run_file
+    from flowpost.io import open_run
+
+    path = make_run_file(tmp_path / "r.h5", n_frames=6, n_particles=80, seed=4)
+    with open_run(path) as run:
+        m = run_deposit_metrics(run, radius=0.2, frames=[1, 3])
+        want = deposit_metrics(run.frame(3).position, run.frame(1).position,
+                               points=run.corners(3), initial_points=run.corners(1),
+                               mass=run.weights, radius=0.2,
+                               transition_x=float(run.scene.get("transition_x", 0.0)),
+                               slope_angle_deg=run.scene.get("slope_angle_deg"))
+        assert m == want
+        assert run_deposit_metrics(run, radius=0.2) == run_deposit_metrics(
+            run, radius=0.2, frames=range(6))
+        with pytest.raises(ValueError, match="frames"):
+            run_deposit_metrics(run, frames=[2, 9])
+
+
+def test_a_cell_that_is_not_linked_whole_goes_to_the_k_d_tree(monkeypatch):
+    """The kernel checks, not assumes, that a cell's centres are all linked: given cells too wide
+    for the radius it gives up, and the groups come from the k-d tree's links, the same."""
+    from flowpost.fronts import _eviction_kernels, eviction
+
+    c = np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.07, 0.0, 0.0]])
+    cell = np.zeros((3, 3), dtype=np.int64)
+    _, _, ok = _eviction_kernels.linked_labels(c, cell, np.arange(3), 0.03)
+    assert not ok
+    monkeypatch.setattr(eviction, "CELL_SIDE", 10.0)
+    rng = np.random.default_rng(5)
+    centres = rng.random((300, 3)) * 0.3
+    labels, count = eviction.linked_groups(centres, 0.02)
+    want, want_count = groups_from_links(centres, 0.02)
+    assert count == want_count > 1
+    np.testing.assert_array_equal(labels, want)
