@@ -38,6 +38,9 @@ def detect(path, sources=None) -> str:
         raise RunFileError(path, "", "no such file")
     if path.is_dir():
         raise RunFileError(path, "", "is a directory; expected a run file")
+    if path.stat().st_size == 0:
+        raise RunFileError(path, "", "is empty (0 bytes); expected a run file (a copy or a "
+                                     "download that did not finish?)")
     if read_superblock(path) is not None:
         with open_hdf5(path) as f, hdf5_errors(path, "/", "cannot be read"):
             if "flowpost_schema" in f.attrs:

@@ -167,3 +167,9 @@ def test_liggghts_empty_first_frame_through_analyse_and_export(tmp_path):
     assert r.returncode == 0, r.stderr
     pvd = (tmp_path / "vtk" / "bricks.pvd").read_text()
     assert pvd.count("<DataSet") == 4
+
+
+def test_an_empty_file_is_said_to_be_empty(tmp_path):
+    for name in ("run.h5", "flow.dump"):
+        (tmp_path / name).write_bytes(b"")
+        _one_line_error(_run("info", tmp_path / name), str(tmp_path / name), "is empty (0 bytes)")
