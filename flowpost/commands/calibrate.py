@@ -25,6 +25,11 @@ before the impact.
 Output: per class the parameters with standard errors from the Jacobian at the optimum, 95 %
 intervals, which parameters the data do not pin, the correlations of (log kn, en2, log kt, mu);
 with --jackknife the leave-one-impact-out spread; then the Table 1 rows and --set overrides.
+Progress (replays, evaluations, the current cost) goes to stderr: one updating line on a
+terminal, a line per evaluation otherwise.
+
+Ctrl-C (SIGINT) ends the fit after the replays under way and prints the best fit so far,
+marked "not converged: interrupted" (exit status 130); a second Ctrl-C ends at once.
 """
 
 from __future__ import annotations
@@ -34,6 +39,68 @@ import pathlib
 
 #: CSV columns of a trajectory (one row per frame; a missing frame is a missing row).
 CSV_COLUMNS = ("time", "x", "y", "z", "qw", "qx", "qy", "qz")
+
+#: exit status of a fit stopped by Ctrl-C, its best fit so far printed (128 + SIGINT)
+EXIT_INTERRUPTED = 130
+
+
+class _StopRequest:
+    """SIGINT handler: the first Ctrl-C asks the fit to end with its best fit so far (after
+    the replays under way); a second one, while it ends, interrupts at once as Ctrl-C
+    normally does."""
+
+    def __init__(self, stream):
+        self.requested = False
+        self.stream = stream
+
+    def __call__(self, signum, frame):
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+        print("\nflowpost calibrate: stopping after the replays under way; the best fit so far "
+              "follows (Ctrl-C again to abort)", file=self.stream, flush=True)
+
+    def __bool__(self):
+        return self.requested
+
+
+class _Progress:
+    """Progress of the fits on a stream: one updating line on a terminal, otherwise a line
+    per new evaluation or Jacobian and per stage."""
+
+    def __init__(self, stream):
+        self.stream = stream
+        self.tty = stream.isatty()
+        self.last = None
+        self.shown = 0.0
+        self.width = 0
+
+    def __call__(self, p):
+        import math
+        import time
+
+        cost = f"cost {p.cost:.6g}" if math.isfinite(p.cost) else "cost -"
+        best = f" (best {p.best:.6g})" if math.isfinite(p.best) else ""
+        stage = {"start": "starting states", "search": "search over en2, mu",
+                 "fit": f"least squares, round {p.round}", "done": "done"}[p.stage]
+        batch = f", batch {p.batch[0]}/{p.batch[1]}" if p.batch[1] else ""
+        text = (f"{p.contact_class}: {stage}: {p.evaluations} evaluations, {p.jacobians} "
+                f"Jacobians, {p.replays} replays{batch}; {cost}{best}")
+        if self.tty:
+            now = time.monotonic()
+            if p.stage != "done" and p.batch[1] and p.batch[0] < p.batch[1] \
+                    and now - self.shown < 0.2:
+                return
+            self.shown = now
+            pad = max(0, self.width - len(text))
+            self.width = len(text)
+            end = "\n" if p.stage == "done" else ""
+            print("\r" + text + " " * pad, end=end, file=self.stream, flush=True)
+            return
+        key = (p.contact_class, p.stage, p.round, p.evaluations, p.jacobians)
+        if key != self.last and (p.batch[0] == p.batch[1]):
+            self.last = key
+            print(text.replace(batch, ""), file=self.stream, flush=True)
 
 
 def read_trajectory(path):
@@ -69,6 +136,9 @@ def read_trajectory(path):
 
 
 def _cmd_calibrate(args) -> int:
+    import signal
+    import sys
+
     from flowpost.engine.calibrate import calibrate
 
     bs = [read_trajectory(p) for p in args.trajectories]
@@ -103,28 +173,27 @@ def _cmd_calibrate(args) -> int:
         noise = {"position": p, "orientation": o}
     if args.contact_dt is not None and not args.contact_dt > 0:
         raise ValueError(f"--contact-dt is {args.contact_dt}; expected a positive time step, s")
-    options = {"dt": args.dt, "noise": noise, "search": not args.no_search}
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers is {args.workers}; expected a positive number of "
+                         "processes")
+    stop = _StopRequest(sys.stderr)
+    progress = _Progress(sys.stderr) if args.progress else None
+    options = {"dt": args.dt, "noise": noise, "search": not args.no_search,
+               "workers": args.workers, "progress": progress, "stop": lambda: bool(stop)}
     if args.contact_dt is not None:
         options["contact_dt"] = args.contact_dt
-    fit = calibrate(bs, bb, initial=initial or None, **options)
-    print(fit)
-    if args.jackknife:
-        from flowpost.engine.calibrate import PARAMETERS, jackknife
-
-        for f, trs in ((fit.brick_substrate, bs), (fit.brick_brick, bb)):
-            if f is None:
-                continue
-            if len(trs) < 3:
-                print(f"\n{f.contact_class}: jackknife skipped ({len(trs)} impacts; it "
-                      "needs at least 3)")
-                continue
-            jk = jackknife(trs, f, dt=args.dt,
-                           **({"contact_dt": args.contact_dt} if args.contact_dt else {}))
-            print(f"\n{f.contact_class}: leave-one-impact-out refits ({len(trs)})")
-            for k in PARAMETERS:
-                vals = " ".join(f"{v:.4g}" for v in jk[k])
-                print(f"  {k:<4}{vals}   jackknife s.e. {jk['stderr'][k]:.2g} "
-                      f"(Jacobian {f.stderr[k]:.2g})")
+    previous = signal.signal(signal.SIGINT, stop)
+    try:
+        fit = calibrate(bs, bb, initial=initial or None, **options)
+        print(fit)
+        if args.jackknife and not fit.interrupted:
+            _jackknife(args, fit, bs, bb, options)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    interrupted = fit.interrupted or bool(stop)
+    if fit.interrupted:
+        print("\nNOT CONVERGED: stopped by Ctrl-C; the values below are the best fit so far, "
+              "not an optimum")
     print("\nTable 1 rows (95 % intervals):")
     print(fit.table())
     print("as scenario overrides:")
@@ -132,7 +201,35 @@ def _cmd_calibrate(args) -> int:
         if f is not None:
             for k in ("kn", "en2", "kt", "mu"):
                 print(f"  --set contact.{f.contact_class}.{k}={f.params[k]:.5g}")
+    if interrupted:
+        what = ("the fit did not converge (the best fit so far is printed)" if fit.interrupted
+                else "the jackknife is incomplete")
+        print(f"flowpost calibrate: interrupted: {what}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     return 0
+
+
+def _jackknife(args, fit, bs, bb, options):
+    from flowpost.engine.calibrate import PARAMETERS, jackknife
+
+    for f, trs in ((fit.brick_substrate, bs), (fit.brick_brick, bb)):
+        if f is None:
+            continue
+        if len(trs) < 3:
+            print(f"\n{f.contact_class}: jackknife skipped ({len(trs)} impacts; it "
+                  "needs at least 3)")
+            continue
+        jk = jackknife(trs, f, dt=args.dt, contact_dt=args.contact_dt,
+                       workers=options["workers"], progress=options["progress"],
+                       stop=options["stop"])
+        print(f"\n{f.contact_class}: leave-one-impact-out refits ({len(trs)})")
+        for k in PARAMETERS:
+            vals = " ".join(f"{v:.4g}" for v in jk[k])
+            print(f"  {k:<4}{vals}   jackknife s.e. {jk['stderr'][k]:.2g} "
+                  f"(Jacobian {f.stderr[k]:.2g})")
+        if options["stop"]():
+            print("  (stopped by Ctrl-C: the refits not made are nan)")
+            return
 
 
 def add_parser(sub) -> None:
@@ -162,4 +259,9 @@ def add_parser(sub) -> None:
     p.add_argument("--jackknife", action="store_true",
                    help="also refit each class with each impact left out (3 or more impacts) "
                         "and print the spread beside the Jacobian's standard errors")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes that run the replays (default: every CPU this process may "
+                        "use; 1: all in this one); the numbers do not depend on it")
+    p.add_argument("--no-progress", dest="progress", action="store_false",
+                   help="no progress on stderr")
     p.set_defaults(handler=_cmd_calibrate)

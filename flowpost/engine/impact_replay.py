@@ -42,13 +42,31 @@ The replay's time step in contact
     0.5 of cost: at 1e-6 s a leave-one-impact-out refit of examples/calibration stopped
     after moving e_n^2 by 1e-5, where its Gauss-Newton step was 0.006 for a predicted gain
     of 1.8 (the jackknife spreads came out 3 to 9 times below the standard errors). Hence
-    the default :data:`CONTACT_DT` = 2.5e-7 s; a replay then costs 50-90 ms (20 ms at
-    1e-5 s throughout). The jitter in units of the noise goes as ``contact_dt / sigma``:
-    1e-6 s serves 1 mm of noise as 2.5e-7 s serves 0.2 mm.
+    the default :data:`CONTACT_DT` = 2.5e-7 s; a replay of a 30-frame impact then costs
+    0.08-0.2 s of one core, most of it in the 5,000-18,000 steps near the obstacle (the
+    engine takes about 8 us a step for one brick; bench/calibrate_bench.py). The jitter in
+    units of the noise goes as ``contact_dt / sigma``: 1e-6 s serves 1 mm of noise as
+    2.5e-7 s serves 0.2 mm.
 
     A flat landing (a face, or a long edge, parallel to the obstacle) stays a knife edge at
     any step: which corner meets the obstacle first decides how the brick tips; such an
     impact is a poor calibration experiment.
+
+The replay's time step in free flight
+    Away from the obstacle the brick flies under gravity, which velocity Verlet integrates
+    exactly, and spins freely, which a step of 1e-5 s integrates to far below a camera's
+    noise; so the free-flight step :data:`DEFAULT_DT` = 1e-5 s is a default of the replay,
+    not of the data. A synthetic trajectory's ``dt`` attribute (the step
+    :func:`flowpost.engine.drop_test` made it with) is not used: for data made at 1e-7 s,
+    finer than the replay, it made every replay step at 1e-7 s, 100 times more steps in
+    flight and 2.5 times more in contact (about 2 s a replay instead of 0.13 s), and it
+    replayed such data at their own step, the very match the fine data are there to avoid.
+
+Replays in parallel
+    Every replay is independent: a Jacobian is 14 replays per impact (16 for brick-brick),
+    the starting grid 25 per impact. :class:`ReplayPool` runs each batch on worker
+    processes (``spawn``, one Numba thread each, about 3 s of one core to start), whose
+    numbers are those of this process, bit for bit.
 
 The cost is the Gaussian likelihood of the measurement noise
     Residuals are position differences divided by the position noise sigma_p (m) and rotation
@@ -60,8 +78,11 @@ The cost is the Gaussian likelihood of the measurement noise
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
+import sys
+import types
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -73,7 +94,8 @@ from .drop import FixedBrick, impact_system, lowest_point_offset
 from .shapes import brick
 
 __all__ = ["poses_from_markers", "trajectory_residuals", "Impact", "ImpactProblem", "read_impact",
-           "rotvec", "params_of", "theta_of", "cost", "CONTACT_DT", "N_STATE", "SIGMA0"]
+           "rotvec", "params_of", "theta_of", "cost", "ReplayPool", "Interrupted", "CONTACT_DT",
+           "DEFAULT_DT", "N_STATE", "SIGMA0", "whiten"]
 
 log = logging.getLogger(__name__)
 
@@ -87,6 +109,8 @@ N_STATE = 12
 SIGMA0 = {"position": 1e-3, "orientation": 1e-2}
 #: Default replay step near the obstacle, s (see the module notes).
 CONTACT_DT = 2.5e-7
+#: Default replay step in free flight, s (see the module notes).
+DEFAULT_DT = 1e-5
 _GRAVITY = np.array(GRAVITY)          # m/s^2, the shared layer's (flowpost.io.schema)
 #: A frame is "before the impact" while the brick is this far, m, from its obstacle.
 _FLIGHT_GAP = 1e-3
@@ -246,7 +270,9 @@ def read_impact(ds, k, name, contact_class, dt, contact_dt=None):
                             _attr_shape(a, "target_"))
     else:
         target = None
-    step = float(a.get("dt", 1e-5)) if dt is None else float(dt)
+    # Not the trajectory's own dt attribute (the step a synthetic one was made with): see the
+    # module notes, "The replay's time step in free flight".
+    step = DEFAULT_DT if dt is None else float(dt)
     if not step > 0:
         raise ValueError(f"dt is {step}; expected a positive time step, s")
     contact_dt = CONTACT_DT if contact_dt is None else float(contact_dt)
@@ -368,75 +394,319 @@ def _replay(imp, theta, state):
     return pos, qs
 
 
-def _residual(imp, theta, state, sigma):
-    """Whitened residuals of one trajectory: positions then rotations, frame by frame."""
+def _misfit(imp, theta, state):
+    """Unwhitened residuals of one trajectory, (6 T,): position differences, m, frame by frame
+    (x, y, z), then rotation vectors of ``q_measured q_replayed^-1``, rad; None if the replay
+    went unstable."""
     out = _replay(imp, theta, state)
-    n = len(imp.frames)
     if out is None:
+        return None
+    pos, qs = out
+    dq = np.array([quat.multiply(m, quat.conjugate(s))
+                   for m, s in zip(imp.orientation, qs, strict=True)])
+    return np.concatenate([(pos - imp.position).ravel(), rotvec(dq).ravel()])
+
+
+def whiten(raw, n, sigma):
+    """Whitened residuals (6 n,) of one trajectory of n frames from :func:`_misfit`'s output."""
+    if raw is None:
         # An unstable replay (a stiffness too large for dt): a large, finite misfit that the
         # trust region steps back from.
         return np.full(6 * n, 1e3)
-    pos, qs = out
-    rp = (pos - imp.position) / sigma["position"]
-    dq = np.array([quat.multiply(m, quat.conjugate(s)) for m, s in zip(imp.orientation, qs, strict=True)])
-    ro = rotvec(dq) / sigma["orientation"]
-    return np.concatenate([rp.ravel(), ro.ravel()])
+    return np.concatenate([raw[:3 * n] / sigma["position"], raw[3 * n:] / sigma["orientation"]])
+
+
+def _residual(imp, theta, state, sigma):
+    """Whitened residuals of one trajectory: positions then rotations, frame by frame."""
+    return whiten(_misfit(imp, theta, state), len(imp.frames), sigma)
 
 
 def cost(imp, theta, state, sigma):
     return 0.5 * float(np.sum(_residual(imp, theta, state, sigma) ** 2))
 
 
-class ImpactProblem:
-    """The joint least-squares problem of one contact class: x = (theta, states...)."""
+# -- replays in worker processes ----------------------------------------------------------------
 
-    def __init__(self, impacts, sigma, lo, hi):
-        self.impacts = impacts
+class Interrupted(Exception):
+    """The caller's ``stop`` asked a :class:`ReplayPool` to end (Ctrl-C in the command)."""
+
+
+#: The impacts of this worker process (:func:`_worker_start`).
+_WORKER_IMPACTS = None
+
+
+def _worker_start(impacts):
+    """Worker start-up: the impacts, one Numba thread, Ctrl-C left to the parent."""
+    global _WORKER_IMPACTS
+    import signal
+
+    import numba
+
+    # A terminal's Ctrl-C reaches every process of its group: the parent alone decides.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    numba.set_num_threads(1)
+    _WORKER_IMPACTS = impacts
+
+
+def _worker_misfit(k, theta, state):
+    return _misfit(_WORKER_IMPACTS[k], theta, state)
+
+
+@contextlib.contextmanager
+def _main_not_imported():
+    """While workers start: a bare ``__main__``, so that ``spawn`` does not run the caller's
+    script in each of them (which, in a script without ``if __name__ == "__main__":``, would
+    call the fit again and break the pool); the workers need nothing of it."""
+    main = sys.modules.get("__main__")
+    sys.modules["__main__"] = types.ModuleType("__main__")
+    try:
+        yield
+    finally:
+        sys.modules["__main__"] = main
+
+
+class ReplayPool:
+    """The replays of checked impacts, one at a time here or in parallel in worker processes.
+
+    Every replay is independent and deterministic, so the workers return the numbers this
+    process would compute, bit for bit, in the order asked for.
+
+    Parameters
+    ----------
+    impacts : sequence of Impact
+        Tasks name them by their index in this sequence.
+    workers : int
+        Processes (1: in this process). More start on the first :meth:`run` (``spawn``,
+        without re-running the caller's script), each with one Numba thread.
+    stop : callable, optional
+        Asked between replays; True ends :meth:`run` with :class:`Interrupted`.
+    on_replay : callable, optional
+        Called with (done, total) of the current :meth:`run` as each replay ends.
+
+    Use it in a ``with`` block (the workers end with it) or call :meth:`close`.
+    """
+
+    def __init__(self, impacts, workers=1, stop=None, on_replay=None):
+        self.impacts = list(impacts)
+        self.workers = int(workers)
+        self.stop = stop
+        self.on_replay = on_replay
+        self.replays = 0
+        self._executor = None
+
+    def _stopping(self) -> bool:
+        return self.stop is not None and bool(self.stop())
+
+    def run(self, tasks) -> list:
+        """:func:`_misfit` of each ``(k, theta, state)`` task, in order."""
+        tasks = list(tasks)
+        if not tasks:
+            return []
+        if self._stopping():
+            raise Interrupted
+        if self.workers <= 1 or len(tasks) <= 1:
+            out = []
+            for j, (k, theta, state) in enumerate(tasks):
+                out.append(_misfit(self.impacts[k], theta, state))
+                self.replays += 1
+                if self.on_replay is not None:
+                    self.on_replay(j + 1, len(tasks))
+                if j + 1 < len(tasks) and self._stopping():
+                    raise Interrupted
+            return out
+        return self._run_parallel(tasks)
+
+    def _run_parallel(self, tasks):
+        import concurrent.futures as cf
+        import multiprocessing
+        from concurrent.futures.process import BrokenProcessPool
+
+        if self._executor is None:
+            self._executor = cf.ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
+                initializer=_worker_start, initargs=(self.impacts,))
+        with _main_not_imported():       # a worker may start at any submit
+            futures = [self._executor.submit(_worker_misfit, k, theta, state)
+                       for k, theta, state in tasks]
+        pending, done = set(futures), 0
+        try:
+            while pending:
+                finished, pending = cf.wait(pending, timeout=0.1,
+                                            return_when=cf.FIRST_COMPLETED)
+                for f in finished:
+                    f.result()               # a worker's error, raised here
+                done += len(finished)
+                self.replays += len(finished)
+                if finished and self.on_replay is not None:
+                    self.on_replay(done, len(tasks))
+                if pending and self._stopping():
+                    raise Interrupted
+        except BrokenProcessPool:
+            # A Ctrl-C that reached a worker before it could ignore it (a terminal signals
+            # the whole group): the stop it asked for, not a failure.
+            if self._stopping():
+                raise Interrupted from None
+            raise
+        except BaseException:
+            for f in pending:
+                f.cancel()
+            raise
+        return [f.result() for f in futures]
+
+    def close(self) -> None:
+        if self._executor is not None:
+            self._executor.shutdown(wait=True, cancel_futures=True)
+            self._executor = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+class ImpactProblem:
+    """The joint least-squares problem of one contact class: x = (theta, states...).
+
+    The replays behind the last few evaluations and the last Jacobian are kept unwhitened, so
+    that a new ``sigma`` (:meth:`set_sigma`) or a second call at the same x costs no replay.
+
+    Parameters
+    ----------
+    pool : ReplayPool
+    index : sequence of int
+        The impacts of this problem: indices into ``pool.impacts``.
+    sigma : dict
+        ``position`` m, ``orientation`` rad.
+    lo, hi : (4,) ndarray
+        Bounds of theta.
+    on_evaluation : callable, optional
+        Called with ``("evaluation" or "jacobian", x, whitened residuals)`` after each new
+        one.
+    """
+
+    _KEEP = 4
+
+    def __init__(self, pool, index, sigma, lo, hi, on_evaluation=None):
+        self.pool = pool
+        self.index = [int(i) for i in index]
+        self.impacts = [pool.impacts[i] for i in self.index]
         self.sigma = dict(sigma)
         self.lo, self.hi = lo, hi
-        self.sizes = [6 * len(i.frames) for i in impacts]
+        self.on_evaluation = on_evaluation
+        self.sizes = [6 * len(i.frames) for i in self.impacts]
         self.offsets = np.concatenate([[0], np.cumsum(self.sizes)])
-        self._cache = (None, None)
+        self.evaluations = 0
+        self.jacobians = 0
+        self._raw = {}                  # x bytes -> list of misfits, the last _KEEP x
+        self._jac = (None, None, None)  # x bytes, base misfits, [(k, column, step, misfit)]
+
+    def set_sigma(self, sigma):
+        self.sigma = dict(sigma)
 
     def split(self, x):
         return x[:4], [x[4 + N_STATE * k:4 + N_STATE * (k + 1)]
                        for k in range(len(self.impacts))]
 
+    def _whitened(self, raws):
+        return np.concatenate([whiten(raw, len(imp.frames), self.sigma)
+                               for imp, raw in zip(self.impacts, raws, strict=True)])
+
+    def _keep(self, key, raws):
+        self._raw[key] = raws
+        while len(self._raw) > self._KEEP:
+            self._raw.pop(next(iter(self._raw)))
+
+    def _cached(self, key):
+        if key in self._raw:
+            return self._raw[key]
+        return self._jac[1] if self._jac[0] == key else None
+
+    def evaluate(self, xs) -> list:
+        """Whitened residuals at each of several x, their replays in one batch (the pool runs
+        them in parallel)."""
+        xs = [np.asarray(x, dtype=np.float64) for x in xs]
+        keys = [x.tobytes() for x in xs]
+        todo = [j for j, key in enumerate(keys) if self._cached(key) is None]
+        tasks = []
+        for j in todo:
+            theta, states = self.split(xs[j])
+            tasks += [(i, theta, s) for i, s in zip(self.index, states, strict=True)]
+        raws = self.pool.run(tasks)
+        n = len(self.impacts)
+        new = {keys[j]: raws[c * n:(c + 1) * n] for c, j in enumerate(todo)}
+        result = []
+        for x, key in zip(xs, keys, strict=True):
+            r = self._whitened(new[key] if key in new else self._cached(key))
+            if key in new:
+                self.evaluations += 1
+                if self.on_evaluation is not None:
+                    self.on_evaluation("evaluation", x, r)
+            result.append(r)
+        for key, raws_x in new.items():
+            self._keep(key, raws_x)
+        return result
+
     def fun(self, x):
-        if self._cache[0] is not None and np.array_equal(self._cache[0], x):
-            return self._cache[1]
-        theta, states = self.split(x)
-        r = np.concatenate([_residual(i, theta, s, self.sigma)
-                            for i, s in zip(self.impacts, states, strict=True)])
-        self._cache = (x.copy(), r)
-        return r
+        return self.evaluate([x])[0]
+
+    def last_jacobian_x(self):
+        """The x of the last Jacobian, or None."""
+        return None if self._jac[0] is None else np.frombuffer(self._jac[0]).copy()
 
     def jac(self, x):
+        x = np.asarray(x, dtype=np.float64)
+        key = x.tobytes()
         theta, states = self.split(x)
-        base = self.fun(x)
+        if self._jac[0] != key:
+            tasks, columns = [], []
+            cached = self._cached(key)
+            base = [] if cached is not None else [(i, theta, s) for i, s in
+                                                  zip(self.index, states, strict=True)]
+            for k, (i, s) in enumerate(zip(self.index, states, strict=True)):
+                for j in range(4):
+                    h = _THETA_STEP[j] if theta[j] + _THETA_STEP[j] <= self.hi[j] \
+                        else -_THETA_STEP[j]
+                    th = theta.copy()
+                    th[j] += h
+                    tasks.append((i, th, s))
+                    columns.append((k, j, h))
+                for j in range(N_STATE):
+                    if self.impacts[k].target is None and j in (0, 2):
+                        continue      # analytic below
+                    st = s.copy()
+                    st[j] += _STATE_STEP[j]
+                    tasks.append((i, theta, st))
+                    columns.append((k, 4 + N_STATE * k + j, _STATE_STEP[j]))
+            raws = self.pool.run(base + tasks)
+            if cached is None:
+                cached = raws[:len(base)]
+                self._keep(key, cached)
+                self.evaluations += 1
+            self._jac = (key, cached, [c + (raw,) for c, raw in
+                                       zip(columns, raws[len(base):], strict=True)])
+            self.jacobians += 1
+            fresh = True
+        else:
+            fresh = False
+        base = self._whitened(self._jac[1])
         jac = np.zeros((len(base), len(x)))
-        for k, (imp, s) in enumerate(zip(self.impacts, states, strict=True)):
-            rows = slice(self.offsets[k], self.offsets[k + 1])
-            r0 = base[rows]
-            for j in range(4):
-                h = _THETA_STEP[j] if theta[j] + _THETA_STEP[j] <= self.hi[j] \
-                    else -_THETA_STEP[j]
-                th = theta.copy()
-                th[j] += h
-                jac[rows, j] = (_residual(imp, th, s, self.sigma) - r0) / h
-            col0 = 4 + N_STATE * k
-            for j in range(N_STATE):
-                if imp.target is None and j in (0, 2):
-                    # The plane is uniform in x and z: a shift moves the whole trajectory.
-                    n = len(imp.frames)
+        for k, imp in enumerate(self.impacts):
+            if imp.target is None:
+                # The plane is uniform in x and z: a shift moves the whole trajectory.
+                n = len(imp.frames)
+                for j in (0, 2):
                     block = np.zeros((n, 3))
                     block[:, j] = 1.0 / self.sigma["position"]
-                    jac[rows, col0 + j] = np.concatenate([block.ravel(), np.zeros(3 * n)])
-                    continue
-                st = s.copy()
-                st[j] += _STATE_STEP[j]
-                jac[rows, col0 + j] = (_residual(imp, theta, st, self.sigma) - r0) \
-                    / _STATE_STEP[j]
+                    jac[self.offsets[k]:self.offsets[k + 1], 4 + N_STATE * k + j] = \
+                        np.concatenate([block.ravel(), np.zeros(3 * n)])
+        for k, col, h, raw in self._jac[2]:
+            rows = slice(self.offsets[k], self.offsets[k + 1])
+            jac[rows, col] = (whiten(raw, len(self.impacts[k].frames), self.sigma)
+                              - base[rows]) / h
+        if fresh and self.on_evaluation is not None:
+            self.on_evaluation("jacobian", x, base)
         return jac
 
     def field_rss(self, r):
@@ -466,8 +736,7 @@ def trajectory_residuals(trajectories, params, noise=None, dt=None,
     noise : dict, optional
         ``position`` m and ``orientation`` rad (default 1 mm and 0.01 rad).
     dt : float, s, optional
-        Replay time step in free flight (default each trajectory's ``dt`` attribute, else
-        1e-5 s).
+        Replay time step in free flight (default :data:`DEFAULT_DT`).
     contact_class : {"brick_substrate", "brick_brick"}
     contact_dt : float, s, optional
         Replay time step near the obstacle (default :data:`CONTACT_DT`).
