@@ -53,7 +53,9 @@ SIDES = {"lying": (0.4, 0.6, 0.2), "upright": (0.4, 0.2, 0.6), "above-slope": (0
 
 def test_every_scenario_file_is_listed():
     """A scenario file in examples/ that this module does not check would escape it."""
-    found = {p.name for p in EXAMPLES.glob("*.toml")} - {"sensitivity.toml", "seeds-small.toml"}
+    # the sweep files are checked by tests/engine/test_sweep.py and test_sensitivity_full.py
+    found = {p.name for p in EXAMPLES.glob("*.toml")} - {"sensitivity.toml", "seeds-small.toml",
+                                                         "sensitivity-full.toml"}
     assert found == set(FILES)
 
 

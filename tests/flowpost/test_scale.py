@@ -252,13 +252,20 @@ def test_a_worker_stays_within_its_estimate(tmp_path, kind):
     else:
         path = make_sphere_run(tmp_path / "s.h5", n_frames=3, n_particles=8000, n_removed=80)
         opener, points = f"open_run({str(path)!r}, radius=0.005)", 8000 * 6
-    for fields in ("[]", "None"):
-        r = _child(
+    def measured(fields):
+        return _child(
             "from flowpost.analysis.pipeline import analyse, frame_memory\n"
             "from flowpost.io import open_run\n"
             f"run = {opener}\n"
             "need, points = frame_memory(run)",
             f"analyse(run, workers=1, field_times={fields}, progress=False)\n"
             "result = {'need': need, 'points': points}")
+
+    # A first child compiles the kernels into Numba's cache (a fresh clone's first analysis
+    # peaks at compiling, 1.2 GB and more, which is not the analysis' memory); the measured
+    # children then load them, as every later analysis does.
+    measured("None")
+    for fields in ("[]", "None"):
+        r = measured(fields)
         assert r["points"] == points
         assert r["after"] <= r["need"], (fields, r)
