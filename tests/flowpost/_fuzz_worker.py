@@ -167,3 +167,38 @@ def _serve(file: str, name: str, preload) -> None:
 
 if __name__ == "__main__":
     _serve(sys.argv[1], sys.argv[2], sys.argv[3:])
+
+
+def line_edit(lines, rng, garbage, sep=None, keep_one=False, cut=False) -> str:
+    """A text file's ``lines`` with one random edit, for the readers' fuzz tests: a line
+    deleted, duplicated, replaced by ``garbage``, one of its values (split by ``sep``, default
+    whitespace) replaced or added or removed (``keep_one``: never the last value), two lines
+    swapped, or (``cut``) the file cut inside a line."""
+    lines = list(lines)
+    op = rng.integers(7 if cut else 6)
+    at = int(rng.integers(len(lines)))
+    join = " " if sep is None else sep
+    if op == 0:
+        del lines[at]
+    elif op == 1:
+        lines.insert(at, lines[int(rng.integers(len(lines)))])
+    elif op == 2:
+        lines[at] = str(rng.choice(garbage))
+    elif op == 3:                           # one value replaced
+        words = lines[at].split(sep) or [""]
+        words[int(rng.integers(len(words)))] = str(rng.choice(garbage))
+        lines[at] = join.join(words)
+    elif op == 4:                           # one value added or removed
+        words = lines[at].split(sep)
+        if len(words) > int(keep_one) and rng.random() < 0.5:
+            del words[int(rng.integers(len(words)))]
+        else:
+            words.insert(int(rng.integers(len(words) + 1)), "0.5")
+        lines[at] = join.join(words)
+    elif op == 5:                           # two lines swapped
+        other = int(rng.integers(len(lines)))
+        lines[at], lines[other] = lines[other], lines[at]
+    else:                                   # the file cut inside a line
+        text = "\n".join(lines)
+        return text[: int(rng.integers(len(text)))]
+    return "\n".join(lines) + "\n"

@@ -24,7 +24,7 @@ import pytest
 from flowpost.data import make_run_file
 from flowpost.io import RunFileError, open_run
 from tests._progress import run_watched
-from tests.flowpost._fuzz_worker import ReaderWorker, faults
+from tests.flowpost._fuzz_worker import ReaderWorker, faults, line_edit
 
 SCALE = float(os.environ.get("FLOWPOST_FUZZ_SCALE", "1"))
 SEED = int(os.environ.get("FLOWPOST_FUZZ_SEED", "2012"))
@@ -136,36 +136,6 @@ _GARBAGE = ["", "nan", "1e999", "-", "abc", "ITEM:", "ITEM: ATOMS id x", "3.5.1"
             "ITEM: TIMESTEP", "1 2", "\t", "1,5"]
 
 
-def _edit(lines, rng):
-    lines = list(lines)
-    op = rng.integers(7)
-    at = int(rng.integers(len(lines)))
-    if op == 0:
-        del lines[at]
-    elif op == 1:
-        lines.insert(at, lines[int(rng.integers(len(lines)))])
-    elif op == 2:
-        lines[at] = str(rng.choice(_GARBAGE))
-    elif op == 3:                       # one token replaced
-        words = lines[at].split() or [""]
-        words[int(rng.integers(len(words)))] = str(rng.choice(_GARBAGE))
-        lines[at] = " ".join(words)
-    elif op == 4:                       # one token added or removed
-        words = lines[at].split()
-        if words and rng.random() < 0.5:
-            del words[int(rng.integers(len(words)))]
-        else:
-            words.insert(int(rng.integers(len(words) + 1)), "0.5")
-        lines[at] = " ".join(words)
-    elif op == 5:                       # two lines swapped
-        other = int(rng.integers(len(lines)))
-        lines[at], lines[other] = lines[other], lines[at]
-    else:                               # the file cut inside a line
-        text = "\n".join(lines)
-        return text[: int(rng.integers(len(text)))]
-    return "\n".join(lines) + "\n"
-
-
 def test_random_line_edits_of_a_dump(tmp_path, worker):
     rng = np.random.default_rng(SEED + 2)
     base = _dump_lines(rng)
@@ -173,7 +143,7 @@ def test_random_line_edits_of_a_dump(tmp_path, worker):
     for k in range(_n(150)):
         path = tmp_path / f"edit{k:04d}" / "flow.dump"
         path.parent.mkdir()
-        path.write_text(_edit(base, rng))
+        path.write_text(line_edit(base, rng, _GARBAGE, cut=True))
         paths.append(path)
         results.append(worker.run(k, path, options={"dt": 1e-5}))
     _check(results, paths, 3)

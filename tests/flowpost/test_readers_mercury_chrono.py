@@ -19,7 +19,7 @@ import pytest
 from flowpost.io import RunFileError
 from flowpost.io.readers.chrono import SOURCE as DEME
 from flowpost.io.readers.mercurydpm import SOURCE as MERCURY
-from tests.flowpost._fuzz_worker import ReaderWorker, faults
+from tests.flowpost._fuzz_worker import ReaderWorker, faults, line_edit
 
 CORPUS = pathlib.Path(__file__).parents[1] / "data" / "other-codes"
 INSERTION = CORPUS / "mercurydpm-insertion" / "InsertionBoundarySelfTest.data"
@@ -445,33 +445,6 @@ _GARBAGE = ["", "nan", "1e999", "-", "abc", "3.5.1", "0x10", "  ", "\t", "1,5", 
             "2 0 0 0 0 1 1 1", "-0", "1e-400"]
 
 
-def _edit(lines, rng, sep):
-    lines = list(lines)
-    op = rng.integers(6)
-    at = int(rng.integers(len(lines)))
-    if op == 0:
-        del lines[at]
-    elif op == 1:
-        lines.insert(at, lines[int(rng.integers(len(lines)))])
-    elif op == 2:
-        lines[at] = str(rng.choice(_GARBAGE))
-    elif op == 3:                           # one value replaced
-        words = lines[at].split(sep)
-        words[int(rng.integers(len(words)))] = str(rng.choice(_GARBAGE))
-        lines[at] = sep.join(words)
-    elif op == 4:                           # one value added or removed
-        words = lines[at].split(sep)
-        if len(words) > 1 and rng.random() < 0.5:
-            del words[int(rng.integers(len(words)))]
-        else:
-            words.insert(int(rng.integers(len(words) + 1)), "0.5")
-        lines[at] = sep.join(words)
-    else:                                   # two lines swapped
-        other = int(rng.integers(len(lines)))
-        lines[at], lines[other] = lines[other], lines[at]
-    return "\n".join(lines) + "\n"
-
-
 @pytest.mark.parametrize("kind", ["mercury", "deme"])
 def test_damaged_copies_read_or_fail_cleanly(tmp_path, worker, kind):
     """Byte corruption, truncation and line edits of a real .data file and of a DEME frame: a
@@ -491,7 +464,8 @@ def test_damaged_copies_read_or_fail_cleanly(tmp_path, worker, kind):
         trials.append((data[:n], "cut"))
     lines = data.decode().splitlines()
     for _ in range(_n(30)):
-        trials.append((_edit(lines, rng, " " if kind == "mercury" else ",").encode(), "edit"))
+        edited = line_edit(lines, rng, _GARBAGE, " " if kind == "mercury" else ",", keep_one=True)
+        trials.append((edited.encode(), "edit"))
     paths, results = [], []
     for k, (body, _) in enumerate(trials):
         path = tmp_path / f"t{k:03d}" / f"damaged{suffix}"
