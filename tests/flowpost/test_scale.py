@@ -210,12 +210,19 @@ def test_the_command_line_takes_frames(run_file, tmp_path, capsys):
 
 # -- memory, measured in a child process ---------------------------------------------------------
 
+# The peak is the child's own VmHWM (its address space's high-water mark), not ru_maxrss: Linux
+# carries the parent's peak into ru_maxrss across the spawn (vfork + exec), so a child of a
+# 1.2 GB test worker reported 1.2 GB before it had done anything.
 _CHILD = r"""
-import json, sys, resource
+import json, sys
 import numpy as np
 {setup}
 def peak():
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) * 1024
+    raise RuntimeError("no VmHWM in /proc/self/status")
 before = peak()
 {work}
 print(json.dumps({{"before": before, "after": peak(), **result}}))
