@@ -108,7 +108,9 @@ def add_parser(sub) -> None:
                    help="LOWESS half-widths of the x-density surface, m and s; DT also smooths "
                         "the front and tail over time (default: 3 segments, 3 frame intervals)")
     p.add_argument("--workers", type=int, default=None,
-                   help="processes (default: one per CPU; 1: no pool)")
+                   help="processes (default: one per CPU; 1: no pool); each runs its kernels "
+                        "on its share of the CPUs (the CPUs over the workers, at least 1 "
+                        "thread), so W workers never start more threads than there are cores")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="Dask scheduler address (e.g. tcp://host:8786); its workers must see "
                         "the run file at the same path")

@@ -98,7 +98,8 @@ def add_parser(sub) -> None:
     p.add_argument("--threads", type=int, default=None, metavar="T",
                    help="engine threads of each run (each worker's); default: each worker its "
                         "share of the CPUs (the CPUs over the workers, at least 1; 1 on a "
-                        "--scheduler cluster)")
+                        "--scheduler cluster), adaptive: a run drops to one thread while two "
+                        "are slower (beside other work) and goes back; T fixes the count")
     p.add_argument("--status", action="store_true",
                    help="run nothing: print how many runs are done (a row in results.json), "
                         "running (a checkpoint or a lock file and no row), failed and left, "

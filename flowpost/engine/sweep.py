@@ -71,7 +71,7 @@ def _function_name(fn) -> str | None:
 
 
 def _run_one(spec: RunSpec, out_dir: str, resume: bool, threads: int, metrics=None,
-             simulate_run: bool = True) -> dict:
+             simulate_run: bool = True, adaptive: bool = False) -> dict:
     t0 = time.perf_counter()
     out = pathlib.Path(out_dir) / f"{spec.name}.h5"
     record = {"name": spec.name, "case": spec.case, "base": spec.base, "seed": spec.seed,
@@ -79,7 +79,10 @@ def _run_one(spec: RunSpec, out_dir: str, resume: bool, threads: int, metrics=No
               "output": out.name, "resumed": bool(resume)}
     try:
         if simulate_run:
-            set_threads(max(1, threads))
+            # a worker's share, when the user gave no --threads, adapts as the default of one
+            # run does (flowpost.engine.threads.ThreadGovernor): side by side the workers'
+            # engines fall back to one thread while the machine is oversubscribed
+            set_threads(max(1, threads), adaptive=adaptive and threads > 1)
             from .scenario import load_scenario
             from .simulate import simulate
 
@@ -309,7 +312,9 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
     threads : int, optional
         Engine threads of each run (:func:`flowpost.engine.threads.set_threads`); default each
         worker's share of the CPUs on the ``LocalCluster`` (``default_threads() // workers``,
-        at least one), one on a remote cluster.
+        at least one), adaptive (:class:`flowpost.engine.threads.ThreadGovernor`: on one thread
+        while two would be slower, as beside other work); one on a remote cluster. An explicit
+        count is fixed.
 
     Returns
     -------
@@ -378,11 +383,12 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
         owns_client = False
     try:
         nworkers = max(1, len(client.scheduler_info().get("workers", {})) or 1)
+        adaptive = threads is None
         if threads is None:
             threads = max(1, default_threads() // nworkers) if own_cluster is not None else 1
         # in the sweep's order (Dask runs the higher priority first)
         futures = {client.submit(_run_one, spec, str(out_dir), action == "resume", threads,
-                                 metrics, action != "measure", pure=False,
+                                 metrics, action != "measure", adaptive, pure=False,
                                  priority=len(todo) - k,
                                  key=f"run-{sweep.name}-{spec.name}-{time.time_ns()}"): spec
                    for k, (spec, action) in enumerate(todo)}

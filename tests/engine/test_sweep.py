@@ -406,3 +406,42 @@ def test_cli_sweep_threads(tmp_path, capsys):
     assert "1 of 1 runs done" in capsys.readouterr().out
     assert main(["sweep", str(path), "-o", str(tmp_path / "o"), "--threads", "0"]) == 2
     assert "--threads is 0; expected at least 1" in capsys.readouterr().err
+
+
+_SHARE = r"""
+import importlib, json, sys
+import numba
+# the modules, not the package's functions of the same names
+sim = importlib.import_module("flowpost.engine.simulate")
+sweep = importlib.import_module("flowpost.engine.sweep")
+threads = importlib.import_module("flowpost.engine.threads")
+from flowpost.engine.sweep import load_sweep
+
+seen = []
+def fake_simulate(sc, out, **kw):  # records what the run would have run on
+    seen.append([threads.governor() is not None, numba.get_num_threads()])
+sim.simulate = fake_simulate
+sim.run_wall_time = lambda out: 1.0
+spec = load_sweep(sys.argv[1]).runs[0]
+for n, adaptive in ((2, True), (2, False), (1, True)):
+    rec = sweep._run_one(spec, sys.argv[2], False, n, adaptive=adaptive)
+    assert rec["status"] == "done", rec
+print(json.dumps(seen))
+"""
+
+
+def test_a_workers_default_share_adapts_and_an_explicit_count_is_fixed(tmp_path):
+    # in a child with two Numba threads: the suite's own workers may have one
+    import os
+    import subprocess
+    import sys
+
+    path = _write(tmp_path, {"ref": []})
+    env = dict(os.environ, NUMBA_NUM_THREADS="2")
+    out = subprocess.run([sys.executable, "-c", _SHARE, str(path), str(tmp_path)], env=env,
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    # the default share (adaptive) runs under a governor; --threads 2 is fixed; one thread
+    # has nothing to adapt
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == [[True, 2], [False, 2],
+                                                               [False, 1]]
