@@ -181,7 +181,7 @@ def _map_dask(task, frames, scheduler, bar):
     own = not isinstance(scheduler, Client)
     client = Client(scheduler) if own else scheduler
     try:
-        futures = [client.submit(task, i, pure=False) for i in frames]
+        futures = [client.submit(_on_worker_share, task, i, pure=False) for i in frames]
         index = {f.key: k for k, f in enumerate(futures)}
         out = [None] * len(frames)
         for fut in as_completed(futures):
@@ -192,6 +192,24 @@ def _map_dask(task, frames, scheduler, bar):
     finally:
         if own:
             client.close()
+
+
+def _on_worker_share(task, i):
+    """``task(i)`` on a Dask worker, its kernels on the worker's own threads (its ``nthreads``).
+
+    Dask's ``--nthreads 1`` limits the tasks a worker runs at once, not the Numba threads each
+    task starts (one per CPU by default): four one-thread workers on a 2-core node would run
+    eight kernel threads. The same share as the local pool's workers (:func:`_share_cores`).
+    """
+    from distributed import get_worker
+
+    try:
+        threads = get_worker().state.nthreads
+    except (AttributeError, ValueError):     # not on a worker (a synchronous scheduler)
+        threads = None
+    if threads:
+        _share_cores(int(threads))
+    return task(i)
 
 
 def _share_cores(threads: int) -> None:

@@ -27,13 +27,20 @@ import os
 import pathlib
 import sys
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import xarray as xr
+from numpy.typing import ArrayLike
 
 from flowpost.analysis._frames import OPEN_RUNS, OpenRuns, map_frames
 from flowpost.analysis.frame_analysis import FIELD_NAMES, FrameTask
 from flowpost.core.checks import as_int, as_positive
+
+if TYPE_CHECKING:    # the annotations' names only
+    from distributed import Client
+
+    from flowpost.io import Run
 
 __all__ = ["analyse", "run_fingerprint", "check_matches", "save_analysis", "load_analysis",
            "load_or_analyse", "default_field_frames", "from_first_particles", "nominal_volume",
@@ -245,10 +252,12 @@ def _grid(run, frames, evict_radius, spacing):
                                                                                       strict=True))
 
 
-def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: float = 0.01,
-            threshold: float = 5.0, field_times=None, workers: int | None = None,
-            scheduler=None, progress: bool | None = None,
-            field_spacing: float = FIELD_SPACING, smooth=None, frames=None) -> xr.Dataset:
+def analyse(run: Run | str | os.PathLike, alpha: float = 0.05, evict_radius: float = 0.03,
+            bin_width: float = 0.01, threshold: float = 5.0, field_times: ArrayLike | None = None,
+            workers: int | None = None, scheduler: str | Client | None = None,
+            progress: bool | None = None, field_spacing: float = FIELD_SPACING,
+            smooth: tuple[float, float] | None = None,
+            frames: slice | str | ArrayLike | None = None) -> xr.Dataset:
     """Analyse a run: envelope volume, fronts, energies, fields and deposit metrics.
 
     Parameters
@@ -314,6 +323,9 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
 
     params = AnalysisParameters.checked(alpha, evict_radius, bin_width, threshold, field_times,
                                         field_spacing, smooth)
+    # before the default is filled in: a default count that does not fit in memory is reduced,
+    # an explicit one is refused (workers_that_fit)
+    explicit = workers is not None
     if workers is None:
         from flowpost.core.cpus import available_cpus
 
@@ -321,7 +333,6 @@ def analyse(run, alpha: float = 0.05, evict_radius: float = 0.03, bin_width: flo
     workers = as_int(workers, "workers", minimum=1)
     if progress is None:
         progress = sys.stderr.isatty()
-    explicit = workers is not None
     if isinstance(run, str | os.PathLike):
         with open_run(run) as opened:
             return _analyse(opened, params, workers, explicit, scheduler, progress, frames)

@@ -108,6 +108,40 @@ def test_dask_local_cluster_gives_the_serial_result(small_run, serial):
     np.testing.assert_allclose(by_address.volume, serial.volume)
 
 
+def _numba_threads(_):
+    import numba
+
+    return numba.get_num_threads()
+
+
+def test_a_dask_worker_s_kernels_run_on_its_own_threads():
+    # workers started with two Numba threads each (as a node's CPUs would give them) but one
+    # Dask thread: a frame's kernels must use one, not two per worker
+    from distributed import Client, LocalCluster
+
+    from flowpost.analysis._frames import _on_worker_share
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0",
+                      env={"NUMBA_NUM_THREADS": "2"}) as cluster, Client(cluster) as client:
+        assert client.submit(_numba_threads, 0, pure=False).result() == 2   # the premise
+        assert client.submit(_on_worker_share, _numba_threads, 0, pure=False).result() == 1
+
+
+def test_a_default_worker_count_that_does_not_fit_is_reduced_not_refused(small_run,
+                                                                           monkeypatch):
+    # the memory check sees whether the count was the user's (refused) or the default (reduced)
+    from flowpost.analysis import pipeline
+
+    seen = []
+    real = pipeline.workers_that_fit
+    monkeypatch.setattr(pipeline, "workers_that_fit",
+                        lambda run, frames, workers, explicit=True: seen.append(explicit)
+                        or real(run, frames, 1, explicit))
+    analyse(small_run, field_times=[], progress=False)
+    analyse(small_run, workers=1, field_times=[], progress=False)
+    assert seen == [False, True]
+
+
 def test_one_frame_run(tmp_path):
     path = make_run_file(tmp_path / "one.h5", n_frames=1, n_particles=60)
     ds = analyse(path, workers=1, field_times=[], progress=False)
