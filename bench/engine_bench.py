@@ -68,13 +68,16 @@ from numba import njit, prange
 
 from flowpost.core import quaternion as quat
 from flowpost.engine import _system_kernels as sk
+from flowpost.engine._config import JIT_PARALLEL
 from flowpost.engine._contact_kernels import (
     CB_COLS,
+    CHUNK,
     SCRATCH_ROWS,
     K,
+    _pair_chunk,
+    _wall_chunk,
     box_box,
-    pair_forces,
-    wall_forces,
+    thread_scratch,
 )
 from flowpost.engine._integrate_kernels import (
     accumulate_dissipation,
@@ -157,6 +160,42 @@ def _sat_only(pairs, pos, rot, species, half, rad, counts):
                 eb[k] = half[species[j], k] + rad[species[j]]
             counts[p] = 0 if _obb_separated(pos[i], rot[i], ea, pos[j], rot[j], eb, R, AR,
                                             t) else 1
+
+
+# The time split's force loops: the step's all_forces in two, body pairs and body-wall pairs
+# apart, over the engine's own chunks. Not cached: flowpost's guard of Numba's cache
+# (flowpost.core.kernel_cache) covers its own packages only, and a cached entry here would carry
+# the chunks' code of the day it was compiled.
+_SPLIT_JIT = {**JIT_PARALLEL, "cache": False}
+
+
+@njit(**_SPLIT_JIT)
+def pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
+                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
+    """Contact forces of every body pair of the Verlet list (prange over chunks of pairs; each
+    chunk makes its own scratch, where the step's ``all_forces`` takes the step loop's)."""
+    P = pairs.shape[0]
+    nch = (P + CHUNK - 1) // CHUNK
+    none = np.empty(0)
+    for ci in prange(nch):
+        sc, _, cf, cb, _ = thread_scratch(1)
+        _pair_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), pairs, pos, vel, omg, rot, species,
+                    half, rad, prm, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe,
+                    overflow, none, none, sc[0], cf[0], cb[0])
+
+
+@njit(**_SPLIT_JIT)
+def wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive, wclass,
+                prm_w, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
+    """Contact forces of every body-wall pair (prange over chunks; scratch as in
+    :func:`pair_forces`)."""
+    P = wpairs.shape[0]
+    nch = (P + CHUNK - 1) // CHUNK
+    for ci in prange(nch):
+        _, vl, cf, cb, zero = thread_scratch(1)
+        _wall_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), wpairs, pos, vel, omg, rot, species,
+                    half, rad, wtype, wdata, wactive, wclass, prm_w, dt, ofeat, oslot, ocount,
+                    nfeat, nslot, ncount, pf, pe, overflow, vl[0], cf[0], cb[0], zero)
 
 
 def skipped_share(s):

@@ -19,7 +19,7 @@ plane). Frames every 0.01 s from 0.1 s before the arrival (at 2.2 m/s) to 0.2 s 
 the arrival at a random phase between frames; per-frame jitter like the real front's: uniform in
 +-1 cm, and at 15 % of the frames a dip of 1-2.5 cm back (steps of -3.3 to +5.1 cm between
 frames), frozen once the front is at rest (a deposit's front-most particle no longer moves). The
-curve ends at the first frame at or after the true stop (what ``flowpost.report.stop_time`` gives a
+curve ends at the first frame at or after the true stop (what ``flowpost.energy.stop_time`` gives a
 run). Errors are taken over every frame of the curve, against the truth at that frame's time.
 
     python bench/front_bias.py --synthetic [--plane] [RUN.h5 ...]

@@ -1,10 +1,11 @@
 """Numba settings shared by every flowpost kernel.
 
-One place for the jit options (STYLE.md rule 5): kernels import ``JIT`` or ``JIT_PARALLEL`` from here
-instead of spelling options at each ``@njit``. ``cache=True`` keeps the compiled code on disk so the
-test suite pays compile time once; ``nogil=True`` lets thread pools run kernels side by side (the
-solid-fraction driver relies on it). ``fastmath`` is left off: the geometric kernels compare
-near-zero determinants and circumradii, where reassociation would change results.
+One place for the jit options (docs/conventions.md, rule 5): kernels import ``JIT`` or
+``JIT_PARALLEL`` from here instead of spelling options at each ``@njit``. ``cache=True`` keeps the
+compiled code on disk so the test suite pays compile time once; ``nogil=True`` lets thread pools
+run kernels side by side (the solid-fraction driver relies on it). ``fastmath`` is left off: the
+geometric kernels compare near-zero determinants and circumradii, where reassociation would
+change results.
 """
 
 from __future__ import annotations

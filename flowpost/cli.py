@@ -1,4 +1,4 @@
-"""The ``flowpost`` command line: argparse subcommands over the library (DESIGN.md §7).
+"""The ``flowpost`` command line: argparse subcommands over the library (docs/cli.md).
 
 Each subcommand lives in its own module of :mod:`flowpost.commands` (found automatically), parses its
 arguments and calls library functions; heavy modules (numba kernels, pyvista, the engine) are
@@ -100,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _command_modules() -> list[str]:
-    """The modules of :mod:`flowpost.commands`, in the order of DESIGN.md §7 then any others.
+    """The modules of :mod:`flowpost.commands`, in the order of :data:`_ORDER`, then any others.
 
     Each defines ``add_parser(subparsers)``, which adds one subcommand whose ``handler(args)``
     imports what it needs when it runs (so building the parser stays cheap)."""

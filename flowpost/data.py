@@ -1,4 +1,4 @@
-"""Seeded synthetic data for tests, doctests and examples (STYLE.md rule 9).
+"""Seeded synthetic data for tests, doctests and examples (docs/conventions.md, rule 9).
 
 Every generator takes a ``seed`` and returns the same data for the same arguments. Bricks follow the
 engine's convention: body x = length (31 mm), body y = height (8 mm), body z = width (15 mm).

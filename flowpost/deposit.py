@@ -1,8 +1,9 @@
 """Deposit metrics of a granular avalanche (Mollon et al. 2012, Fig. 3).
 
-The frame of reference is DESIGN.md §3: X horizontal along the flow, Y vertical upwards, Z lateral,
-X = ``transition_x`` the line where the slope (X < transition_x, surface y = (transition_x - x)
-tan(theta)) meets the horizontal plane (y = 0).
+The frame of reference is that of docs/architecture.md, "Frame of reference and units": X
+horizontal along the flow, Y vertical upwards, Z lateral, X = ``transition_x`` the line where the
+slope (X < transition_x, surface y = (transition_x - x) tan(theta)) meets the horizontal plane
+(y = 0).
 
 Definitions (written out in docs/algorithms.md, "Deposit metrics"):
 
@@ -32,6 +33,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from flowpost.core.checks import as_array, as_points, as_positive
 from flowpost.fronts.eviction import linked_groups
@@ -141,8 +143,9 @@ def substrate_height(x, slope_angle_deg: float | None, transition_x: float = 0.0
     return np.where(x < transition_x, (transition_x - x) * t, 0.0)
 
 
-def deposit_metrics(centres, initial_centres, points=None, initial_points=None, mass=None,
-                    kept=None, radius: float = 0.03, transition_x: float = 0.0,
+def deposit_metrics(centres: ArrayLike, initial_centres: ArrayLike, points: ArrayLike | None = None,
+                    initial_points: ArrayLike | None = None, mass: ArrayLike | None = None,
+                    kept: ArrayLike | None = None, radius: float = 0.03, transition_x: float = 0.0,
                     slope_angle_deg: float | None = None) -> DepositMetrics:
     """Runout, length, width, height, centre of mass and angles of a deposit (Fig. 3).
 

@@ -222,7 +222,7 @@ def dissipation_shares(energy: xr.Dataset) -> dict:
     Parameters
     ----------
     energy : xarray.Dataset
-        With the cumulative ``dissipated_*`` series of DESIGN.md §4.
+        With the cumulative ``dissipated_*`` series of the run file (docs/schema.md).
 
     Returns
     -------

@@ -1,13 +1,13 @@
 """Initial layering of the released mass and whether it survives into the deposit (Sect. 6 [37],
 Fig. 13).
 
-Each particle's height is measured from the scene's idealised substrate (DESIGN.md §3): for
-x < x_t the distance along the slope's upward normal n = (sin theta, cos theta, 0) from the slope
-plane y = (x_t - x) tan(theta), on the horizontal plane beyond x_t the altitude y (the distance
-to the substrate's nearest point, so just above the break the slope's; see
-:func:`height_above_substrate`). An undulating substrate mesh (case B, ``substrate_vertices``)
-is ignored: heights are from the mean plane it undulates about, so they are the same for runs A
-and B.
+Each particle's height is measured from the scene's idealised substrate (docs/architecture.md,
+"Frame of reference and units"): for x < x_t the distance along the slope's upward normal
+n = (sin theta, cos theta, 0) from the slope plane y = (x_t - x) tan(theta), on the horizontal
+plane beyond x_t the altitude y (the distance to the substrate's nearest point, so just above the
+break the slope's; see :func:`height_above_substrate`). An undulating substrate mesh (case B,
+``substrate_vertices``) is ignored: heights are from the mean plane it undulates about, so they
+are the same for runs A and B.
 
 - :func:`height_above_substrate`: that height of any points;
 - :func:`initial_height`: each particle's height at the first frame in which it is present;

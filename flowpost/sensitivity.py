@@ -309,7 +309,7 @@ def read_rows(path) -> list[dict]:
 
 def slope_of(row: dict) -> float:
     """A row's slope angle, degrees: ``slope_deg`` (a sweep's rows) or ``slope_angle_deg``
-    (:func:`flowpost.plots.compare_table`'s); NaN when neither.
+    (:func:`flowpost.run_metrics.compare_table`'s); NaN when neither.
 
     Examples
     --------

@@ -7,8 +7,8 @@ the particles all along the slope").
 Both are measured in the *slope zone*: particles whose centre lies on the inclined part, farther
 than :data:`SLOPE_MARGIN` upslope of the break in slope (the break itself stirs every run, the
 paper's reference included). The slope is the scene's plane ``y = (x_t - x) tan(theta)`` for
-``x < x_t`` (DESIGN.md §3); an undulating wall on it is not the reference of the heights, its
-mean plane is.
+``x < x_t`` (docs/architecture.md, "Frame of reference and units"); an undulating wall on it is
+not the reference of the heights, its mean plane is.
 
 - the *along-slope velocity* of a particle is ``u = v . s``, ``s = (cos theta, -sin theta, 0)``
   the downslope unit vector, m/s;
@@ -43,7 +43,7 @@ over it and Fig. 14 shades it."""
 
 SLOPE_MARGIN = 0.2
 """Distance upslope of the break in slope where the slope zone ends, m (the report's
-``AWAY_FROM_BREAK``)."""
+:data:`flowpost.run_metrics.AWAY_FROM_BREAK`)."""
 FLOWING_SPEED = 0.1
 """Speed above which a particle counts as flowing, m/s."""
 GRADIENT_SEGMENT = 0.1

@@ -2,10 +2,11 @@
 of its undulations (the macro-roughness of case B, Sect. 6 [37], Fig. 11a).
 
 A run's scene records the substrate as a triangle mesh (``substrate_vertices`` (V, 3) m,
-``substrate_triangles`` (T, 3)): the engine writes the idealised slope and plane (DESIGN.md §3)
-and, after them, any mesh wall of the scenario (the undulating slope of examples/case-B.toml,
-which lies 1 to 17 mm above the mean 45 degree plane). The *relief* is the part of the mesh off
-the idealised substrate: the triangles with a vertex farther than ``tol`` from it.
+``substrate_triangles`` (T, 3)): the engine writes the idealised slope and plane
+(docs/architecture.md, "Frame of reference and units") and, after them, any mesh wall of the
+scenario (the undulating slope of examples/case-B.toml, which lies 1 to 17 mm above the mean 45
+degree plane). The *relief* is the part of the mesh off the idealised substrate: the triangles with
+a vertex farther than ``tol`` from it.
 
 The profile is the section of the relief by the plane z = ``z`` (each triangle's edges cut by
 it), its points ordered along the slope; the part above the slope (x < x_t) when there is one,

@@ -1,4 +1,5 @@
-"""The import rules of DESIGN.md §1 and STYLE.md 13, checked on the source (``ast``), not at run time.
+"""The import rules of docs/architecture.md (its layers) and docs/conventions.md (rule 13), checked
+on the source (``ast``), not at run time.
 
 Every ``import`` statement of a module counts, at any depth (one inside a function is still an
 import: a circle "fixed" that way is still a circle). ``from a.b import c`` is an import of the
@@ -27,8 +28,15 @@ The rules (docs/architecture.md draws them):
    kernels' options ``flowpost._config`` and its own subpackage: the geometry and the fronts
    stand side by side.
 5d. The run metrics (the modules at the top of ``flowpost/``: deposit, energy, layering,
-   substrate, slope flow, sensitivity, export, synthetic runs) import only the shared layer,
-   Appendix A and each other: never the pipeline (``flowpost.analysis``), which stands on them.
+   substrate, slope flow, sensitivity, export, synthetic runs, the metrics table of an analysis
+   ``flowpost.run_metrics``) import only the shared layer, Appendix A and each other: never the
+   pipeline (``flowpost.analysis``), which stands on them. ``flowpost.run_metrics``, which the
+   report, the verdicts (``flowpost.validation``) and the comparison (``flowpost compare``) take
+   their numbers from, imports none of the report, the figures or the verdicts.
+5e. The report (``flowpost.report``) only renders, and nothing of flowpost imports it but the
+   command line (``flowpost.cli``, ``flowpost.commands.*``) and ``flowpost.warmup``, which
+   draws a small report to compile its kernels ahead (it stands beside the report): the figures
+   and the verdicts take their metrics from ``flowpost.run_metrics``, below them.
 6. No private name crosses a module: ``from m import _x`` is refused (``__dunder__`` names are not
    private), and a private module ``p._m`` (a kernel module ``_*_kernels``, ``_config``,
    ``plots._style``, ``commands._input``) is imported only by modules inside its own package
@@ -52,6 +60,11 @@ APPENDIX_A = ("flowpost.geometry", "flowpost.fronts")
 NOT_METRICS = ("flowpost", "flowpost._config", "flowpost.cli", "flowpost.report", "flowpost.warmup")
 ABOVE_ANALYSIS = ("flowpost.plots", "flowpost.report", "flowpost.validation.validate",
                   "flowpost.validation.claims", "flowpost.warmup") + CLI
+REPORT = "flowpost.report"
+#: the modules that may import the report (rule 5e)
+REPORT_USERS = CLI + ("flowpost.warmup",)
+#: the metrics table the report, the verdicts and the comparison take their numbers from
+RUN_METRICS = "flowpost.run_metrics"
 
 # (importer prefix, imported prefix, rule) -> why it is allowed for now
 EXCEPTIONS: dict[tuple[str, str, str], str] = {}
@@ -216,7 +229,21 @@ def test_run_metrics_stand_below_the_pipeline():
         "metrics")
     assert not bad, "\n".join(bad)
     metrics = set(filter(_run_metric, MODULES))
-    assert {"flowpost.deposit", "flowpost.energy", "flowpost.sensitivity"} <= metrics
+    assert {"flowpost.deposit", "flowpost.energy", "flowpost.sensitivity", RUN_METRICS} <= metrics
+
+
+def test_the_metrics_table_stands_below_the_report_the_figures_and_the_verdicts():
+    above = (REPORT, "flowpost.plots", "flowpost.validation")
+    bad = _violations(lambda m: m == RUN_METRICS,
+                      lambda m, t: not any(_under(t, a) for a in above), "run-metrics")
+    assert not bad, "\n".join(bad)
+
+
+def test_nothing_but_the_command_line_and_the_warm_up_imports_the_report():
+    bad = _violations(
+        lambda m: m != REPORT and not any(_under(m, u) for u in REPORT_USERS),
+        lambda m, t: not _under(t, REPORT), "report")
+    assert not bad, "\n".join(bad)
 
 
 def test_no_private_name_crosses_a_module():

@@ -78,6 +78,9 @@ def test_wheel_installs_and_runs_from_another_folder(tmp_path):
         top = next(n for n in z.namelist() if n.endswith(".dist-info/top_level.txt"))
         assert z.read(top).decode().split() == ["flowpost"]
         assert {n.split("/")[0] for n in z.namelist() if "dist-info" not in n} == {"flowpost"}
+        # the package's annotations reach type checkers (PEP 561), and the lazy names' stubs too
+        assert {"flowpost/py.typed", "flowpost/__init__.pyi",
+                "flowpost/engine/__init__.pyi"} <= set(z.namelist())
     venv = tmp_path / "venv"
     run_watched([sys.executable, "-m", "venv", str(venv)], check=True, env=env)
     python = venv / "bin" / "python"

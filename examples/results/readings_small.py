@@ -28,7 +28,7 @@ import xarray as xr
 
 import flowpost
 from flowpost.engine.state import read_state
-from flowpost.report import report_metrics
+from flowpost.run_metrics import report_metrics
 
 HERE = pathlib.Path(__file__).resolve().parent
 SCENARIO = HERE.parent / "reference-small-upright.toml"

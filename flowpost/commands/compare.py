@@ -216,7 +216,8 @@ def _results(args, path, out, table) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from flowpost.plots import DPI, compare_table, fig_10
+    from flowpost.plots import DPI, fig_10
+    from flowpost.run_metrics import compare_table
 
     if args.figures is not None:
         return _figures(args)

@@ -1,4 +1,5 @@
-"""One place for the engine's Numba options, dtypes and tolerances (STYLE rule 5).
+"""One place for the engine's Numba options, dtypes and tolerances (docs/conventions.md,
+rule 5).
 
 ``JIT`` is for serial kernels, ``JIT_PARALLEL`` for kernels with ``prange`` (the names of
 flowpost's ``_config``). ``fastmath`` is off
@@ -19,8 +20,6 @@ guard_kernels()
 
 JIT = {"cache": True, "nogil": True, "fastmath": False}
 JIT_PARALLEL = {"cache": True, "nogil": True, "fastmath": False, "parallel": True}
-#: The former name of :data:`JIT_PARALLEL`, kept for code written against it.
-PARALLEL = JIT_PARALLEL
 
 # Types for explicit kernel signatures. A helper called from several places with literal
 # constants (``m = 0``, feature 20), int64 loop indices and uint64 ``prange`` indices compiles a

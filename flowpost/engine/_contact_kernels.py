@@ -63,8 +63,8 @@ from ._geometry_kernels import (
 from ._wall_kernels import box_wall
 
 __all__ = ["WALL_PLANE", "WALL_RECTANGLE", "WALL_TRIANGLE", "WALL_SEGMENT", "WALL_POINT",
-           "box_box", "box_wall", "contact_law", "pair_gaps", "pair_forces", "wall_forces", "all_forces",
-           "thread_scratch", "elastic_energy", "wall_elastic_energy", "K", "NSLOT"]
+           "box_box", "box_wall", "contact_law", "pair_gaps", "all_forces", "thread_scratch",
+           "elastic_energy", "wall_elastic_energy", "K", "NSLOT"]
 
 K = MAX_SUBCONTACTS
 # Slot columns.
@@ -410,37 +410,6 @@ def thread_scratch(threads):
     return (np.empty((threads, SCRATCH_ROWS, 7)), np.empty((threads, 8, 3)),
             np.empty((threads, K), dtype=np.int64), np.empty((threads, K, CB_COLS)),
             np.zeros(3))
-
-
-@njit(**JIT_PARALLEL)
-def pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
-                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
-    """Contact forces of every body pair of the Verlet list (prange over chunks of pairs).
-
-    Outside the step loop (the initial forces, the benchmark's split): each chunk makes its
-    own scratch (``all_forces`` takes the step loop's)."""
-    P = pairs.shape[0]
-    nch = (P + CHUNK - 1) // CHUNK
-    none = np.empty(0)
-    for ci in prange(nch):
-        sc, _, cf, cb, _ = thread_scratch(1)
-        _pair_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), pairs, pos, vel, omg, rot, species,
-                    half, rad, prm, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe,
-                    overflow, none, none, sc[0], cf[0], cb[0])
-
-
-@njit(**JIT_PARALLEL)
-def wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive, wclass,
-                prm_w, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
-    """Contact forces of every body-wall pair (prange over chunks; scratch as in
-    ``pair_forces``)."""
-    P = wpairs.shape[0]
-    nch = (P + CHUNK - 1) // CHUNK
-    for ci in prange(nch):
-        _, vl, cf, cb, zero = thread_scratch(1)
-        _wall_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), wpairs, pos, vel, omg, rot, species,
-                    half, rad, wtype, wdata, wactive, wclass, prm_w, dt, ofeat, oslot, ocount,
-                    nfeat, nslot, ncount, pf, pe, overflow, vl[0], cf[0], cb[0], zero)
 
 
 @njit(**JIT_PARALLEL)

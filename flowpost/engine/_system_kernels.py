@@ -254,8 +254,8 @@ def initial_forces(gravity, pos, vel, omg, rot, force, torque, mass, species, ha
     wpe = np.zeros((wpairs.shape[0], NPE))
     wovf = np.zeros(wpairs.shape[0], dtype=np.bool_)
     # The step's own kernel, every pair evaluated (no gaps: nothing skipped): a simulation
-    # then compiles one parallel force loop, not three (pair_forces and wall_forces are the
-    # same chunks, kept for the benchmark's time split).
+    # then compiles one parallel force loop, not three (the benchmark's time split,
+    # bench/engine_bench.py, runs the same chunks apart).
     none = np.empty(0)
     all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
                wclass, prm_bb, prm_w, 0.0, feat, slot, cnt, feat2, slot2, cnt2, pf, pe, ovf,

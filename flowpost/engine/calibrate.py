@@ -42,7 +42,9 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -65,6 +67,9 @@ from .impact_replay import (
     whiten,
 )
 from .system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
+
+if TYPE_CHECKING:    # the annotations' names only
+    import xarray as xr
 
 __all__ = ["Calibration", "ContactFit", "FitProgress", "calibrate", "fit_impacts", "jackknife",
            "trajectory_residuals", "poses_from_markers", "PARAMETERS", "CLASSES", "CONTACT_DT"]
@@ -610,7 +615,8 @@ def _grid_start(prob, x0, lo, hi):
     return xs[int(np.argmin(costs))]
 
 
-def calibrate(bs_trajectories=None, bb_trajectories=None, **options) -> Calibration:
+def calibrate(bs_trajectories: Sequence[xr.Dataset] | None = None,
+              bb_trajectories: Sequence[xr.Dataset] | None = None, **options) -> Calibration:
     """Identify both contact classes of Table 1 from drop tests (paper Sect. 3.2).
 
     Parameters

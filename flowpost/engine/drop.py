@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
+from numpy.typing import ArrayLike
 
 from flowpost.core import quaternion as quat
 from flowpost.core.checks import as_array, as_nonnegative, as_positive
@@ -123,9 +124,11 @@ def impact_system(shape, position, orientation, velocity, angular_velocity, cont
                   wall_contacts=extra)
 
 
-def drop_test(shape=None, height=0.1, orientation=(1, 0, 0, 0), velocity=(0, 0, 0),
-              angular_velocity=(0, 0, 0), contact=None, duration=0.5, dt=5e-6,
-              output_interval=1e-4) -> xr.Dataset:
+def drop_test(shape: Shape | None = None, height: float = 0.1,
+              orientation: ArrayLike = (1, 0, 0, 0), velocity: ArrayLike = (0, 0, 0),
+              angular_velocity: ArrayLike = (0, 0, 0), contact: dict | None = None,
+              duration: float = 0.5, dt: float = 5e-6,
+              output_interval: float = 1e-4) -> xr.Dataset:
     """Drop one brick on the plane y = 0 and return its trajectory.
 
     Parameters

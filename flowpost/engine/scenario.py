@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -484,7 +486,7 @@ def _output(data, dt):
 # Public
 
 
-def apply_overrides(data: dict, overrides) -> dict:
+def apply_overrides(data: dict, overrides: Sequence[str] | None) -> dict:
     """Return a copy of a scenario dict with ``key.path=value`` overrides applied.
 
     Values are parsed as TOML values (``0.6``, ``[0, 1, 0]``, ``"name"``); a bare word that is
@@ -530,7 +532,8 @@ def apply_overrides(data: dict, overrides) -> dict:
     return out
 
 
-def load_scenario(source, overrides=None) -> Scenario:
+def load_scenario(source: str | os.PathLike | dict,
+                  overrides: Sequence[str] | None = None) -> Scenario:
     """Load and validate a scenario.
 
     Parameters

@@ -1,4 +1,4 @@
-"""Run a scenario and write the run file (DESIGN.md section 4), with checkpoints and resume.
+"""Run a scenario and write the run file (docs/schema.md), with checkpoints and resume.
 
 ``simulate(scenario, output)`` builds a :class:`flowpost.engine.system.System` from the scenario, writes a
 frame every ``output.interval`` through :class:`flowpost.io.RunWriter`, saves a checkpoint (state,
@@ -21,6 +21,7 @@ import os
 import pathlib
 import sys
 import time as _time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -212,8 +213,9 @@ class StopRule:
         return False
 
 
-def simulate(scenario, output, progress: bool = True, resume: bool = False,
-             overwrite: bool = False, stop_requested=None) -> pathlib.Path:
+def simulate(scenario: Scenario | str | os.PathLike, output: str | os.PathLike,
+             progress: bool | str = True, resume: bool = False, overwrite: bool = False,
+             stop_requested: Callable[[], bool] | None = None) -> pathlib.Path:
     """Run a scenario and write its run file.
 
     Parameters
@@ -221,7 +223,7 @@ def simulate(scenario, output, progress: bool = True, resume: bool = False,
     scenario : Scenario, str or pathlib.Path
         A loaded scenario or a TOML file.
     output : str or pathlib.Path
-        The run file (HDF5, DESIGN.md section 4) to write.
+        The run file (HDF5, docs/schema.md) to write.
     progress : bool or "lines"
         Show a tqdm bar of simulated time with the speed in brick-steps per second (True); or,
         where no terminal shows a bar (a pipe, ``nohup``), a line on stderr about every

@@ -14,7 +14,7 @@ finish. A run that fails is recorded with its error and does not stop the others
 ``engine_version`` and, when :func:`run_sweep` is given a ``metrics`` function (``flowpost
 sweep`` gives :func:`flowpost.sensitivity.run_row`), what that function returns for the run
 file: it is called on the worker right after the run, so the row costs no second pass. The
-engine never imports the analysis (DESIGN.md section 1): the function is handed to it.
+engine never imports the analysis (docs/architecture.md): the function is handed to it.
 
 Running the sweep again skips the runs that have a ``done`` row (made by the same metrics
 function), measures without re-running those whose simulation finished but whose row is missing

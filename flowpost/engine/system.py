@@ -306,7 +306,7 @@ class System:
 
     @property
     def energy_names(self) -> tuple:
-        """Names of :meth:`energy`: DESIGN.md's ten, then two per further wall class."""
+        """Names of :meth:`energy`: the run file's ten (docs/schema.md), then two per further wall class."""
         extra = tuple(f"dissipated_{c}_{m}" for c in self.wall_classes[1:]
                       for m in ("normal", "tangential"))
         return ENERGY_KEYS + extra

@@ -10,9 +10,10 @@ edges and its unique vertices, so that every geometric feature is tested exactly
 vertex against the face interiors, brick vertices and edges against the mesh edges, the mesh
 edges against the brick faces and the mesh vertices against the brick).
 
-The slope of the paper (DESIGN.md section 3) is two half-spaces, ``y = -(x - x0) tan(theta)``
-for the inclined part and ``y = 0`` for the horizontal part; their union is exactly the substrate
-because each plane lies below the other where the other applies.
+The slope of the paper (docs/architecture.md, "Frame of reference and units") is two
+half-spaces, ``y = -(x - x0) tan(theta)`` for the inclined part and ``y = 0`` for the horizontal
+part; their union is exactly the substrate because each plane lies below the other where the
+other applies.
 """
 
 from __future__ import annotations

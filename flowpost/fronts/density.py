@@ -9,9 +9,11 @@ reads the front and tail from.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import xarray as xr
+from numpy.typing import ArrayLike
 
 from flowpost.core.checks import as_array, as_positive
 
@@ -65,7 +67,9 @@ def bin_edges(x_range, bin_width: float) -> np.ndarray:
     return lo + bin_width * np.arange(n_bins + 1)
 
 
-def x_density(x_by_frame, time, bin_width: float = 0.01, x_range=None, kept=None) -> xr.DataArray:
+def x_density(x_by_frame: ArrayLike | Sequence[ArrayLike], time: ArrayLike, bin_width: float = 0.01,
+              x_range: tuple[float, float] | None = None,
+              kept: ArrayLike | Sequence[ArrayLike] | None = None) -> xr.DataArray:
     """Number of particles per x segment at each frame.
 
     Parameters

@@ -12,6 +12,7 @@ the particles linked by centre distances ``<= radius``, whose largest is the dep
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from flowpost.core.checks import as_points, as_positive
@@ -23,7 +24,7 @@ __all__ = ["evict_isolated", "linked_groups"]
 CELL_SIDE = (1.0 - 2.0**-20) / np.sqrt(3.0)
 
 
-def evict_isolated(centres, radius: float = 0.03) -> np.ndarray:
+def evict_isolated(centres: ArrayLike, radius: float = 0.03) -> np.ndarray:
     """Flag the particles that belong to the main flow.
 
     A particle is kept when at least one *other* particle centre lies at a distance

@@ -149,7 +149,7 @@ def smooth_curve(x, y, frac: float | None = None, iterations: int = 0,
     return out
 
 
-def track_front(density, threshold: float = 5.0, smooth_frac: float | None = None,
+def track_front(density: xr.DataArray, threshold: float = 5.0, smooth_frac: float | None = None,
                 smooth_bandwidth: float | None = None, iterations: int = 0) -> xr.Dataset:
     """Tail and front positions and velocities read from an x-density surface.
 
@@ -374,7 +374,7 @@ def front_on_plane(time, x_front, transition_x: float = 0.0, stop_time: float | 
     transition_x : float, m
         X of the transition line between the slope and the horizontal plane.
     stop_time : float, s, optional
-        When the motion stops (e.g. :func:`flowpost.report.stop_time`); None or NaN: the run's
+        When the motion stops (e.g. :func:`flowpost.energy.stop_time`); None or NaN: the run's
         last frame.
     bandwidth : float, s
         Half-width in time of each local line; more than the median frame interval, so that a

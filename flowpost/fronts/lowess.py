@@ -81,8 +81,9 @@ def _pair(value, name: str, what: str) -> tuple[float, float]:
     return as_positive(value[0], f"{name}[0]"), as_positive(value[1], f"{name}[1]")
 
 
-def lowess_2d(density, frac: float | None = None, iterations: int = 0, scale=None,
-              bandwidth=None) -> xr.DataArray:
+def lowess_2d(density: xr.DataArray, frac: float | None = None, iterations: int = 0,
+              scale: tuple[float, float] | None = None,
+              bandwidth: tuple[float, float] | None = None) -> xr.DataArray:
     """Smooth a (time, x) surface by locally weighted linear regression in two variables.
 
     Definition: the coordinates are scaled, ``u = x / x_scale`` and ``v = t / t_scale``, and each

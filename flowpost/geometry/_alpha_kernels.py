@@ -106,23 +106,6 @@ def tetra_geometry(points, simplices):
     return six_v, radius, flat
 
 
-# One signature each (issue 30): callers pass literal rows (0, 1, 2, 3; -1 for the query point)
-# and int64 ones, which would otherwise compile a specialisation per combination.
-@njit(nt.float64(nt.float64[:, ::1], nt.int64, nt.int64, nt.int64, nt.int64), **JIT)
-def orient(p, a, b, c, d):
-    """det(b - a, c - a, d - a) for rows a, b, c, d of p (6 x signed volume)."""
-    ux = p[b, 0] - p[a, 0]
-    uy = p[b, 1] - p[a, 1]
-    uz = p[b, 2] - p[a, 2]
-    vx = p[c, 0] - p[a, 0]
-    vy = p[c, 1] - p[a, 1]
-    vz = p[c, 2] - p[a, 2]
-    wx = p[d, 0] - p[a, 0]
-    wy = p[d, 1] - p[a, 1]
-    wz = p[d, 2] - p[a, 2]
-    return ux * (vy * wz - vz * wy) - uy * (vx * wz - vz * wx) + uz * (vx * wy - vy * wx)
-
-
 @njit(**JIT)
 def _spread_bits(x):
     """Bits of a 10-bit integer spread to every third bit (for a 3-D Morton code)."""
@@ -274,6 +257,8 @@ def boundary_faces(points, simplices, neighbors, filled, flat, six_v):
     return faces, area
 
 
+# One signature (issue 30): callers pass literal rows (-1 for the query point) and int64 ones,
+# which would otherwise compile a specialisation per combination.
 @njit(nt.float64(nt.float64[:, ::1], nt.float64[::1], nt.int64, nt.int64, nt.int64, nt.int64),
       **JIT)
 def _orient4(p, q, a, b, c, d):

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import xarray as xr
+from numpy.typing import ArrayLike
 from scipy.spatial import Delaunay, QhullError
 
 from flowpost.core.checks import as_alpha, as_array, as_points
@@ -177,7 +178,7 @@ class AlphaShape:
     _triangulation: _Triangulation | None = field(default=None, repr=False)
     _filled: np.ndarray | None = field(default=None, repr=False)
 
-    def contains(self, query) -> np.ndarray:
+    def contains(self, query: ArrayLike) -> np.ndarray:
         """Whether each query point lies in a kept tetrahedron.
 
         Parameters
@@ -190,14 +191,14 @@ class AlphaShape:
         """
         return self.locate(query) >= 0
 
-    def locate(self, query) -> np.ndarray:
+    def locate(self, query: ArrayLike) -> np.ndarray:
         """Index into the Delaunay simplices of the filled tetrahedron holding each query point.
 
         Returns (Q,) int64, -1 outside the shape. Points on a shared face may be given either side.
         """
         return self.locate_barycentric(query)[0]
 
-    def locate_barycentric(self, query) -> tuple[np.ndarray, np.ndarray]:
+    def locate_barycentric(self, query: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`locate` and the barycentric coordinates (Q, 4) of each point (NaN outside).
 
         The coordinates refer to the vertices of ``delaunay_simplices[index]``.
@@ -259,7 +260,7 @@ def _empty(points: np.ndarray, alpha: float) -> AlphaShape:
                       0.0, 0)
 
 
-def alpha_shape(points, alpha: float, *, kernel: str = "exact") -> AlphaShape:
+def alpha_shape(points: ArrayLike, alpha: float, *, kernel: str = "exact") -> AlphaShape:
     """Alpha-shape envelope: the Delaunay tetrahedra with circumradius < ``alpha``.
 
     Parameters
@@ -325,7 +326,7 @@ def _shape(points: np.ndarray, alpha: float, tri: _Triangulation) -> AlphaShape:
     )
 
 
-def alpha_volume_curve(points, alphas) -> xr.Dataset:
+def alpha_volume_curve(points: ArrayLike, alphas: ArrayLike) -> xr.Dataset:
     """Volume and number of regions of the alpha shape against alpha (to choose alpha).
 
     One triangulation serves every alpha. A good alpha is the smallest one at which the envelope is

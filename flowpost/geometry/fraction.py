@@ -8,6 +8,7 @@ particles over the volume of that envelope, ``s = V_m / V_tot``.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from flowpost.core.checks import as_alpha, as_array, as_indices, as_int, as_points
@@ -50,8 +51,9 @@ def neighbourhoods(centres: np.ndarray, n_neighbors: int, particles=None) -> np.
     return nb
 
 
-def solid_fraction(corners, centres, particle_volume, n_neighbors: int = 50, alpha: float = 0.05,
-                   method: str = "bowyer-watson", *, particles=None) -> np.ndarray:
+def solid_fraction(corners: ArrayLike, centres: ArrayLike, particle_volume: ArrayLike,
+                   n_neighbors: int = 50, alpha: float = 0.05, method: str = "bowyer-watson", *,
+                   particles: ArrayLike | None = None) -> np.ndarray:
     """Solid fraction attached to each particle.
 
     Definition (paper, eq. A1): for particle i, let P_i be i and its ``n_neighbors`` nearest

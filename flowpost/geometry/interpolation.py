@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import xarray as xr
+from numpy.typing import ArrayLike
 
 from flowpost.core.checks import as_alpha, as_array, as_points, as_positive
 from flowpost.geometry.alpha import AlphaShape, alpha_shape
@@ -20,7 +21,8 @@ _PLANES = {"x": (0, (1, 2)), "y": (1, (0, 2)), "z": (2, (0, 1))}
 _AXES = "xyz"
 
 
-def interpolate(centres, values, query_points, alpha: float, shape: AlphaShape | None = None):
+def interpolate(centres: ArrayLike, values: ArrayLike, query_points: ArrayLike, alpha: float,
+                shape: AlphaShape | None = None) -> np.ndarray:
     """Linear interpolation of particle values inside the alpha shape of the particle centres.
 
     Parameters
@@ -113,8 +115,10 @@ def _shape_of(centres: np.ndarray, alpha: float, shape: AlphaShape | None) -> Al
     return shape
 
 
-def plane_field(centres, values, plane: str = "z", offset: float = 0.0, spacing: float = 0.005,
-                alpha: float = 0.05, extent=None) -> xr.DataArray:
+def plane_field(centres: ArrayLike, values: ArrayLike, plane: str = "z", offset: float = 0.0,
+                spacing: float = 0.005, alpha: float = 0.05,
+                extent: tuple[tuple[float, float], tuple[float, float]] | None = None
+                ) -> xr.DataArray:
     """Interpolated particle values on a regular grid in an axis-aligned plane.
 
     Parameters

@@ -1,4 +1,4 @@
-"""Run files: the H5MD 1.1 profile of DESIGN.md §4, its writer and its lazy reader, and readers
+"""Run files: the H5MD 1.1 profile of docs/schema.md, its writer and its lazy reader, and readers
 of other codes' output (LAMMPS/LIGGGHTS dumps, H5MD).
 
 Layers, each importing only those before it: ``schema`` (names, shapes, errors) -> ``hdf5`` (safe

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import os
 import pathlib
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from flowpost.io.detect import detect
 from flowpost.io.readers.flowpost import FlowpostRun
@@ -15,6 +17,10 @@ from flowpost.io.readers.lammps import LammpsDumpRun
 from flowpost.io.readers.series import SeriesRun, resolve_series
 from flowpost.io.run import Run, parse_axes
 from flowpost.io.schema import RunFileError
+
+if TYPE_CHECKING:    # the annotations' names only
+    from flowpost.io.readers.source import Source
+    from flowpost.io.schema import ShapeRecord
 
 __all__ = ["open_run"]
 
@@ -37,10 +43,12 @@ def _one_file(path_or_paths):
     return path
 
 
-def open_run(path_or_paths, *, axes=None, dt: float | None = None,
-             frame_interval: float | None = None, shape=None, radius: float | None = None,
-             density: float | None = None, require_time: bool = True, files=None,
-             sources=None) -> Run:
+def open_run(path_or_paths: str | os.PathLike | Sequence[str | os.PathLike], *,
+             axes: str | None = None, dt: float | None = None,
+             frame_interval: float | None = None, shape: ShapeRecord | None = None,
+             radius: float | None = None, density: float | None = None,
+             require_time: bool = True, files: Sequence[str | os.PathLike] | None = None,
+             sources: Sequence[Source] | None = None) -> Run:
     """Open a run for reading (lazily: frames are read on demand).
 
     The reader is chosen by the files' content, not their names: a flowpost run file

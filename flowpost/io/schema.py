@@ -1,11 +1,12 @@
 """The run-file schema: names, version, shape records and the error raised on a bad file.
 
-The schema is an H5MD 1.1 profile (DESIGN.md §4, docs/schema.md). This module holds only the facts
+The schema is an H5MD 1.1 profile (docs/schema.md). This module holds only the facts
 shared by the writer and the reader, so that the two cannot drift apart.
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,8 +24,9 @@ TRAJECTORY_ELEMENTS = {
     "velocity": ((3,), "m s-1"),
     "angular_velocity": ((3,), "rad s-1"),
 }
-#: Gravitational acceleration, m s-2; gravity points along -Y (DESIGN.md §3). The one home of
-#: this number: the analysis, the synthetic data and the engine read it here.
+#: Gravitational acceleration, m s-2; gravity points along -Y (docs/architecture.md, "Frame of
+#: reference and units"). The one home of this number: the analysis, the synthetic data and the
+#: engine read it here.
 GRAVITY = 9.81
 #: Gravity as a vector in flowpost's frame (X flow, Y up, Z lateral), m s-2.
 GRAVITY_VECTOR = (0.0, -GRAVITY, 0.0)
@@ -72,7 +74,7 @@ class RunFileError(ValueError):
     """A run file that cannot be read as the schema says: the message names the file, the path
     inside it and what was expected."""
 
-    def __init__(self, file, where: str, problem: str):
+    def __init__(self, file: str | os.PathLike, where: str, problem: str) -> None:
         self.file = str(file)
         self.where = where
         self.problem = problem

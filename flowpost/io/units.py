@@ -1,4 +1,5 @@
-"""Units of other codes' files, converted to SI (DESIGN.md §3: m, s, kg, rad).
+"""Units of other codes' files, converted to SI (docs/architecture.md, "Frame of reference and
+units": m, s, kg, rad).
 
 Two sources:
 

@@ -1,4 +1,4 @@
-"""Writing run files frame by frame (H5MD 1.1 profile, DESIGN.md §4).
+"""Writing run files frame by frame (H5MD 1.1 profile, docs/schema.md).
 
 The file is opened in HDF5's single-writer/multiple-reader (SWMR) mode: every object is created up
 front, each frame only grows datasets, and the file is flushed after each frame. SWMR orders the
@@ -19,6 +19,7 @@ from collections.abc import Mapping, Sequence
 
 import h5py
 import numpy as np
+from numpy.typing import ArrayLike
 
 from flowpost.core.checks import as_array, as_int
 from flowpost.io.schema import (
@@ -163,17 +164,17 @@ class RunWriter:
 
     def __init__(
         self,
-        path,
+        path: str | os.PathLike,
         shapes: Sequence[ShapeRecord],
-        species,
-        mass,
+        species: ArrayLike,
+        mass: ArrayLike,
         parameters: Mapping | None = None,
         scenario_toml: str = "",
-        segment_edges=None,
+        segment_edges: ArrayLike | None = None,
         energy_names: Sequence[str] = ENERGY_NAMES,
         overwrite: bool = False,
         creator: str = "flowpost",
-    ):
+    ) -> None:
         self.path = pathlib.Path(path)
         shapes = list(shapes)
         if not shapes or not all(isinstance(s, ShapeRecord) for s in shapes):
@@ -288,8 +289,10 @@ class RunWriter:
 
     # -- frames -------------------------------------------------------------------------------
 
-    def append_frame(self, step, time, position, orientation, velocity, angular_velocity,
-                     energy: Mapping[str, float] | None = None, dissipation_by_segment=None):
+    def append_frame(self, step: int, time: float, position: ArrayLike, orientation: ArrayLike,
+                     velocity: ArrayLike, angular_velocity: ArrayLike,
+                     energy: Mapping[str, float] | None = None,
+                     dissipation_by_segment: ArrayLike | None = None) -> None:
         """Append one output frame and flush it to disk.
 
         Parameters
@@ -354,7 +357,7 @@ class RunWriter:
 
     # -- life cycle ---------------------------------------------------------------------------
 
-    def close(self):
+    def close(self) -> None:
         """Flush and close the file (idempotent)."""
         if self._file is not None:
             self._file.close()

@@ -11,7 +11,7 @@ Figures are made without pyplot, so they work without a display; save them with
 from __future__ import annotations
 
 from flowpost.plots._style import DPI
-from flowpost.plots.compare import compare_table, fig_10, fig_10_band, run_summary
+from flowpost.plots.compare import fig_10, fig_10_band
 from flowpost.plots.energy import fig_9
 from flowpost.plots.envelope import fig_6, fig_A2
 from flowpost.plots.fields import fig_8
@@ -34,5 +34,4 @@ run), fig13 ``runs=`` (one per analysis)."""
 
 __all__ = ["DPI", "FIGURES", "NEEDS_RUN", "COMPARE_FIGURES", "COMPARE_NEEDS_RUN", "fig_4",
            "fig_5", "fig_6", "fig_7", "fig_8", "fig_9", "fig_10", "fig_10_band", "fig_11",
-           "fig_12", "fig_13", "fig_14", "fig_15", "fig_16", "fig_A1", "fig_A2", "compare_table",
-           "run_summary"]
+           "fig_12", "fig_13", "fig_14", "fig_15", "fig_16", "fig_A1", "fig_A2"]

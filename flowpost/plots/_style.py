@@ -37,7 +37,7 @@ def no_data(ax, text: str) -> None:
 
 def substrate_profile(ax, results, x_range) -> None:
     """The substrate in the symmetry plane: the slope y = (x_t - x) tan(theta) for x < x_t, the
-    plane y = 0 beyond (DESIGN.md §3)."""
+    plane y = 0 beyond (docs/architecture.md, "Frame of reference and units")."""
     theta = float(results.attrs.get("slope_angle_deg", np.nan))
     xt = float(results.attrs.get("transition_x", 0.0))
     lo, hi = x_range

@@ -3,62 +3,15 @@ spread of V/V0(t), the fronts and the dissipation shares across runs of one case
 
 from __future__ import annotations
 
-import math
-import pathlib
-
 import numpy as np
 
 from flowpost.plots._style import new_figure, no_data
 
-__all__ = ["fig_10", "fig_10_band", "run_summary", "compare_table", "fig_band", "band_series"]
+__all__ = ["fig_10", "fig_10_band", "fig_band", "band_series"]
 
 _PANELS = (("runout", "$R$, deposit runout (m)"), ("width", "$W$, deposit width (m)"),
            ("travel_angle_deg", r"$\varphi_{CM}$, travel angle (deg)"),
            ("fahrboeschung_deg", r"$\varphi_{ap}$, fahrböschung (deg)"))
-
-
-def _case_name(scenario: dict, fallback: str) -> str:
-    """The case of a run: ``case`` (or ``sweep.case``, ``name``) from its scenario."""
-    for keys in (("case",), ("sweep", "case"), ("study", "case"), ("name",)):
-        node = scenario
-        for k in keys:
-            node = node.get(k) if isinstance(node, dict) else None
-        if node is not None and not isinstance(node, dict):
-            return str(node)
-    return fallback
-
-
-def run_summary(run, radius: float = 0.03) -> dict:
-    """The row of one run in the comparison: ``case`` (from the scenario, or for a run of a
-    sweep from the ``sweep.json`` beside it, with its ``seed`` and ``base``),
-    ``slope_angle_deg`` (from the scene), ``path`` and the :class:`flowpost.DepositMetrics`
-    fields."""
-    from flowpost.deposit import run_deposit_metrics
-    from flowpost.sensitivity import identity_from_sweep
-
-    metrics = run_deposit_metrics(run, radius=radius)
-    try:
-        scenario = run.scenario_dict
-    except ValueError:
-        scenario = {}
-    row = {"path": str(run.path), "case": _case_name(scenario, pathlib.Path(run.path).stem),
-           "slope_angle_deg": float(run.scene.get("slope_angle_deg", math.nan)),
-           **metrics.as_dict()}
-    ident = identity_from_sweep(run.path)
-    if ident.get("case") is not None:
-        row.update(case=ident["case"], base=ident.get("base"), seed=ident.get("seed"))
-    return row
-
-
-def compare_table(paths, radius: float = 0.03) -> list[dict]:
-    """:func:`run_summary` of every run file in ``paths``."""
-    from flowpost.io import open_run
-
-    rows = []
-    for p in paths:
-        with open_run(p) as run:
-            rows.append(run_summary(run, radius))
-    return rows
 
 
 def _case_key(case: str):
@@ -98,9 +51,10 @@ def fig_10(results, fig=None):
     Parameters
     ----------
     results : list of dict
-        Rows with ``case``, the slope (``slope_angle_deg`` as from :func:`compare_table`, or
-        ``slope_deg`` as in a sweep's ``results.json``) and the metrics; a row whose ``status``
-        is not ``done``, or a missing value, is left out.
+        Rows with ``case``, the slope (``slope_angle_deg`` as from
+        :func:`flowpost.run_metrics.compare_table`, or ``slope_deg`` as in a sweep's
+        ``results.json``) and the metrics; a row whose ``status`` is not ``done``, or a missing
+        value, is left out. The rows are computed by the caller: this only draws them.
     fig : matplotlib.figure.Figure, optional
 
     Returns

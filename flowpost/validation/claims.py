@@ -10,7 +10,7 @@ the runs' *records* and returns the values it compares and a verdict:
 - ``n/a``: a value the rule needs is not known (a record written before the value was kept).
 
 A *record* is what a comparison needs of one run: the headline numbers of
-:func:`flowpost.report.report_metrics`, a few more scalars and the per-frame series of
+:func:`flowpost.run_metrics.report_metrics`, a few more scalars and the per-frame series of
 :data:`SERIES` (:func:`comparison_record`). It is made from an analysis, or read back from a
 results file (``examples/results/case-A.json``) that holds one, so that a table can be rebuilt
 without the run files. The words "similar", "the same", "greater", "slightly", "much", "a large
@@ -156,7 +156,7 @@ def comparison_record(ds) -> dict:
     >>> r["volume_ratio_max"], r["series"]["solid_fraction"], round(r["solid_fraction_final"], 4)
     (2.0, [0.5, 0.25, 0.3333333], 0.3333)
     """
-    from flowpost.report import report_metrics
+    from flowpost.run_metrics import report_metrics
 
     out = {name: value for name, value, _unit, _text in report_metrics(ds)}
     xt = float(ds.attrs.get("transition_x", 0.0))

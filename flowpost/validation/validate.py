@@ -1,8 +1,8 @@
 """Our numbers beside the paper's: ``flowpost validate`` (Mollon et al. 2012, Sects. 3-4).
 
 Each value the paper states for its reference simulation (:mod:`flowpost.validation.reference`) is set beside
-the same metric of an analysis (:func:`flowpost.report.report_metrics`), with the difference and a
-verdict against a tolerance:
+the same metric of an analysis (:func:`flowpost.run_metrics.report_metrics`), with the difference
+and a verdict against a tolerance:
 
 - ``pass`` / ``FAIL``: within / outside the tolerance (relative: ``|ours - paper| <= tolerance
   |paper|``; for a bound the paper gives, ``ours <= paper (1 + tolerance)``);
@@ -76,7 +76,7 @@ class ValidationRow(NamedTuple):
 
 
 def _measured(ds) -> dict:
-    from flowpost.report import report_metrics
+    from flowpost.run_metrics import report_metrics
 
     out = {}
     for name, value, _unit, _text in report_metrics(ds):
@@ -178,8 +178,9 @@ def format_table(rows) -> str:
 
 def band_table(analyses, labels=None) -> list[dict]:
     """Each run's headline metrics (:data:`BAND_METRICS`, from
-    :func:`flowpost.report.report_metrics`) and two more rows, ``mean`` and ``sd`` (ddof = 1) of
-    each metric over the runs that have it. Keys: ``run`` and the metric names (None: missing).
+    :func:`flowpost.run_metrics.report_metrics`) and two more rows, ``mean`` and ``sd``
+    (ddof = 1) of each metric over the runs that have it. Keys: ``run`` and the metric names
+    (None: missing).
 
     Examples
     --------
@@ -193,7 +194,7 @@ def band_table(analyses, labels=None) -> list[dict]:
     >>> round(rows[-1]["volume_ratio_final"], 4)      # sqrt((0.2^2 + 0.2^2) / (2 - 1))
     0.2828
     """
-    from flowpost.report import report_metrics
+    from flowpost.run_metrics import report_metrics
 
     runs = list(analyses)
     labels = list(labels) if labels is not None else [str(k) for k in range(len(runs))]

@@ -1,4 +1,4 @@
-"""Slow, obviously correct twins of flowpost's fast algorithms (STYLE.md rule 7).
+"""Slow, obviously correct twins of flowpost's fast algorithms (docs/conventions.md, rule 7).
 
 Each function here is the plain NumPy/SciPy transcription of a definition, written for clarity and
 not speed, and named as the public function it stands beside; the tests compare the fast code to

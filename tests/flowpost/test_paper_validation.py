@@ -12,7 +12,7 @@ import xarray as xr
 
 from flowpost.analysis.pipeline import analyse, nominal_volume, save_analysis
 from flowpost.data import make_run_file
-from flowpost.report import report_metrics
+from flowpost.run_metrics import report_metrics
 from flowpost.validation.reference import PAPER_N_PARTICLES, paper_citation, paper_reference, paper_value
 from flowpost.validation.validate import format_table, validate
 from tests._progress import run_watched

@@ -153,10 +153,3 @@ def test_fig10_groups_by_case_and_slope():
     assert all(len(line.get_xdata()) == 3 for line in fig.axes[0].lines)
     np.testing.assert_allclose(fig.axes[0].lines[0].get_ydata(), [1.0, 1.1, 1.2])
     assert_not_blank(fig)
-
-
-def test_compare_table_reads_runs(tmp_path):
-    a = make_run_file(tmp_path / "a.h5", n_frames=2, n_particles=80, seed=1)
-    rows = plots.compare_table([a, a])
-    assert [r["case"] for r in rows] == ["synthetic", "synthetic"]
-    assert rows[0]["slope_angle_deg"] == 45.0

@@ -9,7 +9,8 @@ import pytest
 
 from flowpost.analysis.pipeline import analyse, save_analysis
 from flowpost.data import make_run_file
-from flowpost.report import ANALYSIS_NAME, report_metrics, summary_rows, write_report
+from flowpost.report import ANALYSIS_NAME, summary_rows, write_report
+from flowpost.run_metrics import report_metrics
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from flowpost import plots, sensitivity
+from flowpost import plots, run_metrics, sensitivity
 from flowpost.data import make_run_file
 from flowpost.plots.compare import fig_10_band
 
@@ -125,7 +125,7 @@ def test_compare_groups_the_seeds_of_a_sweep_s_run_files(tmp_path):
         runs[name] = {"name": name, "case": "case0", "base": "", "seed": seed,
                       "output": f"{name}.h5"}
     (tmp_path / "sweep.json").write_text(json.dumps({"name": "s", "runs": runs}))
-    rows = plots.compare_table(paths, radius=0.1)
+    rows = run_metrics.compare_table(paths, radius=0.1)
     assert [(r["case"], r["seed"]) for r in rows] == [("case0", 0), ("case0", 1), ("case0", 2)]
     _, y, half = _bars(plots.fig_10(rows).axes[0])["slope 45 deg"]
     runout = np.array([r["runout"] for r in rows])
