@@ -15,7 +15,8 @@ In the spirit of MDAnalysis's ``AnalysisBase``, :func:`analyse` runs in three st
 
 The Dataset's attrs identify the run it was computed from (:func:`run_fingerprint`), so that a
 report refuses an analysis file of another run (:func:`check_matches`); :func:`load_or_analyse`
-is the one rule by which the figures and the report find an analysis or make one.
+is the one rule by which the figures and the report find an analysis or make one, and
+:func:`input_kind` the one by which every command tells an analysis file from a run.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ if TYPE_CHECKING:    # the annotations' names only
     from flowpost.io import Run
 
 __all__ = ["analyse", "run_fingerprint", "check_matches", "save_analysis", "load_analysis",
-           "load_or_analyse", "default_field_frames", "from_first_particles", "nominal_volume",
+           "load_or_analyse", "input_kind", "default_field_frames", "from_first_particles", "nominal_volume",
            "FIELD_SPACING", "AnalysisParameters", "OpenRuns", "OPEN_RUNS", "parse_frames",
            "select_frames", "frame_memory", "available_memory", "workers_that_fit",
            "WORKER_BYTES", "POINT_BYTES", "PARTICLE_BYTES"]
@@ -701,6 +702,68 @@ def _add_fields(ds, results, fields_at, time, grid):
 
 
 # -- an analysis found or made -----------------------------------------------------------------
+
+
+def input_kind(path, missing: str = "no such run or analysis file") -> str:
+    """Whether ``path`` is an analysis or a run: the one rule by which every command that takes
+    either tells them apart (before :func:`load_analysis` or :func:`flowpost.io.open_run`).
+
+    An analysis is what :func:`save_analysis` writes: a ``.nc`` file (NetCDF), or its ``.h5``
+    form, an HDF5 file whose root carries the run fingerprint ``run_hash`` and not a run file's
+    ``flowpost_schema``. Anything else that exists (another HDF5 or text file, the folder or a
+    glob pattern of a series) is a run; :func:`flowpost.io.open_run` then says what it is not.
+
+    Parameters
+    ----------
+    path : path-like
+        A file, a series' folder, or a glob pattern of a series' files.
+    missing : str
+        What the error says a missing ``path`` is not (``"no such analysis file"``, ...).
+
+    Returns
+    -------
+    str
+        ``"analysis"`` or ``"run"``.
+
+    Raises
+    ------
+    FileNotFoundError
+        ``path`` is no file or folder and no glob pattern that matches one:
+        ``"<path>: <missing>"``.
+    flowpost.io.RunFileError
+        A ``.nc`` file in HDF5 form (NetCDF-4, as ``flowpost analyse`` writes) that is truncated
+        or damaged, in one line naming it (:func:`flowpost.io.hdf5.check_hdf5_file`), before
+        NetCDF would say only "HDF error".
+
+    Examples
+    --------
+    >>> input_kind("no_such_run.h5")
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: no_such_run.h5: no such run or analysis file
+    """
+    import glob
+
+    text = os.fspath(path)
+    if not (os.path.exists(text) or (any(c in text for c in "*?[") and glob.glob(text))):
+        raise FileNotFoundError(f"{text}: {missing}")
+    path = pathlib.Path(path)
+    if path.suffix == ".nc":
+        if path.is_file():
+            from flowpost.io.hdf5 import check_hdf5_file, read_superblock
+
+            if read_superblock(path) is not None:
+                check_hdf5_file(path)
+        return "analysis"
+    try:
+        import h5py
+
+        with h5py.File(path, "r") as f:
+            if "run_hash" in f.attrs and "flowpost_schema" not in f.attrs:
+                return "analysis"
+    except OSError:
+        pass            # not HDF5: a LAMMPS dump, a folder, a pattern (open_run says which)
+    return "run"
 
 
 def load_or_analyse(run, analysis=None, cache=None, force: bool = False, save: bool = False,

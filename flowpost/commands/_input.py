@@ -4,7 +4,6 @@ of a series, or a glob pattern) and how to read another code's output."""
 from __future__ import annotations
 
 import argparse
-import glob
 import os
 
 RUN_HELP = ("the run: one file (flowpost H5MD, another code's H5MD, a LAMMPS/LIGGGHTS dump, ...), "
@@ -36,13 +35,6 @@ def add_run_argument(p, help: str = RUN_HELP, metavar: str = "RUN") -> None:
     pattern expands), kept in ``args.run_inputs``; ``args.run`` is their name (the file, or the
     series' folder)."""
     p.add_argument("run", nargs="+", action=_RunInput, metavar=metavar, help=help)
-
-
-def run_exists(path) -> bool:
-    """Whether ``path`` (one RUN argument of a command that takes several runs) is a file, a
-    folder or a glob pattern that matches something."""
-    text = os.fspath(path)
-    return os.path.exists(text) or bool(any(c in text for c in "*?[") and glob.glob(text))
 
 
 def add_input_options(p) -> None:
@@ -91,29 +83,3 @@ def open_input(args, path=None, require_time: bool = True):
                     radius=getattr(args, "radius", None), shape=shape,
                     density=getattr(args, "density", None), require_time=require_time)
 
-
-def is_analysis(path) -> bool:
-    """Whether ``path`` is an analysis written by ``flowpost analyse`` (NetCDF, or its .h5 form:
-    an HDF5 file whose root carries the run fingerprint ``run_hash``) rather than a run.
-
-    A ``.nc`` file in HDF5 form (NetCDF-4, as ``flowpost analyse`` writes) that is truncated or
-    damaged is refused here with one line naming it
-    (:func:`flowpost.io.hdf5.check_hdf5_file`'s :class:`flowpost.io.RunFileError`), before NetCDF
-    would say only "HDF error"."""
-    import pathlib
-
-    path = pathlib.Path(path)
-    if path.suffix == ".nc":
-        if path.is_file():
-            from flowpost.io.hdf5 import check_hdf5_file, read_superblock
-
-            if read_superblock(path) is not None:
-                check_hdf5_file(path)
-        return True
-    try:
-        import h5py
-
-        with h5py.File(path, "r") as f:
-            return "run_hash" in f.attrs and "flowpost_schema" not in f.attrs
-    except OSError:
-        return False    # not HDF5: a LAMMPS dump, or not a file at all (open_run says which)

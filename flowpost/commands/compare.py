@@ -9,7 +9,7 @@ from __future__ import annotations
 import contextlib
 import pathlib
 
-from flowpost.commands._input import add_input_options, open_input, run_exists
+from flowpost.commands._input import add_input_options, open_input
 
 _READ_OPTIONS = ("dt", "frame_interval", "axes", "radius", "box", "density")
 
@@ -48,8 +48,13 @@ def _open(args, path):
 
 
 def _figures(args) -> int:
-    from flowpost.analysis.pipeline import analyse, check_matches, from_first_particles, load_analysis
-    from flowpost.commands._input import is_analysis
+    from flowpost.analysis.pipeline import (
+        analyse,
+        check_matches,
+        from_first_particles,
+        input_kind,
+        load_analysis,
+    )
     from flowpost.plots import COMPARE_NEEDS_RUN
     from flowpost.report import write_comparison
 
@@ -72,10 +77,8 @@ def _figures(args) -> int:
     analyses, runs = [], []
     with contextlib.ExitStack() as stack:
         for path in map(pathlib.Path, args.runs):
-            if not run_exists(path):
-                raise FileNotFoundError(f"{path}: no such run or analysis file")
             run = None
-            if is_analysis(path):
+            if input_kind(path) == "analysis":
                 ds = load_analysis(path)
                 if needing:
                     run_path = ds.attrs.get("run_path")
@@ -107,8 +110,7 @@ def _figures(args) -> int:
 def _band(args, out, table) -> int:
     import csv
 
-    from flowpost.analysis.pipeline import analyse, load_analysis
-    from flowpost.commands._input import is_analysis
+    from flowpost.analysis.pipeline import analyse, input_kind, load_analysis
     from flowpost.io import open_run
     from flowpost.plots import DPI
     from flowpost.plots.compare import fig_band
@@ -116,9 +118,7 @@ def _band(args, out, table) -> int:
 
     analyses = []
     for path in map(pathlib.Path, args.runs):
-        if not run_exists(path):
-            raise FileNotFoundError(f"{path}: no such run or analysis file")
-        if is_analysis(path):
+        if input_kind(path) == "analysis":
             analyses.append(load_analysis(path))
         else:
             with open_run(path) as run:

@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-from flowpost.commands._input import (
-    add_input_options,
-    add_run_argument,
-    is_analysis,
-    open_input,
-)
+import os
+
+from flowpost.commands._input import add_input_options, add_run_argument, open_input
 
 
 def _cmd_report(args) -> int:
+    from flowpost.analysis.pipeline import input_kind
     from flowpost.report import write_report
 
-    if args.analysis is not None:
-        is_analysis(args.analysis)      # a truncated or damaged .nc: one line naming it
+    # a truncated or damaged .nc: one line naming it (a missing one: write_report says so, after
+    # the run and the report folder)
+    if args.analysis is not None and os.path.exists(args.analysis):
+        input_kind(args.analysis)
     with open_input(args) as run:
         index = write_report(run, args.output, analysis=args.analysis, force=args.force,
                              progress=None, workers=args.workers, measured=args.measured,

@@ -9,18 +9,18 @@ from __future__ import annotations
 import json
 import pathlib
 
-from flowpost.commands._input import add_input_options, is_analysis, open_input, run_exists
+from flowpost.commands._input import add_input_options, open_input
 
 
 def _record(args, path: pathlib.Path) -> tuple[dict, str]:
     """The comparison record of a results file, an analysis or a run (analysed here)."""
+    from flowpost.analysis.pipeline import input_kind
     from flowpost.validation.claims import comparison_record, read_record
 
-    if not run_exists(path):
-        raise FileNotFoundError(f"{path}: no such results, analysis or run file")
+    kind = input_kind(path, missing="no such results, analysis or run file")
     if path.suffix == ".json":
         return read_record(path), "results"
-    if is_analysis(path):
+    if kind == "analysis":
         return read_record(path), "analysis"
     from flowpost.analysis.pipeline import analyse
 
@@ -125,7 +125,7 @@ def _cmd_section5(args, meta) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from flowpost.analysis.pipeline import analyse, load_analysis
+    from flowpost.analysis.pipeline import analyse, input_kind, load_analysis
     from flowpost.validation.validate import format_table, validate
 
     if args.reading is not None and args.section != "5":
@@ -141,12 +141,11 @@ def _cmd_validate(args) -> int:
         raise ValueError(f"validate compares one run with the paper's reference simulation; got "
                          f"{len(args.input)} files (--section 6 compares three)")
     path = pathlib.Path(args.input[0])
-    if not run_exists(path):
-        raise FileNotFoundError(f"{path}: no such run or analysis file")
+    kind = input_kind(path)
     if not 0 <= args.tolerance < 10:
         raise ValueError(f"--tolerance is {args.tolerance}; expected a fraction >= 0 "
                          "(0.15 for 15 %)")
-    if is_analysis(path):
+    if kind == "analysis":
         ds, what = load_analysis(path), "an analysis"
     else:
         with open_input(args, path) as run:
