@@ -83,7 +83,9 @@ class ThreadGovernor:
     Two threads beat one on a quiet machine (about 1.7x on two cores); beside other busy
     processes their two synchronisations per step each wait for a time slice and they can be
     several times slower than one. The governor runs the count measured faster and, now and
-    then, one chunk of the other to see whether the machine has changed: after a probe that
+    then, one chunk of the other to see whether the machine has changed (the first time right
+    after its first measured chunk, so that a run started beside other work soon finds one
+    thread faster): after a probe that
     confirms the choice the next one comes twice as late (up to every ``probe_max`` chunks), so
     that on a steady machine probing costs little; a probe that wins switches the count and
     probing starts again every ``probe_min`` chunks. A chunk whose time per step jumps by more
@@ -135,7 +137,11 @@ class ThreadGovernor:
         self.jump = float(jump)
         self.min_steps = int(min_steps)
         self.interval = self.probe_min
-        self.until_probe = self.probe_min
+        # the first probe right after the first measured chunk: a run that starts beside busy
+        # processes would otherwise spend probe_min chunks (seconds) on the losing count, most
+        # of a short run (a demo, a bench); on a quiet machine the early probe costs a quarter
+        # of a chunk
+        self.until_probe = 1
         self.per_step = {}          # count -> wall seconds per step of its last chunk
         self.chunks = 0
         self.switches = 0

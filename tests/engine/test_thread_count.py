@@ -102,3 +102,43 @@ def test_chunks_on_alternating_thread_counts_give_the_one_call_motion(monkeypatc
     np.testing.assert_array_equal(s.pairs, one.pairs)
     np.testing.assert_array_equal(s.slot, one.slot)
     assert s.rebuilds == one.rebuilds
+
+
+def _chunks(gov, pace, n):
+    """Run ``n`` chunks of the governor at ``pace[threads]`` s a step; the counts it chose."""
+    seen = []
+    for _ in range(n):
+        t = gov.threads()
+        steps = gov.chunk_steps()
+        gov.record(t, steps, steps * pace[t])
+        seen.append(t)
+    return seen
+
+
+def test_a_run_started_beside_busy_processes_finds_one_thread_at_its_first_probe():
+    from flowpost.engine.threads import ThreadGovernor
+
+    busy = {2: 0.008, 1: 0.006}           # one thread faster: the machine is oversubscribed
+    seen = _chunks(ThreadGovernor(2), busy, 6)
+    # chunk 1 compiles (not a pace), chunk 2 is measured on 2 threads, chunk 3 probes one
+    # thread and wins: from there on one thread, until the next probe
+    assert seen[:3] == [2, 2, 1] and seen[3:] == [1, 1, 1]
+
+
+def test_on_a_quiet_machine_the_first_probe_costs_a_quarter_chunk():
+    from flowpost.engine.threads import ThreadGovernor
+
+    quiet = {2: 0.0035, 1: 0.005}
+    gov = ThreadGovernor(2)
+    seen, steps = [], []
+    for _ in range(8):
+        t = gov.threads()
+        n = gov.chunk_steps()
+        gov.record(t, n, n * quiet[t])
+        seen.append(t)
+        steps.append(n)
+    assert seen[2] == 1 and seen.count(1) == 1          # one probe, then 2 threads again
+    # the probe is a quarter of a chunk at the pace it guesses (the 2-thread pace): about a
+    # quarter of a second of one thread's time
+    assert steps[2] == int(gov.chunk_s / 4 / quiet[2])
+    assert all(t == 2 for t in seen[3:])
