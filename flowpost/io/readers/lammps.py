@@ -25,11 +25,15 @@ Recognised columns: ``id`` (required), ``type``, positions ``x y z`` (or unwrapp
 scaled ``xs ys zs`` in an orthogonal box), ``vx vy vz``, ``omegax omegay omegaz``, ``radius`` or
 ``diameter``, ``mass``, orientations ``quatw quati quatj quatk`` or ``c_orient[1..4]`` (w, x, y, z),
 and a per-atom ``time`` column if the dump has no TIME item. Other columns are ignored.
+
+The parts: the index of a dump and the parser of its frames,
+:mod:`flowpost.io.readers.lammps_index`; the time step and units of a log or input script,
+:mod:`flowpost.io.readers.lammps_script`; here, the units and column layout of a dump,
+:class:`LammpsDumpRun` and :class:`LammpsSource`.
 """
 
 from __future__ import annotations
 
-import io
 import mmap
 import os
 import pathlib
@@ -37,6 +41,17 @@ import pathlib
 import numpy as np
 
 from flowpost.io.readers.common import check_options, species_of_spheres
+from flowpost.io.readers.lammps_index import (
+    DUMP_MAGIC,
+    OMEGA_COLUMNS,
+    ORIENTATION_SETS,
+    POSITION_SETS,
+    VELOCITY_COLUMNS,
+    cached_index,
+    index_dump,
+    parse_block,
+)
+from flowpost.io.readers.lammps_script import script_settings
 from flowpost.io.readers.source import FrameData, FrameInfo, Source
 from flowpost.io.run import Run
 from flowpost.io.schema import RunFileError, ShapeRecord
@@ -45,383 +60,9 @@ from flowpost.io.units import lammps_units
 __all__ = ["DUMP_MAGIC", "SOURCE", "LammpsDumpRun", "LammpsSource", "index_dump",
            "script_settings"]
 
-# how a LAMMPS/LIGGGHTS ``dump custom`` text file starts
-DUMP_MAGIC = (b"ITEM: TIMESTEP", b"ITEM: TIME", b"ITEM: UNITS")
-
-_POSITION_SETS = (("x", "y", "z"), ("xu", "yu", "zu"), ("xs", "ys", "zs"))
-_ORIENTATION_SETS = (("quatw", "quati", "quatj", "quatk"),
-                     ("c_orient[1]", "c_orient[2]", "c_orient[3]", "c_orient[4]"))
-_VELOCITY = ("vx", "vy", "vz")
-_OMEGA = ("omegax", "omegay", "omegaz")
-_INDEX_VERSION = 3
 # a dump smaller than this is indexed anew when opened, without a cache file beside it (a
 # series of one dump a step would otherwise fill its folder with them)
 _CACHE_FROM = 32 * 2**20
-
-
-class _Index:
-    """Where each frame of a dump is, and what it holds."""
-
-    def __init__(self, **arrays):
-        self.__dict__.update(arrays)
-
-
-def _lines(mm, pos, count, line_no, path):
-    """Read ``count`` lines starting at byte ``pos``; return them (str) and the new position."""
-    out = []
-    for _ in range(count):
-        end = mm.find(b"\n", pos)
-        if end < 0:
-            end = len(mm)
-            if pos >= end:
-                raise RunFileError(path, f"line {line_no + len(out)}",
-                                   "the file ends inside a frame header (truncated frame)")
-        out.append(mm[pos:end].decode("ascii", "replace").strip())
-        pos = end + 1
-    return out, pos
-
-
-_RECOGNISED = {"id", "type", "radius", "diameter", "mass", "time",
-               *(c for s in (*_POSITION_SETS, *_ORIENTATION_SETS, _VELOCITY, _OMEGA) for c in s)}
-_SPACE = np.zeros(256, bool)
-_SPACE[list(b" \t\r\n\v\f")] = True
-
-
-def _count_fields(raw: bytes) -> int:
-    """Whitespace-separated fields in ``raw`` (vectorised: a dump frame is megabytes)."""
-    if not raw:
-        return 0
-    space = _SPACE[np.frombuffer(raw, np.uint8)]
-    starts = ~space[1:] & space[:-1]
-    return int(starts.sum()) + int(not space[0])
-
-
-def _parse_block(mm, start, stop, columns, first_line, path, n_rows=None) -> np.ndarray:
-    """Parse the atom lines of one frame into a (n, k) float array, naming the line on error.
-
-    Columns flowpost does not use (e.g. ``element``) are skipped, not parsed; they are NaN in the
-    result. Every row must have as many values as the ATOMS header names columns."""
-    import pandas as pd
-
-    names = list(columns)
-    k = len(names)
-    raw = mm[start:stop]
-    if n_rows == 0 or not raw.strip():
-        return np.empty((0, k))
-    # by position: a header may name a column twice (LIGGGHTS' examples dump "type type")
-    used = [j for j, c in enumerate(names) if c in _RECOGNISED]
-    n_fields = _count_fields(raw)
-    if n_rows is None or n_fields == n_rows * k:
-        try:
-            table = pd.read_csv(io.BytesIO(raw), sep=r"\s+", header=None, names=range(k),
-                                dtype=dict.fromkeys(used, np.float64), engine="c",
-                                index_col=False)
-            values = np.full((len(table), k), np.nan)
-            for j in used:
-                values[:, j] = table[j].to_numpy()
-            if not np.isnan(values[:, used]).any():
-                return values
-        except (ValueError, pd.errors.ParserError):
-            pass
-    # slow path, only to say which line is wrong
-    header = f"the ATOMS header (line {first_line - 1}) names {k}: {' '.join(names)}"
-    for j, raw_line in enumerate(raw.splitlines()):
-        fields = raw_line.split()
-        line = first_line + j
-        if len(fields) != k:
-            raise RunFileError(path, f"line {line}", f"has {len(fields)} values; expected {k} "
-                                                     f"({header}); fix the header or the rows")
-        for j, (name, field) in enumerate(zip(names, fields, strict=True)):
-            if j not in used:
-                continue
-            try:
-                float(field)
-            except ValueError:
-                raise RunFileError(path, f"line {line}", f"column {name!r} is {field.decode()!r}; "
-                                                         "expected a number") from None
-    raise RunFileError(path, f"line {first_line}", "could not be parsed as numbers")
-
-
-def index_dump(path, allow_empty: bool = False, last_block: list | None = None) -> _Index:
-    """Index a dump file: one pass, never holding more than one frame's bytes. A dump whose
-    frames all have 0 atoms is refused unless ``allow_empty`` (a file of a series, whose other
-    files have the particles). ``last_block``, a list, receives the parsed rows of the last frame
-    (a file of one frame need not be parsed again to be read)."""
-    path = pathlib.Path(path)
-    offsets, atom_start, atom_stop, n_atoms, timestep, times, first_line, frame_lines = (
-        [] for _ in range(8))
-    atom_time = []
-    columns = None
-    box = []
-    ids = []
-    triclinic = False
-    units = ""
-    with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
-        pos, line_no, size = 0, 1, len(mm)
-        while pos < size:
-            if mm[pos:pos + 1].isspace() and not mm[pos:].strip():   # trailing blank lines
-                break
-            frame_start, frame_line = pos, line_no
-            time, step, n, frame_box = np.nan, None, None, [[np.nan, np.nan]] * 3
-            header, pos = _lines(mm, pos, 1, line_no, path)
-            line_no += 1
-            item = header[0]
-            while True:
-                if not item.startswith("ITEM:"):
-                    raise RunFileError(path, f"line {line_no - 1}",
-                                       f"is {item[:40]!r}; expected an 'ITEM:' header")
-                key = item[5:].strip()
-                if key == "UNITS":
-                    (value,), pos = _lines(mm, pos, 1, line_no, path)
-                    if units and value != units:
-                        raise RunFileError(path, f"line {line_no}", f"units are {value!r}; the "
-                                                                    f"first frame's are {units!r}")
-                    units = value
-                    line_no += 1
-                elif key == "TIME":
-                    (value,), pos = _lines(mm, pos, 1, line_no, path)
-                    time = _number(value, float, path, line_no)
-                    line_no += 1
-                elif key == "TIMESTEP":
-                    (value,), pos = _lines(mm, pos, 1, line_no, path)
-                    step = _number(value, int, path, line_no)
-                    line_no += 1
-                elif key == "NUMBER OF ATOMS":
-                    (value,), pos = _lines(mm, pos, 1, line_no, path)
-                    n = _number(value, int, path, line_no)
-                    line_no += 1
-                elif key.startswith("BOX BOUNDS"):
-                    bounds, pos = _lines(mm, pos, 3, line_no, path)
-                    frame_box = [_bounds(b, path, line_no + k) for k, b in enumerate(bounds)]
-                    triclinic = triclinic or "xy" in key.split()
-                    line_no += 3
-                elif key.startswith("ATOMS"):
-                    cols = tuple(key.split()[1:])
-                    if columns is None:
-                        columns = cols
-                        _check_columns(columns, path, line_no - 1)
-                    elif cols != columns:
-                        raise RunFileError(path, f"line {line_no - 1}",
-                                           f"ATOMS columns {' '.join(cols)!r} differ from the first "
-                                           f"frame's {' '.join(columns)!r}")
-                    break
-                else:
-                    raise RunFileError(path, f"line {line_no - 1}", f"unknown header {item!r}")
-                (item,), pos = _lines(mm, pos, 1, line_no, path)
-                line_no += 1
-            if step is None or n is None:
-                raise RunFileError(path, f"line {frame_line}",
-                                   "frame lacks 'ITEM: TIMESTEP' or 'ITEM: NUMBER OF ATOMS'")
-            start = pos
-            nxt = mm.find(b"ITEM:", start)
-            stop = size if nxt < 0 else nxt
-            got = mm[start:stop].count(b"\n")
-            if stop == size and stop > start and mm[stop - 1:stop] != b"\n":
-                got += 1
-            if got != n:
-                raise RunFileError(path, f"line {line_no}", f"frame at timestep {step} has {got} atom "
-                                                            f"lines; expected {n} (truncated frame?)")
-            # parse every value once here, so a malformed line is reported when the file is opened
-            block = _parse_block(mm, start, stop, columns, line_no, path, n_rows=n)
-            frame_ids = block[:, columns.index("id")].astype(np.int64)
-            _check_unique(frame_ids, step, line_no, path)
-            ids.append(frame_ids)
-            atom_time.append(block[0, columns.index("time")] if "time" in columns and n
-                             else np.nan)
-            offsets.append(frame_start)
-            atom_start.append(start)
-            atom_stop.append(stop)
-            n_atoms.append(n)
-            timestep.append(step)
-            times.append(time)
-            first_line.append(line_no)
-            frame_lines.append(frame_line)
-            box.append(frame_box)
-            line_no += n
-            pos = stop
-    if columns is None:
-        raise RunFileError(path, "line 1", "holds no frame; expected 'ITEM: TIMESTEP'")
-    if last_block is not None:
-        last_block.append(block)
-    all_ids = np.unique(np.concatenate(ids))
-    if not len(all_ids) and not allow_empty:
-        raise RunFileError(path, "line 1", f"all {len(ids)} frames have 0 atoms; expected "
-                                           "particles in at least one frame")
-    return _Index(version=_INDEX_VERSION, columns=np.array(columns), offsets=np.array(offsets),
-                  atom_start=np.array(atom_start), atom_stop=np.array(atom_stop),
-                  n_atoms=np.array(n_atoms), timestep=np.array(timestep, dtype=np.int64),
-                  time=np.array(times, dtype=np.float64), first_line=np.array(first_line),
-                  atom_time=np.array(atom_time, dtype=np.float64),
-                  frame_line=np.array(frame_lines),
-                  box=np.array(box, dtype=np.float64), ids=all_ids,
-                  triclinic=np.array(triclinic), units=np.array(units))
-
-
-def _check_unique(ids, step, first_line, path):
-    """Refuse a frame with an atom id twice: which row is the particle cannot be told."""
-    if len(ids) < 2:
-        return
-    order = np.argsort(ids, kind="stable")
-    same = np.flatnonzero(ids[order][1:] == ids[order][:-1])
-    if len(same):
-        a, b = order[same[0]], order[same[0] + 1]
-        raise RunFileError(path, f"line {first_line + b}",
-                           f"atom id {ids[b]} appears twice in the frame at timestep {step} "
-                           f"(lines {first_line + a} and {first_line + b}); expected unique ids "
-                           "(a dump of overlapping groups, or two dumps joined?)")
-
-
-def _bounds(text, path, line_no):
-    """``lo hi`` (or ``lo hi tilt``) of one BOX BOUNDS line, m in the dump's units."""
-    words = text.split()
-    if len(words) not in (2, 3):
-        raise RunFileError(path, f"line {line_no}", f"is {text!r}; expected the box bounds "
-                                                    "'lo hi' (or 'lo hi tilt')")
-    return [_number(w, float, path, line_no) for w in words[:2]]
-
-
-def _number(text, kind, path, line_no):
-    try:
-        return kind(text.split()[0])
-    except (ValueError, IndexError):
-        raise RunFileError(path, f"line {line_no}", f"is {text!r}; expected a number") from None
-
-
-def _check_columns(columns, path, line_no):
-    if "id" not in columns:
-        raise RunFileError(path, f"line {line_no}", "ATOMS header lacks the 'id' column")
-    if not any(all(c in columns for c in s) for s in _POSITION_SETS):
-        raise RunFileError(path, f"line {line_no}",
-                           f"ATOMS header {' '.join(columns)!r} lacks positions; expected x y z "
-                           "(or xu yu zu, or xs ys zs)")
-
-
-def _cached_index(path, allow_empty: bool = False) -> _Index:
-    """The dump's index, from ``<name>.fpindex.npz`` when it matches the dump, else made anew."""
-    st = os.stat(path)
-    cache = path.with_name(path.name + ".fpindex.npz")
-    key = np.array([st.st_size, st.st_mtime_ns, _INDEX_VERSION], dtype=np.int64)
-    if cache.exists():
-        try:
-            with np.load(cache, allow_pickle=False) as z:
-                if np.array_equal(z["key"], key):
-                    index = _Index(**{k: z[k] for k in z.files if k != "key"})
-                    if not len(index.ids) and not allow_empty:
-                        raise RunFileError(path, "line 1", f"all {len(index.offsets)} frames "
-                                                           "have 0 atoms; expected particles in "
-                                                           "at least one frame")
-                    return index
-        except (OSError, ValueError, KeyError):
-            pass
-    index = index_dump(path, allow_empty=allow_empty)
-    try:  # best effort: a read-only folder just means no cache
-        tmp = cache.with_name(cache.name + ".tmp.npz")
-        np.savez(tmp, key=key, **index.__dict__)
-        os.replace(tmp, cache)
-    except OSError:
-        pass
-    return index
-
-
-def _script_files(folder: pathlib.Path) -> list[pathlib.Path]:
-    return [folder / "log.lammps", folder / "log.liggghts",
-            *sorted(folder.glob("in.*")), *sorted(folder.glob("*.in"))]
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
-def _read_script(path: pathlib.Path) -> dict:
-    """The ``timestep`` and ``units`` one log or input script states (see :func:`script_settings`);
-    ``{}`` when it states no timestep."""
-    steps, units, unresolved, variables = [], set(), [], {}
-    pending = None          # a ``timestep ${v}`` line, waiting for the log's echo of it
-    with open(path, errors="replace") as fh:
-        for line in fh:
-            words = line.split("#", 1)[0].split()
-            if not words:
-                continue
-            if pending is not None:
-                if words[0] == "timestep" and len(words) >= 2 and _is_number(words[1]):
-                    steps.append(float(words[1]))        # the echo, variables substituted
-                    pending = None
-                    continue
-                unresolved.append(pending)
-                pending = None
-            if words[0] == "timestep" and len(words) >= 2:
-                if _is_number(words[1]):
-                    steps.append(float(words[1]))
-                else:
-                    pending = words[1]
-            elif words[0] == "units" and len(words) >= 2 and not words[1].startswith("$"):
-                units.add(words[1])
-            elif words[0] == "variable" and len(words) >= 4 and words[2] in ("equal", "index",
-                                                                             "string"):
-                variables.setdefault(words[1], []).append(words[3:])
-    if pending is not None:
-        unresolved.append(pending)
-    unclear = False
-    for text in unresolved:
-        # an input script's ``timestep ${dt}`` (or ``$d``) with ``variable dt equal 1e-5``
-        # defined once, as one number
-        name = text[2:-1] if text.startswith("${") and text.endswith("}") else (
-            text[1:] if len(text) == 2 and text.startswith("$") else None)
-        values = variables.get(name, [])
-        if len(values) == 1 and len(values[0]) == 1 and _is_number(values[0][0]):
-            steps.append(float(values[0][0]))
-        else:
-            unclear = True
-    if not steps and not unclear:
-        return {}
-    distinct = set(steps)
-    return {"file": path, "timestep": distinct.pop() if len(distinct) == 1 and not unclear
-            else None, "units": units.pop() if len(units) == 1 else None}
-
-
-def script_settings(dump_path) -> dict:
-    """``timestep`` and ``units`` stated by a LAMMPS/LIGGGHTS log or input script near a dump.
-
-    Looks, in this order, at ``log.lammps``, ``log.liggghts``, ``in.*`` and ``*.in`` in the dump's
-    folder, then in the folder above it (LIGGGHTS writes its dumps in ``post/`` below the folder
-    of its log and input script), and returns the settings of the first file that states a
-    timestep (and its units, if stated): ``{"file": Path, "name": str, "timestep": float | None,
-    "units": str | None}`` (``name`` is the file's name, ``../log.liggghts`` for the folder
-    above), or ``{}``.
-
-    A log echoes each input line, and after a line with a variable the line as substituted:
-    ``timestep ${dt}`` followed by ``timestep 1e-06`` states 1e-06. A variable defined once as a
-    number (``variable dt equal 1e-6``) is substituted too. A file that sets two different
-    timesteps, or one through a variable it does not resolve, gives no timestep: which one
-    applies to the dump cannot be told.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> folder = pathlib.Path(tempfile.mkdtemp())
-    >>> (folder / "post").mkdir()
-    >>> _ = (folder / "log.liggghts").write_text("variable dt equal 1e-6\\ntimestep ${dt}\\n"
-    ...                                          "timestep 1e-06\\nrun 1000\\n")
-    >>> s = script_settings(folder / "post" / "dump1000.liggghts")
-    >>> s["timestep"], s["name"]
-    (1e-06, '../log.liggghts')
-    """
-    folder = pathlib.Path(dump_path).parent
-    above = folder.resolve().parent
-    places = [(folder, "")] + ([(above, "../")] if above != folder.resolve() else [])
-    for place, prefix in places:
-        for candidate in _script_files(place):
-            if not candidate.is_file() or candidate.stat().st_size > 50_000_000:
-                continue
-            settings = _read_script(candidate)
-            if settings:
-                settings["name"] = prefix + candidate.name
-                return settings
-    return {}
 
 
 def _unit_style(path, idx, script) -> tuple:
@@ -450,20 +91,20 @@ class _Layout:
         self.scale = np.ones(len(cols))
         for c, factor in (("radius", units.length), ("diameter", units.length),
                           ("mass", units.mass), ("time", units.time),
-                          *((c, units.length) for s in _POSITION_SETS for c in s),
-                          *((c, units.velocity) for c in _VELOCITY),
-                          *((c, units.angular_velocity) for c in _OMEGA)):
+                          *((c, units.length) for s in POSITION_SETS for c in s),
+                          *((c, units.velocity) for c in VELOCITY_COLUMNS),
+                          *((c, units.angular_velocity) for c in OMEGA_COLUMNS)):
             if c in cols:
                 self.scale[cols.index(c)] = factor
         self.position, self.scaled = next(
             ([cols.index(c) for c in s], s[0] == "xs")
-            for s in _POSITION_SETS if all(c in cols for c in s))
+            for s in POSITION_SETS if all(c in cols for c in s))
         if self.scaled and bool(idx.triclinic):
             raise RunFileError(path, f"line {idx.first_line[0] - 1}",
                                "scaled positions in a triclinic box are not supported; dump x y z")
         self.elements = {"position": self.position}
-        for name, sets in (("orientation", _ORIENTATION_SETS), ("velocity", (_VELOCITY,)),
-                           ("angular_velocity", (_OMEGA,))):
+        for name, sets in (("orientation", ORIENTATION_SETS), ("velocity", (VELOCITY_COLUMNS,)),
+                           ("angular_velocity", (OMEGA_COLUMNS,))):
             for s in sets:
                 if all(c in cols for c in s):
                     self.elements[name] = [cols.index(c) for c in s]
@@ -476,9 +117,9 @@ class _Layout:
         if block is None:
             with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0,
                                                    access=mmap.ACCESS_READ) as mm:
-                block = _parse_block(mm, int(idx.atom_start[j]), int(idx.atom_stop[j]),
-                                     self.columns, int(idx.first_line[j]), path,
-                                     n_rows=int(idx.n_atoms[j]))
+                block = parse_block(mm, int(idx.atom_start[j]), int(idx.atom_stop[j]),
+                                    self.columns, int(idx.first_line[j]), path,
+                                    n_rows=int(idx.n_atoms[j]))
         else:
             block = block.copy()
         if self.scaled:
@@ -502,7 +143,7 @@ class LammpsDumpRun(Run):
         self.path = pathlib.Path(path)
         check_options(radius=radius, density=density, dt=dt)
         self._configure(axes, dt=dt, shape=shape, radius=radius, density=density)
-        self._dump = idx = _cached_index(self.path)
+        self._dump = idx = cached_index(self.path)
         self.columns = tuple(str(c) for c in idx.columns)
         cols = self.columns
         self.n_frames = len(idx.offsets)
@@ -677,7 +318,7 @@ class LammpsSource(Source):
         if self._file is None or self._file[0] != stamp:
             self._parsed = None
             if st.st_size >= _CACHE_FROM:
-                idx = _cached_index(path, allow_empty=True)
+                idx = cached_index(path, allow_empty=True)
             else:
                 last = []
                 idx = index_dump(path, allow_empty=True, last_block=last)
