@@ -142,7 +142,10 @@ def slope_flow(position, velocity, angular_velocity, slope_angle_deg: float,
     count = int(flowing.sum())
     if count < MIN_FLOWING:
         return SlopeFlow(mean_spin, zone_spin, math.nan, count)
-    u = v[flowing] @ s
+    # element-wise products and NumPy's pairwise sums, not ``@``: BLAS splits a long dot product
+    # over its threads, so the last bits would depend on the process's BLAS thread count (a Dask
+    # worker's 1 against a plain process's every CPU)
+    u = (v[flowing] * s).sum(axis=1)
     # along the slope (downslope positive, 0 at the break) and the height above it
     along, h = slope_coordinates(p[flowing, 0], p[flowing, 1], slope_angle_deg, transition_x)
     seg = np.floor(-along / segment).astype(np.int64)
@@ -150,8 +153,8 @@ def slope_flow(position, velocity, angular_velocity, slope_angle_deg: float,
     size = np.bincount(which).astype(np.float64)
     dh = h - (np.bincount(which, h) / size)[which]
     du = u - (np.bincount(which, u) / size)[which]
-    sxx = float(dh @ dh)
+    sxx = float(np.sum(dh * dh))
     # heights that do not spread (a single layer) leave the slope undefined, not zero
     if not sxx > (1e-6 * segment) ** 2 * count:
         return SlopeFlow(mean_spin, zone_spin, math.nan, count)
-    return SlopeFlow(mean_spin, zone_spin, float(dh @ du) / sxx, count)
+    return SlopeFlow(mean_spin, zone_spin, float(np.sum(dh * du)) / sxx, count)

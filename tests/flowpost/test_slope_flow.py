@@ -91,3 +91,32 @@ def test_the_analysis_carries_the_series_with_units():
                        ("velocity_gradient", "1/s"), ("n_flowing_slope", "1")):
         assert ds[name].dims == ("time",) and ds[name].attrs["units"] == unit
     assert np.all(ds.angular_speed_mean.values >= 0)
+
+
+_BLAS = r"""
+import numpy as np
+from flowpost.slope_flow import slope_flow
+rng = np.random.default_rng(3)
+n = 400_000   # long enough that BLAS would split a dot product over its threads
+p = np.column_stack([rng.uniform(-2, -0.2, n), rng.uniform(0, 0.3, n), rng.uniform(-0.2, 0.2, n)])
+p[:, 1] += -p[:, 0]                                   # above the 45 degree slope
+v = rng.normal(0, 1, (n, 3)) + [1.0, -1.0, 0.0]
+print(repr(slope_flow(p, v, None, 45.0).velocity_gradient))
+"""
+
+
+def test_the_gradient_is_the_same_to_the_last_bit_on_any_blas_thread_count():
+    # a Dask worker runs BLAS on one thread, a plain process on every CPU: a frame's numbers
+    # must not depend on which process took it (bench/cluster.py compares every bit)
+    import os
+    import subprocess
+    import sys
+
+    got = []
+    for t in ("1", "2"):
+        env = dict(os.environ, OMP_NUM_THREADS=t, OPENBLAS_NUM_THREADS=t, MKL_NUM_THREADS=t)
+        out = subprocess.run([sys.executable, "-c", _BLAS], env=env, capture_output=True,
+                             text=True, timeout=600)
+        assert out.returncode == 0, out.stderr
+        got.append(out.stdout.strip())
+    assert got[0] == got[1]
