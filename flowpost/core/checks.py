@@ -20,6 +20,7 @@ import numpy as np
 __all__ = [
     "as_alpha",
     "as_array",
+    "as_finite",
     "as_indices",
     "as_points",
     "as_quaternions",
@@ -137,6 +138,17 @@ def _as_scalar(x, name: str) -> float:
         raise ValueError(f"{name} is {x!r}; expected a number") from None
     if not math.isfinite(value):
         raise ValueError(f"{name} is {value}; expected a finite number")
+    return value
+
+
+def as_finite(value, name: str, nan: bool = False) -> float:
+    """``value`` as a float; finite, or also NaN with ``nan``."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} is {value!r}; expected a number") from None
+    if np.isinf(value) or (np.isnan(value) and not nan):
+        raise ValueError(f"{name} is {value}; expected a finite number{' or NaN' if nan else ''}")
     return value
 
 

@@ -15,10 +15,10 @@ import numpy as np
 import xarray as xr
 from statsmodels.nonparametric.smoothers_lowess import lowess as _sm_lowess
 
-from flowpost.core.checks import as_array, as_fraction, as_int, as_nonnegative, as_positive
+from flowpost.core.checks import as_array, as_finite, as_fraction, as_int, as_nonnegative, as_positive
 from flowpost.fronts.density import as_frames, kept_frames
 from flowpost.fronts.lowess import lowess_2d
-from flowpost.fronts.plane import PLANE_BANDWIDTH, decelerating_fit, finite_number, front_on_plane
+from flowpost.fronts.plane import PLANE_BANDWIDTH, decelerating_fit, front_on_plane
 
 __all__ = ["track_front", "particle_front", "front_from_crossings", "window_crossings",
            "smooth_curve", "decelerating_fit", "threshold_crossings", "front_on_plane",
@@ -196,7 +196,7 @@ def track_front(density: xr.DataArray, threshold: float = 5.0, smooth_frac: floa
         raise ValueError(
             f"density has dims {dims!r}; expected an xarray.DataArray with dims ('time', 'x')"
         )
-    threshold = finite_number(threshold, "threshold")
+    threshold = as_finite(threshold, "threshold")
     time = as_array(density["time"].values, "density.time", shape=(None,))
     x = as_array(density["x"].values, "density.x", shape=(None,))
     if len(x) > 1 and not np.all(np.diff(x) > 0):
@@ -242,7 +242,7 @@ def window_crossings(x_by_frame, width: float = 0.01, threshold: float = 5.0,
     """
     frames = as_frames(x_by_frame, "x_by_frame", np.float64)
     width = as_positive(width, "width")
-    threshold = finite_number(threshold, "threshold")
+    threshold = as_finite(threshold, "threshold")
     frames = kept_frames(frames, kept)
     x_min = np.full(len(frames), np.nan)
     x_max = np.full(len(frames), np.nan)

@@ -14,9 +14,9 @@ import numpy as np
 import xarray as xr
 from scipy.optimize import isotonic_regression
 
-from flowpost.core.checks import as_array, as_positive
+from flowpost.core.checks import as_array, as_finite, as_positive
 
-__all__ = ["PLANE_BANDWIDTH", "decelerating_fit", "finite_number", "front_on_plane"]
+__all__ = ["PLANE_BANDWIDTH", "decelerating_fit", "front_on_plane"]
 
 #: default half-width in time of the local line of :func:`front_on_plane`, s (docs/algorithms.md)
 PLANE_BANDWIDTH = 0.05
@@ -85,8 +85,8 @@ def front_on_plane(time, x_front, transition_x: float = 0.0, stop_time: float | 
     if np.isinf(x_front).any():
         raise ValueError(f"x_front has {int(np.isinf(x_front).sum())} infinite values; expected "
                          "finite positions, m, or NaN where a frame has no front")
-    transition_x = finite_number(transition_x, "transition_x")
-    stop = np.inf if stop_time is None else finite_number(stop_time, "stop_time", nan=True)
+    transition_x = as_finite(transition_x, "transition_x")
+    stop = np.inf if stop_time is None else as_finite(stop_time, "stop_time", nan=True)
     if np.isnan(stop):
         stop = np.inf                                   # motion did not stop: every frame
     elif len(time) and stop < time[0]:
@@ -209,14 +209,3 @@ def _local_slope(t: np.ndarray, y: np.ndarray, bandwidth: float) -> np.ndarray:
         slope = (w * u * (y[cols] - c[:, None])).sum(axis=1) / (w * u * u).sum(axis=1)
     slope[(hi - lo) < 2] = np.nan
     return slope
-
-
-def finite_number(value, name: str, nan: bool = False) -> float:
-    """``value`` as a float; finite, or also NaN with ``nan``."""
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} is {value!r}; expected a number") from None
-    if np.isinf(value) or (np.isnan(value) and not nan):
-        raise ValueError(f"{name} is {value}; expected a finite number{' or NaN' if nan else ''}")
-    return value
