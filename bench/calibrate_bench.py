@@ -82,7 +82,7 @@ def anatomy(data):
 
     from flowpost.engine.system import TABLE1_BRICK_SUBSTRATE, System
 
-    ir = importlib.import_module("flowpost.engine.impact_replay")
+    ir = importlib.import_module("flowpost.engine.studies.impact_replay")
     k = len(data)
     print(f"unknowns: 4 contact parameters + {ir.N_STATE} x {k} initial-state = "
           f"{4 + ir.N_STATE * k} ({2 * k} of the state columns analytic: x, z shifts on the "
@@ -126,7 +126,7 @@ def anatomy(data):
 
 
 def fit(data, workers):
-    cal = importlib.import_module("flowpost.engine.calibrate")
+    cal = importlib.import_module("flowpost.engine.studies.calibrate")
     events = []
     last = {}
 

@@ -43,9 +43,9 @@ run_path = work / "run.h5"
 t0 = time.perf_counter()
 with event.install_recorder("numba:compile") as rec:
     if step == "simulate":
-        from flowpost.engine.demo import demo_scenario
-        from flowpost.engine.scenario import load_scenario
-        from flowpost.engine.simulate import simulate
+        from flowpost.engine.run.demo import demo_scenario
+        from flowpost.engine.run.scenario import load_scenario
+        from flowpost.engine.run.simulate import simulate
         from flowpost.engine.threads import set_threads
         set_threads(threads)
         sc = load_scenario(demo_scenario(), overrides=[f"time.t_max={t_max}"])

@@ -7,6 +7,8 @@ about a second.
 
 Errors: bad input (a missing or malformed file, a wrong value) prints one line on stderr and exits
 with status 2; any other failure prints one line and exits with 1. ``--debug`` shows the traceback.
+Where the library's message names its parameters (``dt``), the line of a command that has their
+flags names the flags (``--dt``; :mod:`flowpost.commands._flags`).
 Output to a pipe that closes early (``flowpost info RUN | head -1``) ends quietly with status 0.
 """
 
@@ -32,9 +34,9 @@ class UsageError(ValueError):
 
 
 # the library loggers whose INFO records are a command's progress lines, said on stdout as they are
-PROGRESS_LOGGERS = ("flowpost.engine.sweep",)
+PROGRESS_LOGGERS = ("flowpost.engine.studies.sweep_runner",)
 # the library loggers whose INFO records are a command's status lines, said on stderr as they are
-STATUS_LOGGERS = ("flowpost.engine.demo",)
+STATUS_LOGGERS = ("flowpost.engine.run.demo",)
 
 
 @contextlib.contextmanager
@@ -142,7 +144,10 @@ def main(argv=None) -> int:
         # else (a KeyError included) is a failure
         bad_input = isinstance(exc, ValueError | FileNotFoundError | FileExistsError |
                                IsADirectoryError | PermissionError)
-        message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        # the library names its parameters (dt); a command that reads runs gives the words of
+        # its flags (--dt, flowpost.commands._input.add_input_options)
+        text = getattr(args, "word_error", str)(exc).strip()
+        message = text.splitlines()[0] if text else type(exc).__name__
         print(f"flowpost {args.command}: error: {message}", file=sys.stderr)
         if not bad_input:
             print("(run with --debug for the traceback)", file=sys.stderr)

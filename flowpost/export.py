@@ -159,8 +159,10 @@ def export_vtk(run, directory, alpha: float = 0.05, frames=None, solid_fraction:
     try:
         out = pathlib.Path(directory)
         if (out / "bricks.pvd").exists() and not force:
-            raise FileExistsError(f"{out / 'bricks.pvd'} exists; pass force=True (--force) to "
-                                  "replace the export")
+            from flowpost.io.wording import Worded
+
+            raise FileExistsError(Worded(f"{out / 'bricks.pvd'} exists; pass `force=` to replace "
+                                         "the export", ["force"]))
         out.mkdir(parents=True, exist_ok=True)
         frames = range(run.n_frames) if frames is None else [run._index(i) for i in frames]
         bricks, envelopes = [], []
@@ -274,7 +276,9 @@ def export_csv(analysis, directory, force: bool = False) -> list[pathlib.Path]:
     def target(name):
         path = out / name
         if path.exists() and not force:
-            raise FileExistsError(f"{path} exists; pass force=True (--force) to replace it")
+            from flowpost.io.wording import Worded
+
+            raise FileExistsError(Worded(f"{path} exists; pass `force=` to replace it", ["force"]))
         written.append(path)
         return path
 

@@ -7,9 +7,10 @@ The analysis is computed once and kept in the report folder (``analysis.nc``); a
 the same run reuses it. An analysis file of another run is refused (its fingerprint differs).
 
 This module only renders: the metrics are computed below it
-(:func:`flowpost.run_metrics.report_metrics`) and the figures drawn by :mod:`flowpost.plots`. Of
-flowpost, only the command line and the kernels' warm-up (:mod:`flowpost.warmup`, which draws a
-small report) import it.
+(:func:`flowpost.run_metrics.report_metrics`), the summary's numbers set beside the paper's in
+:mod:`flowpost.validation.headline`, and the figures drawn by :mod:`flowpost.plots` (their
+captions: :mod:`flowpost.plots.captions`). Of flowpost, only the command line and the kernels'
+warm-up (:mod:`flowpost.warmup`, which draws a small report) import it.
 """
 
 from __future__ import annotations
@@ -22,7 +23,10 @@ import logging
 import pathlib
 import sys
 
-from flowpost.run_metrics import AWAY_FROM_BREAK, report_metrics
+from flowpost.io.wording import Spelling, Worded, spell
+from flowpost.plots.captions import CAPTIONS, COMPARE_CAPTIONS
+from flowpost.run_metrics import report_metrics
+from flowpost.validation.headline import paper_scenario, summary_rows
 
 __all__ = ["write_report", "write_comparison", "MissingFiguresError", "ANALYSIS_NAME",
            "COMPARE_CAPTIONS", "UNITS", "paper_scenario", "summary_rows", "count_legend"]
@@ -30,32 +34,6 @@ __all__ = ["write_report", "write_comparison", "MissingFiguresError", "ANALYSIS_
 logger = logging.getLogger(__name__)
 
 ANALYSIS_NAME = "analysis.nc"
-_CAPTIONS = {
-    "fig4": "Perspective views of the flow, particles coloured by speed, one camera for every "
-            "view; the X axis drawn on the substrate beside the flow is the scale (Fig. 4).",
-    "fig5": "(a) Top and side views of the deposit, to scale and with the same X range; (b) front "
-            "velocity against front position on the horizontal plane (Fig. 5). Red: the "
-            "decelerating fit, the concave piecewise-linear fit of the front's x(t) (the front "
-            "never moves back nor speeds up), whose velocity is therefore a staircase that only "
-            "steps down, as the paper's stages; grey: the local slope of x(t), which shows the "
-            "surges the fit smooths over.",
-    "fig6": "Top and side views of the deposit's alpha envelope, to scale with the same X range, "
-            "coloured by altitude (Fig. 6).",
-    "fig7": "Relative volume V/V0 of the alpha envelope over time (Fig. 7); the paper's marks are "
-            "those of its run of 6,300 bricks.",
-    "fig8": "Velocity magnitude (m/s), angular velocity magnitude (rad/s) and solid fraction (a "
-            "fraction of 1) in the plane of symmetry (Fig. 8, whose units are degree/s and %: "
-            "1 rad/s = 57.3 degree/s). Each time is cropped to the flow, with the substrate line "
-            "below it, and drawn to scale.",
-    "fig9": "(a) Energies over time, the potential m g Y from Y = 0 (the horizontal plane), with "
-            "the paper's dissipation shares beside this run's (in red when the share of "
-            "collisions is above the paper's bound); (b) cumulative dissipation per X segment "
-            "over the segments holding at least 1 % of the largest one's (Fig. 9).",
-    "figA1": "x-density: one frame, the raw (X, t) surface, the smoothed one with X_min(t) and "
-             "X_max(t) (Fig. A1).",
-    "figA2": "Steps of the envelope: particles, their corners, convex hull, alpha envelope "
-             "(Fig. A2).",
-}
 
 UNITS = ("Units are SI throughout (m, s, J, m^3; angles in degrees, volumes also in L where "
          "marked): shares of the dissipation and solid fractions are fractions of 1 (0.662 is "
@@ -67,7 +45,9 @@ UNITS = ("Units are SI throughout (m, s, J, m^3; angles in degrees, volumes also
 
 class MissingFiguresError(RuntimeError):
     """Figures of a report (or a comparison) could not be drawn. It was written without them;
-    its page (and a report's ``metrics.json``, ``missing_figures``) says why.
+    its page (and a report's ``metrics.json``, ``missing_figures``) says why. The message names
+    the parameter that accepts that, ``allow_missing`` (``params``; the command line names its
+    flag, :mod:`flowpost.io.wording`).
 
     Attributes
     ----------
@@ -77,13 +57,21 @@ class MissingFiguresError(RuntimeError):
         Figure name -> why it could not be drawn.
     """
 
+    params = ("allow_missing",)
+
     def __init__(self, index, failures):
         self.index = pathlib.Path(index)
         self.failures = dict(failures)
         why = "; ".join(f"{name}: {reason}" for name, reason in self.failures.items())
-        super().__init__(f"{len(self.failures)} figure(s) could not be drawn ({why}); the page "
-                         f"{self.index} was written without them (pass --allow-missing, "
-                         "allow_missing=True, to accept that)")
+        self.template = (f"{len(self.failures)} figure(s) could not be drawn ({why}); the page "
+                         f"{self.index} was written without them (pass `allow_missing=` to "
+                         "accept that)")
+        super().__init__(spell(self.template, self.params))
+
+    def worded(self, spelling: Spelling | None = None) -> str:
+        """The message with ``spelling``'s words for ``allow_missing`` (Python's by default;
+        :func:`flowpost.io.wording.spell`)."""
+        return spell(self.template, self.params, spelling)
 
 
 def _reason(exc: BaseException) -> str:
@@ -146,8 +134,8 @@ def write_report(run_path, out_dir=None, analysis=None, force: bool = False,
         raise FileExistsError(f"{out_dir} exists and is not a folder; expected a report folder")
     index = out_dir / "index.html"
     if index.exists() and not force:
-        raise FileExistsError(f"{out_dir} already holds a report; pass --force (force=True) to "
-                              "overwrite it")
+        raise FileExistsError(Worded(f"{out_dir} already holds a report; pass `force=` to "
+                                     "overwrite it", ["force"]))
     if progress is None:
         progress = sys.stderr.isatty()
     with (contextlib.nullcontext(given) if given is not None else open_run(run_path)) as run:
@@ -228,87 +216,6 @@ _STYLE = ("<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;p
           "pre.wrap{white-space:pre-wrap;overflow-wrap:anywhere}figure{margin:2em 0}"
           ".err{color:#a00}.note{color:#555;font-size:90%}</style></head><body>")
 
-#: the summary's rows: (metric, what it is, shown unit, factor from the metric's unit)
-_HEADLINE = (
-    ("n_particles", "particles", "", 1.0),
-    ("volume_ratio_max", "largest V/V0 (Fig. 7)", "", 1.0),
-    ("volume_ratio_max_time", "time of the largest V/V0", "s", 1.0),
-    ("volume_ratio_final", "V/V0 at the end", "", 1.0),
-    ("front_arrival_time", "front X_max at the break in slope", "s", 1.0),
-    ("stop_time", "motion stops", "s", 1.0),
-    ("volume_final", "deposit envelope volume", "L", 1e3),
-    ("runout", "run-out R: break to the deposit's farthest corner", "m", 1.0),
-    ("front_final_x", "front X_max at the end, from the break", "m", 1.0),
-    ("share_bs_tangential", "share of the dissipation: brick-substrate friction", "", 1.0),
-    ("share_bb_tangential", "share of the dissipation: brick-brick friction", "", 1.0),
-    ("share_collisions", "share of the dissipation: collisions (normal damping)", "", 1.0),
-    ("share_bs_tangential_away", f"brick-substrate friction's share farther than "
-                                 f"{AWAY_FROM_BREAK:g} m from the break", "", 1.0),
-)
-
-
-def paper_scenario(ds) -> bool:
-    """Whether the analysed run is one of the paper's reference runs, whose numbers the summary
-    sets beside the paper's: its scenario's ``name`` starts with ``reference`` (the examples'
-    ``reference*.toml``) and its slope is the paper's 45 degrees.
-
-    Examples
-    --------
-    >>> import xarray as xr
-    >>> paper_scenario(xr.Dataset(attrs={"scenario": 'name = "reference-small"',
-    ...                                  "slope_angle_deg": 45.0}))
-    True
-    >>> paper_scenario(xr.Dataset(attrs={"scenario": 'name = "synthetic"',
-    ...                                  "slope_angle_deg": 45.0}))
-    False
-    """
-    import tomllib
-
-    try:
-        name = str(tomllib.loads(str(ds.attrs.get("scenario", ""))).get("name", ""))
-    except tomllib.TOMLDecodeError:
-        return False
-    slope = ds.attrs.get("slope_angle_deg")
-    return (name.startswith("reference") and slope is not None
-            and abs(float(slope) - 45.0) < 1e-6)
-
-
-def summary_rows(ds, rows) -> list[tuple[str, str, str, str, str]]:
-    """The summary's rows: ``(metric, what, this run, paper, unit)`` as text, the paper's value
-    (Mollon et al. 2012) only where :func:`paper_scenario` holds and the paper states one; a
-    value that depends on the release's size (a volume, a distance) gets the paper's with its
-    6,300 bricks named when this run has another number of them, and a share above the
-    paper's bound says so."""
-    from flowpost.validation.reference import PAPER_N_PARTICLES, paper_value
-
-    values = {name: value for name, value, *_ in rows}
-    compare = paper_scenario(ds)
-    n = values.get("n_particles") or 0
-    out = []
-    for name, what, unit, factor in _HEADLINE:
-        if name not in values:
-            continue
-        value = values[name]
-        ours = "n/a" if value is None else (f"{value:,}" if isinstance(value, int)
-                                            else f"{value * factor:.3g}")
-        paper = ""
-        if compare:
-            try:
-                ref = paper_value(name)
-            except KeyError:
-                ref = None
-            if ref is not None:
-                paper = (f"{ref.value:,.0f}" if name == "n_particles"
-                         else f"{ref.value * factor:.3g}")
-                if ref.compare == "at_most":
-                    paper = "<= " + paper
-                    if value is not None and value > ref.value:
-                        ours += " (above the paper's bound)"
-                if ref.extensive and n != PAPER_N_PARTICLES:
-                    paper += f" (at {PAPER_N_PARTICLES:,} particles)"
-        out.append((name, what, ours, paper, unit))
-    return out
-
 
 def count_legend(rows) -> str:
     """What the table's counts and fronts are, with this run's numbers, as one paragraph."""
@@ -366,10 +273,10 @@ def _html(run_path, ds, rows, figures, failures, summary, scenario, how) -> str:
     if failures:
         parts.append(f"<p class='err'>{len(failures)} figure(s) could not be drawn: "
                      f"{e(', '.join(failures))} (the reason is in each one's place below).</p>")
-    for name in _CAPTIONS:
+    for name in CAPTIONS:
         if name in figures:
             parts.append(f"<figure><img src='{name}.png' alt='{name}'><figcaption><b>{name}</b>: "
-                         f"{e(_CAPTIONS[name])}</figcaption></figure>")
+                         f"{e(CAPTIONS[name])}</figcaption></figure>")
         elif name in failures:
             parts.append(f"<p class='err'><b>{name}</b> could not be drawn: "
                          f"{e(failures[name])}</p>")
@@ -392,23 +299,6 @@ def _html(run_path, ds, rows, figures, failures, summary, scenario, how) -> str:
 
 
 # -- comparison of runs (Sect. 6, Figs. 11-16) -------------------------------------------------
-
-COMPARE_CAPTIONS = {
-    "fig11": "(a) The substrate's relief in the plane of symmetry, with the amplitude (peak to "
-             "trough) and wavelength of its undulations, or the planar slope; (b) side views of "
-             "the flow at several times, particles coloured by speed (Fig. 11; the first run).",
-    "fig12": "Top and side views of the final deposit envelopes, to scale with common limits, "
-             "each coloured by altitude on its own scale (its colour bar beside it) (Fig. 12).",
-    "fig13": "The particles of the release and of the deposit, coloured by their initial layer "
-             "from black (bottom) to white (top), with Spearman's rank correlation of the "
-             "initial and final heights (Fig. 13).",
-    "fig14": "Overall solid fraction of the granular mass against time; the paper's flow on the "
-             "slope, 0.4-1.8 s, shaded (Fig. 14).",
-    "fig15": "Velocity magnitude, angular velocity magnitude and solid fraction in the plane of "
-             "symmetry, the runs side by side at the same times (Fig. 15).",
-    "fig16": "(a) Energies and dissipations against time; (b) cumulative dissipation per X "
-             "segment by mechanism (Fig. 16).",
-}
 
 
 def _check_names(names) -> list[str]:
@@ -483,8 +373,8 @@ def write_comparison(analyses, out_dir, names=None, labels=None, runs=None, inpu
         raise FileExistsError(f"{out_dir} exists and is not a folder; expected a folder for the "
                               "figures")
     if out_dir.exists() and any(out_dir.iterdir()) and not force:
-        raise FileExistsError(f"{out_dir} exists and is not empty; pass --force (force=True) to "
-                              "write into it")
+        raise FileExistsError(Worded(f"{out_dir} exists and is not empty; pass `force=` to "
+                                     "write into it", ["force"]))
     out_dir.mkdir(parents=True, exist_ok=True)
     figures, failures = [], {}
     for name in names:

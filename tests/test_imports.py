@@ -20,6 +20,17 @@ The rules (docs/architecture.md draws them):
 4. No library module (anything but ``flowpost.cli`` and ``flowpost.commands.*``; all of
    ``flowpost.engine``) imports ``flowpost.cli`` or ``flowpost.commands``.
 5. The engine imports of flowpost only the shared layer.
+5a. Inside the engine, its rooms stand on each other in one order (docs/architecture.md, "The
+   engine's rooms"): the DEM core (``flowpost.engine.dem``: ``_config``, the ``_*_kernels``,
+   shapes, contacts, walls, system, state, threads; :data:`CORE`, which may still sit at the top
+   of ``flowpost/engine/``) imports nothing of the other rooms; the run driver
+   (``flowpost.engine.run``: scenario files, the simulation, the demo, the TOML text) only the
+   core; the experiment set-ups (``flowpost.engine.setup``) the core and the run driver; the
+   studies (``flowpost.engine.studies``: drop tests, calibration, sweeps) the core, the run
+   driver and the set-ups. So nothing in the core, the run driver or the set-ups imports the
+   studies. No room imports the package ``flowpost.engine`` (its lazy names, which reach every
+   room), every engine module but that package is in a room, and the core's private modules
+   (``_config``, the kernels) are imported only inside the core.
 5b. The analysis (flowpost outside the figures, the report, ``flowpost.validation.validate``,
    ``flowpost.validation.claims``, ``flowpost.warmup`` (it draws a small report) and the command
    line) never imports the figures or the report.
@@ -53,6 +64,13 @@ import pathlib
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGES = ("flowpost",)
 ENGINE = "flowpost.engine"
+#: The modules of the DEM core, by name: ``flowpost.engine.<name>`` now, ``flowpost.engine.dem.<name>``
+#: once they move into the core's own package (rule 5a holds either way).
+CORE = ("_config", "_box_box_kernels", "_contact_kernels", "_geometry_kernels",
+        "_integrate_kernels", "_neighbour_kernels", "_system_kernels", "_wall_kernels", "shapes",
+        "contacts", "walls", "system", "state", "threads")
+#: The engine's rooms, bottom first: each may import its own and those below it (rule 5a).
+ROOMS = ("dem", "run", "setup", "studies")
 SHARED = ("flowpost.io", "flowpost.core")
 CLI = ("flowpost.cli", "flowpost.commands")
 APPENDIX_A = ("flowpost.geometry", "flowpost.fronts")
@@ -205,6 +223,49 @@ def test_engine_stands_on_the_shared_layer_only():
         lambda m, t: (_under(t, ENGINE) or not _under(t, "flowpost")
                       or any(_under(t, s) for s in SHARED)),
         "engine-flowpost")
+    assert not bad, "\n".join(bad)
+
+
+def engine_room(mod: str) -> str | None:
+    """The room of an engine module (:data:`ROOMS`), or None (the package ``flowpost.engine``
+    itself, anything outside the engine, or an engine module in no room)."""
+    parts = mod.split(".")
+    if parts[:2] != ENGINE.split(".") or len(parts) < 3:
+        return None
+    if parts[2] in ROOMS:
+        return parts[2]
+    return "dem" if len(parts) == 3 and parts[2] in CORE else None
+
+
+def _core_private(mod: str) -> bool:
+    return engine_room(mod) == "dem" and any(_private(p) for p in mod.split(".")[2:])
+
+
+def test_every_engine_module_is_in_a_room():
+    lost = sorted(m for m in MODULES
+                  if _under(m, ENGINE) and m != ENGINE and engine_room(m) is None)
+    assert not lost, f"engine modules in no room (rule 5a): {lost}"
+    assert {engine_room(m) for m in MODULES if _under(m, ENGINE)} >= set(ROOMS)
+
+
+def test_the_engine_rooms_stand_on_the_ones_below():
+    def allowed(m, t):
+        if not _under(t, ENGINE):
+            return True
+        room, below = engine_room(m), engine_room(t)
+        if below is None:           # the package's lazy names, or a module in no room
+            return False
+        if _core_private(t) and room != "dem":
+            return False            # the core's private modules stay inside it
+        return ROOMS.index(below) <= ROOMS.index(room)
+
+    bad = _violations(lambda m: engine_room(m) is not None, allowed, "engine-rooms")
+    assert not bad, "\n".join(bad)
+
+
+def test_nothing_below_the_studies_imports_them():
+    bad = _violations(lambda m: engine_room(m) in ("dem", "run", "setup"),
+                      lambda m, t: engine_room(t) != "studies", "engine-studies")
     assert not bad, "\n".join(bad)
 
 

@@ -74,8 +74,8 @@ def test_import_is_lazy():
 
 
 def test_engine_functions_win_over_their_modules():
-    import flowpost.engine.calibrate  # noqa: F401
-    import flowpost.engine.simulate  # noqa: F401
+    import flowpost.engine.run.simulate  # noqa: F401
+    import flowpost.engine.studies.calibrate  # noqa: F401
     from flowpost import engine
 
     assert callable(flowpost.engine.simulate) and callable(flowpost.engine.calibrate)

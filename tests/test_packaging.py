@@ -35,7 +35,7 @@ def test_every_package_is_in_the_distribution():
 
 
 def test_the_demo_data_is_package_data():
-    from flowpost.engine.demo import DEMO_SCENARIO, demo_scenario
+    from flowpost.engine.run.demo import DEMO_SCENARIO, demo_scenario
 
     data = PYPROJECT["tool"]["setuptools"]["package-data"]["flowpost.engine.examples"]
     folder = ROOT / PYPROJECT["tool"]["setuptools"]["package-dir"]["flowpost.engine.examples"]
@@ -107,11 +107,11 @@ def test_wheel_installs_and_runs_from_another_folder(tmp_path):
     assert "--scenario" in run("demo", "--help")
     check = run_watched(
         [str(python), "-c",
-         "import flowpost, flowpost.engine.demo, flowpost.engine.scenario\n"
+         "import flowpost, flowpost.engine.run.demo, flowpost.engine.run.scenario\n"
          "from flowpost.data import make_run_file\n"
          "print(flowpost.__file__)\nprint(flowpost.engine.__file__)\n"
-         "p = flowpost.engine.demo.demo_scenario()\nprint(p)\n"
-         "flowpost.engine.scenario.load_scenario(p)\n"
+         "p = flowpost.engine.run.demo.demo_scenario()\nprint(p)\n"
+         "flowpost.engine.run.scenario.load_scenario(p)\n"
          "make_run_file('run.h5', n_frames=3, n_particles=20)\n"
          "assert sorted(flowpost.__all__) == sorted(dir(flowpost)) or flowpost.alpha_shape\n"],
         cwd=work, env=env)

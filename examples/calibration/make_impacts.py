@@ -23,8 +23,8 @@ import sys
 import numpy as np
 
 from flowpost.core import quaternion as quat
-from flowpost.engine.drop import FixedBrick, impact, lowest_point_offset
 from flowpost.engine.shapes import brick
+from flowpost.engine.studies.drop_test import FixedBrick, impact, lowest_point_offset
 
 #: Table 1 (kt from kt/kn).
 BRICK_SUBSTRATE = {"kn": 1e5, "en2": 0.53, "kt": 0.42e5, "mu": 0.46}

@@ -19,7 +19,7 @@ went to ``reference-upright.json`` and ``reference-above-slope.json`` with ``-o`
 
 ``--wall-time`` is the simulation's wall time in seconds (the analysis does not carry it; a new
 run file does, summed over resumed stretches: its ``wall_s`` attribute,
-``flowpost.engine.simulate.run_wall_time``),
+``flowpost.engine.run.simulate.run_wall_time``),
 ``--note`` says on what machine and load it was measured. ``--impact RUN STATE H`` adds the
 column's "normal impact" share (``fall_height.normal_impact_share``; H the floor centre's height
 above the slope: 0.25 m on the slope, 1 m above it).

@@ -139,7 +139,7 @@ def _cmd_calibrate(args) -> int:
     import signal
     import sys
 
-    from flowpost.engine.calibrate import calibrate
+    from flowpost.engine.studies.calibrate import calibrate
 
     bs = [read_trajectory(p) for p in args.trajectories]
     bb = [read_trajectory(p) for p in args.bb]
@@ -210,7 +210,7 @@ def _cmd_calibrate(args) -> int:
 
 
 def _jackknife(args, fit, bs, bb, options):
-    from flowpost.engine.calibrate import PARAMETERS, jackknife
+    from flowpost.engine.studies.calibrate import PARAMETERS, jackknife
 
     for f, trs in ((fit.brick_substrate, bs), (fit.brick_brick, bb)):
         if f is None:

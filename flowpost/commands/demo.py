@@ -1,6 +1,6 @@
 """``flowpost demo [-o DIR]``: simulate the small reference avalanche with the bundled engine,
 analyse it and write its report (the README's first command). The work is the library's
-(:func:`flowpost.engine.demo.simulate_demo`, :func:`flowpost.report.write_report`); this module parses
+(:func:`flowpost.engine.run.demo.simulate_demo`, :func:`flowpost.report.write_report`); this module parses
 the arguments."""
 
 from __future__ import annotations
@@ -9,6 +9,8 @@ import pathlib
 import sys
 import time
 
+from flowpost.commands._flags import in_flags_of
+
 #: longest wait, s, for the kernel warm-up to finish before the analysis starts (on a quiet 2-core
 #: machine it takes about a minute from cold; past this the analysis compiles what is missing)
 WARMUP_WAIT = 300.0
@@ -16,9 +18,9 @@ WARMUP_WAIT = 300.0
 
 def run_demo(out_dir, scenario=None, overrides=(), progress=None, force=False,
              workers=None, threads=None) -> pathlib.Path:
-    """Simulate (:func:`flowpost.engine.demo.simulate_demo`), analyse and report
+    """Simulate (:func:`flowpost.engine.run.demo.simulate_demo`), analyse and report
     (:func:`flowpost.report.write_report`); returns the report's ``index.html``."""
-    from flowpost.engine.demo import simulate_demo
+    from flowpost.engine.run.demo import simulate_demo
     from flowpost.report import write_report
     from flowpost.warmup import start_warmup
 
@@ -74,4 +76,5 @@ def add_parser(sub) -> None:
                    help="show progress bars (default: on a terminal; without one, a line "
                         "every 30 s while it simulates)")
     g.add_argument("--no-progress", dest="progress", action="store_false")
-    p.set_defaults(handler=_cmd_demo)
+    # run_demo's force and workers are these flags; its error line names them so (--workers 2)
+    p.set_defaults(handler=_cmd_demo, word_error=in_flags_of("force", "workers"))

@@ -1,6 +1,6 @@
 """``flowpost prepare OUT.toml (--state STATE.npz | --lattice) [...]``: prepare (or reuse) a
 settled packing of bricks in the release box and write the release scenario
-(:func:`flowpost.engine.preparation.prepare_scenario`)."""
+(:func:`flowpost.engine.setup.preparation.prepare_scenario`)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ def _cmd_prepare(args) -> int:
     import shlex
     import sys
 
-    from flowpost.engine.preparation import prepare_scenario
+    from flowpost.engine.setup.preparation import prepare_scenario
 
     if args.lattice == (args.state is not None):
         raise ValueError("give exactly one of --state STATE.npz and --lattice")
@@ -37,7 +37,7 @@ def add_parser(sub) -> None:
     p.add_argument("--count", type=int, default=600, help="bricks (default 600)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the packing")
     p.add_argument("--slope", type=float, default=45.0, help="slope angle, degrees")
-    # flowpost.engine.placement.PLACEMENTS and RELEASES, written out: importing the engine would slow
+    # flowpost.engine.setup.release_box.PLACEMENTS and RELEASES, written out: importing the engine would slow
     # every command (tests/flowpost/test_cli_entry_points.py checks that they agree)
     p.add_argument("--placement", choices=("lying", "upright", "above-slope"), default="lying",
                    help="where the box is, its floor's centre 1 m above the horizontal plane: "

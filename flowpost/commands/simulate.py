@@ -17,7 +17,7 @@ EXIT_TERMINATED = 143
 
 class _TermRequest:
     """SIGTERM handler: the first signal asks the run to stop at the end of its current frame
-    (:func:`flowpost.engine.simulate.simulate` then saves a checkpoint there); a second one, sent while
+    (:func:`flowpost.engine.run.simulate.simulate` then saves a checkpoint there); a second one, sent while
     that frame finishes, ends the process at once as SIGTERM normally does."""
 
     def __init__(self):
@@ -40,7 +40,7 @@ def _cmd_simulate(args) -> int:
     import sys
 
     from flowpost import engine
-    from flowpost.engine.simulate import SimulationInterrupted, simulate
+    from flowpost.engine.run.simulate import SimulationInterrupted, simulate
     from flowpost.engine.threads import set_threads
 
     set_threads(args.threads)

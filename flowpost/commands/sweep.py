@@ -23,7 +23,7 @@ def _on_term(signum, frame):
 
 
 def _status(sweep, out) -> int:
-    from flowpost.engine.sweep import sweep_status
+    from flowpost.engine.studies.sweep_runner import sweep_status
 
     states = sweep_status(sweep, out)
     order = ("done", "running", "failed", "left")
@@ -39,7 +39,7 @@ def _status(sweep, out) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from flowpost.engine.sweep import INDEX_NAME, RESULTS_NAME, load_sweep, run_sweep
+    from flowpost.engine.studies.sweep_runner import INDEX_NAME, RESULTS_NAME, load_sweep, run_sweep
     from flowpost.sensitivity import run_row
 
     sweep = load_sweep(args.sweep, check_scenarios=not args.status)

@@ -1,10 +1,10 @@
 """Run files: the H5MD 1.1 profile of docs/schema.md, its writer and its lazy reader, and readers
 of other codes' output (LAMMPS/LIGGGHTS dumps, H5MD).
 
-Layers, each importing only those before it: ``schema`` (names, shapes, errors) -> ``hdf5`` (safe
-opening, frame counts, attributes) -> ``run`` (:class:`Run`, :class:`Frame`) -> ``readers``
-(flowpost, h5md, lammps) -> ``open`` (:func:`open_run`); ``writer`` stands on ``schema`` and
-``hdf5``.
+Layers, each importing only those before it: ``wording`` (how messages name the readers'
+parameters) -> ``schema`` (names, shapes, errors) -> ``hdf5`` (safe opening, frame counts,
+attributes) -> ``run`` (:class:`Run`, :class:`Frame`) -> ``readers`` (flowpost, h5md, lammps) ->
+``open`` (:func:`open_run`); ``writer`` stands on ``schema`` and ``hdf5``.
 """
 
 from flowpost.io.open import open_run

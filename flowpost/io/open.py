@@ -142,14 +142,16 @@ def _open_file(path, options) -> Run:
                                         radius=radius, density=density).items()
                   if v is not None}
         if extras:
-            given = ", ".join(f"--{k.replace('_', '-')}" for k in sorted(extras))
+            given = ", ".join(f"`{k}`" for k in sorted(extras))
             raise RunFileError(path, "", f"{given} apply only to other codes' runs; a flowpost "
-                                         "run file records them: leave them out")
+                                         "run file records them: leave them out",
+                               params=sorted(extras))
         return FlowpostRun(path, axes=axes)
     if frame_interval is not None and kind in ("h5md", "lammps"):
-        raise RunFileError(path, "", "--frame-interval applies only to a series whose files "
+        raise RunFileError(path, "", "`frame_interval` applies only to a series whose files "
                                      "record neither step nor time; this file records its "
-                                     "steps: pass the time step, --dt S, if it has no times")
+                                     "steps: pass the time step, `dt=`, if it has no times",
+                           params=("frame_interval", "dt"))
     if kind == "h5md":
         return H5mdRun(path, shape=shape, radius=radius, density=density, dt=dt, axes=axes)
     if kind == "lammps":

@@ -15,6 +15,7 @@ import numpy as np
 from flowpost.core.quaternion import from_matrix, rotate, to_matrix
 from flowpost.io.schema import PARTICLE_GROUP, TRAJECTORY_ELEMENTS, RunFileError
 from flowpost.io.summary import summary_text
+from flowpost.io.wording import ParameterError, Spelling
 
 __all__ = ["Frame", "Run", "parse_axes"]
 
@@ -58,8 +59,8 @@ def parse_axes(axes) -> np.ndarray | None:
         used = sorted(_AXIS[p.lstrip("+-")] for p in parts)
         ok = used == [0, 1, 2]
     if not ok:
-        raise ValueError(f"axes is {axes!r}; expected three distinct signed input axes for flow, "
-                         "up and lateral, e.g. 'x,z,y' or 'x,-z,y'")
+        raise ParameterError(f"`axes` is {axes!r}; expected three distinct signed input axes for "
+                             "flow, up and lateral, e.g. 'x,z,y' or 'x,-z,y'", ["axes"])
     m = np.zeros((3, 3))
     for row, p in enumerate(parts):
         m[row, _AXIS[p.lstrip("+-")]] = -1.0 if p.startswith("-") else 1.0
@@ -161,6 +162,10 @@ class Run:
         only a run opened with ``require_time=False``).
     units_note : str
         Which units of the file were converted to SI (``""`` when it was in SI).
+    spelling : Spelling or None
+        How :meth:`summary` names the readers' parameters it tells to pass
+        (:mod:`flowpost.io.wording`): ``None``, as Python does (``dt (s)``); the command line sets
+        its flags (``--dt S``) on the runs it opens.
     """
 
     format = "flowpost"
@@ -180,6 +185,7 @@ class Run:
     creator: tuple = ("", "")
     time_source: str = "recorded"
     units_note: str = ""
+    spelling: Spelling | None = None
     _axes: np.ndarray | None = None
     open_options: dict = {}
 
@@ -395,9 +401,10 @@ class Run:
         """Size of the file on disk, bytes."""
         return self.path.stat().st_size
 
-    def summary(self) -> str:
-        """The run in words, one ``key  text`` row per line (what ``flowpost info`` prints)."""
-        return summary_text(self)
+    def summary(self, spelling: Spelling | None = None) -> str:
+        """The run in words, one ``key  text`` row per line (what ``flowpost info`` prints); the
+        parameters it tells to pass in the words of ``spelling``, default :attr:`spelling`."""
+        return summary_text(self, spelling)
 
     def reopen(self) -> Run:
         """A new, independent ``Run`` of the same file read the same way, by the reader that made

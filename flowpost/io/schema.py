@@ -7,11 +7,13 @@ shared by the writer and the reader, so that the two cannot drift apart.
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
 
 from flowpost.core.checks import as_array, as_nonnegative, as_positive
+from flowpost.io.wording import Spelling, spell
 
 SCHEMA_VERSION = "1.0"
 H5MD_VERSION = (1, 1)
@@ -72,14 +74,42 @@ __all__ = [
 
 class RunFileError(ValueError):
     """A run file that cannot be read as the schema says: the message names the file, the path
-    inside it and what was expected."""
+    inside it and what was expected.
 
-    def __init__(self, file: str | os.PathLike, where: str, problem: str) -> None:
+    Parameters
+    ----------
+    file : path-like
+        The file.
+    where : str
+        The place inside it (an HDF5 path, a line), or ``""``.
+    problem : str
+        What is wrong and what was expected; where it tells which parameter of the reader to pass
+        or leave out, its mentions of ``params`` are marked as :mod:`flowpost.io.wording` says.
+    params : iterable of str
+        The parameters the problem names (``("dt",)``), for the command line to name its flags.
+    """
+
+    def __init__(self, file: str | os.PathLike, where: str, problem: str,
+                 params: Iterable[str] = ()) -> None:
         self.file = str(file)
         self.where = where
-        self.problem = problem
-        inside = f" at {where}" if where else ""
-        super().__init__(f"{self.file}{inside}: {problem}")
+        self.params = tuple(params)
+        self.template = problem
+        self.problem = spell(problem, self.params)
+        super().__init__(self._text(self.problem))
+
+    def _text(self, problem: str) -> str:
+        inside = f" at {self.where}" if self.where else ""
+        return f"{self.file}{inside}: {problem}"
+
+    def __reduce__(self):
+        # one process's error reaches another (a worker's) as it was raised
+        return type(self), (self.file, self.where, self.template, self.params)
+
+    def worded(self, spelling: Spelling | None = None) -> str:
+        """The message with ``spelling``'s words for the parameters it names (Python's by
+        default; see :mod:`flowpost.io.wording`)."""
+        return self._text(spell(self.template, self.params, spelling))
 
 
 @dataclass(frozen=True, eq=False)

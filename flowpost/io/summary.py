@@ -1,12 +1,20 @@
 """A run's summary in words: what ``flowpost info`` prints and ``flowpost report`` shows.
 
 It reads only a :class:`flowpost.io.Run`'s public attributes, so it stands below the run and its
-readers; :meth:`flowpost.io.Run.summary` returns it.
+readers; :meth:`flowpost.io.Run.summary` returns it. What it tells a user to pass (a time step, a
+density) names the readers' parameters in Python's words, or in the words of a ``spelling`` (the
+command line's flags, :mod:`flowpost.io.wording`).
 """
 
 from __future__ import annotations
 
+from flowpost.io.wording import Spelling, Worded, worded
+
 __all__ = ["summary_text"]
+
+# what to pass for the times of a run whose reader says nothing of its own (``time_hint``)
+_TIME_HINT = Worded("the time step, `dt=`", ["dt"])
+_MASS_HINT = Worded("mass not recorded: pass `density=` for masses and energies", ["density"])
 
 
 def _format_size(n: int) -> str:
@@ -21,7 +29,11 @@ def _g(x: float) -> str:
     return f"{x:.4g}"
 
 
-def _frames_text(run) -> list[tuple[str, str]]:
+def _time_hint(run, spelling: Spelling | None) -> str:
+    return worded(getattr(run, "time_hint", "") or _TIME_HINT, spelling)
+
+
+def _frames_text(run, spelling: Spelling | None = None) -> list[tuple[str, str]]:
     """The ``frames`` row (and a ``time`` note, and the empty frames) of the summary."""
     import numpy as np
 
@@ -33,9 +45,8 @@ def _frames_text(run) -> list[tuple[str, str]]:
         ds = np.diff(run.step)
         every = (f" every {ds[0]}" if len(ds) and np.all(ds == ds[0]) else
                  f" every {ds.min()} .. {ds.max()}" if len(ds) else "")
-        hint = getattr(run, "time_hint", "") or "the time step, --dt S"
         rows.append(("frames", f"{run.n_frames} ({steps}{every}; time not recorded: pass "
-                               f"{hint})"))
+                               f"{_time_hint(run, spelling)})"))
     else:
         dt = np.diff(run.time)
         every = ""
@@ -71,36 +82,52 @@ def _schema_text(run) -> str:
     return f"LAMMPS/LIGGGHTS text dump, columns {' '.join(getattr(run, 'columns', ()))}"
 
 
-def _series_text(run) -> str:
+def _series_text(run, spelling: Spelling | None = None) -> str:
     """The first row of a series' summary: its files, and where its times come from."""
     files = run.files
     names = files[0].name if len(files) == 1 else f"{files[0].name} .. {files[-1].name}"
     time = (f"time from {run.time_source}" if run.time_source else
-            f"time not recorded: pass {getattr(run, 'time_hint', '') or 'the time step, --dt S'}")
+            f"time not recorded: pass {_time_hint(run, spelling)}")
     return (f"{run.path}: {len(files)} file{'s' * (len(files) > 1)}, {names} "
             f"({_format_size(run.file_size)}); {time}")
 
 
-def summary_text(run) -> str:
+def summary_text(run, spelling: Spelling | None = None) -> str:
     """The summary of an open :class:`flowpost.io.Run` (what ``flowpost info`` prints and the
-    report shows): file, schema, frames, particles, shapes, contact parameters, energies, scene."""
+    report shows): file, schema, frames, particles, shapes, contact parameters, energies, scene.
+
+    Parameters
+    ----------
+    run : Run
+        The run.
+    spelling : Spelling, optional
+        The words for the readers' parameters it tells to pass (:mod:`flowpost.io.wording`);
+        default the run's own :attr:`~flowpost.io.Run.spelling`, else Python's.
+
+    Returns
+    -------
+    str
+        One ``key  text`` row per line.
+    """
     import numpy as np
 
+    if spelling is None:
+        spelling = getattr(run, "spelling", None)
     lines = []
 
     def row(key, text):
         lines.append(f"{key:<12}{text}")
 
     if run.format == "series":
-        row("series", _series_text(run))
+        row("series", _series_text(run, spelling))
     else:
         row("file", f"{run.path} ({_format_size(run.file_size)})")
     if getattr(run, "series_note", ""):
         row("note", run.series_note)
     row("schema", _schema_text(run))
     if run.units_note:
-        row("units", run.units_note)
-    for key, text in _frames_text(run):
+        row("units", worded(run.units_note, spelling))
+    for key, text in _frames_text(run, spelling):
         row(key, text)
     counts = np.bincount(run.species, minlength=len(run.shapes))
     mass = np.asarray(run.mass, dtype=np.float64)
@@ -110,7 +137,7 @@ def summary_text(run) -> str:
         total = (f"mass of {int(np.isfinite(mass).sum())} recorded, total "
                  f"{_g(float(np.nansum(mass)))} kg")
     else:
-        total = "mass not recorded: pass --density KG/M3 for masses and energies"
+        total = _MASS_HINT.worded(spelling)
     row("particles", f"{run.n_particles} ({total})")
     for k, s in enumerate(run.shapes):
         n_faces = int(np.count_nonzero((s.faces >= 0).any(axis=1))) if s.faces.size else 0

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 from flowpost import sensitivity as sens
+from flowpost.sensitivity_rows import finite
 
 __all__ = ["CHECKS", "TABLE_2", "PARTIAL", "partial_verdict", "LITTLE_SD",
            "LITTLE_SHARE", "LIMITED_SHARE", "STRONG_SD", "CONSIDERABLE_SD", "CONSIDERABLE_SHARE",
@@ -157,7 +158,7 @@ def _slope_items(rows, quantity, low, high) -> list:
 def _complete(rows, quantities) -> list:
     """The rows with a finite value of every one of ``quantities``: a claim is decided on the
     same runs for all its quantities, so a cell is there or missing for all of them."""
-    return [r for r in rows if all(math.isfinite(sens._finite(r.get(q))) for q in quantities)]
+    return [r for r in rows if all(math.isfinite(finite(r.get(q))) for q in quantities)]
 
 
 def _case_claim(rows, numbers, quantities, share, word):

@@ -1,9 +1,10 @@
-"""flowpost.engine.calibrate: contact parameters and their uncertainty from synthetic impacts.
+"""flowpost.engine.studies.calibrate: contact parameters and their uncertainty from synthetic
+impacts.
 
-The synthetic "measurements" are engine.drop_test / engine.drop.impact trajectories sampled at
-1,000 frames/s like the paper's cameras (Sect. 3.2), with Gaussian noise on positions (m) and
-orientations (a small lab-frame rotation, rad); velocities are dropped, as a lab would derive
-them from the poses. Each impact starts 10 frames or more before the contact, so its initial
+The synthetic "measurements" are engine.drop_test / engine.studies.drop_test.impact trajectories
+sampled at 1,000 frames/s like the paper's cameras (Sect. 3.2), with Gaussian noise on positions
+(m) and orientations (a small lab-frame rotation, rad); velocities are dropped, as a lab would
+derive them from the poses. Each impact starts 10 frames or more before the contact, so its initial
 state (a nuisance the fit estimates) is constrained by free flight.
 """
 
@@ -18,7 +19,7 @@ import pytest
 
 from flowpost import engine
 from flowpost.core import quaternion as quat
-from flowpost.engine.calibrate import (
+from flowpost.engine.studies.calibrate import (
     Calibration,
     ContactFit,
     calibrate,
@@ -27,7 +28,7 @@ from flowpost.engine.calibrate import (
     poses_from_markers,
     trajectory_residuals,
 )
-from flowpost.engine.drop import FixedBrick, impact
+from flowpost.engine.studies.drop_test import FixedBrick, impact
 from tests._progress import run_watched
 
 TRUE = {"kn": 1e5, "en2": 0.53, "kt": 4.2e4, "mu": 0.46}
@@ -286,7 +287,7 @@ def test_the_replay_step_is_not_the_data_s_own():
     # A synthetic trajectory records the step it was made with (here 1e-7 s, finer than any
     # replay): the replay keeps its own steps, 1e-5 s in flight and CONTACT_DT near the
     # plane (flowpost/engine/impact_replay.py, "The replay's time step in free flight").
-    from flowpost.engine.impact_replay import CONTACT_DT, DEFAULT_DT, read_impact
+    from flowpost.engine.studies.impact_replay import CONTACT_DT, DEFAULT_DT, read_impact
 
     ds = _clean(impacts=IMPACTS[:1], duration=0.02)[0]
     ds.attrs["dt"] = 1e-7
@@ -340,7 +341,7 @@ def test_stop_ends_the_fit_with_the_best_fit_so_far():
 _PLAIN_SCRIPT = """
 import resource, sys
 import xarray as xr
-from flowpost.engine.calibrate import fit_impacts
+from flowpost.engine.studies.calibrate import fit_impacts
 
 data = [xr.load_dataset(p) for p in sys.argv[1:]]
 fit = fit_impacts(data, initial={"en2": 0.45, "mu": 0.4}, search=False, dt=1e-5,

@@ -11,8 +11,8 @@ import pytest
 
 from flowpost import engine
 
-# the module (``flowpost.engine.simulate`` is also the name of its function in the package)
-sim = importlib.import_module("flowpost.engine.simulate")
+# the module, beside the package's function of the same name (``flowpost.engine.simulate``)
+sim = importlib.import_module("flowpost.engine.run.simulate")
 
 # one brick sliding on a 30 degree slope: t_max 0.006 s, a frame every 0.001 s, a checkpoint
 # every 2 frames

@@ -4,8 +4,8 @@ import tomllib
 import numpy as np
 import pytest
 
-from flowpost.engine.scenario import ScenarioError, apply_overrides, load_scenario
-from flowpost.engine.toml_text import dump_toml
+from flowpost.engine.run.scenario import ScenarioError, apply_overrides, load_scenario
+from flowpost.engine.run.toml_text import dump_toml
 from flowpost.engine.walls import Plane, Rectangle
 
 DATA = "tests/engine/data/small_collapse.toml"

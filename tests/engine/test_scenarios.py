@@ -18,9 +18,9 @@ import pytest
 
 from flowpost import engine
 from flowpost.core import quaternion as quat
-from flowpost.engine import preparation as prep
+from flowpost.engine.run.simulate import simulate
+from flowpost.engine.setup import preparation as prep
 from flowpost.engine.shapes import brick
-from flowpost.engine.simulate import simulate
 from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
 
 EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"

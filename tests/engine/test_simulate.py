@@ -6,11 +6,11 @@ import pytest
 
 import flowpost
 from flowpost import engine
-from flowpost.engine.scenario import load_scenario
-from flowpost.engine.simulate import SimulationError, SimulationInterrupted, checkpoint_path, simulate
+from flowpost.engine.run.scenario import load_scenario
+from flowpost.engine.run.simulate import SimulationError, SimulationInterrupted, checkpoint_path, simulate
 from tests._progress import Watched, run_watched
 
-simulate_mod = importlib.import_module("flowpost.engine.simulate")
+simulate_mod = importlib.import_module("flowpost.engine.run.simulate")
 
 DATA = "tests/engine/data/small_collapse.toml"
 
@@ -272,8 +272,8 @@ def test_drop_test_dataset_and_replay():
     assert ds.position.attrs["units"] == "m"
     # The initial gap is the requested height: lowest point of the swept box at y = 0.02.
     q = ds.attrs["initial_orientation"]
-    from flowpost.engine.drop import lowest_point_offset
     from flowpost.engine.shapes import brick
+    from flowpost.engine.studies.drop_test import lowest_point_offset
     assert ds.position[0, 1] - lowest_point_offset(brick(), q) == pytest.approx(0.02, abs=1e-12)
     # Free flight until the impact: y(t) = y0 - g t^2 / 2, x(t) = x0 + v t.
     t = ds.time.values

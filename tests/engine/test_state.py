@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from flowpost import engine
-from flowpost.engine.preparation import BOX_CONTACT, box_walls, drop_column
-from flowpost.engine.scenario import ScenarioError, TimeSpec
+from flowpost.engine.run.scenario import ScenarioError, TimeSpec
+from flowpost.engine.run.simulate import StopRule, build_system
+from flowpost.engine.setup.preparation import BOX_CONTACT, box_walls, drop_column
 from flowpost.engine.shapes import brick
-from flowpost.engine.simulate import StopRule, build_system
 from flowpost.engine.state import (
     StateError,
     read_state,

@@ -1,4 +1,5 @@
-"""flowpost.engine.sweep on a dask.distributed LocalCluster: a tiny sweep (a few bricks, a few ms).
+"""flowpost.engine.studies.sweep_runner on a dask.distributed LocalCluster: a tiny sweep (a few
+bricks, a few ms).
 
 Checks the run naming (cases x bases), one run file per run and the sweep.json index, a failing
 run reported by name without stopping the others, a second sweep skipping completed runs, and
@@ -13,10 +14,10 @@ import numpy as np
 import pytest
 
 import flowpost
-from flowpost.engine.scenario import load_scenario
-from flowpost.engine.simulate import checkpoint_path, simulate
-from flowpost.engine.sweep import SweepError, load_sweep, run_sweep
-from flowpost.engine.toml_text import dump_toml
+from flowpost.engine.run.scenario import load_scenario
+from flowpost.engine.run.simulate import checkpoint_path, simulate
+from flowpost.engine.run.toml_text import dump_toml
+from flowpost.engine.studies.sweep_runner import SweepError, load_sweep, run_sweep
 
 BASE = {
     "name": "tiny",
@@ -157,7 +158,7 @@ def test_cli_sweep_on_its_own_local_cluster(tmp_path, capsys):
 
 
 def test_seeds_of_a_fill_are_fill_seeds(tmp_path):
-    from flowpost.engine.sweep import seed_overrides
+    from flowpost.engine.studies.sweep_runner import seed_overrides
 
     base = tmp_path / "fill.toml"
     base.write_text((__import__("pathlib").Path(__file__).parent / "data" /
@@ -194,7 +195,7 @@ def test_seeds_of_a_state_perturb_the_release_rigidly(name):
 
     from flowpost.core import quaternion as quat
     from flowpost.engine.state import rotation_about
-    from flowpost.engine.sweep import SEED_SHIFT, SEED_TURN_DEG, seed_overrides
+    from flowpost.engine.studies.sweep_runner import SEED_SHIFT, SEED_TURN_DEG, seed_overrides
 
     path = pathlib.Path(__file__).parents[2] / "examples" / name
     plain = load_scenario(path)
@@ -237,7 +238,7 @@ def test_seeds_of_a_state_perturb_the_release_rigidly(name):
 
 def test_seed_turn_composes_with_the_scenarios_own_placement():
     from flowpost.engine.state import rotation_about
-    from flowpost.engine.sweep import SEED_TURN_DEG, seed_overrides
+    from flowpost.engine.studies.sweep_runner import SEED_TURN_DEG, seed_overrides
 
     base = {"bricks": {"state": {"file": "s.npz", "rotate_axis": [0, 0, 1], "rotate_deg": 30.0}}}
     over = dict(x.split("=") for x in seed_overrides(base, 5))
@@ -282,7 +283,7 @@ def test_a_case_s_own_seeds_run_beside_its_unseeded_run(tmp_path):
     with the sweep's seed perturbation, only on that base and only for that case."""
     import pathlib
 
-    from flowpost.engine.sweep import seed_overrides
+    from flowpost.engine.studies.sweep_runner import seed_overrides
 
     examples = pathlib.Path(__file__).parents[2] / "examples"
     sw = load_sweep({"sweep": {"bases": {"slope45": str(examples / "reference-small.toml"),
@@ -332,8 +333,8 @@ def test_a_finished_run_made_outside_the_sweep_is_measured_not_rerun(tmp_path, c
     attribute), told by its last frame and its kinetic energies."""
     import h5py
 
-    from flowpost.engine.simulate import SimulationInterrupted, run_finished, run_wall_time
-    from flowpost.engine.sweep import finished_run
+    from flowpost.engine.run.simulate import SimulationInterrupted, run_finished, run_wall_time
+    from flowpost.engine.studies.sweep_runner import finished_run
 
     cases = {"ref": [], "stops": ["time.stop_after=0.002", "time.stop_kinetic_energy=1e9"],
              "cut": []}
@@ -372,7 +373,7 @@ def test_a_finished_run_made_outside_the_sweep_is_measured_not_rerun(tmp_path, c
     assert not finished_run(specs["stops"], out / "ref.h5")          # another scenario
     assert not finished_run(specs["ref"], out / "gone.h5")
 
-    from flowpost.engine.sweep import sweep_status
+    from flowpost.engine.studies.sweep_runner import sweep_status
 
     states = {s.name: s for s in sweep_status(sweep, out)}
     assert states["ref"].state == "done" and "did not make" in states["ref"].note
@@ -412,10 +413,10 @@ _SHARE = r"""
 import importlib, json, sys
 import numba
 # the modules, not the package's functions of the same names
-sim = importlib.import_module("flowpost.engine.simulate")
-sweep = importlib.import_module("flowpost.engine.sweep")
+sim = importlib.import_module("flowpost.engine.run.simulate")
+sweep = importlib.import_module("flowpost.engine.studies.sweep_runner")
 threads = importlib.import_module("flowpost.engine.threads")
-from flowpost.engine.sweep import load_sweep
+from flowpost.engine.studies.sweep_runner import load_sweep
 
 seen = []
 def fake_simulate(sc, out, **kw):  # records what the run would have run on

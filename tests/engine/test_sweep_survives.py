@@ -19,7 +19,7 @@ import sys
 import numpy as np
 import pytest
 
-from flowpost.engine.sweep import RESULTS_NAME, load_sweep, run_sweep, sweep_status
+from flowpost.engine.studies.sweep_runner import RESULTS_NAME, load_sweep, run_sweep, sweep_status
 from flowpost.sensitivity import SHARE_KEYS, run_row
 from tests._progress import Watched, wait_until
 
@@ -56,7 +56,7 @@ def test_rows_are_written_as_runs_finish_and_a_rerun_keeps_them(tmp_path, client
         assert row["slope_deg"] == 30.0 and row["case"] == name and row["seed"] is None
         assert row["wall_s"] > 0 and row["metrics"] == "flowpost.sensitivity.run_row"
         # the run file's own record of its simulation time (summed over resumed stretches)
-        from flowpost.engine.simulate import run_wall_time
+        from flowpost.engine.run.simulate import run_wall_time
         assert row["wall_s"] == round(run_wall_time(out / f"{name}.h5"), 3)
     assert any(rows["ref"][k] != rows["lowmu"][k] for k in SHARE_KEYS)   # two runs, two rows
     # the failure: recorded with its error, the others went on
@@ -112,7 +112,7 @@ def test_a_metrics_function_that_fails_keeps_the_run(tmp_path, client):  # noqa:
 
 def test_status_says_done_running_failed_and_left(tmp_path, capsys):
     from flowpost.cli import main
-    from flowpost.engine.simulate import checkpoint_path
+    from flowpost.engine.run.simulate import checkpoint_path
 
     names = ["done1", "ckpt1", "stale1", "live1", "failed1", "left1"]
     path = _write(tmp_path, {n: [] for n in names})

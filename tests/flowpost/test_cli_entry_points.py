@@ -53,7 +53,7 @@ def test_prepare_from_the_shipped_state_writes_the_demo_scenario(tmp_path, capsy
 
 def test_prepare_offers_the_engine_s_placements():
     from flowpost.cli import build_parser
-    from flowpost.engine.preparation import PLACEMENTS, RELEASES
+    from flowpost.engine.setup.preparation import PLACEMENTS, RELEASES
 
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     prepare = sub.choices["prepare"]

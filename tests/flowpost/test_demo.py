@@ -64,7 +64,7 @@ def test_demo_of_the_reference_scenario_cut_short(tmp_path):
         assert run.n_frames == 4                       # t = 0, 0.01, 0.02, 0.03
         assert "packings/state-600-shallow-seed0.npz" in run.scenario
     # A second demo in the same folder reuses the finished run instead of simulating.
-    from flowpost.engine.demo import simulate_demo
+    from flowpost.engine.run.demo import simulate_demo
 
     before = (out / "reference-small.h5").stat().st_mtime_ns
     again = simulate_demo(out, overrides=["time.t_max=0.03"])
@@ -76,7 +76,7 @@ def test_finished_run_tells_a_run_of_its_scenario_from_a_longer_one(tmp_path):
     """What makes a demo reuse a run: the run of this scenario reached its t_max; a scenario
     asking for more is not finished by it (in-process, on the 60-brick collapse)."""
     from flowpost import engine
-    from flowpost.engine.demo import finished_run, simulate_demo
+    from flowpost.engine.run.demo import finished_run, simulate_demo
 
     first = simulate_demo(tmp_path, scenario=SMALL, overrides=["time.t_max=0.03"])
     assert first.how == "simulated" and first.path == tmp_path / "small_collapse.h5"
@@ -114,7 +114,7 @@ def test_demo_end_to_end(tmp_path):
     checked here: it ended by its own rule, the mass dilated as it flowed, and its deposit lies
     on the horizontal plane. (Every figure was drawn: the demo fails otherwise.)"""
     from flowpost import engine
-    from flowpost.engine.demo import demo_scenario, finished_run
+    from flowpost.engine.run.demo import demo_scenario, finished_run
 
     out = tmp_path / "demo"
     # --no-progress prints nothing while it simulates: its progress is the run file growing

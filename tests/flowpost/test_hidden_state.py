@@ -64,7 +64,7 @@ def test_a_key_error_is_a_failure_not_bad_input(monkeypatch, capsys):
     assert main(["info", "x.h5"]) == EXIT_BAD_INPUT
 
 
-LOGGERS = ("flowpost", "flowpost.engine", "flowpost.engine.sweep")
+LOGGERS = ("flowpost", "flowpost.engine", "flowpost.engine.studies.sweep_runner")
 
 
 def test_the_command_line_says_library_warnings_and_restores_the_loggers(monkeypatch, capsys):

@@ -161,7 +161,7 @@ def test_analysis_and_report_give_v_over_the_nominal_volume(tmp_path):
 
 def test_engine_records_the_nominal_volume_of_a_packing_and_of_a_fill():
     engine = pytest.importorskip("flowpost.engine")
-    from flowpost.engine.simulate import _parameters
+    from flowpost.engine.run.simulate import _parameters
 
     sc = engine.load_scenario("examples/reference-small.toml")
     scene = _parameters(sc)["scene"]

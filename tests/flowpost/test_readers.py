@@ -218,7 +218,8 @@ def test_axes_remap(tmp_path, axes, m):
             d = np.linalg.norm(p[:, None] - q[None], axis=2)
             assert np.all(d.min(axis=1) < 1e-12)
         np.testing.assert_allclose(np.linalg.norm(fb.orientation, axis=1), 1.0)
-    with pytest.raises(ValueError, match="axes is 'x,x,y'"):
+    with pytest.raises(ValueError, match="^axes is 'x,x,y'"):
         open_run(path, axes="x,x,y")
-    with pytest.raises(ValueError, match="apply only to other codes"):
+    with pytest.raises(ValueError, match="r.h5: dt apply only to other codes' runs; a flowpost "
+                                         "run file records them: leave them out$"):
         open_run(path, dt=1.0)

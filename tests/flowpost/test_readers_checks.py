@@ -73,8 +73,8 @@ def test_dt_against_recorded_times_is_refused(tmp_path):
     rows = [[1, 0.1, 0.2, 0.3, 0.01]]
     path = write_dump(tmp_path / "timed.dump", [(0, rows), (10, rows)],
                       ["id", "x", "y", "z", "radius"], time=[0.0, 0.5])
-    with pytest.raises(RunFileError, match=r"records its times \(ITEM: TIME\); --dt would "
-                                           "replace them: leave --dt out"):
+    with pytest.raises(RunFileError, match=r"records its times \(ITEM: TIME\); dt would "
+                                           "replace them: leave dt out$"):
         open_run(path, dt=1e-3)
     with open_run(path) as run:
         np.testing.assert_allclose(run.time, [0.0, 0.5])
@@ -122,7 +122,7 @@ def _timeless(folder):
 
 def test_timeless_dump_opens_from_its_timesteps(tmp_path):
     path = _timeless(tmp_path / "bare")
-    with pytest.raises(RunFileError, match="has no time .*pass the time step: --dt S"):
+    with pytest.raises(RunFileError, match=r"has no time .*; pass the time step: dt \(s\)$"):
         open_run(path)
     with open_run(path, require_time=False) as run:
         assert np.all(np.isnan(run.time)) and run.time_source == ""
@@ -143,8 +143,8 @@ def test_timestep_of_a_log_or_input_script_beside_the_dump(tmp_path, name):
 def test_a_script_with_two_timesteps_is_not_guessed_from(tmp_path):
     path = _timeless(tmp_path / "run")
     (path.parent / "log.lammps").write_text("timestep 1e-5\nrun 100\ntimestep 2e-5\nrun 100\n")
-    with pytest.raises(RunFileError, match="log.lammps sets the timestep through a variable or "
-                                           "more than once.*--dt S"):
+    with pytest.raises(RunFileError, match=r"log.lammps sets the timestep through a variable or "
+                                           r"more than once.*; pass the time step: dt \(s\)$"):
         open_run(path)
 
 
@@ -392,7 +392,7 @@ def test_a_bad_option_is_named_not_blamed_on_the_file(tmp_path, option, value):
     path = tmp_path / "other.h5"
     _h5md(path, {})
     kw = {"radius": 1e-9, option: value}
-    with pytest.raises(ValueError, match=f"--{option} is {value}; expected a value > 0") as err:
+    with pytest.raises(ValueError, match=f"^{option} is {value}; expected a value > 0") as err:
         open_run(path, **kw)
     assert "damaged" not in str(err.value)
 
@@ -400,5 +400,5 @@ def test_a_bad_option_is_named_not_blamed_on_the_file(tmp_path, option, value):
 def test_a_bad_option_on_a_dump_is_named(tmp_path):
     path = tmp_path / "d.dump"
     path.write_text(_frame(0, ["1 1 0.1 0.2 0.3 0.01"], columns="id type x y z mass"))
-    with pytest.raises(ValueError, match="--radius is -0.5; expected a value > 0 in m"):
+    with pytest.raises(ValueError, match="^radius is -0.5; expected a value > 0 in m$"):
         open_run(path, dt=1.0, radius=-0.5)

@@ -544,7 +544,7 @@ def test_open_run_reads_a_folder_of_deme_frames_with_a_frame_interval():
                                           np.c_[plain["X"], plain["Z"], plain["Y"]])
         dv = run.frame(2).velocity - run.frame(0).velocity
         np.testing.assert_allclose(dv, np.tile([0.0, -9.81 * 0.02, 0.0], (6, 1)), atol=1e-6)
-    with pytest.raises(RunFileError, match="--frame-interval"):
+    with pytest.raises(RunFileError, match=r"pass the time between frames: frame_interval \(s\)$"):
         open_run(folder)
 
 

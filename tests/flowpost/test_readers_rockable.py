@@ -96,7 +96,7 @@ def test_real_confs_read_as_their_text_says_walls_excluded(conf):
     np.testing.assert_allclose(data.mass, h**3 * volume * np.array([rho[int(r[1])] for r in bodies]),
                                rtol=1e-15)
     assert "Rockable has no unit system" in SOURCE.units_note(conf)
-    assert "--axes x,z,-y" in SOURCE.units_note(conf)       # gravity 0 0 -9.81, as a rotation
+    assert "axes='x,z,-y' puts Y up" in SOURCE.units_note(conf)    # gravity 0 0 -9.81, a rotation
     assert any(f"nDriven {n_driven}" in note and "excluded" in note for note in SOURCE.notes(conf))
 
 

@@ -45,7 +45,7 @@ def test_report_files(report):
 
 def test_existing_report_refused_unless_force(report):
     run, ds, index = report
-    with pytest.raises(FileExistsError, match="--force"):
+    with pytest.raises(FileExistsError, match="pass force=True to overwrite it"):
         write_report(run, index.parent, analysis=ds, progress=False)
     assert write_report(run, index.parent, analysis=ds, progress=False, force=True) == index
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from flowpost.analysis import pipeline
+from flowpost.analysis import memory
 from flowpost.analysis.pipeline import (
     analyse,
     frame_memory,
@@ -153,8 +153,8 @@ def test_frame_memory_counts_the_largest_frames_points(tmp_path):
     with open_run(bricks) as run:
         need, points = frame_memory(run)
         assert points == 50 * 8
-        assert need == (pipeline.WORKER_BYTES + pipeline.POINT_BYTES * 400
-                        + pipeline.PARTICLE_BYTES * 50)
+        assert need == (memory.WORKER_BYTES + memory.POINT_BYTES * 400
+                        + memory.PARTICLE_BYTES * 50)
     with open_run(spheres, radius=0.005) as run:
         assert frame_memory(run)[1] == 40 * 6                     # six points a sphere
 
@@ -163,25 +163,26 @@ def test_workers_that_do_not_fit_are_refused_in_one_line(run_file, monkeypatch, 
     with open_run(run_file) as run:
         per, points = frame_memory(run)
         frames = np.arange(run.n_frames)
-        monkeypatch.setattr(pipeline, "available_memory", lambda: int(2.5 * per))
+        monkeypatch.setattr(memory, "available_memory", lambda: int(2.5 * per))
         assert workers_that_fit(run, frames, 2) == 2
         with pytest.raises(ValueError) as err:
             workers_that_fit(run, frames, 4)
         text = str(err.value)
-        assert "\n" not in text and "--workers 4" in text and "--workers 2 fits" in text
+        assert "\n" not in text and "workers=4" in text and "workers=2 fits" in text
+        assert err.value.params == ("workers",)
         assert f"{points:,} points" in text
         # the default (one per CPU) takes what fits, and says so
         with caplog.at_level("INFO", logger="flowpost.analysis.pipeline"):
             assert workers_that_fit(run, frames, 4, explicit=False) == 2
         assert "using 2" in caplog.text
         # one worker is this process, already loaded: it needs the frame, not a new process
-        monkeypatch.setattr(pipeline, "available_memory",
-                            lambda: per - pipeline.WORKER_BYTES + 1)
+        monkeypatch.setattr(memory, "available_memory",
+                            lambda: per - memory.WORKER_BYTES + 1)
         assert workers_that_fit(run, frames, 1) == 1
-        with pytest.raises(ValueError, match="--workers 1 fits"):
+        with pytest.raises(ValueError, match="workers=1 fits"):
             workers_that_fit(run, frames, 2)
-        monkeypatch.setattr(pipeline, "available_memory", lambda: 1000)
-        with pytest.raises(ValueError, match="not enough even for --workers 1"):
+        monkeypatch.setattr(memory, "available_memory", lambda: 1000)
+        with pytest.raises(ValueError, match="not enough even for workers=1"):
             workers_that_fit(run, frames, 1, explicit=False)
         with pytest.raises(ValueError, match="not enough even"):
             analyse(run, workers=1, field_times=[], progress=False)
@@ -190,7 +191,7 @@ def test_workers_that_do_not_fit_are_refused_in_one_line(run_file, monkeypatch, 
 def test_available_memory_is_positive_and_at_most_the_systems():
     import psutil
 
-    free = pipeline.available_memory()
+    free = memory.available_memory()
     assert 0 < free <= psutil.virtual_memory().total
 
 

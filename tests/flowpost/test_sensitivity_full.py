@@ -16,8 +16,8 @@ import warnings
 
 import pytest
 
-from flowpost.engine.scenario import load_scenario
-from flowpost.engine.sweep import load_sweep, seed_overrides
+from flowpost.engine.run.scenario import load_scenario
+from flowpost.engine.studies.sweep_runner import load_sweep, seed_overrides
 from flowpost.sensitivity import READINGS, slope_of
 from flowpost.validation.reference import PAPER_N_PARTICLES
 

@@ -196,7 +196,7 @@ def test_without_steps_the_number_in_the_name_orders_numerically(tmp_path):
                                    [4000, 30000, 200000])
         # time = frame index x 0.25 s
         np.testing.assert_allclose(run.time, [0.0, 0.25, 0.5])
-        assert run.time_source.startswith("frame index x --frame-interval 0.25 s")
+        assert run.time_source == "frame index x frame_interval 0.25 s (the files record no step or time)"
 
 
 def test_recorded_times_order_and_time_the_frames(tmp_path):
@@ -209,8 +209,8 @@ def test_recorded_times_order_and_time_the_frames(tmp_path):
                                    [0.1, 0.2, 0.3])
         assert run.time_source == "each file's recorded time"
     for flag in ("dt", "frame_interval"):
-        with pytest.raises(RunFileError, match=f"records its times in every file; "
-                                               f"--{flag.replace('_', '-')} would replace them"):
+        with pytest.raises(RunFileError, match=f"records its times in every file; {flag} would "
+                                               f"replace them: leave {flag} out$"):
             open_run(paths, sources=[src], **{flag: 0.1})
 
 
@@ -336,9 +336,10 @@ def test_steps_without_a_time_step(tmp_path):
     write_post(tmp_path, [(0, [1]), (1000, [1])])
     post = tmp_path / "post"
     with pytest.raises(RunFileError, match=r"records steps but no time .*pass the time step: "
-                                           r"--dt S"):
+                                           r"dt \(s\)$"):
         open_run(post)
-    with pytest.raises(RunFileError, match="give the time step, --dt S .*not --frame-interval"):
+    with pytest.raises(RunFileError, match=r"give the time step, dt \(s\), not frame_interval "
+                                           r"\(time = step x dt\)$"):
         open_run(post, frame_interval=0.1)
     (tmp_path / "log.liggghts").write_text("timestep 1e-5\nrun 1\ntimestep 2e-5\n")
     with pytest.raises(RunFileError, match=r"\.\./log\.liggghts sets the timestep through a "
@@ -348,23 +349,23 @@ def test_steps_without_a_time_step(tmp_path):
         assert np.all(np.isnan(run.time)) and run.time_source == ""
     with open_run(post, dt=2e-3) as run:
         np.testing.assert_allclose(run.time, [0.0, 2.0])
-        assert run.time_source == "timestep x --dt 0.002 s"
+        assert run.time_source == "timestep x dt 0.002 s"
 
 
 def test_a_series_that_records_nothing_needs_a_frame_interval(tmp_path):
     src = FakeSource()
     for k in range(2):
         write_fake(tmp_path / f"DEMdemo_output_{k:04d}.fake", [[1, k, 0, 0, 0.01]])
-    with pytest.raises(RunFileError, match="records neither the step nor the time .*pass the "
-                                           "time between frames: --frame-interval S"):
+    with pytest.raises(RunFileError, match=r"records neither the step nor the time .*; pass the "
+                                           r"time between frames: frame_interval \(s\)$"):
         open_run(tmp_path, sources=[src])
-    with pytest.raises(RunFileError, match=r"so --dt \(time = step x dt\) cannot apply; pass the "
-                                           "time between frames: --frame-interval S"):
+    with pytest.raises(RunFileError, match=r", so dt \(time = step x dt\) cannot apply; pass the "
+                                           r"time between frames: frame_interval \(s\)$"):
         open_run(tmp_path, sources=[src], dt=1e-3)
     with open_run(tmp_path, sources=[src], require_time=False) as run:
-        assert run.time_hint == "the time between frames, --frame-interval S"
-        assert "pass the time between frames, --frame-interval S" in run.summary()
-    with pytest.raises(ValueError, match="--frame-interval is -1"):
+        assert run.time_hint == "the time between frames, frame_interval (s)"
+        assert "pass the time between frames, frame_interval (s)" in run.summary()
+    with pytest.raises(ValueError, match="^frame_interval is -1"):
         open_run(tmp_path, sources=[src], frame_interval=-1)
 
 
@@ -377,7 +378,8 @@ def test_radius_and_density_for_files_without_them(tmp_path):
         write_fake(tmp_path / f"o_{k}.fake", [[1, k, 0, 0], [2, k, 1, 0]],
                    columns=("id", "x", "y", "z"))
     with pytest.raises(RunFileError, match=r"records no radius for 2 of the 2 particles; pass "
-                                           r"the particle radius \(--radius M\)"):
+                                           r"the particle radius, radius \(m\), or a shape, shape "
+                                           r"\(e\.g\. box_shape\(L, H, W\)\)$"):
         open_run(tmp_path, sources=[src], frame_interval=1.0)
     with open_run(tmp_path, sources=[src], frame_interval=1.0, radius=0.1, density=1000) as run:
         # m = 1000 kg/m^3 x 4/3 pi 0.1^3 m^3 = 4.18879 kg each
@@ -604,7 +606,7 @@ def test_frame_interval_on_the_command_line(tmp_path):
     write_post(tmp_path, [(0, [1]), (10, [1])])
     r = _run("info", "post", "--frame-interval", "0.1", cwd=tmp_path)
     assert r.returncode == 2
-    assert "give the time step, --dt S (time = step x dt), not --frame-interval" in r.stderr
+    assert "give the time step, --dt S, not --frame-interval (time = step x dt)" in r.stderr
     help_text = " ".join(_run("info", "--help", cwd=tmp_path).stdout.split())
     assert "--frame-interval S" in help_text and "needed for a series whose files record neither "\
         "step nor time" in help_text

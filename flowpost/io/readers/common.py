@@ -5,17 +5,19 @@ from __future__ import annotations
 import numpy as np
 
 from flowpost.io.schema import ShapeRecord
+from flowpost.io.wording import ParameterError
 
 __all__ = ["check_options", "species_of_spheres", "sphere_shape"]
 
 
 def check_options(**options) -> None:
     """Refuse a non-positive ``radius`` (m), ``density`` (kg/m^3) or ``dt`` (s), naming the
-    command-line option."""
+    parameter (a :class:`~flowpost.io.wording.ParameterError`)."""
     units = {"radius": "m", "density": "kg/m^3", "dt": "s"}
     for name, value in options.items():
         if value is not None and not float(value) > 0:
-            raise ValueError(f"--{name} is {value}; expected a value > 0 in {units[name]}")
+            raise ParameterError(f"`{name}` is {value}; expected a value > 0 in {units[name]}",
+                                 [name])
 
 
 def sphere_shape(radius: float, mass: float, name: str = "sphere") -> ShapeRecord:

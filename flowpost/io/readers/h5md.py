@@ -119,12 +119,12 @@ class H5mdRun(Run):
         time = _sampling(node, self.n_frames, path)
         if time is None:
             if dt is None:
-                raise RunFileError(path, f"{g.name}/position", "has no time; pass the time step "
-                                                               "(--dt S, or dt=... in Python)")
+                raise RunFileError(path, f"{g.name}/position", "has no time; pass the time step: "
+                                                               "`dt=`", params=("dt",))
             time = self.step * float(dt)
         elif dt is not None:
-            raise RunFileError(path, node.name, "records the times; --dt would replace them: "
-                                                "leave --dt out")
+            raise RunFileError(path, node.name, "records the times; `dt` would replace them: "
+                                                "leave `dt` out", params=("dt",))
         else:
             time = np.asarray(time, dtype=np.float64) * unit_factor(path, node, "time")
         self.time = np.asarray(time, dtype=np.float64)
@@ -148,7 +148,8 @@ class H5mdRun(Run):
         else:
             if radius is None:
                 raise RunFileError(path, g.name, "records no particle size; pass the sphere "
-                                                 "radius (--radius M) or a shape (--box L,H,W)")
+                                                 "radius, `radius=`, or a shape, `shape=`",
+                                   params=("radius", "shape"))
             volume = np.full(n, 4.0 / 3.0 * np.pi * float(radius) ** 3)
         if mass is None:
             mass = float(density) * volume if density is not None else np.full(n, np.nan)

@@ -56,6 +56,7 @@ from flowpost.io.readers.source import FrameData, FrameInfo, Source
 from flowpost.io.run import Run
 from flowpost.io.schema import RunFileError, ShapeRecord
 from flowpost.io.units import lammps_units
+from flowpost.io.wording import ParameterError
 
 __all__ = ["DUMP_MAGIC", "SOURCE", "LammpsDumpRun", "LammpsSource", "index_dump",
            "script_settings"]
@@ -181,11 +182,11 @@ class LammpsDumpRun(Run):
         if dt is not None:
             dt = float(dt)
             if recorded is not None:
-                raise RunFileError(self.path, "", f"records its times ({what}); --dt would "
-                                                  "replace them: leave --dt out")
+                raise RunFileError(self.path, "", f"records its times ({what}); `dt` would "
+                                                  "replace them: leave `dt` out", params=("dt",))
             if not dt > 0:
-                raise ValueError(f"--dt is {dt}; expected a time step > 0 in s")
-            self.time_source = f"timestep x --dt {dt:g} s"
+                raise ParameterError(f"`dt` is {dt}; expected a time step > 0 in s", ["dt"])
+            self.time_source = f"timestep x dt {dt:g} s"
             return idx.timestep * dt
         if recorded is not None:
             self.time_source = what
@@ -204,7 +205,7 @@ class LammpsDumpRun(Run):
         raise RunFileError(self.path, "", "has no time (no 'ITEM: TIME', no 'time' column, no "
                                           "log.lammps or input script stating 'timestep' beside "
                                           f"it or in the folder above{beside}); pass the time "
-                                          "step: --dt S")
+                                          "step: `dt=`", params=("dt",))
 
     def _static(self, shape, radius, density):
         """Species, shapes and masses from the first frame each particle appears in."""
@@ -238,7 +239,8 @@ class LammpsDumpRun(Run):
                 if radius is None:
                     raise RunFileError(self.path, f"line {self._dump.first_line[0] - 1}",
                                        "the ATOMS header has no radius or diameter column; pass "
-                                       "the particle radius (--radius M) or a shape (--box L,H,W)")
+                                       "the particle radius, `radius=`, or a shape, `shape=`",
+                                       params=("radius", "shape"))
                 rad[:] = float(radius)
             volume = 4.0 / 3.0 * np.pi * rad**3
         if np.all(np.isnan(mass)) and density is not None:

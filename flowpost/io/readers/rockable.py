@@ -25,7 +25,7 @@ What :data:`SOURCE` gives :class:`flowpost.io.readers.series.SeriesRun`:
   group) among them (:meth:`RockableSource.shapes`), its vertices, sweep radius, volume and inertia
   scaled by the homothety;
 - the file's own units: Rockable has none (:meth:`RockableSource.units_note` says so and
-  proposes ``--axes`` from the conf's gravity).
+  proposes ``axes`` from the conf's gravity).
 
 Rows starting with ``#`` in the Particles block are comments; rows starting with ``!`` are
 disabled bodies (counted in ``N``, not loaded), as in ``Rockable::loadConf``. ExaDEM's
@@ -59,6 +59,7 @@ from flowpost.io.readers.rockable_conf import Conf, conf_head, parse_conf
 from flowpost.io.readers.rockable_shapes import CACHE, LibraryShape, file_key, read_shape_library
 from flowpost.io.readers.source import FrameData, FrameInfo, Source
 from flowpost.io.schema import RunFileError, ShapeRecord
+from flowpost.io.wording import Worded
 
 __all__ = ["SOURCE", "LibraryShape", "RockableSource", "read_shape_library"]
 
@@ -145,11 +146,12 @@ def _species(key: tuple[str, int, int]):
 
 
 def _axes_hint(gravity) -> str:
-    """``--axes`` that puts flowpost's Y against the conf's gravity, as a rotation (a mirror
-    would turn the bodies into their mirror images, exact only for symmetric shapes)."""
+    """``axes`` that puts flowpost's Y against the conf's gravity, as a rotation (a mirror
+    would turn the bodies into their mirror images, exact only for symmetric shapes): a template
+    of :mod:`flowpost.io.wording` naming ``axes``."""
     g = None if gravity is None else np.asarray(gravity, dtype=np.float64)
     if g is None or not np.linalg.norm(g) > 0:
-        return "no gravity in the conf: choose --axes FLOW,UP,LATERAL yourself"
+        return "no gravity in the conf: choose `axes=` yourself"
     k = int(np.argmax(np.abs(g)))
     up = np.zeros(3)
     up[k] = -np.sign(g[k])
@@ -172,7 +174,7 @@ def _axes_hint(gravity) -> str:
              "vertical")
     flow_text = "" if tangent.max() > 1e-9 * np.abs(g[k]) else (
         f" (flow along {name(flow)} assumed: name yours first)")
-    return (f"gravity {g_text} ({along}): --axes {axes} puts Y up without mirroring the "
+    return (f"gravity {g_text} ({along}): `axes={axes}` puts Y up without mirroring the "
             f"bodies{flow_text}")
 
 
@@ -209,7 +211,8 @@ class RockableSource(Source):
 
     def units_note(self, path: pathlib.Path) -> str:
         conf = conf_head(path)
-        return f"the conf's own (Rockable has no unit system); {_axes_hint(conf.gravity)}"
+        return Worded(f"the conf's own (Rockable has no unit system); {_axes_hint(conf.gravity)}",
+                      ["axes"])
 
     def keeps_order(self, path: pathlib.Path) -> bool:
         """Whether the bodies of ``path`` keep their order from one conf to the next (Rockable's

@@ -12,7 +12,7 @@ Yade ``sim_spheres.1000.vtu``, MercuryDPM ``chuteParticle_12.vtu``, Chrono
 - :class:`SeriesRun` orders the frames by the step or time each records, else by the number in
   the file name; matches particles by id (the union of the ids of every frame; a particle absent
   from a frame is NaN there and ``Frame.present`` marks the others), else by their order (the
-  count must not change); takes the times recorded, else steps x ``dt`` (``--dt``, or the
+  count must not change); takes the times recorded, else steps x ``dt`` (given, or the
   ``timestep`` of a LAMMPS/LIGGGHTS log or input script beside the files or in the folder above
   them), else, for a series that records neither step nor time, frame index x
   ``frame_interval``. It holds one frame's table in memory at a time.
@@ -50,6 +50,7 @@ from flowpost.io.readers.source import FrameData, FrameInfo, Source
 from flowpost.io.run import Run
 from flowpost.io.schema import RunFileError, ShapeRecord
 from flowpost.io.units import lammps_units
+from flowpost.io.wording import ParameterError, Worded
 
 __all__ = ["SOURCE_MODULES", "SeriesInput", "SeriesRun", "available_sources", "file_number",
            "input_anchor", "resolve_series", "series_pattern", "source_of"]
@@ -137,9 +138,9 @@ class SeriesRun(Run):
         Which series of a folder was picked, and what was left out.
     ordered_by : str
         What put the frames in order: ``"time"``, ``"step"`` or ``"file number"``.
-    time_hint : str
-        What to pass when the series' times are not known (``"the time step, --dt S"`` or
-        ``"the time between frames, --frame-interval S"``).
+    time_hint : Worded
+        What to pass when the series' times are not known (``"the time step, dt (s)"`` or
+        ``"the time between frames, frame_interval (s)"``; ``flowpost info`` says its flags).
     """
 
     format = "series"
@@ -151,8 +152,8 @@ class SeriesRun(Run):
         self.path = pathlib.Path(path)
         check_options(radius=radius, density=density, dt=dt)
         if frame_interval is not None and not float(frame_interval) > 0:
-            raise ValueError(f"--frame-interval is {frame_interval}; expected the time between "
-                             "frames > 0 in s")
+            raise ParameterError(f"`frame_interval` is {frame_interval}; expected the time "
+                                 "between frames > 0 in s", ["frame_interval"])
         if shape is not None and not isinstance(shape, ShapeRecord):
             raise ValueError("shape must be a flowpost.io.ShapeRecord (e.g. box_shape(L, H, W))")
         self.files = sorted((pathlib.Path(os.fspath(f)) for f in files), key=natural_key)
@@ -345,8 +346,8 @@ class SeriesRun(Run):
             if missing.any():
                 if radius is None:
                     raise RunFileError(first, "", f"records no radius for {int(missing.sum())} of "
-                                                  f"the {n} particles; pass the particle radius "
-                                                  "(--radius M) or a shape (--box L,H,W)")
+                                                  f"the {n} particles; pass the particle radius, "
+                                                  "`radius=`, or a shape, `shape=`", ("radius", "shape"))
                 rad = np.where(missing, float(radius), rad)
             if not np.all(rad > 0):
                 raise RunFileError(first, "", f"records a particle radius {rad[~(rad > 0)][0]:g}; "
@@ -371,25 +372,25 @@ class SeriesRun(Run):
             self.step = np.arange(len(infos), dtype=np.int64)
         recorded = all(i.time is not None for i in infos)
         has_steps = all(s is not None for s in steps)
-        self.time_hint = ("the time step, --dt S" if has_steps or recorded
-                          else "the time between frames, --frame-interval S")
+        self.time_hint = (Worded("the time step, `dt=`", ["dt"]) if has_steps or recorded else
+                          Worded("the time between frames, `frame_interval=`", ["frame_interval"]))
         if dt is not None and frame_interval is not None:
-            raise ValueError("--dt and --frame-interval are two ways to give the times; "
-                             "expected one of them")
+            raise ParameterError("`dt` and `frame_interval` are two ways to give the times; "
+                                 "expected one of them", ["dt", "frame_interval"])
         if recorded:
             if dt is not None or frame_interval is not None:
-                flag = "--dt" if dt is not None else "--frame-interval"
-                raise RunFileError(self.path, "", f"records its times in every file; {flag} "
-                                                  f"would replace them: leave {flag} out")
+                name = "dt" if dt is not None else "frame_interval"
+                raise RunFileError(self.path, "", f"records its times in every file; `{name}` "
+                                                  f"would replace them: leave `{name}` out", [name])
             self.time_source = "each file's recorded time"
             return np.array([i.time for i in infos], dtype=np.float64)
         if has_steps:
             if frame_interval is not None:
                 raise RunFileError(self.path, "", "records the step of every frame; give the "
-                                                  "time step, --dt S (time = step x dt), not "
-                                                  "--frame-interval")
+                                                  "time step, `dt=`, not `frame_interval` (time = "
+                                                  "step x dt)", ("dt", "frame_interval"))
             if dt is not None:
-                self.time_source = f"timestep x --dt {float(dt):g} s"
+                self.time_source = f"timestep x dt {float(dt):g} s"
                 return self.step * float(dt)
             script = script_settings(self.files[0])
             if script.get("timestep") is not None:
@@ -413,20 +414,21 @@ class SeriesRun(Run):
             raise RunFileError(self.path, "", "records steps but no time (no log.lammps, "
                                               "log.liggghts or input script stating 'timestep' "
                                               f"beside its files or in the folder above{beside});"
-                                              " pass the time step: --dt S")
+                                              " pass the time step: `dt=`", ["dt"])
         if dt is not None:
             raise RunFileError(self.path, "", "records neither the step nor the time of its "
-                                              "frames, so --dt (time = step x dt) cannot apply; "
-                                              "pass the time between frames: --frame-interval S")
+                                              "frames, so `dt` (time = step x dt) cannot apply; "
+                                              "pass the time between frames: `frame_interval=`",
+                               ("dt", "frame_interval"))
         if frame_interval is not None:
-            self.time_source = (f"frame index x --frame-interval {float(frame_interval):g} s "
+            self.time_source = (f"frame index x frame_interval {float(frame_interval):g} s "
                                 "(the files record no step or time)")
             return np.arange(self.n_frames) * float(frame_interval)
         self.time_source = ""
         if not require_time:
             return np.full(self.n_frames, np.nan)
-        raise RunFileError(self.path, "", "records neither the step nor the time of its frames; "
-                                          "pass the time between frames: --frame-interval S")
+        raise RunFileError(self.path, "", "records neither the step nor the time of its frames; pass "
+                                          "the time between frames: `frame_interval=`", ["frame_interval"])
 
     # -- frames -------------------------------------------------------------------------------
 

@@ -53,7 +53,7 @@ ParaView's convention) or ``TIME`` (VisIt's), a header comment ``<!-- time 0.01-
 (MercuryDPM) or ``<!-- Time = 1.0E-002 sec. -->`` (MFIX), or, for a file of a ``.pvd``, its
 ``DataSet``'s ``timestep``. Its step is the field data ``CYCLE`` or, for a file that records no
 time, the last number of its name (Yade's ``spheres.1200.vtu``, LIGGGHTS' ``dump1200.vtk``,
-ExaDEM's ``exadem_0000001200.pvtp``), so that ``--dt`` gives the time; except where that number
+ExaDEM's ``exadem_0000001200.pvtp``), so that ``dt`` gives the time; except where that number
 counts the files written: Yade ``VTKExporter``'s ``-<n>.vtk`` (a snapshot counter unless
 ``numLabel`` was given) and MercuryDPM's ``Particle_<n>.vtu`` (whose files state their time in
 their comment anyway) have no step, and a series orders them by that number. A file of a ``.pvd``

@@ -1,5 +1,11 @@
 """The replay of a filmed impact and the likelihood of its poses (paper Sect. 3.2): what
-:mod:`flowpost.engine.calibrate` fits.
+:mod:`flowpost.engine.studies.calibrate` fits.
+
+This module reads a trajectory (:func:`read_impact`: its poses, frame grid, obstacle and
+candidate starting states), replays it (:func:`misfit`) and whitens its residuals
+(:func:`whiten`, :func:`cost`). The replays run in worker processes through
+:mod:`flowpost.engine.studies.replay_pool`; the joint least-squares problem of a contact class
+over them is :mod:`flowpost.engine.studies.impact_problem`.
 
 What is fitted
     The data of a trajectory are the poses a camera system measures: positions and
@@ -10,14 +16,14 @@ What is fitted
     row is one of the candidate starting states below, and so are a synthetic trajectory's
     ``initial_*`` attributes (:func:`flowpost.engine.drop_test` writes them).
 
-    Every trajectory is replayed (:func:`flowpost.engine.drop.impact_system`) from an initial state
-    at its first time stamp that is **estimated with the contact parameters**: twelve nuisance
-    parameters per trajectory (position, a small rotation of the orientation, velocity and
-    angular velocity). Taking the initial state from the first noisy sample, as this module
-    once did, biases the fit: a 0.2 mm error of the starting height moves the impact by a
-    tenth of a millisecond, and the parameters absorb it (e_n^2 came out 7 to 30 standard
-    errors away from the truth, seed to seed; with an exact first sample the same fit
-    was unbiased). A free-flight fit of the frames before the impact (ballistic position,
+    Every trajectory is replayed (:func:`flowpost.engine.studies.drop_test.impact_system`)
+    from an initial state at its first time stamp that is **estimated with the contact
+    parameters**: twelve nuisance parameters per trajectory (position, a small rotation of the
+    orientation, velocity and angular velocity). Taking the initial state from the first
+    noisy sample, as this module once did, biases the fit: a 0.2 mm error of the starting
+    height moves the impact by a tenth of a millisecond, and the parameters absorb it (e_n^2
+    came out 7 to 30 standard errors away from the truth, seed to seed; with an exact first
+    sample the same fit was unbiased). A free-flight fit of the frames before the impact (ballistic position,
     constant angular velocity) gives the default starting values; the candidate whose replay
     fits best at the starting parameters is kept. With only 2-3 flight frames the free
     flight is too rough (0.1 m/s, 1 rad/s) for the fit to recover from.
@@ -64,9 +70,9 @@ The replay's time step in free flight
 
 Replays in parallel
     Every replay is independent: a Jacobian is 14 replays per impact (16 for brick-brick),
-    the starting grid 25 per impact. :class:`ReplayPool` runs each batch on worker
-    processes (``spawn``, one Numba thread each, about 3 s of one core to start), whose
-    numbers are those of this process, bit for bit.
+    the starting grid 25 per impact. :class:`~flowpost.engine.studies.replay_pool.ReplayPool`
+    runs each batch on worker processes (``spawn``, one Numba thread each, about 3 s of one
+    core to start), whose numbers are those of this process, bit for bit.
 
 The cost is the Gaussian likelihood of the measurement noise
     Residuals are position differences divided by the position noise sigma_p (m) and rotation
@@ -78,31 +84,24 @@ The cost is the Gaussian likelihood of the measurement noise
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import math
-import sys
-import types
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from flowpost.core import quaternion as quat
+from flowpost.engine.shapes import brick
+from flowpost.io.schema import GRAVITY_VECTOR
 
-from ._config import GRAVITY
-from .drop import FixedBrick, impact_system, lowest_point_offset
-from .shapes import brick
+from .drop_test import FixedBrick, impact_system, lowest_point_offset
 
-__all__ = ["poses_from_markers", "trajectory_residuals", "Impact", "ImpactProblem", "read_impact",
-           "rotvec", "params_of", "theta_of", "cost", "ReplayPool", "Interrupted", "CONTACT_DT",
-           "DEFAULT_DT", "N_STATE", "SIGMA0", "whiten"]
+__all__ = ["poses_from_markers", "trajectory_residuals", "Impact", "read_impact", "rotvec",
+           "params_of", "theta_of", "misfit", "cost", "CONTACT_DT", "DEFAULT_DT", "N_STATE",
+           "SIGMA0", "whiten"]
 
 log = logging.getLogger(__name__)
 
-#: Forward-difference steps: fitted contact variables (log kn, en2, log kt, mu), then the
-#: nuisance state (position m, rotation rad, velocity m/s, angular velocity rad/s).
-_THETA_STEP = np.array([0.02, 0.004, 0.02, 0.004])
-_STATE_STEP = np.repeat([5e-5, 5e-4, 5e-3, 5e-2], 3)
 #: Nuisance parameters per trajectory: its initial position, rotation, velocity, angular velocity.
 N_STATE = 12
 #: Starting sigmas when the flight before the impact is too short to estimate them, m and rad.
@@ -111,7 +110,7 @@ SIGMA0 = {"position": 1e-3, "orientation": 1e-2}
 CONTACT_DT = 2.5e-7
 #: Default replay step in free flight, s (see the module notes).
 DEFAULT_DT = 1e-5
-_GRAVITY = np.array(GRAVITY)          # m/s^2, the shared layer's (flowpost.io.schema)
+_GRAVITY = np.array(GRAVITY_VECTOR)        # m/s^2, the shared layer's (flowpost.io.schema)
 #: A frame is "before the impact" while the brick is this far, m, from its obstacle.
 _FLIGHT_GAP = 1e-3
 #: Replay: a frame (or one of the _CHUNKS parts of a frame near the obstacle) is stepped
@@ -394,7 +393,7 @@ def _replay(imp, theta, state):
     return pos, qs
 
 
-def _misfit(imp, theta, state):
+def misfit(imp, theta, state):
     """Unwhitened residuals of one trajectory, (6 T,): position differences, m, frame by frame
     (x, y, z), then rotation vectors of ``q_measured q_replayed^-1``, rad; None if the replay
     went unstable."""
@@ -408,7 +407,7 @@ def _misfit(imp, theta, state):
 
 
 def whiten(raw, n, sigma):
-    """Whitened residuals (6 n,) of one trajectory of n frames from :func:`_misfit`'s output."""
+    """Whitened residuals (6 n,) of one trajectory of n frames from :func:`misfit`'s output."""
     if raw is None:
         # An unstable replay (a stiffness too large for dt): a large, finite misfit that the
         # trust region steps back from.
@@ -418,309 +417,11 @@ def whiten(raw, n, sigma):
 
 def _residual(imp, theta, state, sigma):
     """Whitened residuals of one trajectory: positions then rotations, frame by frame."""
-    return whiten(_misfit(imp, theta, state), len(imp.frames), sigma)
+    return whiten(misfit(imp, theta, state), len(imp.frames), sigma)
 
 
 def cost(imp, theta, state, sigma):
     return 0.5 * float(np.sum(_residual(imp, theta, state, sigma) ** 2))
-
-
-# -- replays in worker processes ----------------------------------------------------------------
-
-class Interrupted(Exception):
-    """The caller's ``stop`` asked a :class:`ReplayPool` to end (Ctrl-C in the command)."""
-
-
-#: The impacts of this worker process (:func:`_worker_start`).
-_WORKER_IMPACTS = None
-
-
-def _worker_start(impacts):
-    """Worker start-up: the impacts, one Numba thread, Ctrl-C left to the parent."""
-    global _WORKER_IMPACTS
-    import signal
-
-    import numba
-
-    # A terminal's Ctrl-C reaches every process of its group: the parent alone decides.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    numba.set_num_threads(1)
-    _WORKER_IMPACTS = impacts
-
-
-def _worker_misfit(k, theta, state):
-    return _misfit(_WORKER_IMPACTS[k], theta, state)
-
-
-@contextlib.contextmanager
-def _main_not_imported():
-    """While workers start: a bare ``__main__``, so that ``spawn`` does not run the caller's
-    script in each of them (which, in a script without ``if __name__ == "__main__":``, would
-    call the fit again and break the pool); the workers need nothing of it."""
-    main = sys.modules.get("__main__")
-    sys.modules["__main__"] = types.ModuleType("__main__")
-    try:
-        yield
-    finally:
-        sys.modules["__main__"] = main
-
-
-class ReplayPool:
-    """The replays of checked impacts, one at a time here or in parallel in worker processes.
-
-    Every replay is independent and deterministic, so the workers return the numbers this
-    process would compute, bit for bit, in the order asked for.
-
-    Parameters
-    ----------
-    impacts : sequence of Impact
-        Tasks name them by their index in this sequence.
-    workers : int
-        Processes (1: in this process). More start on the first :meth:`run` (``spawn``,
-        without re-running the caller's script), each with one Numba thread.
-    stop : callable, optional
-        Asked between replays; True ends :meth:`run` with :class:`Interrupted`.
-    on_replay : callable, optional
-        Called with (done, total) of the current :meth:`run` as each replay ends.
-
-    Use it in a ``with`` block (the workers end with it) or call :meth:`close`.
-    """
-
-    def __init__(self, impacts, workers=1, stop=None, on_replay=None):
-        self.impacts = list(impacts)
-        self.workers = int(workers)
-        self.stop = stop
-        self.on_replay = on_replay
-        self.replays = 0
-        self._executor = None
-
-    def _stopping(self) -> bool:
-        return self.stop is not None and bool(self.stop())
-
-    def run(self, tasks) -> list:
-        """:func:`_misfit` of each ``(k, theta, state)`` task, in order."""
-        tasks = list(tasks)
-        if not tasks:
-            return []
-        if self._stopping():
-            raise Interrupted
-        if self.workers <= 1 or len(tasks) <= 1:
-            out = []
-            for j, (k, theta, state) in enumerate(tasks):
-                out.append(_misfit(self.impacts[k], theta, state))
-                self.replays += 1
-                if self.on_replay is not None:
-                    self.on_replay(j + 1, len(tasks))
-                if j + 1 < len(tasks) and self._stopping():
-                    raise Interrupted
-            return out
-        return self._run_parallel(tasks)
-
-    def _run_parallel(self, tasks):
-        import concurrent.futures as cf
-        import multiprocessing
-        from concurrent.futures.process import BrokenProcessPool
-
-        if self._executor is None:
-            self._executor = cf.ProcessPoolExecutor(
-                max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
-                initializer=_worker_start, initargs=(self.impacts,))
-        with _main_not_imported():       # a worker may start at any submit
-            futures = [self._executor.submit(_worker_misfit, k, theta, state)
-                       for k, theta, state in tasks]
-        pending, done = set(futures), 0
-        try:
-            while pending:
-                finished, pending = cf.wait(pending, timeout=0.1,
-                                            return_when=cf.FIRST_COMPLETED)
-                for f in finished:
-                    f.result()               # a worker's error, raised here
-                done += len(finished)
-                self.replays += len(finished)
-                if finished and self.on_replay is not None:
-                    self.on_replay(done, len(tasks))
-                if pending and self._stopping():
-                    raise Interrupted
-        except BrokenProcessPool:
-            # A Ctrl-C that reached a worker before it could ignore it (a terminal signals
-            # the whole group): the stop it asked for, not a failure.
-            if self._stopping():
-                raise Interrupted from None
-            raise
-        except BaseException:
-            for f in pending:
-                f.cancel()
-            raise
-        return [f.result() for f in futures]
-
-    def close(self) -> None:
-        if self._executor is not None:
-            self._executor.shutdown(wait=True, cancel_futures=True)
-            self._executor = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-        return False
-
-
-class ImpactProblem:
-    """The joint least-squares problem of one contact class: x = (theta, states...).
-
-    The replays behind the last few evaluations and the last Jacobian are kept unwhitened, so
-    that a new ``sigma`` (:meth:`set_sigma`) or a second call at the same x costs no replay.
-
-    Parameters
-    ----------
-    pool : ReplayPool
-    index : sequence of int
-        The impacts of this problem: indices into ``pool.impacts``.
-    sigma : dict
-        ``position`` m, ``orientation`` rad.
-    lo, hi : (4,) ndarray
-        Bounds of theta.
-    on_evaluation : callable, optional
-        Called with ``("evaluation" or "jacobian", x, whitened residuals)`` after each new
-        one.
-    """
-
-    _KEEP = 4
-
-    def __init__(self, pool, index, sigma, lo, hi, on_evaluation=None):
-        self.pool = pool
-        self.index = [int(i) for i in index]
-        self.impacts = [pool.impacts[i] for i in self.index]
-        self.sigma = dict(sigma)
-        self.lo, self.hi = lo, hi
-        self.on_evaluation = on_evaluation
-        self.sizes = [6 * len(i.frames) for i in self.impacts]
-        self.offsets = np.concatenate([[0], np.cumsum(self.sizes)])
-        self.evaluations = 0
-        self.jacobians = 0
-        self._raw = {}                  # x bytes -> list of misfits, the last _KEEP x
-        self._jac = (None, None, None)  # x bytes, base misfits, [(k, column, step, misfit)]
-
-    def set_sigma(self, sigma):
-        self.sigma = dict(sigma)
-
-    def split(self, x):
-        return x[:4], [x[4 + N_STATE * k:4 + N_STATE * (k + 1)]
-                       for k in range(len(self.impacts))]
-
-    def _whitened(self, raws):
-        return np.concatenate([whiten(raw, len(imp.frames), self.sigma)
-                               for imp, raw in zip(self.impacts, raws, strict=True)])
-
-    def _keep(self, key, raws):
-        self._raw[key] = raws
-        while len(self._raw) > self._KEEP:
-            self._raw.pop(next(iter(self._raw)))
-
-    def _cached(self, key):
-        if key in self._raw:
-            return self._raw[key]
-        return self._jac[1] if self._jac[0] == key else None
-
-    def evaluate(self, xs) -> list:
-        """Whitened residuals at each of several x, their replays in one batch (the pool runs
-        them in parallel)."""
-        xs = [np.asarray(x, dtype=np.float64) for x in xs]
-        keys = [x.tobytes() for x in xs]
-        todo = [j for j, key in enumerate(keys) if self._cached(key) is None]
-        tasks = []
-        for j in todo:
-            theta, states = self.split(xs[j])
-            tasks += [(i, theta, s) for i, s in zip(self.index, states, strict=True)]
-        raws = self.pool.run(tasks)
-        n = len(self.impacts)
-        new = {keys[j]: raws[c * n:(c + 1) * n] for c, j in enumerate(todo)}
-        result = []
-        for x, key in zip(xs, keys, strict=True):
-            r = self._whitened(new[key] if key in new else self._cached(key))
-            if key in new:
-                self.evaluations += 1
-                if self.on_evaluation is not None:
-                    self.on_evaluation("evaluation", x, r)
-            result.append(r)
-        for key, raws_x in new.items():
-            self._keep(key, raws_x)
-        return result
-
-    def fun(self, x):
-        return self.evaluate([x])[0]
-
-    def last_jacobian_x(self):
-        """The x of the last Jacobian, or None."""
-        return None if self._jac[0] is None else np.frombuffer(self._jac[0]).copy()
-
-    def jac(self, x):
-        x = np.asarray(x, dtype=np.float64)
-        key = x.tobytes()
-        theta, states = self.split(x)
-        if self._jac[0] != key:
-            tasks, columns = [], []
-            cached = self._cached(key)
-            base = [] if cached is not None else [(i, theta, s) for i, s in
-                                                  zip(self.index, states, strict=True)]
-            for k, (i, s) in enumerate(zip(self.index, states, strict=True)):
-                for j in range(4):
-                    h = _THETA_STEP[j] if theta[j] + _THETA_STEP[j] <= self.hi[j] \
-                        else -_THETA_STEP[j]
-                    th = theta.copy()
-                    th[j] += h
-                    tasks.append((i, th, s))
-                    columns.append((k, j, h))
-                for j in range(N_STATE):
-                    if self.impacts[k].target is None and j in (0, 2):
-                        continue      # analytic below
-                    st = s.copy()
-                    st[j] += _STATE_STEP[j]
-                    tasks.append((i, theta, st))
-                    columns.append((k, 4 + N_STATE * k + j, _STATE_STEP[j]))
-            raws = self.pool.run(base + tasks)
-            if cached is None:
-                cached = raws[:len(base)]
-                self._keep(key, cached)
-                self.evaluations += 1
-            self._jac = (key, cached, [c + (raw,) for c, raw in
-                                       zip(columns, raws[len(base):], strict=True)])
-            self.jacobians += 1
-            fresh = True
-        else:
-            fresh = False
-        base = self._whitened(self._jac[1])
-        jac = np.zeros((len(base), len(x)))
-        for k, imp in enumerate(self.impacts):
-            if imp.target is None:
-                # The plane is uniform in x and z: a shift moves the whole trajectory.
-                n = len(imp.frames)
-                for j in (0, 2):
-                    block = np.zeros((n, 3))
-                    block[:, j] = 1.0 / self.sigma["position"]
-                    jac[self.offsets[k]:self.offsets[k + 1], 4 + N_STATE * k + j] = \
-                        np.concatenate([block.ravel(), np.zeros(3 * n)])
-        for k, col, h, raw in self._jac[2]:
-            rows = slice(self.offsets[k], self.offsets[k + 1])
-            jac[rows, col] = (whiten(raw, len(self.impacts[k].frames), self.sigma)
-                              - base[rows]) / h
-        if fresh and self.on_evaluation is not None:
-            self.on_evaluation("jacobian", x, base)
-        return jac
-
-    def field_rss(self, r):
-        """Sums of squared *unwhitened* residuals and counts: position, orientation."""
-        rp = ro = 0.0
-        mp = mo = 0
-        for k in range(len(self.impacts)):
-            blk = r[self.offsets[k]:self.offsets[k + 1]]
-            half = len(blk) // 2
-            rp += float(np.sum(blk[:half] ** 2)) * self.sigma["position"] ** 2
-            ro += float(np.sum(blk[half:] ** 2)) * self.sigma["orientation"] ** 2
-            mp += half
-            mo += half
-        return rp, mp, ro, mo
 
 
 def trajectory_residuals(trajectories, params, noise=None, dt=None,

@@ -1,6 +1,6 @@
 """The sweep file (paper Sect. 5): base scenarios, cases and seeds, and the runs they make.
 
-What :mod:`flowpost.engine.sweep` runs.
+What :mod:`flowpost.engine.studies.sweep_runner` runs.
 
 A sweep file (TOML) names one base scenario, or several (``bases``, e.g. one per slope angle),
 and the cases, each a list of ``--set`` style overrides::
@@ -140,9 +140,8 @@ def seed_overrides(scenario, seed: int, overrides=()) -> tuple[str, ...]:
     import numpy as np
 
     from flowpost.core import quaternion as quat
-
-    from .scenario import apply_overrides
-    from .state import rotation_about
+    from flowpost.engine.run.scenario import apply_overrides
+    from flowpost.engine.state import rotation_about
 
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise SweepError(f"seed is {seed!r}; expected an integer >= 0")
@@ -338,7 +337,7 @@ def load_sweep(source, check_scenarios: bool = True) -> Sweep:
     if "order" in sw:
         runs = _ordered(runs, sw["order"], dict.fromkeys(names))
     if check_scenarios:
-        from .scenario import load_scenario
+        from flowpost.engine.run.scenario import load_scenario
 
         for r in runs:
             if not pathlib.Path(r.scenario).exists():

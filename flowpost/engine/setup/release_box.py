@@ -33,7 +33,7 @@ import numpy as np
 
 from flowpost.core.checks import as_nonnegative, as_positive
 
-from .packing import BOX_WALLS
+from .box_packing import BOX_WALLS
 
 __all__ = ["BASE_HEIGHT", "PLACEMENTS", "CLEARANCE", "RELEASES", "DEFAULT_RELEASE", "Placement",
            "box_placement", "release_walls"]
@@ -90,7 +90,7 @@ class Placement:
     @property
     def rotation(self) -> np.ndarray:
         """(3, 3) rotation matrix, box frame -> lab."""
-        from .state import rotation_about
+        from flowpost.engine.state import rotation_about
 
         return rotation_about((0.0, 0.0, 1.0), self.rotate_deg)
 

@@ -1,117 +1,28 @@
-"""Scenario files: TOML -> validated, frozen dataclasses (keys documented in docs/engine.md).
+"""The sections of a scenario, each read from its table with every key checked: shapes, bricks
+(an explicit list, a lattice fill of a box, or a placed state file), contact classes, scene,
+walls, time and output (keys documented in docs/engine.md).
 
-``load_scenario(path)`` reads a TOML file (or takes a dict), applies ``--set`` style overrides,
-checks every key (unknown keys, wrong types and non-physical values are errors that name the
-key) and builds the bricks (an explicit list or a lattice fill of a box). The complete scenario
-text, overrides included, travels with the result (``Scenario.toml``) so that a run file records
-exactly what made it.
+An unknown key, a wrong type or a non-physical value raises
+:class:`~flowpost.engine.run.scenario_types.ScenarioError` naming the key;
+:func:`flowpost.engine.run.scenario.load_scenario` reads the sections in turn.
 """
 
 from __future__ import annotations
 
-import copy
 import math
-import os
-import tomllib
-from collections.abc import Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from flowpost.core import quaternion as quat
+from flowpost.engine.shapes import brick
+from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters
+from flowpost.engine.walls import Plane, Rectangle, TriangleMesh, slope_and_plane
 
-from .shapes import Shape, brick
-from .system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters
-from .toml_text import dump_toml
-from .walls import Plane, Rectangle, TriangleMesh, slope_and_plane
+from .scenario_types import Bricks, OutputSpec, ScenarioError, SceneSpec, TimeSpec
 
-__all__ = ["Scenario", "Bricks", "TimeSpec", "OutputSpec", "SceneSpec", "ScenarioError",
-           "load_scenario", "apply_overrides"]
-
-
-class ScenarioError(ValueError):
-    """A scenario key is unknown, of the wrong type or non-physical."""
-
-
-# ---------------------------------------------------------------------------------------------
-# Result types
-
-
-@dataclass(frozen=True)
-class Bricks:
-    """Initial state of the bricks. Arrays: (N,) species, (N, 3) position m, (N, 4) orientation,
-    (N, 3) velocity m/s, (N, 3) angular_velocity rad/s (lab)."""
-
-    species: np.ndarray
-    position: np.ndarray
-    orientation: np.ndarray
-    velocity: np.ndarray
-    angular_velocity: np.ndarray
-
-    @property
-    def count(self) -> int:
-        return len(self.position)
-
-
-@dataclass(frozen=True)
-class TimeSpec:
-    """``[time]``: step and end, s; the stop rules (docs/engine.md): the kinetic energy below
-    ``stop_kinetic_energy`` J, or below ``stop_fraction`` of its peak for ``stop_hold`` s, either
-    only after ``stop_after`` s."""
-
-    dt: float
-    t_max: float
-    stop_kinetic_energy: float
-    stop_after: float
-    stop_fraction: float = 0.0
-    stop_hold: float = 0.0
-
-
-@dataclass(frozen=True)
-class OutputSpec:
-    interval: float
-    checkpoint_every: int
-    segment_width: float
-    segment_range: tuple[float, float]
-    skin: float
-
-    @property
-    def segment_edges(self) -> np.ndarray:
-        lo, hi = self.segment_range
-        n = max(1, int(round((hi - lo) / self.segment_width)))
-        return lo + self.segment_width * np.arange(n + 1)
-
-
-@dataclass(frozen=True)
-class SceneSpec:
-    """The substrate as the paper describes it, for the run file's ``/parameters/scene``."""
-
-    slope_angle_deg: float | None
-    transition_x: float
-    extent_x: tuple[float, float]
-    extent_z: tuple[float, float]
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """A validated scenario. ``wall_contacts`` holds the wall classes besides brick_substrate
-    (``[contact.<name>]``); ``state`` the placed :class:`flowpost.engine.state.State` the bricks start
-    from (``[bricks.state]``), whose walls are part of ``walls``, or None."""
-
-    name: str
-    shapes: tuple[Shape, ...]
-    bricks: Bricks
-    brick_brick: ContactParameters
-    brick_substrate: ContactParameters
-    scene: SceneSpec
-    walls: tuple
-    time: TimeSpec
-    output: OutputSpec
-    toml: str
-    data: dict
-    wall_contacts: dict = field(default_factory=dict)
-    state: object = None
+__all__ = ["check_table", "read_string", "read_shapes", "read_bricks", "read_contact",
+           "read_scene", "read_walls", "read_time", "read_output"]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -121,7 +32,9 @@ class Scenario:
 _NUMBER = (int, float)
 
 
-def _table(d, key, allowed, required=()):
+def check_table(d, key, allowed, required=()):
+    """``d`` if it is a table whose keys are all in ``allowed`` and hold ``required``, at ``key``
+    ("" for the top level)."""
     if not isinstance(d, dict):
         raise ScenarioError(f"{key} is a {type(d).__name__}; expected a table")
     for k in d:
@@ -176,7 +89,8 @@ def _vec(d, key, path, default=None, length=3):
     return a
 
 
-def _str(d, key, path, default):
+def read_string(d, key, path, default):
+    """The string ``d[key]`` (``default`` when absent), at ``path``."""
     v = d.get(key, default)
     if not isinstance(v, str):
         raise ScenarioError(f"{path}.{key} is a {type(v).__name__}; expected a string")
@@ -190,15 +104,17 @@ def _str(d, key, path, default):
 _SHAPE_KEYS = ("length", "width", "height", "sweep_radius", "density")
 
 
-def _shapes(data):
+def read_shapes(data):
+    """``[shapes.<name>]``: the shape names and the brick :class:`~flowpost.engine.shapes.Shape`
+    of each (default one brick of the paper's size)."""
     raw = data.get("shapes", {"brick": {}})
-    _table(raw, "shapes", set(raw))
+    check_table(raw, "shapes", set(raw))
     if not raw:
         raise ScenarioError("shapes is empty; expected at least one shape table")
     names, shapes = [], []
     for name, spec in raw.items():
         path = f"shapes.{name}"
-        _table(spec, path, _SHAPE_KEYS)
+        check_table(spec, path, _SHAPE_KEYS)
         kw = {k: _num(spec, k, path, default=v, low=0.0, low_open=True)
               for k, v in (("length", 0.031), ("width", 0.015), ("height", 0.008),
                            ("sweep_radius", 0.001), ("density", 1700.0))}
@@ -217,9 +133,9 @@ _FILL_KEYS = ("count", "box_min", "box_max", "spacing", "tilt_deg", "seed", "vel
 _STATE_TABLE_KEYS = ("file", "translate", "rotate_axis", "rotate_deg", "remove_at")
 
 
-def _bricks(data, names, shapes, base):
+def read_bricks(data, names, shapes, base):
     """The bricks, and the placed state they come from (or None)."""
-    raw = _table(data.get("bricks", None) or {}, "bricks", ("list", "fill", "state"))
+    raw = check_table(data.get("bricks", None) or {}, "bricks", ("list", "fill", "state"))
     if sum(k in raw for k in ("list", "fill", "state")) != 1:
         raise ScenarioError("bricks needs exactly one of bricks.list, bricks.fill or "
                             "bricks.state")
@@ -232,7 +148,7 @@ def _bricks(data, names, shapes, base):
         sp, pos, q, v, w = [], [], [], [], []
         for k, it in enumerate(items):
             path = f"bricks.list[{k}]"
-            _table(it, path, _STATE_KEYS, required=("position",))
+            check_table(it, path, _STATE_KEYS, required=("position",))
             sp.append(_shape_index(it, path, names))
             pos.append(_vec(it, "position", path))
             qq = _vec(it, "orientation", path, default=(1, 0, 0, 0), length=4)
@@ -243,7 +159,7 @@ def _bricks(data, names, shapes, base):
             w.append(_vec(it, "angular_velocity", path, default=(0, 0, 0)))
         return Bricks(np.array(sp, dtype=np.int64), np.array(pos), np.array(q), np.array(v),
                       np.array(w)), None
-    f = _table(raw["fill"], "bricks.fill", _FILL_KEYS, required=("count", "box_min", "box_max"))
+    f = check_table(raw["fill"], "bricks.fill", _FILL_KEYS, required=("count", "box_min", "box_max"))
     return _fill(f, names, shapes), None
 
 
@@ -251,13 +167,13 @@ def _state(raw, base):
     """``bricks.state``: a state file (``"file.npz"`` or a table with ``file`` and the
     placement ``translate`` m, ``rotate_axis``, ``rotate_deg`` degrees, rotation first), and
     ``remove_at``, a table of removal times (s) of the state's walls by name."""
-    from .state import StateError, read_state, rotation_about
+    from flowpost.engine.state import StateError, read_state, rotation_about
 
     path = "bricks.state"
     if isinstance(raw, str):
         raw = {"file": raw}
-    _table(raw, path, _STATE_TABLE_KEYS, required=("file",))
-    file = Path(_str(raw, "file", path, ""))
+    check_table(raw, path, _STATE_TABLE_KEYS, required=("file",))
+    file = Path(read_string(raw, "file", path, ""))
     if not file.is_absolute():
         file = Path(base) / file
     try:
@@ -267,7 +183,7 @@ def _state(raw, base):
     R = rotation_about(_vec(raw, "rotate_axis", path, default=(0, 1, 0)),
                        _num(raw, "rotate_deg", path, default=0.0))
     state = state.placed(R, _vec(raw, "translate", path, default=(0, 0, 0)))
-    removal = _table(raw.get("remove_at", {}), f"{path}.remove_at",
+    removal = check_table(raw.get("remove_at", {}), f"{path}.remove_at",
                      [w["name"] for w in state.walls])
     for name in removal:
         _num(removal, name, f"{path}.remove_at", low=0.0)
@@ -283,7 +199,7 @@ def _state(raw, base):
 
 
 def _shape_index(d, path, names):
-    s = _str(d, "shape", path, names[0])
+    s = read_string(d, "shape", path, names[0])
     if s not in names:
         raise ScenarioError(f"{path}.shape is {s!r}; expected one of {', '.join(names)}")
     return names.index(s)
@@ -347,11 +263,11 @@ def _fill(f, names, shapes):
 _CONTACT_KEYS = ("kn", "en2", "kt", "kt_kn", "mu")
 
 
-def _contact(data):
+def read_contact(data):
     """brick_brick, brick_substrate and the further wall classes ``[contact.<name>]`` (keys
     not given take the scenario's brick_substrate values)."""
     raw = data.get("contact", {})
-    _table(raw, "contact", set(raw) | {"brick_brick", "brick_substrate"})
+    check_table(raw, "contact", set(raw) | {"brick_brick", "brick_substrate"})
     out = {}
     extra = [k for k in raw if k not in ("brick_brick", "brick_substrate")]
     for cls in ("brick_brick", "brick_substrate", *extra):
@@ -361,7 +277,7 @@ def _contact(data):
             raise ScenarioError(f"contact.{cls}: a class name must be a word of letters, digits "
                                 "and underscores")
         path = f"contact.{cls}"
-        c = _table(raw.get(cls, {}), path, _CONTACT_KEYS)
+        c = check_table(raw.get(cls, {}), path, _CONTACT_KEYS)
         kn = _num(c, "kn", path, default=dflt.kn, low=0.0, low_open=True)
         en2 = _num(c, "en2", path, default=dflt.en2, low=0.0, low_open=True, high=1.0)
         if "kt" in c and "kt_kn" in c:
@@ -375,9 +291,10 @@ def _contact(data):
     return out["brick_brick"], out["brick_substrate"], {k: out[k] for k in extra}
 
 
-def _scene(data):
+def read_scene(data):
+    """``[scene]``: the slope angle, the break in slope and the extent of the substrate."""
     path = "scene"
-    s = _table(data.get("scene", {}), path,
+    s = check_table(data.get("scene", {}), path,
                ("slope_angle_deg", "transition_x", "extent_x", "extent_z"))
     angle = (_num(s, "slope_angle_deg", path, low=0.0, high=90.0, high_open=True)
              if "slope_angle_deg" in s else None)
@@ -402,14 +319,14 @@ def _wall(w, path, default_name, classes):
     """One ``[[walls]]`` table (or a state's wall table) -> Plane, Rectangle or TriangleMesh."""
     if not isinstance(w, dict):
         raise ScenarioError(f"{path} is not a table")
-    kind = _str(w, "type", path, "")
+    kind = read_string(w, "type", path, "")
     if kind not in _WALL_KEYS:
         raise ScenarioError(f"{path}.type is {kind!r}; expected one of {', '.join(_WALL_KEYS)}")
-    _table(w, path, _WALL_KEYS[kind])
-    name = _str(w, "name", path, default_name)
+    check_table(w, path, _WALL_KEYS[kind])
+    name = read_string(w, "name", path, default_name)
     remove_at = _num(w, "remove_at", path, default=math.inf, low=0.0) \
         if "remove_at" in w else math.inf
-    contact = _str(w, "contact", path, "brick_substrate")
+    contact = read_string(w, "contact", path, "brick_substrate")
     if contact not in classes:
         raise ScenarioError(f"{path}.contact is {contact!r}; expected one of "
                             f"{', '.join(classes)} (add a [contact.{contact}] table)")
@@ -432,7 +349,9 @@ def _wall(w, path, default_name, classes):
         raise ScenarioError(f"{path}: {exc}") from None
 
 
-def _walls(data, scene, classes, state_walls=()):
+def read_walls(data, scene, classes, state_walls=()):
+    """The walls: the scene's slope and plane, the ``[[walls]]`` tables and the placed state's
+    walls, with unique names and contact classes among ``classes``."""
     raw = data.get("walls", [])
     if not isinstance(raw, list):
         raise ScenarioError("walls is not an array of tables; write [[walls]] entries")
@@ -451,9 +370,10 @@ def _walls(data, scene, classes, state_walls=()):
     return tuple(walls)
 
 
-def _time(data):
+def read_time(data):
+    """``[time]``: the step, the end and the stop rules."""
     path = "time"
-    t = _table(data.get("time", {}), path, ("dt", "t_max", "stop_kinetic_energy", "stop_after",
+    t = check_table(data.get("time", {}), path, ("dt", "t_max", "stop_kinetic_energy", "stop_after",
                                             "stop_fraction", "stop_hold"))
     dt = _num(t, "dt", path, default=5e-6, low=0.0, low_open=True)
     t_max = _num(t, "t_max", path, default=2.0, low=0.0, low_open=True)
@@ -466,9 +386,10 @@ def _time(data):
     return TimeSpec(dt, t_max, ek, after, fraction, hold)
 
 
-def _output(data, dt):
+def read_output(data, dt):
+    """``[output]``: the frame interval, the checkpoints, the segments and the Verlet skin."""
     path = "output"
-    o = _table(data.get("output", {}), path,
+    o = check_table(data.get("output", {}), path,
                ("interval", "checkpoint_every", "segment_width", "segment_range", "skin"))
     interval = _num(o, "interval", path, default=0.01, low=0.0, low_open=True)
     if interval < dt:
@@ -480,116 +401,3 @@ def _output(data, dt):
         raise ScenarioError(f"output.segment_range is {list(rng)}; expected low < high")
     skin = _num(o, "skin", path, default=0.002, low=0.0, low_open=True)
     return OutputSpec(interval, every, width, rng, skin)
-
-
-# ---------------------------------------------------------------------------------------------
-# Public
-
-
-def apply_overrides(data: dict, overrides: Sequence[str] | None) -> dict:
-    """Return a copy of a scenario dict with ``key.path=value`` overrides applied.
-
-    Values are parsed as TOML values (``0.6``, ``[0, 1, 0]``, ``"name"``); a bare word that is
-    not valid TOML is taken as a string. List items are addressed by index (``walls.0.remove_at``).
-
-    Examples
-    --------
-    >>> apply_overrides({"contact": {}}, ["contact.brick_substrate.mu=0.6"])
-    {'contact': {'brick_substrate': {'mu': 0.6}}}
-    """
-    out = copy.deepcopy(data)
-    for item in overrides or ():
-        if not isinstance(item, str) or "=" not in item:
-            raise ScenarioError(f"override {item!r} is not of the form key.path=value")
-        key, text = item.split("=", 1)
-        key = key.strip()
-        try:
-            value = tomllib.loads(f"v = {text.strip()}")["v"]
-        except tomllib.TOMLDecodeError:
-            value = text.strip()
-        parts = key.split(".")
-        if not key or any(not p for p in parts):
-            raise ScenarioError(f"override {item!r} has an empty key")
-        node = out
-        for depth, p in enumerate(parts[:-1]):
-            here = ".".join(parts[: depth + 1])
-            if isinstance(node, list):
-                if not p.isdigit() or int(p) >= len(node):
-                    raise ScenarioError(f"override {item!r}: {here} is not an item of the list")
-                node = node[int(p)]
-            else:
-                nxt = node.setdefault(p, {})
-                if not isinstance(nxt, dict | list):
-                    raise ScenarioError(f"override {item!r}: {here} is a value, not a table")
-                node = nxt
-        last = parts[-1]
-        if isinstance(node, list):
-            if not last.isdigit() or int(last) >= len(node):
-                raise ScenarioError(f"override {item!r}: {key} is not an item of the list")
-            node[int(last)] = value
-        else:
-            node[last] = value
-    return out
-
-
-def load_scenario(source: str | os.PathLike | dict,
-                  overrides: Sequence[str] | None = None) -> Scenario:
-    """Load and validate a scenario.
-
-    Parameters
-    ----------
-    source : str, pathlib.Path or dict
-        A TOML file, or the already parsed dict.
-    overrides : sequence of str, optional
-        ``key.path=value`` items (the CLI's ``--set``), applied before validation.
-
-    Returns
-    -------
-    Scenario
-
-    Raises
-    ------
-    ScenarioError
-        Naming the offending key.
-
-    Examples
-    --------
-    >>> sc = load_scenario({"bricks": {"list": [{"position": [0, 0.1, 0]}]},
-    ...                     "scene": {"slope_angle_deg": 45.0}},
-    ...                    overrides=["time.dt=1e-5"])
-    >>> sc.bricks.count, sc.time.dt, sc.brick_substrate.mu
-    (1, 1e-05, 0.46)
-    """
-    if isinstance(source, dict):
-        data, name, base = source, "scenario", Path.cwd()
-    else:
-        p = Path(source)
-        try:
-            text = p.read_text()
-        except OSError as exc:
-            raise ScenarioError(f"cannot read scenario {p}: {exc.strerror}") from None
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"{p} is not valid TOML: {exc}") from None
-        name, base = p.stem, p.parent
-    data = apply_overrides(data, overrides)
-    _table(data, "", ("name", "shapes", "bricks", "contact", "scene", "walls", "time",
-                      "output"))
-    name = _str(data, "name", "", name) if "name" in data else name
-    names, shapes = _shapes(data)
-    bricks, placed = _bricks(data, names, shapes, base)
-    bb, bs, extra = _contact(data)
-    scene = _scene(data)
-    state, state_walls = placed if placed is not None else (None, ())
-    walls = _walls(data, scene, ("brick_substrate", *extra), state_walls)
-    unused = sorted(set(extra) - {w.contact for w in walls})
-    if unused:
-        raise ScenarioError(f"contact.{unused[0]} is a class no wall names (contact = "
-                            f"\"{unused[0]}\"); expected brick_brick, brick_substrate or a wall's "
-                            "class (a misspelt name?)")
-    tspec = _time(data)
-    ospec = _output(data, tspec.dt)
-    return Scenario(name=name, shapes=tuple(shapes), bricks=bricks, brick_brick=bb,
-                    brick_substrate=bs, scene=scene, walls=walls, time=tspec, output=ospec,
-                    toml=dump_toml(data), data=data, wall_contacts=extra, state=state)

@@ -5,10 +5,10 @@ The paper's bricks "were first dropped randomly by gravity into a box. This box 
 to its correct position on the inclined plane, and its lower face removed at t = 0". The stage
 has three rooms, and this module is its door (every name below is importable from here):
 
-1. the packing (:mod:`flowpost.engine.packing`): the bricks dropped in the box and settled,
+1. the packing (:mod:`flowpost.engine.setup.box_packing`): the bricks dropped in the box and settled,
    kept as a state file with their contact history;
-2. the placement (:mod:`flowpost.engine.placement`): where the box goes on the scene and which
-   walls the release removes; and the macro-rough slope (:mod:`flowpost.engine.rough_slope`);
+2. the placement (:mod:`flowpost.engine.setup.release_box`): where the box goes on the scene and which
+   walls the release removes; and the macro-rough slope (:mod:`flowpost.engine.setup.rough_slope`);
 3. the release scenario (here): :func:`state_release_scenario` writes a complete scenario that
    places the state and its box on the scene (``[bricks.state]``) and removes the release's
    walls at ``t = 0`` (:func:`release_scenario` does the same from positions alone, without the
@@ -25,8 +25,11 @@ import textwrap
 import numpy as np
 
 from flowpost.core import quaternion as quat
+from flowpost.engine.run.toml_text import dump_toml
+from flowpost.engine.shapes import Shape, brick
+from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
 
-from .packing import (
+from .box_packing import (
     BOX_CONTACT,
     BOX_WALLS,
     REFERENCE_BOX,
@@ -41,11 +44,8 @@ from .packing import (
     settle,
     settle_state,
 )
-from .placement import DEFAULT_RELEASE, PLACEMENTS, RELEASES, Placement, box_placement, release_walls
+from .release_box import DEFAULT_RELEASE, PLACEMENTS, RELEASES, Placement, box_placement, release_walls
 from .rough_slope import undulating_slope, undulation_crest
-from .shapes import Shape, brick
-from .system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
-from .toml_text import dump_toml
 
 __all__ = ["Packing", "drop_column", "settle", "prepare", "release_scenario", "scaled_box",
            "REFERENCE_BOX", "REFERENCE_COUNT", "default_cache_dir", "write_scenario",
@@ -79,7 +79,7 @@ def release_scenario(packing: Packing, slope_angle_deg: float = 45.0, drop_heigh
     transition_x : float, m
     name : str
     placement : {"lying", "upright", "above-slope"}
-        Where the box is (:mod:`flowpost.engine.placement`): lying on the slope, standing on
+        Where the box is (:mod:`flowpost.engine.setup.release_box`): lying on the slope, standing on
         it, or held with its floor's centre ``drop_height`` above it.
     clearance : float, m, optional
         Lying: the floor's distance from the slope along its normal (5 mm); upright: the
@@ -391,7 +391,7 @@ def prepare_scenario(output, count: int = 600, seed: int = 0, slope_deg: float =
                                               wavelength=rough[1], length=max(1.5, reach),
                                               extent_z=data["scene"]["extent_z"]))
     if overrides:
-        from .scenario import apply_overrides
+        from flowpost.engine.run.scenario import apply_overrides
 
         data = apply_overrides(data, list(overrides))
     said = textwrap.fill(where.describe(slope_deg, release), 96)

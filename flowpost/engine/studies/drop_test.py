@@ -15,10 +15,9 @@ from numpy.typing import ArrayLike
 
 from flowpost.core import quaternion as quat
 from flowpost.core.checks import as_array, as_nonnegative, as_positive
-
-from .shapes import Shape, box_vertices, brick
-from .system import TABLE1_BRICK_SUBSTRATE, ContactParameters, System
-from .walls import Plane, TriangleMesh
+from flowpost.engine.shapes import Shape, box_vertices, brick
+from flowpost.engine.system import TABLE1_BRICK_SUBSTRATE, ContactParameters, System
+from flowpost.engine.walls import Plane, TriangleMesh
 
 __all__ = ["drop_test", "impact", "impact_system", "FixedBrick", "lowest_point_offset"]
 
@@ -220,7 +219,7 @@ def impact(shape=None, position=(0.0, 0.05, 0.0), orientation=(1, 0, 0, 0),
         raise ValueError(f"output_interval is {output_interval}; expected a multiple of dt ({dt})")
     if target is not None and not isinstance(target, FixedBrick):
         raise ValueError(f"target is a {type(target).__name__}; expected an "
-                         "flowpost.engine.drop.FixedBrick or None")
+                         "flowpost.engine.studies.drop_test.FixedBrick or None")
     cp = _contact_parameters(contact)
     system = impact_system(shape, x0, q0, v0, w0, cp, dt, target)
     n_out = int(round(duration / output_interval))

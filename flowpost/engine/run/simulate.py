@@ -25,9 +25,10 @@ from collections.abc import Callable
 
 import numpy as np
 
+from flowpost.engine.system import System
+from flowpost.engine.walls import TriangleMesh
+
 from .scenario import Scenario, load_scenario
-from .system import System
-from .walls import TriangleMesh
 
 __all__ = ["simulate", "build_system", "SimulationError", "SimulationInterrupted",
            "checkpoint_path", "run_finished", "StopRule", "PROGRESS_LINE_S"]
@@ -58,7 +59,7 @@ def build_system(scenario: Scenario) -> System:
     common = dict(skin=scenario.output.skin, segment_edges=scenario.output.segment_edges,
                   wall_contacts=scenario.wall_contacts)
     if scenario.state is not None:
-        from .state import system_from_state
+        from flowpost.engine.state import system_from_state
 
         return system_from_state(scenario.state, list(scenario.shapes), list(scenario.walls),
                                  scenario.brick_brick, scenario.brick_substrate,

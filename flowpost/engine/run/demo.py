@@ -43,7 +43,7 @@ def demo_scenario() -> pathlib.Path:
             return pathlib.Path(str(shipped))
     except ModuleNotFoundError:             # a source checkout: examples/ is beside flowpost/
         pass
-    root = pathlib.Path(__file__).resolve().parents[2]
+    root = pathlib.Path(__file__).resolve().parents[3]     # run/ is in engine/, in flowpost/
     path = root / DEMO_SCENARIO
     if not path.exists():
         raise FileNotFoundError(f"the demo scenario {DEMO_SCENARIO} is neither installed with "
@@ -97,9 +97,10 @@ def simulate_demo(out_dir, scenario=None, overrides=(), progress: bool = False,
     """
     import time
 
+    from flowpost.engine.threads import set_threads
+
     from .scenario import load_scenario
     from .simulate import checkpoint_path, simulate
-    from .threads import set_threads
 
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

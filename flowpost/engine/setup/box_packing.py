@@ -15,8 +15,8 @@ The paper's bricks "were first dropped randomly by gravity into a box". Here:
    :func:`prepare_state` saves it with its contact history in a state file
    (:mod:`flowpost.engine.state`).
 
-Where the box then goes is :mod:`flowpost.engine.placement`; the scenario that releases it,
-:mod:`flowpost.engine.preparation`.
+Where the box then goes is :mod:`flowpost.engine.setup.release_box`; the scenario that releases
+it, :mod:`flowpost.engine.setup.preparation`.
 """
 
 from __future__ import annotations
@@ -31,10 +31,9 @@ import numpy as np
 
 from flowpost.core import quaternion as quat
 from flowpost.core.checks import as_int, as_positive
-
-from .shapes import Shape, brick
-from .system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters, System
-from .walls import Plane, Rectangle
+from flowpost.engine.shapes import Shape, brick
+from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters, System
+from flowpost.engine.walls import Plane, Rectangle
 
 __all__ = ["REFERENCE_BOX", "REFERENCE_COUNT", "SETTLE_MU", "BOX_CONTACT", "BOX_WALLS", "Packing",
            "scaled_box", "drop_column", "settle", "default_cache_dir", "prepare", "box_walls",
@@ -424,7 +423,7 @@ def prepare_state(count: int, path, box=None, shape: Shape | None = None, seed: 
     pathlib.Path
         ``path``.
     """
-    from .state import save_state
+    from flowpost.engine.state import save_state
 
     shape = brick() if shape is None else shape
     box = scaled_box(count) if box is None else tuple(float(x) for x in box)
