@@ -68,7 +68,7 @@ from numba import njit, prange
 
 from flowpost.core import quaternion as quat
 from flowpost.engine import _system_kernels as sk
-from flowpost.engine._config import JIT_PARALLEL
+from flowpost.engine._config import JIT_PARALLEL, Bodies, Books, Lists, Track, Work
 from flowpost.engine._contact_kernels import (
     CB_COLS,
     CHUNK,
@@ -170,32 +170,27 @@ _SPLIT_JIT = {**JIT_PARALLEL, "cache": False}
 
 
 @njit(**_SPLIT_JIT)
-def pair_forces(pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
-                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
-    """Contact forces of every body pair of the Verlet list (prange over chunks of pairs; each
-    chunk makes its own scratch, where the step's ``all_forces`` takes the step loop's)."""
-    P = pairs.shape[0]
+def pair_forces(params, bodies, props, lists, work):
+    """Contact forces of every body pair of ``lists`` (prange over chunks of pairs; each chunk
+    makes its own scratch, where the step's ``all_forces`` takes the step loop's; no pair
+    skipped: ``work.gap`` is empty)."""
+    P = lists.pairs.shape[0]
     nch = (P + CHUNK - 1) // CHUNK
     none = np.empty(0)
     for ci in prange(nch):
-        sc, _, cf, cb, _ = thread_scratch(1)
-        _pair_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), pairs, pos, vel, omg, rot, species,
-                    half, rad, prm, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe,
-                    overflow, none, none, sc[0], cf[0], cb[0])
+        _pair_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), 0, params, bodies, props, lists, work,
+                    none, thread_scratch(1))
 
 
 @njit(**_SPLIT_JIT)
-def wall_forces(wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive, wclass,
-                prm_w, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow):
-    """Contact forces of every body-wall pair (prange over chunks; scratch as in
+def wall_forces(params, bodies, props, walls, lists, work):
+    """Contact forces of every body-wall pair of ``lists`` (prange over chunks; scratch as in
     :func:`pair_forces`)."""
-    P = wpairs.shape[0]
+    P = lists.wpairs.shape[0]
     nch = (P + CHUNK - 1) // CHUNK
     for ci in prange(nch):
-        _, vl, cf, cb, zero = thread_scratch(1)
-        _wall_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), wpairs, pos, vel, omg, rot, species,
-                    half, rad, wtype, wdata, wactive, wclass, prm_w, dt, ofeat, oslot, ocount,
-                    nfeat, nslot, ncount, pf, pe, overflow, vl[0], cf[0], cb[0], zero)
+        _wall_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), 0, params, bodies, props, walls, lists,
+                    work, thread_scratch(1))
 
 
 def skipped_share(s):
@@ -237,7 +232,7 @@ def scenario_stretch(path, t0, t1, split=False):
     import pathlib
 
     from flowpost import engine
-    from flowpost.engine.simulate import build_system
+    from flowpost.engine.run.simulate import build_system
     from flowpost.engine.state import read_state, save_state, system_from_state
 
     sc = engine.load_scenario(path)
@@ -272,8 +267,6 @@ def time_split(s, per_step, rebuild_every):
     copies); ``per_step`` the measured s/step, ``rebuild_every`` steps between list builds."""
     n = len(s.pos)
     wa = s.wall_arrays
-    bbp = s.brick_brick.as_array()
-    wprm = s.wall_parameters()
     P = len(s.pairs)
     pf = np.zeros((P, 9))
     pe = np.zeros((P, 4))
@@ -301,6 +294,22 @@ def time_split(s, per_step, rebuild_every):
     tf2, ts2, tc2 = sk.new_slots(len(tp))
     tcounts = np.zeros(len(tp), dtype=np.int64)
     tpf, tpe, tovf = np.zeros((len(tp), 9)), np.zeros((len(tp), 4)), np.zeros(len(tp), bool)
+    # The kernels' argument groups: the system's own, the history to write and the forces in
+    # the scratch arrays above.
+    params, props, walls = s._params(), s._props(), s._walls()
+    bodies = s._bodies()
+    copies = Bodies(pos=pos_c, vel=vel_c, angmom=L_c, quat=q_c, rot=R_c, omg=w_c, force=F_c,
+                    torque=T_c)
+    track = Track(xref=s.xref, rref=s.rref, disp2=disp2, moved=np.zeros(n))
+    books = Books(diss=diss, seg=seg, seg_x0=s.seg_x0, seg_w=s.seg_w)
+    none = np.empty(0)
+    lists = Lists(pairs=s.pairs, boff=s.boff, bent=s.bent, feat=s.feat, slot=s.slot,
+                  cnt=s.cnt, feat2=f2, slot2=s2, cnt2=c2, wpairs=s.wpairs, woff=s.woff,
+                  wfeat=s.wfeat, wslot=s.wslot, wcnt=s.wcnt, wfeat2=wf2, wslot2=ws2, wcnt2=wc2)
+    work = Work(pf=pf, pe=pe, ovf=ovf, gap=none, wpf=wpf, wpe=wpe, wovf=wovf)
+    touching = lists._replace(pairs=tp, feat=tfeat, slot=tslot, cnt=tcnt, feat2=tf2,
+                              slot2=ts2, cnt2=tc2)
+    tw = work._replace(pf=tpf, pe=tpe, ovf=tovf)
     parts = {
         "broad phase (pair list + wall list + CSR), per rebuild": lambda: (
             build_pairs(s.pos, s.brad, s.skin, s.rot, s.bext), body_pair_index(s.pairs, n),
@@ -315,28 +324,22 @@ def time_split(s, per_step, rebuild_every):
         "narrow phase alone (brick-brick detection)": lambda: _narrow_only(
             s.pairs, s.pos, s.rot, s.species, s.half, s.rad, counts),
         "brick-brick detection + contact law": lambda: pair_forces(
-            s.pairs, s.pos, s.vel, s.omg, s.rot, s.species, s.half, s.rad, bbp, s.dt,
-            s.feat, s.slot, s.cnt, f2, s2, c2, pf, pe, ovf),
+            params, bodies, props, lists, work),
         "brick-substrate detection + contact law": lambda: wall_forces(
-            s.wpairs, s.pos, s.vel, s.omg, s.rot, s.species, s.half, s.rad, wa.wtype, wa.wdata,
-            s.wactive, s.wclass, wprm, s.dt, s.wfeat, s.wslot, s.wcnt, wf2, ws2, wc2, wpf, wpe,
-            wovf),
+            params, bodies, props, walls, lists, work),
         f"narrow phase alone, the {int(np.count_nonzero(s.cnt))} touching pairs only": lambda: (
             _narrow_only(tp, s.pos, s.rot, s.species, s.half, s.rad, tcounts)),
         "separating-axis test alone, the touching pairs only": lambda: (
             _sat_only(tp, s.pos, s.rot, s.species, s.half, s.rad, tcounts)),
         "detection + contact law, the touching pairs only, their history compact": lambda: (
-            pair_forces(tp, s.pos, s.vel, s.omg, s.rot, s.species, s.half, s.rad, bbp, s.dt,
-                        tfeat, tslot, tcnt, tf2, ts2, tc2, tpf, tpe, tovf)),
+            pair_forces(params, bodies, props, touching, tw)),
         "reduction per body + gravity": lambda: reduce_forces(
-            s.mass, s.gravity, s.boff, s.bent, pf, s.woff, wpf, F_c, T_c),
+            copies, props, lists, work, s.gravity),
         "integration (kick-drift + kick)": lambda: (
-            kick_drift(pos_c, vel_c, L_c, q_c, R_c, w_c, F_c, T_c, s.invm, s.invI, 0.0,
-                       s.xref, s.rref, s.bcore, s.bsweep, disp2),
-            kick(vel_c, L_c, R_c, w_c, F_c, T_c, s.invm, s.invI, 0.0)),
+            kick_drift(copies, props, track, 0.0), kick(copies, props, 0.0)),
         "energy accumulation": lambda: (
-            accumulate_dissipation(pe, 2, diss, seg, s.seg_x0, s.seg_w),
-            accumulate_wall_dissipation(wpe, s.wpairs, s.wclass, diss, seg, s.seg_x0, s.seg_w)),
+            accumulate_dissipation(pe, 2, books),
+            accumulate_wall_dissipation(wpe, s.wpairs, s.wclass, books)),
     }
     print(f"time split (best of 5, ms; share of the measured {per_step * 1e3:.3f} ms/step):")
     for name, f in parts.items():

@@ -10,6 +10,8 @@ id is 0-7 for a vertex of A against the core box of B, 8-15 for a vertex of B ag
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 from numba import njit
 
 from ._config import EDGE_MARGIN, JIT, MAX_SUBCONTACTS
@@ -32,14 +34,30 @@ __all__ = ["box_box"]
 K = MAX_SUBCONTACTS
 
 
+class Radii(NamedTuple):
+    """The sweep radii of one vertex test: ``r_box`` of the body whose core box is met,
+    ``r_vertex`` of the body whose vertices meet it, ``rs`` the pair's (their sum) and ``rs2``
+    its square."""
+
+    r_box: float
+    r_vertex: float
+    rs: float
+    rs2: float
+
+
 @njit(inline="always", **JIT)
-def _vertex_contacts(m, row0, b, sb, r_box, r_vertex, sign, sc, cf, cb, pos, rot, half, rs, rs2):
+def _vertex_contacts(m, row0, b, sb, radii, sign, sc, cf, cb, pos, rot, half):
     """The vertex-against-core-box sub-contacts of one body's eight vertices (``sc`` rows
-    ``row0 .. row0 + 7``, in the frame of body ``b``, shape ``sb``, whose core box they meet);
-    feature ids ``row0 + k``; the normal in the lab is ``sign`` times the box's outward normal
-    (+1: A's vertices on B, -1: B's on A, so it points from B to A). Each vertex's overlap (or
-    -1 when out of reach) and, for a contact, its normal and point go to rows ``16 + row0 + k``
-    for the edge-edge hand-over. Returns the new count."""
+    ``row0 .. row0 + 7``, in the frame of body ``b``, shape ``sb``, whose core box they meet;
+    the sweep radii ``radii``, a :class:`Radii`); feature ids ``row0 + k``; the normal in the
+    lab is ``sign`` times the box's outward normal (+1: A's vertices on B, -1: B's on A, so it
+    points from B to A). Each vertex's overlap (or -1 when out of reach) and, for a contact,
+    its normal and point go to rows ``16 + row0 + k`` for the edge-edge hand-over. Returns the
+    new count."""
+    r_box = radii.r_box
+    r_vertex = radii.r_vertex
+    rs = radii.rs
+    rs2 = radii.rs2
     h0 = half[sb, 0]
     h1 = half[sb, 1]
     h2 = half[sb, 2]
@@ -212,8 +230,10 @@ def box_box(i, j, pos, rot, si, sj, half, rad, sc, cf, cb):
         sc[8 + k, 1] = sc[SC_M + 0, 1] * s0 + sc[SC_M + 1, 1] * s1 + sc[SC_M + 2, 1] * s2
         sc[8 + k, 2] = sc[SC_M + 0, 2] * s0 + sc[SC_M + 1, 2] * s1 + sc[SC_M + 2, 2] * s2
     # Vertices of A against the core box of B, then of B against A (normal from B to A).
-    m = _vertex_contacts(0, 0, j, sj, rB, rA, 1.0, sc, cf, cb, pos, rot, half, rs, rs2)
-    m = _vertex_contacts(m, 8, i, si, rA, rB, -1.0, sc, cf, cb, pos, rot, half, rs, rs2)
+    m = _vertex_contacts(0, 0, j, sj, Radii(r_box=rB, r_vertex=rA, rs=rs, rs2=rs2), 1.0, sc, cf,
+                         cb, pos, rot, half)
+    m = _vertex_contacts(m, 8, i, si, Radii(r_box=rA, r_vertex=rB, rs=rs, rs2=rs2), -1.0, sc,
+                         cf, cb, pos, rot, half)
     # Edge candidates. Each filter below is a necessary condition for an edge-edge contact
     # (closest points closer than rs), so it skips work without changing any contact: a point
     # within rs of a box (or of an edge) is within rs of it along each axis of the box's frame,

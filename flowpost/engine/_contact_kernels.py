@@ -17,6 +17,9 @@ Conventions shared by every kernel here:
 - The narrow phase's scratch is per thread (:func:`thread_scratch`, row ``get_thread_id()``),
   made once by the caller: a chunk of pairs runs on one thread from start to end, and every
   scratch entry is written before it is read within one pair's test.
+- The force kernels take their arrays in the named groups of ``_config`` (``Params``,
+  ``Bodies``, ``Props``, ``Walls``, ``Lists``, ``Work``, ``Scratch``; ``Slots`` and ``Motion``
+  for the contact law), read by field name.
 """
 
 from __future__ import annotations
@@ -33,17 +36,20 @@ from ._config import (
     EN2,
     F1,
     F2,
-    F3,
     F64,
     I1,
-    I2,
     I64,
     JIT,
     JIT_PARALLEL,
     KN,
     KT,
     MAX_SUBCONTACTS,
+    MOTION,
     MU,
+    SLOTS,
+    Motion,
+    Scratch,
+    Slots,
 )
 from ._geometry_kernels import (
     CB_COLS,
@@ -126,10 +132,14 @@ def pair_gaps(pairs, pos, rot, species, half, rad, gap):
         gap[p] = best
 
 
-@njit(nt.void(I64, I64, I1, F2, I2, F3, I1, I2, F3, I1, F1, F1, F1, F1, F1, F1, F1, F64, F2, F2), **JIT)
-def contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
-                xA, vA, wA, xB, vB, wB, prm, dt, pf, pe):
+@njit(nt.void(I64, I64, I1, F2, SLOTS, SLOTS, MOTION, MOTION, F1, F64, F2, F2), **JIT)
+def contact_law(p, m, cf, cb, old, new, a, b, prm, dt, pf, pe):
     """Forces of the ``m`` sub-contacts of pair ``p`` (eqs. 1-2) and their energy increments.
+
+    ``cf``, ``cb``: the candidate contacts (the narrow phase's); ``old``, ``new``: the history
+    sets (:class:`~flowpost.engine._config.Slots`) this step reads and writes; ``a``, ``b``: the
+    pair's bodies A and B (:class:`~flowpost.engine._config.Motion`); ``prm`` the contact class;
+    results into row ``p`` of ``pf`` and ``pe``.
 
     History (f_n, f_t, h_n, normal, point) is looked up in the old slots by feature id; old slots
     without a successor are closed (their stored elastic energy is released as dissipation,
@@ -137,6 +147,18 @@ def contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
     the contact forces on the bodies with the half-step velocities, the displacement the
     integrator actually applies, so the energy balance closes up to the integrator's error.
     """
+    ofeat = old.feat
+    oslot = old.slot
+    ocount = old.cnt
+    nfeat = new.feat
+    nslot = new.slot
+    ncount = new.cnt
+    xA = a.x
+    vA = a.v
+    wA = a.w
+    xB = b.x
+    vB = b.v
+    wB = b.w
     kn = prm[KN]
     en2 = prm[EN2]
     kt = prm[KT]
@@ -338,18 +360,38 @@ def contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
 
 
 @njit(**JIT)
-def _pair_chunk(lo, hi, pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
-                ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow, gap, moved,
-                sc, cf, cb):
-    """Body pairs ``lo:hi`` (serial; called from the parallel loops), with the calling thread's
-    scratch ``sc``, ``cf``, ``cb`` (rows of :func:`thread_scratch`'s arrays).
+def _pair_chunk(lo, hi, t, params, bodies, props, lists, work, moved, scratch):
+    """Body pairs ``lo:hi`` (serial; called from the parallel loops) of ``lists.pairs``, with
+    the calling thread's row ``t`` of ``scratch``; the contact class ``params.prm_bb``.
 
-    ``gap (P,)`` bounds each pair's distance at the pose of the last list build
+    ``work.gap`` bounds each pair's distance at the pose of the last list build
     (:func:`pair_gaps`) and ``moved (N,)`` how far any point of each body has gone since; a
     pair without history whose ``moved[i] + moved[j]`` is below its gap cannot touch, and is
-    skipped with the result ``box_box`` would give (no contact). Empty arrays: no skipping.
+    skipped with the result ``box_box`` would give (no contact). A ``gap`` of fewer rows than
+    the list (empty): no skipping.
     """
-    use_gap = gap.shape[0] == pairs.shape[0]
+    pairs = lists.pairs
+    pos = bodies.pos
+    vel = bodies.vel
+    omg = bodies.omg
+    rot = bodies.rot
+    species = props.species
+    half = props.half
+    rad = props.rad
+    prm = params.prm_bb
+    dt = params.dt
+    old = Slots(feat=lists.feat, slot=lists.slot, cnt=lists.cnt)
+    new = Slots(feat=lists.feat2, slot=lists.slot2, cnt=lists.cnt2)
+    ocount = old.cnt
+    ncount = new.cnt
+    pf = work.pf
+    pe = work.pe
+    overflow = work.ovf
+    gap = work.gap
+    sc = scratch.sc[t]
+    cf = scratch.cf[t]
+    cb = scratch.cb[t]
+    use_gap = gap.shape[0] >= pairs.shape[0]
     for p in range(lo, hi):
         i = pairs[p, 0]
         j = pairs[p, 1]
@@ -367,17 +409,41 @@ def _pair_chunk(lo, hi, pairs, pos, vel, omg, rot, species, half, rad, prm, dt,
             for c in range(NPE):
                 pe[p, c] = 0.0
             continue
-        contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
-                    pos[i], vel[i], omg[i], pos[j], vel[j], omg[j], prm, dt, pf, pe)
+        contact_law(p, m, cf, cb, old, new, Motion(x=pos[i], v=vel[i], w=omg[i]),
+                    Motion(x=pos[j], v=vel[j], w=omg[j]), prm, dt, pf, pe)
 
 
 @njit(**JIT)
-def _wall_chunk(lo, hi, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
-                wclass, prm_w, dt, ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow,
-                vl, cf, cb, zero):
-    """Body-wall pairs ``lo:hi`` (the wall is B, static); element ``w`` touches with the
-    contact class ``prm_w[wclass[w]]``. ``vl``, ``cf``, ``cb``: the calling thread's scratch;
-    ``zero (3,)``: the wall's velocity and angular velocity (read only)."""
+def _wall_chunk(lo, hi, t, params, bodies, props, walls, lists, work, scratch):
+    """Body-wall pairs ``lo:hi`` of ``lists.wpairs`` (the wall is B, static), with the calling
+    thread's row ``t`` of ``scratch``; element ``w`` touches with the contact class
+    ``params.prm_w[walls.wclass[w]]``."""
+    wpairs = lists.wpairs
+    pos = bodies.pos
+    vel = bodies.vel
+    omg = bodies.omg
+    rot = bodies.rot
+    species = props.species
+    half = props.half
+    rad = props.rad
+    wtype = walls.wtype
+    wdata = walls.wdata
+    wactive = walls.wactive
+    wclass = walls.wclass
+    prm_w = params.prm_w
+    dt = params.dt
+    old = Slots(feat=lists.wfeat, slot=lists.wslot, cnt=lists.wcnt)
+    new = Slots(feat=lists.wfeat2, slot=lists.wslot2, cnt=lists.wcnt2)
+    ocount = old.cnt
+    ncount = new.cnt
+    pf = work.wpf
+    pe = work.wpe
+    overflow = work.wovf
+    vl = scratch.vl[t]
+    cf = scratch.cf[t]
+    cb = scratch.cb[t]
+    # the wall's velocity and angular velocity
+    zero = scratch.zero
     for p in range(lo, hi):
         b = wpairs[p, 0]
         w = wpairs[p, 1]
@@ -393,8 +459,8 @@ def _wall_chunk(lo, hi, wpairs, pos, vel, omg, rot, species, half, rad, wtype, w
             for c in range(NPE):
                 pe[p, c] = 0.0
             continue
-        contact_law(p, m, cf, cb, ofeat, oslot, ocount, nfeat, nslot, ncount,
-                    pos[b], vel[b], omg[b], pos[b], zero, zero, prm_w[wclass[w]], dt, pf, pe)
+        contact_law(p, m, cf, cb, old, new, Motion(x=pos[b], v=vel[b], w=omg[b]),
+                    Motion(x=pos[b], v=zero, w=zero), prm_w[wclass[w]], dt, pf, pe)
 
 
 #: Pairs per parallel work item (small enough to balance two threads).
@@ -403,41 +469,37 @@ CHUNK = 64
 
 @njit(**JIT)
 def thread_scratch(threads):
-    """The narrow phase's scratch for ``threads`` threads: ``sc (T, SCRATCH_ROWS, 7)`` and
-    ``vl (T, 8, 3)`` (box_box's and box_wall's work rows), ``cf (T, K)`` and
-    ``cb (T, K, CB_COLS)`` (a pair's candidate contacts), and ``zero (3,)``, a static wall's
-    velocity. Made once and passed to the force kernels, so that a step allocates nothing."""
-    return (np.empty((threads, SCRATCH_ROWS, 7)), np.empty((threads, 8, 3)),
-            np.empty((threads, K), dtype=np.int64), np.empty((threads, K, CB_COLS)),
-            np.zeros(3))
+    """The narrow phase's scratch for ``threads`` threads (a
+    :class:`~flowpost.engine._config.Scratch`): ``sc (T, SCRATCH_ROWS, 7)`` and ``vl (T, 8,
+    3)`` (box_box's and box_wall's work rows), ``cf (T, K)`` and ``cb (T, K, CB_COLS)`` (a
+    pair's candidate contacts), and ``zero (3,)``, a static wall's velocity. Made once and
+    passed to the force kernels, so that a step allocates nothing."""
+    return Scratch(sc=np.empty((threads, SCRATCH_ROWS, 7)), vl=np.empty((threads, 8, 3)),
+                   cf=np.empty((threads, K), dtype=np.int64),
+                   cb=np.empty((threads, K, CB_COLS)), zero=np.zeros(3))
 
 
 @njit(**JIT_PARALLEL)
-def all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
-               wclass, prm_bb, prm_w, dt,
-               ofeat, oslot, ocount, nfeat, nslot, ncount, pf, pe, overflow,
-               wofeat, woslot, wocount, wnfeat, wnslot, wncount, wpf, wpe, woverflow,
-               gap, moved, sc, vl, cf, cb, zero):
-    """Body pairs and body-wall pairs in one parallel loop (one fork-join per step); body
-    pairs that cannot touch are skipped by ``gap`` and ``moved`` (see ``_pair_chunk``).
-    ``sc``, ``vl``, ``cf``, ``cb``, ``zero``: :func:`thread_scratch`'s arrays, for at least
-    as many threads as run the loop."""
-    P = pairs.shape[0]
-    W = wpairs.shape[0]
+def all_forces(params, bodies, props, walls, lists, work, moved, scratch):
+    """Body pairs and body-wall pairs in one parallel loop (one fork-join per step), their
+    results into ``work``'s rows and the history ``lists.feat2`` ... (``wfeat2`` ...); body
+    pairs that cannot touch are skipped by ``work.gap`` and ``moved`` (see ``_pair_chunk``).
+    The history and work arrays may be buffers longer than the lists (``P`` and ``W`` rows of
+    them are used); ``scratch``: from :func:`thread_scratch`, for at least as many threads as
+    run the loop."""
+    P = lists.pairs.shape[0]
+    W = lists.wpairs.shape[0]
     ncp = (P + CHUNK - 1) // CHUNK
     ncw = (W + CHUNK - 1) // CHUNK
     for ci in prange(ncp + ncw):
         t = get_thread_id()
         if ci < ncp:
-            _pair_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), pairs, pos, vel, omg, rot,
-                        species, half, rad, prm_bb, dt, ofeat, oslot, ocount, nfeat, nslot,
-                        ncount, pf, pe, overflow, gap, moved, sc[t], cf[t], cb[t])
+            _pair_chunk(ci * CHUNK, min(P, (ci + 1) * CHUNK), t, params, bodies, props, lists,
+                        work, moved, scratch)
         else:
             c = ci - ncp
-            _wall_chunk(c * CHUNK, min(W, (c + 1) * CHUNK), wpairs, pos, vel, omg, rot,
-                        species, half, rad, wtype, wdata, wactive, wclass, prm_w, dt, wofeat,
-                        woslot, wocount, wnfeat, wnslot, wncount, wpf, wpe, woverflow,
-                        vl[t], cf[t], cb[t], zero)
+            _wall_chunk(c * CHUNK, min(W, (c + 1) * CHUNK), t, params, bodies, props, walls,
+                        lists, work, scratch)
 
 
 @njit(**JIT)

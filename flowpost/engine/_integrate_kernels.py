@@ -110,10 +110,14 @@ def _moved2(b, pos, rot, xref, rref, bcore, bsweep):
     return d * d
 
 
-@njit(nt.void(I64, F2, F2, F2, F2, F3, F2, F2, F64, F2, F3, F2, F1, F1), **JIT)
-def _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, rref, bcore, bsweep,
-                disp2):
-    """Drift body b by dt: position, orientation (midpoint rule), half-step lab omega."""
+# The per-body helpers take plain arrays, not groups: a field read from a group is a new
+# reference to its array (an atomic count up and down), which a helper called once per body
+# per step pays on every call; the parallel loops read their groups' fields once, before the
+# loop.
+@njit(nt.void(I64, F2, F2, F2, F2, F3, F2, F2, F64), **JIT)
+def _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt):
+    """Drift body b by dt: position, orientation (midpoint rule), half-step lab omega (the
+    callers then bound its displacement, ``_moved2``)."""
     for k in range(3):
         pos[b, k] += dt * vel[b, k]
     q0, q1, q2, q3 = quat[b, 0], quat[b, 1], quat[b, 2], quat[b, 3]
@@ -127,27 +131,34 @@ def _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, rref, bcore
     quat[b, 3] = q3
     quat_to_matrix(q0, q1, q2, q3, rot[b])
     lab_omega(rot[b], angmom[b], invI[b], omg[b])
-    disp2[b] = _moved2(b, pos, rot, xref, rref, bcore, bsweep)
 
 
 @njit(**JIT_PARALLEL)
-def kick_drift(pos, vel, angmom, quat, rot, omg, force, torque, invm, invI, dt, xref, rref,
-               bcore, bsweep, disp2):
-    """Half kick with the forces of the current step, then a full drift; ``omg`` becomes the
-    half-step angular velocity (lab), ``disp2`` the squared bound on the displacement of any
-    point of the body since the pose (``xref``, ``rref``) of the last list build."""
+def kick_drift(bodies, props, track, dt):
+    """Half kick with the forces of the current step, then a full drift; ``bodies.omg``
+    becomes the half-step angular velocity (lab), ``track.disp2`` the squared bound on the
+    displacement of any point of the body since the pose (``track.xref``, ``track.rref``) of
+    the last list build."""
+    pos, vel, angmom, quat, rot, omg = (bodies.pos, bodies.vel, bodies.angmom, bodies.quat,
+                                        bodies.rot, bodies.omg)
+    force, torque = bodies.force, bodies.torque
+    invm, invI, bcore, bsweep = props.invm, props.invI, props.bcore, props.bsweep
+    xref, rref, disp2 = track.xref, track.rref, track.disp2
     n = pos.shape[0]
     for b in prange(n):
         for k in range(3):
             vel[b, k] += 0.5 * dt * force[b, k] * invm[b]
             angmom[b, k] += 0.5 * dt * torque[b, k]
-        _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, rref, bcore, bsweep,
-                    disp2)
+        _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt)
+        disp2[b] = _moved2(b, pos, rot, xref, rref, bcore, bsweep)
 
 
 @njit(**JIT_PARALLEL)
-def kick(vel, angmom, rot, omg, force, torque, invm, invI, dt):
-    """Second half kick; ``omg`` becomes the full-step angular velocity (lab)."""
+def kick(bodies, props, dt):
+    """Second half kick; ``bodies.omg`` becomes the full-step angular velocity (lab)."""
+    vel, angmom, rot, omg = bodies.vel, bodies.angmom, bodies.rot, bodies.omg
+    force, torque = bodies.force, bodies.torque
+    invm, invI = props.invm, props.invI
     n = vel.shape[0]
     for b in prange(n):
         for k in range(3):
@@ -194,28 +205,40 @@ def _reduce_body(b, mass, gravity, boff, bent, pf, woff, wpf, force, torque):
 
 
 @njit(**JIT_PARALLEL)
-def reduce_forces(mass, gravity, boff, bent, pf, woff, wpf, force, torque):
-    """Per-body force and torque: gravity + the pair results of the body's pairs (explicit
-    reduction in a fixed order, so results do not depend on thread scheduling)."""
+def reduce_forces(bodies, props, lists, work, gravity):
+    """Per-body force and torque (into ``bodies.force``, ``bodies.torque``): ``gravity`` + the
+    pair results ``work.pf``, ``work.wpf`` of the body's pairs (``lists.boff``, ``lists.bent``,
+    ``lists.woff``), an explicit reduction in a fixed order, so results do not depend on
+    thread scheduling."""
+    force, torque = bodies.force, bodies.torque
+    mass = props.mass
+    boff, bent, woff = lists.boff, lists.bent, lists.woff
+    pf, wpf = work.pf, work.wpf
     n = mass.shape[0]
     for b in prange(n):
         _reduce_body(b, mass, gravity, boff, bent, pf, woff, wpf, force, torque)
 
 
 @njit(**JIT_PARALLEL)
-def reduce_kick_drift(mass, gravity, boff, bent, pf, woff, wpf, force, torque,
-                      pos, vel, angmom, quat, rot, omg, invm, invI, dt, xref, rref, bcore,
-                      bsweep, disp2):
-    """Fused step boundary: reduce the last forces, kick by a full dt (the second half kick of
-    one step and the first of the next) and drift; one fork-join instead of three."""
+def reduce_kick_drift(bodies, props, lists, work, track, gravity, dt):
+    """Fused step boundary: reduce the last forces (:func:`reduce_forces`), kick by a full dt
+    (the second half kick of one step and the first of the next) and drift
+    (:func:`kick_drift`); one fork-join instead of three."""
+    pos, vel, angmom, quat, rot, omg = (bodies.pos, bodies.vel, bodies.angmom, bodies.quat,
+                                        bodies.rot, bodies.omg)
+    force, torque = bodies.force, bodies.torque
+    mass, invm, invI, bcore, bsweep = props.mass, props.invm, props.invI, props.bcore, props.bsweep
+    boff, bent, woff = lists.boff, lists.bent, lists.woff
+    pf, wpf = work.pf, work.wpf
+    xref, rref, disp2 = track.xref, track.rref, track.disp2
     n = mass.shape[0]
     for b in prange(n):
         _reduce_body(b, mass, gravity, boff, bent, pf, woff, wpf, force, torque)
         for k in range(3):
             vel[b, k] += dt * force[b, k] * invm[b]
             angmom[b, k] += dt * torque[b, k]
-        _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt, xref, rref, bcore, bsweep,
-                    disp2)
+        _drift_body(b, pos, vel, angmom, quat, rot, omg, invI, dt)
+        disp2[b] = _moved2(b, pos, rot, xref, rref, bcore, bsweep)
 
 
 @njit(nt.void(F2, I64, I64, F1, F2, F64, F64), **JIT)
@@ -234,12 +257,17 @@ def _add_dissipation(pe, p, column, diss, seg, x0, width):
 
 
 @njit(**JIT)
-def accumulate_dissipation(pe, column, diss, seg, x0, width):
-    """Add a step's per-pair dissipation to the cumulative totals and the X segments.
+def accumulate_dissipation(pe, column, books):
+    """Add a step's per-pair dissipation ``pe`` to the cumulative totals and the X segments of
+    ``books``.
 
     ``column`` is 0 for brick-substrate pairs (columns bs_normal, bs_tangential) and 2 for
     brick-brick pairs. Contacts outside the segment range go to the first or last segment.
     """
+    diss = books.diss
+    seg = books.seg
+    x0 = books.seg_x0
+    width = books.seg_w
     for p in range(pe.shape[0]):
         if pe[p, 3] == 0.0:
             continue
@@ -247,13 +275,17 @@ def accumulate_dissipation(pe, column, diss, seg, x0, width):
 
 
 @njit(**JIT)
-def accumulate_wall_dissipation(wpe, wpairs, wclass, diss, seg, x0, width):
-    """Body-wall pairs' dissipation, booked by the element's contact class.
+def accumulate_wall_dissipation(wpe, wpairs, wclass, books):
+    """Body-wall pairs' dissipation, booked by the element's contact class ``wclass``.
 
     Class 0 (brick_substrate) goes to columns 0-1 of the totals and of the X segments (the
     paper's Fig. 9b); class ``c >= 1`` (a wall class of its own, such as the release box) to
     columns ``4 + 2 (c - 1)`` and ``+ 1`` of the totals only: it is not substrate dissipation.
     """
+    diss = books.diss
+    seg = books.seg
+    x0 = books.seg_x0
+    width = books.seg_w
     no_seg = seg[:0]
     for p in range(wpe.shape[0]):
         if wpe[p, 3] == 0.0:

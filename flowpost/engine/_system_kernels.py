@@ -12,14 +12,19 @@ One step (kick-drift-kick velocity Verlet):
    end of the call);
 5. the step's dissipation into the cumulative totals and X segments; swap history buffers.
 
+Arguments: the arrays travel in the named groups of ``_config`` (``Params``, ``Bodies``,
+``Props``, ``Walls``, ``Track``, ``Books``, ``Lists``, ``Work``, ``Scratch``), each field read by
+name; a kernel reads a group's fields into locals before its loops, since each read of a field is
+a new reference to its array (an atomic count up and down).
+
 Memory: the loop allocates nothing while the lists fit their buffers. The history and the
 per-pair work arrays are capacity buffers, made by the caller (:func:`new_slots`,
 :func:`new_work`, ``thread_scratch``) with room to spare (:func:`capacity`) and reused across
-rebuilds; the kernels see views of the used rows (``feat[:P]``). A rebuild carries the history
-from the current buffers into the next ones and cleans the rest (:func:`carry_into`), so both
-hold exactly what freshly made ones would; only a list longer than its buffers makes larger ones
-(half as large again). The list builders themselves still allocate at a rebuild (the cell list,
-the pair lists and their CSR: O(N + P) integers).
+rebuilds; the kernels take the whole buffers and use the rows of their lists (``P``, ``W``). A
+rebuild carries the history from the current buffers into the next ones and cleans the rest
+(:func:`carry_into`), so both hold exactly what freshly made ones would; only a list longer than
+its buffers makes larger ones (half as large again). The list builders themselves still allocate
+at a rebuild (the cell list, the pair lists and their CSR: O(N + P) integers).
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._config import JIT, MAX_SUBCONTACTS
+from ._config import JIT, MAX_SUBCONTACTS, Lists, Params, Work
 from ._contact_kernels import NPE, NPF, NSLOT, all_forces, pair_gaps
 from ._integrate_kernels import (
     accumulate_dissipation,
@@ -120,60 +125,103 @@ def carry_into(old_pairs, feat, slot, cnt, feat2, slot2, cnt2, new_pairs, stride
 
 
 @njit(**JIT)
-def advance(nsteps, pending, finish, dt, gravity, skin, vmax_step,
-            pos, vel, angmom, quat, rot, omg, force, torque, mass, invm, invI,
-            species, half, rad, brad, bcore, bsweep, bext,
-            wtype, wdata, wactive, wclass, wlo, whi, prm_bb, prm_w,
-            xref, rref, disp2, diss, seg, seg_x0, seg_w,
-            pairs, boff, bent, feat, slot, cnt, feat2, slot2, cnt2,
-            wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2,
-            pf, pe, ovf, gap, wpf, wpe, wovf, moved, sc, vl, cf, cb, zero):
-    """Run up to ``nsteps`` steps. Returns ``(done, status, rebuilds, overflow, lists...,
-    work..., pending)``.
+def _with_room(work, P, W):
+    """These work buffers if they hold ``P`` body pairs and ``W`` body-wall pairs, else (side by
+    side) new ones of :func:`capacity` rows."""
+    pf, pe, ovf = work_with_room(work.pf, work.pe, work.ovf, P)
+    gap = gap_with_room(work.gap, P)
+    wpf, wpe, wovf = work_with_room(work.wpf, work.wpe, work.wovf, W)
+    return Work(pf=pf, pe=pe, ovf=ovf, gap=gap, wpf=wpf, wpe=wpe, wovf=wovf)
+
+
+@njit(**JIT)
+def _swapped(lists):
+    """The lists with their two history sets exchanged: the next step reads what this one
+    wrote."""
+    return Lists(pairs=lists.pairs, boff=lists.boff, bent=lists.bent,
+                 feat=lists.feat2, slot=lists.slot2, cnt=lists.cnt2,
+                 feat2=lists.feat, slot2=lists.slot, cnt2=lists.cnt,
+                 wpairs=lists.wpairs, woff=lists.woff,
+                 wfeat=lists.wfeat2, wslot=lists.wslot2, wcnt=lists.wcnt2,
+                 wfeat2=lists.wfeat, wslot2=lists.wslot, wcnt2=lists.wcnt)
+
+
+@njit(**JIT)
+def _rebuilt(bodies, props, walls, skin, lists):
+    """New Verlet lists from the current positions, the history carried into them
+    (:func:`carry_into`)."""
+    pos = bodies.pos
+    n = pos.shape[0]
+    npairs = build_pairs(pos, props.brad, skin, bodies.rot, props.bext)
+    feat, slot, cnt, feat2, slot2, cnt2 = carry_into(
+        lists.pairs, lists.feat, lists.slot, lists.cnt, lists.feat2, lists.slot2, lists.cnt2,
+        npairs, n)
+    boff, bent = body_pair_index(npairs, n)
+    nw, woff = build_wall_pairs(pos, props.brad, skin, walls.wtype, walls.wdata, walls.wactive,
+                                walls.lo, walls.hi)
+    wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2 = carry_into(
+        lists.wpairs, lists.wfeat, lists.wslot, lists.wcnt, lists.wfeat2, lists.wslot2,
+        lists.wcnt2, nw, walls.wtype.shape[0])
+    return Lists(pairs=npairs, boff=boff, bent=bent, feat=feat, slot=slot, cnt=cnt,
+                 feat2=feat2, slot2=slot2, cnt2=cnt2, wpairs=nw, woff=woff, wfeat=wfeat,
+                 wslot=wslot, wcnt=wcnt, wfeat2=wfeat2, wslot2=wslot2, wcnt2=wcnt2)
+
+
+@njit(**JIT)
+def advance(nsteps, pending, finish, params, bodies, props, walls, track, books, lists, work,
+            scratch):
+    """Run up to ``nsteps`` steps. Returns ``(done, status, rebuilds, overflow, lists, work,
+    pending)``.
+
+    The arrays come in the named groups of ``_config``: ``params`` (:class:`Params`),
+    ``bodies`` (:class:`Bodies`, advanced in place), ``props`` (:class:`Props`), ``walls``
+    (:class:`Walls`), ``track`` (:class:`Track`), ``books`` (:class:`Books`, added to),
+    ``lists`` (:class:`Lists`), ``work`` (:class:`Work`) and ``scratch`` (:class:`Scratch`,
+    from ``thread_scratch``).
 
     ``pending``: the previous call ended with ``finish=False``, its last forces computed (in
-    ``pf``, ``wpf``) but not yet reduced and kicked; ``finish=False`` ends this call so too.
-    A run split into calls that way takes exactly the steps of one call (the fused boundary
-    kick of ``reduce_kick_drift`` rounds differently from two half kicks), so that the
+    ``work.pf``, ``work.wpf``) but not yet reduced and kicked; ``finish=False`` ends this call
+    so too. A run split into calls that way takes exactly the steps of one call (the fused
+    boundary kick of ``reduce_kick_drift`` rounds differently from two half kicks), so that the
     adaptive thread count can cut the steps where it likes without changing a bit; a call
     with ``finish=True`` leaves the velocities at the full step, as outputs need them.
 
-    Wall element ``w`` touches with the contact class ``prm_w[wclass[w]]`` (class 0:
-    brick_substrate); ``diss`` has 4 columns plus 2 per further wall class.
+    Wall element ``w`` touches with the contact class ``params.prm_w[walls.wclass[w]]`` (class
+    0: brick_substrate); ``books.diss`` has 4 columns plus 2 per further wall class.
 
-    ``feat`` ... ``cnt2`` and ``wfeat`` ... ``wcnt2`` are history buffers of at least ``P``
-    (``pairs``) and ``W`` (``wpairs``) rows, clean beyond the used ones; ``pf, pe, ovf`` and
-    ``wpf, wpe, wovf`` work buffers of as many (:func:`new_work`), ``gap (P,)``,
-    ``moved (N,)``; ``sc`` ...
-    ``zero`` the per-thread scratch (``thread_scratch``). They come back in the same order,
-    larger ones where a list outgrew them.
+    The history arrays of ``lists`` are buffers of at least ``P`` (``pairs``) and ``W``
+    (``wpairs``) rows, clean beyond the used ones; ``work`` holds buffers of as many
+    (:func:`new_work`; ``gap (P,)``), ``track.moved (N,)``. The kernels take the whole buffers
+    (the lists' lengths say which rows they use). The lists and work buffers that come back
+    are these, or larger ones where a list outgrew them.
 
     status 0: all steps done; 2: a body moved more than ``vmax_step`` in one step or a
     non-finite value appeared (the state is that of the offending step).
     """
+    pos = bodies.pos
+    vel = bodies.vel
+    disp2 = track.disp2
+    moved = track.moved
+    dt = params.dt
+    skin = params.skin
+    gravity = params.gravity
     n = pos.shape[0]
     status = 0
     rebuilds = 0
     overflow = 0
     done = 0
-    P = pairs.shape[0]
-    W = wpairs.shape[0]
-    pf, pe, ovf = work_with_room(pf, pe, ovf, P)
-    gap = gap_with_room(gap, P)
-    wpf, wpe, wovf = work_with_room(wpf, wpe, wovf, W)
+    work = _with_room(work, lists.pairs.shape[0], lists.wpairs.shape[0])
     # Pairs that cannot touch yet are skipped: their distance bound at the pose of the last
     # list build (xref, rref) against how far their bodies have moved since. A call that
     # continues a pending one finds the bounds of the same build in ``gap`` already.
     if not pending:
-        pair_gaps(pairs, xref, rref, species, half, rad, gap[:P])
+        pair_gaps(lists.pairs, track.xref, track.rref, props.species, props.half, props.rad,
+                  work.gap[:lists.pairs.shape[0]])
     for _ in range(nsteps):
         if pending:  # forces of the last step computed but not yet reduced and kicked
-            reduce_kick_drift(mass, gravity, boff, bent, pf[:P], woff, wpf[:W], force, torque,
-                              pos, vel, angmom, quat, rot, omg, invm, invI, dt, xref, rref,
-                              bcore, bsweep, disp2)
+            reduce_kick_drift(bodies, props, lists, work, track, gravity, dt)
         else:
-            kick_drift(pos, vel, angmom, quat, rot, omg, force, torque, invm, invI, dt, xref,
-                       rref, bcore, bsweep, disp2)
+            kick_drift(bodies, props, track, dt)
         pending = False
         dmax = 0.0
         vmax = 0.0
@@ -187,78 +235,55 @@ def advance(nsteps, pending, finish, dt, gravity, skin, vmax_step,
                 vmax = v2
             if not (math.isfinite(disp2[b]) and math.isfinite(v2)):
                 finite = False
-        if not finite or math.sqrt(vmax) * dt > vmax_step:
+        if not finite or math.sqrt(vmax) * dt > params.vmax_step:
             status = 2
             break
         if dmax > 0.25 * skin * skin:
             rebuilds += 1
-            npairs = build_pairs(pos, brad, skin, rot, bext)
-            feat, slot, cnt, feat2, slot2, cnt2 = carry_into(pairs, feat, slot, cnt, feat2,
-                                                             slot2, cnt2, npairs, n)
-            pairs = npairs
-            P = pairs.shape[0]
-            boff, bent = body_pair_index(pairs, n)
-            nw, woff = build_wall_pairs(pos, brad, skin, wtype, wdata, wactive, wlo, whi)
-            wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2 = carry_into(
-                wpairs, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, nw, wtype.shape[0])
-            wpairs = nw
-            W = wpairs.shape[0]
-            pf, pe, ovf = work_with_room(pf, pe, ovf, P)
-            gap = gap_with_room(gap, P)
-            wpf, wpe, wovf = work_with_room(wpf, wpe, wovf, W)
-            xref[:] = pos
-            rref[:] = rot
-            pair_gaps(pairs, xref, rref, species, half, rad, gap[:P])
+            lists = _rebuilt(bodies, props, walls, skin, lists)
+            work = _with_room(work, lists.pairs.shape[0], lists.wpairs.shape[0])
+            track.xref[:] = pos
+            track.rref[:] = bodies.rot
+            pair_gaps(lists.pairs, track.xref, track.rref, props.species, props.half,
+                      props.rad, work.gap[:lists.pairs.shape[0]])
             moved[:] = 0.0
-        all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
-                   wclass, prm_bb, prm_w, dt, feat[:P], slot[:P], cnt[:P], feat2[:P],
-                   slot2[:P], cnt2[:P], pf[:P], pe[:P], ovf[:P], wfeat[:W], wslot[:W],
-                   wcnt[:W], wfeat2[:W], wslot2[:W], wcnt2[:W], wpf[:W], wpe[:W], wovf[:W],
-                   gap[:P], moved, sc, vl, cf, cb, zero)
+        all_forces(params, bodies, props, walls, lists, work, moved, scratch)
         pending = True
-        accumulate_wall_dissipation(wpe[:W], wpairs, wclass, diss, seg, seg_x0, seg_w)
-        accumulate_dissipation(pe[:P], 2, diss, seg, seg_x0, seg_w)
+        P = lists.pairs.shape[0]
+        W = lists.wpairs.shape[0]
+        accumulate_wall_dissipation(work.wpe[:W], lists.wpairs, walls.wclass, books)
+        accumulate_dissipation(work.pe[:P], 2, books)
+        # a group's field read once, not in the loop (each read is a new reference)
+        ovf = work.ovf
+        wovf = work.wovf
         for p in range(P):
             overflow += ovf[p]
         for p in range(W):
             overflow += wovf[p]
-        feat, feat2 = feat2, feat
-        slot, slot2 = slot2, slot
-        cnt, cnt2 = cnt2, cnt
-        wfeat, wfeat2 = wfeat2, wfeat
-        wslot, wslot2 = wslot2, wslot
-        wcnt, wcnt2 = wcnt2, wcnt
+        lists = _swapped(lists)
         done += 1
     if pending and (finish or status != 0):
-        reduce_forces(mass, gravity, boff, bent, pf[:P], woff, wpf[:W], force, torque)
-        kick(vel, angmom, rot, omg, force, torque, invm, invI, dt)
+        reduce_forces(bodies, props, lists, work, gravity)
+        kick(bodies, props, dt)
         pending = False
-    return (done, status, rebuilds, overflow,
-            pairs, boff, bent, feat, slot, cnt, feat2, slot2, cnt2,
-            wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2,
-            pf, pe, ovf, gap, wpf, wpe, wovf, pending)
+    return done, status, rebuilds, overflow, lists, work, pending
 
 
 @njit(**JIT)
-def initial_forces(gravity, pos, vel, omg, rot, force, torque, mass, species, half, rad,
-                   wtype, wdata, wactive, wclass, prm_bb, prm_w,
-                   pairs, boff, bent, feat, slot, cnt, feat2, slot2, cnt2,
-                   wpairs, woff, wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2,
-                   sc, vl, cf, cb, zero):
-    """Forces at the initial state (dt = 0: no increments, only overlaps present at start).
-    ``sc`` ... ``zero``: the per-thread scratch (``thread_scratch``), as for :func:`advance`."""
-    pf = np.zeros((pairs.shape[0], NPF))
-    pe = np.zeros((pairs.shape[0], NPE))
-    ovf = np.zeros(pairs.shape[0], dtype=np.bool_)
-    wpf = np.zeros((wpairs.shape[0], NPF))
-    wpe = np.zeros((wpairs.shape[0], NPE))
-    wovf = np.zeros(wpairs.shape[0], dtype=np.bool_)
+def initial_forces(params, bodies, props, walls, lists, scratch):
+    """Forces at the initial state (dt = 0: no increments, only overlaps present at start),
+    into ``bodies.force`` and ``bodies.torque``. The groups as for :func:`advance`; the
+    history of ``lists`` may be buffers longer than the lists."""
+    P = lists.pairs.shape[0]
+    W = lists.wpairs.shape[0]
     # The step's own kernel, every pair evaluated (no gaps: nothing skipped): a simulation
     # then compiles one parallel force loop, not three (the benchmark's time split,
     # bench/engine_bench.py, runs the same chunks apart).
     none = np.empty(0)
-    all_forces(pairs, wpairs, pos, vel, omg, rot, species, half, rad, wtype, wdata, wactive,
-               wclass, prm_bb, prm_w, 0.0, feat, slot, cnt, feat2, slot2, cnt2, pf, pe, ovf,
-               wfeat, wslot, wcnt, wfeat2, wslot2, wcnt2, wpf, wpe, wovf, none, none,
-               sc, vl, cf, cb, zero)
-    reduce_forces(mass, gravity, boff, bent, pf, woff, wpf, force, torque)
+    work = Work(pf=np.zeros((P, NPF)), pe=np.zeros((P, NPE)), ovf=np.zeros(P, dtype=np.bool_),
+                gap=none, wpf=np.zeros((W, NPF)), wpe=np.zeros((W, NPE)),
+                wovf=np.zeros(W, dtype=np.bool_))
+    at_rest = Params(dt=0.0, gravity=params.gravity, skin=params.skin,
+                     vmax_step=params.vmax_step, prm_bb=params.prm_bb, prm_w=params.prm_w)
+    all_forces(at_rest, bodies, props, walls, lists, work, none, scratch)
+    reduce_forces(bodies, props, lists, work, params.gravity)

@@ -21,7 +21,18 @@ from flowpost.core.checks import as_array, as_positive, as_quaternions, check_sa
 from flowpost.io.schema import ENERGY_NAMES
 
 from . import _system_kernels as sk
-from ._config import DEFAULT_SKIN, GRAVITY
+from ._config import (
+    DEFAULT_SKIN,
+    GRAVITY,
+    Bodies,
+    Books,
+    Lists,
+    Params,
+    Props,
+    Track,
+    Walls,
+    Work,
+)
 from ._contact_kernels import NSLOT, elastic_energy, thread_scratch, wall_elastic_energy
 from ._integrate_kernels import lab_omega, quat_to_matrix
 from ._neighbour_kernels import body_pair_index, build_pairs, build_wall_pairs, carry_history
@@ -87,26 +98,16 @@ class AdvanceResult:
     overflow: int
 
 
-# The Verlet lists and contact history, in the order the kernels take them (short names, as the
-# kernels' arguments; a b... name is of body pairs, a w... name of body-wall pairs):
-#   pairs (P, 2)         body pairs within the skin          wpairs (W, 2)  body, wall element
-#   boff (N + 1,)        body b's entries are bent[boff[b]:boff[b + 1]]   (CSR offsets)
-#   bent                 pair index << 1 | side (0: the body is the pair's first, 1: second)
-#   woff (N + 1,)        body b's wall pairs are wpairs[woff[b]:woff[b + 1]]
-#   feat, slot, cnt      this step's sub-contacts per pair: feature ids (P, K), slot values
-#                        (P, K, NSLOT; columns S_* of _contact_kernels), count (P,)
-#   feat2, slot2, cnt2   the same for the next step (the two sets are swapped after each step)
-_LIST_NAMES = ("pairs", "boff", "bent", "feat", "slot", "cnt", "feat2", "slot2", "cnt2",
-               "wpairs", "woff", "wfeat", "wslot", "wcnt", "wfeat2", "wslot2", "wcnt2")
-# The history arrays above are views of the used rows (P or W) of capacity buffers (``_buf``),
-# which the step loop reuses across rebuilds and grows only when a list outgrows them; their
-# rows beyond the used ones are clean (feature -1, zeros). Checkpoints store the views.
+# The Verlet lists and contact history: the fields of the kernels' group
+# flowpost.engine._config.Lists, which says what each holds (short names, as in the kernels; a
+# b... name is of body pairs, a w... name of body-wall pairs). The System keeps them as
+# attributes of these names and hands them to the kernels by name.
+_LIST_NAMES = Lists._fields
+# The history arrays among them are views of the used rows (P or W) of capacity buffers
+# (``_buf``), which the step loop reuses across rebuilds and grows only when a list outgrows them;
+# their rows beyond the used ones are clean (feature -1, zeros). Checkpoints store the views.
 _PAIR_HISTORY = ("feat", "slot", "cnt", "feat2", "slot2", "cnt2")
 _WALL_HISTORY = ("wfeat", "wslot", "wcnt", "wfeat2", "wslot2", "wcnt2")
-# The step loop's work buffers, in the order of the kernel's arguments (flowpost.engine._system_kernels):
-# per body pair forces, energy increments, overflow flags, distance bounds; per body-wall pair
-# the first three.
-_WORK_NAMES = ("pf", "pe", "ovf", "gap", "wpf", "wpe", "wovf")
 _STATE_NAMES = ("pos", "vel", "angmom", "quat", "rot", "omg", "force", "torque", "xref", "rref",
                 "diss", "seg", "wactive")
 
@@ -223,22 +224,22 @@ class System:
         self.time = 0.0
         self.overflow = 0
         self.rebuilds = 0
-        # The step loop's buffers (flowpost.engine._system_kernels): the work buffers are made to size
-        # by the first advance; the scratch has a row for each thread Numba may run.
-        self._work = dict(zip(_WORK_NAMES, sk.new_work(0) + (np.zeros(0),) + sk.new_work(0),
-                              strict=True))
+        # The step loop's buffers (flowpost.engine._system_kernels): the work buffers (the fields
+        # of flowpost.engine._config.Work: per body pair forces, energy increments, overflow
+        # flags, distance bounds; per body-wall pair the first three) are made to size by the
+        # first advance; the scratch has a row for each thread Numba may run.
+        pf, pe, ovf = sk.new_work(0)
+        wpf, wpe, wovf = sk.new_work(0)
+        self._work = {"pf": pf, "pe": pe, "ovf": ovf, "gap": np.zeros(0), "wpf": wpf,
+                      "wpe": wpe, "wovf": wovf}
         self._moved = np.zeros(n)
         # True only between the chunks of one advance (forces computed, not yet kicked)
         self._pending = False
         self._scratch = thread_scratch(numba.config.NUMBA_NUM_THREADS)
         self._apply_wall_removal()
         self._build_lists()
-        lists = [getattr(self, k) for k in _LIST_NAMES]
-        sk.initial_forces(self.gravity, self.pos, self.vel, self.omg, self.rot, self.force,
-                          self.torque, self.mass, self.species, self.half, self.rad,
-                          wa.wtype, wa.wdata, self.wactive, self.wclass,
-                          self.brick_brick.as_array(), self.wall_parameters(), *lists,
-                          *self._scratch)
+        sk.initial_forces(self._params(), self._bodies(), self._props(), self._walls(),
+                          Lists(**{k: getattr(self, k) for k in _LIST_NAMES}), self._scratch)
         self._swap()
         self.diss[:] = 0.0
 
@@ -268,7 +269,29 @@ class System:
 
     def _lists(self):
         """The lists and history as the kernels take them (the history's whole buffers)."""
-        return [self._buf[k] if k in self._buf else getattr(self, k) for k in _LIST_NAMES]
+        return Lists(**{k: self._buf[k] if k in self._buf else getattr(self, k)
+                        for k in _LIST_NAMES})
+
+    # The kernels' other argument groups (flowpost.engine._config), made afresh at each call
+    # from the attributes (which a checkpoint's load replaces).
+    def _params(self):
+        return Params(dt=self.dt, gravity=self.gravity, skin=self.skin,
+                      vmax_step=self.vmax_step, prm_bb=self.brick_brick.as_array(),
+                      prm_w=self.wall_parameters())
+
+    def _bodies(self):
+        return Bodies(pos=self.pos, vel=self.vel, angmom=self.angmom, quat=self.quat,
+                      rot=self.rot, omg=self.omg, force=self.force, torque=self.torque)
+
+    def _props(self):
+        return Props(mass=self.mass, invm=self.invm, invI=self.invI, species=self.species,
+                     half=self.half, rad=self.rad, brad=self.brad, bcore=self.bcore,
+                     bsweep=self.bsweep, bext=self.bext)
+
+    def _walls(self):
+        wa = self.wall_arrays
+        return Walls(wtype=wa.wtype, wdata=wa.wdata, wactive=self.wactive, wclass=self.wclass,
+                     lo=wa.lo, hi=wa.hi)
 
     def rebuild_lists(self):
         """Rebuild the Verlet lists now from the current positions, carrying the contact
@@ -363,33 +386,27 @@ class System:
         """:meth:`advance` in one kernel call on Numba's current thread count. ``finish=False``
         leaves the last step's forces pending, for the next call to reduce and kick (the state
         is then between two steps: only :meth:`advance` itself does this, between chunks)."""
-        wa = self.wall_arrays
         threads = numba.get_num_threads()
         # Small systems run faster on one thread: a parallel launch costs more than their work.
         if len(self.pos) < SERIAL_BELOW:
             numba.set_num_threads(1)
         try:
             out = sk.advance(
-                int(nsteps), self._pending, bool(finish), self.dt, self.gravity, self.skin, self.vmax_step,
-                self.pos, self.vel, self.angmom, self.quat, self.rot, self.omg, self.force,
-                self.torque, self.mass, self.invm, self.invI, self.species, self.half, self.rad,
-                self.brad, self.bcore, self.bsweep, self.bext, wa.wtype, wa.wdata,
-                self.wactive, self.wclass, wa.lo, wa.hi,
-                self.brick_brick.as_array(), self.wall_parameters(),
-                self.xref, self.rref, self.disp2, self.diss, self.seg, self.seg_x0, self.seg_w,
-                *self._lists(), *(self._work[k] for k in _WORK_NAMES), self._moved,
-                *self._scratch)
+                int(nsteps), self._pending, bool(finish), self._params(), self._bodies(),
+                self._props(), self._walls(),
+                Track(xref=self.xref, rref=self.rref, disp2=self.disp2, moved=self._moved),
+                Books(diss=self.diss, seg=self.seg, seg_x0=self.seg_x0, seg_w=self.seg_w),
+                self._lists(), Work(**self._work), self._scratch)
         finally:
             numba.set_num_threads(threads)
-        done, status, rebuilds, overflow = out[:4]
-        nl = len(_LIST_NAMES)
-        for k, v in zip(_LIST_NAMES, out[4:4 + nl], strict=True):
+        done, status, rebuilds, overflow, lists, work, pending = out
+        for k, v in lists._asdict().items():
             if k in self._buf:
                 self._buf[k] = v
             else:
                 setattr(self, k, v)
-        self._work = dict(zip(_WORK_NAMES, out[4 + nl:-1], strict=True))
-        self._pending = bool(out[-1])
+        self._work = work._asdict()
+        self._pending = bool(pending)
         self._expose()
         self.step += int(done)
         self.time = self.step * self.dt
