@@ -23,8 +23,8 @@ import numpy as np
 def _kernels():
     try:
         from flowpost.core import quaternion as quat
-        from flowpost.engine._box_box_kernels import K, box_box
-        from flowpost.engine._geometry_kernels import CB_COLS, SCRATCH_ROWS
+        from flowpost.engine.dem._box_box_kernels import K, box_box
+        from flowpost.engine.dem._geometry_kernels import CB_COLS, SCRATCH_ROWS
     except ImportError:             # a tree from before issue 32
         from engine._contact_kernels import K, box_box
         from engine._geometry_kernels import CB_COLS, SCRATCH_ROWS

@@ -80,7 +80,7 @@ def _cpu():
 def anatomy(data):
     import numba
 
-    from flowpost.engine.system import TABLE1_BRICK_SUBSTRATE, System
+    from flowpost.engine.dem.system import TABLE1_BRICK_SUBSTRATE, System
 
     ir = importlib.import_module("flowpost.engine.studies.impact_replay")
     k = len(data)

@@ -46,7 +46,7 @@ with event.install_recorder("numba:compile") as rec:
         from flowpost.engine.run.demo import demo_scenario
         from flowpost.engine.run.scenario import load_scenario
         from flowpost.engine.run.simulate import simulate
-        from flowpost.engine.threads import set_threads
+        from flowpost.engine.dem.threads import set_threads
         set_threads(threads)
         sc = load_scenario(demo_scenario(), overrides=[f"time.t_max={t_max}"])
         simulate(sc, run_path, progress=False, overwrite=True)

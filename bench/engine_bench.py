@@ -8,7 +8,8 @@ the kernels is then measured by calling each kernel alone on the same state.
     python bench/engine_bench.py [--bricks 2000] [--warmup 2000] [--steps 2000]
 
 With ``--scenario FILE --from T0 --until T1`` it times a stretch of a real scenario instead: the
-scenario is run to ``T0`` once and its state saved (``flowpost.engine.state``, with the contact history)
+scenario is run to ``T0`` once and its state saved (``flowpost.engine.dem.saved_state``, with
+the contact history)
 beside the scenario as ``<name>-at-<T0>.state.npz`` (reused later), then ``T0 -> T1`` is timed
 from that state, e.g. the reference's flowing phase (0.45-0.8 s) or its piling deposit
 (1.0-1.4 s).
@@ -25,7 +26,7 @@ bodies' numbering (memory locality) is worth on a real flowing or piled state.
 
 Beside other work: ``--load K [--quiet-first] [--rounds R]`` (any of the block's options
 beside) starts K busy processes (one pure-Python loop each, stopped by their PIDs at the end)
-and times ``--threads 1`` and the engine's default (adaptive: ``flowpost.engine.threads``) in
+and times ``--threads 1`` and the engine's default (adaptive: ``flowpost.engine.dem.threads``) in
 turns, R rounds, each in its own process; ``--quiet-first`` times both once before the load
 starts, so that the CPU time per brick-step under load is set against the quiet machine's in
 the same run. Last line: ``ratio: <float>``, the default's wall time over one thread's.
@@ -67,9 +68,9 @@ import numpy as np
 from numba import njit, prange
 
 from flowpost.core import quaternion as quat
-from flowpost.engine import _system_kernels as sk
-from flowpost.engine._config import JIT_PARALLEL, Bodies, Books, Lists, Track, Work
-from flowpost.engine._contact_kernels import (
+from flowpost.engine.dem import _system_kernels as sk
+from flowpost.engine.dem._config import JIT_PARALLEL, Bodies, Books, Lists, Track, Work
+from flowpost.engine.dem._contact_kernels import (
     CB_COLS,
     CHUNK,
     SCRATCH_ROWS,
@@ -79,22 +80,22 @@ from flowpost.engine._contact_kernels import (
     box_box,
     thread_scratch,
 )
-from flowpost.engine._integrate_kernels import (
+from flowpost.engine.dem._integrate_kernels import (
     accumulate_dissipation,
     accumulate_wall_dissipation,
     kick,
     kick_drift,
     reduce_forces,
 )
-from flowpost.engine._neighbour_kernels import (
+from flowpost.engine.dem._neighbour_kernels import (
     _obb_separated,
     body_pair_index,
     build_pairs,
     build_wall_pairs,
 )
-from flowpost.engine.shapes import brick
-from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
-from flowpost.engine.walls import slope_and_plane
+from flowpost.engine.dem.shapes import brick
+from flowpost.engine.dem.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
+from flowpost.engine.dem.walls import slope_and_plane
 
 
 def sliding_block(n_bricks: int, seed: int = 0, gap: float = 0.02, tilt_deg: float = 2.0):
@@ -195,8 +196,8 @@ def wall_forces(params, bodies, props, walls, lists, work):
 
 def skipped_share(s):
     """Share of the listed body pairs that the separation bound lets the step skip now."""
-    from flowpost.engine._config import EDGE_MARGIN
-    from flowpost.engine._contact_kernels import pair_gaps
+    from flowpost.engine.dem._config import EDGE_MARGIN
+    from flowpost.engine.dem._contact_kernels import pair_gaps
 
     gap = np.empty(len(s.pairs))
     pair_gaps(s.pairs, s.xref, s.rref, s.species, s.half, s.rad, gap)
@@ -232,8 +233,8 @@ def scenario_stretch(path, t0, t1, split=False):
     import pathlib
 
     from flowpost import engine
+    from flowpost.engine.dem.saved_state import read_state, save_state, system_from_state
     from flowpost.engine.run.simulate import build_system
-    from flowpost.engine.state import read_state, save_state, system_from_state
 
     sc = engine.load_scenario(path)
     cache = pathlib.Path(path).with_name(f"{sc.name}-at-{t0:g}.state.npz")
@@ -626,7 +627,7 @@ def main(argv=None):
         rest_share(args.rest)
         return
     if args.threads is not None:
-        from flowpost.engine.threads import set_threads
+        from flowpost.engine.dem.threads import set_threads
 
         set_threads(None if args.threads == "default" else int(args.threads))
     numba.set_parallel_chunksize(args.chunksize)
@@ -673,7 +674,7 @@ def main(argv=None):
           f"rebuilds {s.rebuilds - r0} in {args.steps} steps; overflow {s.overflow}")
     print(f"minor page faults in the timed steps: {faults} (memory the step loop maps afresh)")
     print(f"pairs the separation bound skips at this step: {skipped_share(s):.1%} of the list")
-    from flowpost.engine.threads import governor
+    from flowpost.engine.dem.threads import governor
 
     gov = governor()
     if gov is not None:

@@ -2,7 +2,7 @@
 # Regenerates the scenario files of this folder (docs/scenarios.md). Each packing is prepared
 # once and kept in packings/: the random drop settled at low friction (packing-*.npz, the
 # cache of flowpost.engine.setup.box_packing.prepare; flowpost prepare), then brought to rest at Table 1 in its closed box and
-# saved with its contact history (state-*.npz, flowpost.engine.state). With the files present this
+# saved with its contact history (state-*.npz, flowpost.engine.dem.saved_state). With the files present this
 # script only writes the TOML files; without them each 600-brick packing takes a few minutes
 # and each 6,300-brick one 10 to 60 minutes on two cores.
 #

@@ -22,8 +22,8 @@ The rules (docs/architecture.md draws them):
 5. The engine imports of flowpost only the shared layer.
 5a. Inside the engine, its rooms stand on each other in one order (docs/architecture.md, "The
    engine's rooms"): the DEM core (``flowpost.engine.dem``: ``_config``, the ``_*_kernels``,
-   shapes, contacts, walls, system, state, threads; :data:`CORE`, which may still sit at the top
-   of ``flowpost/engine/``) imports nothing of the other rooms; the run driver
+   shapes, contacts, walls, system, saved_state, threads: :data:`CORE`) imports nothing of the
+   other rooms; the run driver
    (``flowpost.engine.run``: scenario files, the simulation, the demo, the TOML text) only the
    core; the experiment set-ups (``flowpost.engine.setup``) the core and the run driver; the
    studies (``flowpost.engine.studies``: drop tests, calibration, sweeps) the core, the run
@@ -64,11 +64,10 @@ import pathlib
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGES = ("flowpost",)
 ENGINE = "flowpost.engine"
-#: The modules of the DEM core, by name: ``flowpost.engine.<name>`` now, ``flowpost.engine.dem.<name>``
-#: once they move into the core's own package (rule 5a holds either way).
+#: The modules of the DEM core (``flowpost.engine.dem.<name>``): a test checks that they are there.
 CORE = ("_config", "_box_box_kernels", "_contact_kernels", "_geometry_kernels",
         "_integrate_kernels", "_neighbour_kernels", "_system_kernels", "_wall_kernels", "shapes",
-        "contacts", "walls", "system", "state", "threads")
+        "contacts", "walls", "system", "saved_state", "threads")
 #: The engine's rooms, bottom first: each may import its own and those below it (rule 5a).
 ROOMS = ("dem", "run", "setup", "studies")
 SHARED = ("flowpost.io", "flowpost.core")
@@ -232,9 +231,7 @@ def engine_room(mod: str) -> str | None:
     parts = mod.split(".")
     if parts[:2] != ENGINE.split(".") or len(parts) < 3:
         return None
-    if parts[2] in ROOMS:
-        return parts[2]
-    return "dem" if len(parts) == 3 and parts[2] in CORE else None
+    return parts[2] if parts[2] in ROOMS else None
 
 
 def _core_private(mod: str) -> bool:
@@ -246,6 +243,10 @@ def test_every_engine_module_is_in_a_room():
                   if _under(m, ENGINE) and m != ENGINE and engine_room(m) is None)
     assert not lost, f"engine modules in no room (rule 5a): {lost}"
     assert {engine_room(m) for m in MODULES if _under(m, ENGINE)} >= set(ROOMS)
+
+
+def test_the_core_is_in_its_room():
+    assert {f"{ENGINE}.dem.{name}" for name in CORE} <= set(MODULES)
 
 
 def test_the_engine_rooms_stand_on_the_ones_below():

@@ -125,10 +125,10 @@ def test_the_packages_stamp_their_cache_and_drop_entries_of_other_sources(tmp_pa
     code = textwrap.dedent("""\
         import pathlib, sys
         from flowpost.core.kernel_cache import cache_folder, STAMP
-        import flowpost.engine, flowpost.geometry
-        for name in ("flowpost.geometry", "flowpost.engine"):
+        import flowpost.engine.dem, flowpost.geometry
+        for name in ("flowpost.geometry", "flowpost.engine.dem"):
             pkg = pathlib.Path(sys.modules[name].__file__).parent
-            print(cache_folder(pkg / "_contact_kernels.py" if name == "flowpost.engine"
+            print(cache_folder(pkg / "_contact_kernels.py" if name == "flowpost.engine.dem"
                                else pkg / "_alpha_kernels.py"))
         """)
     out = run_watched([sys.executable, "-c", code], env=env, cwd=tmp_path)
@@ -143,7 +143,7 @@ def test_the_packages_stamp_their_cache_and_drop_entries_of_other_sources(tmp_pa
     (eng / "_contact_kernels.all_forces-1.py311.nbi").write_bytes(b"old")
     (fp / "_alpha_kernels.boundary_faces-1.py311.nbc").write_bytes(b"old")
     (eng / "unrelated.thing-1.py311.nbi").write_bytes(b"keep")
-    load = "import flowpost.engine._config, flowpost._config"
+    load = "import flowpost.engine.dem._config, flowpost._config"
     out = run_watched([sys.executable, "-c", load], env=env, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     assert not (eng / "_contact_kernels.all_forces-1.py311.nbi").exists()
@@ -162,7 +162,7 @@ def test_the_hash_covers_every_kernel_module_and_the_constants_they_import():
     # the guard deletes the entries of the kernel modules of KERNEL_PACKAGES' folders: all of them
     assert kernels == {p.relative_to(ROOT).as_posix()
                        for p in (ROOT / "flowpost").rglob("*_kernels.py")}
-    assert {"flowpost/engine/_config.py", "flowpost/_config.py", "flowpost/io/schema.py"} <= files
+    assert {"flowpost/engine/dem/_config.py", "flowpost/_config.py", "flowpost/io/schema.py"} <= files
     # every module of the packages that compiles a kernel is one of the hashed files
     jitted = {p.relative_to(ROOT).as_posix() for p in (ROOT / "flowpost").rglob("*.py")
               if "@njit(" in p.read_text()}

@@ -23,7 +23,7 @@ import sys
 import numpy as np
 
 from flowpost.core import quaternion as quat
-from flowpost.engine.shapes import brick
+from flowpost.engine.dem.shapes import brick
 from flowpost.engine.studies.drop_test import FixedBrick, impact, lowest_point_offset
 
 #: Table 1 (kt from kt/kn).

@@ -25,7 +25,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from flowpost.engine.state import read_state, write_state
+from flowpost.engine.dem.saved_state import read_state, write_state
 
 HERE = pathlib.Path(__file__).resolve().parent
 EXAMPLES = HERE.parent

@@ -25,7 +25,7 @@ row is a line. Usage (from the repository root)::
         examples/results/reference.json --mu 0.46
 
 ``--mu`` is the runs' brick-substrate mu* (Table 1: 0.46; case A: 0.6, give it its own call).
-The brick's mass is ``flowpost.engine.shapes.brick()``'s (Table 1's brick, 1,700 kg/m^3).
+The brick's mass is ``flowpost.engine.dem.shapes.brick()``'s (Table 1's brick, 1,700 kg/m^3).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ import json
 import math
 import pathlib
 
-from flowpost.engine.shapes import brick
+from flowpost.engine.dem.shapes import brick
 
 G = 9.81
 MODES = (("bs_tangential", "BS fric."), ("bs_normal", "BS coll."),

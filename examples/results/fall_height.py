@@ -35,7 +35,7 @@ import xarray as xr
 from readings_small import HERE, KEYS, _stats, packing, reading
 
 import flowpost
-from flowpost.engine.state import read_state
+from flowpost.engine.dem.saved_state import read_state
 
 SLOPE = math.radians(45.0)
 X_FLOOR = -0.6  # the floor centre's X, m; the slope's surface there is at y = 0.6 m

@@ -27,7 +27,7 @@ import numpy as np
 import xarray as xr
 
 import flowpost
-from flowpost.engine.state import read_state
+from flowpost.engine.dem.saved_state import read_state
 from flowpost.run_metrics import report_metrics
 
 HERE = pathlib.Path(__file__).resolve().parent

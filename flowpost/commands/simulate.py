@@ -40,8 +40,8 @@ def _cmd_simulate(args) -> int:
     import sys
 
     from flowpost import engine
+    from flowpost.engine.dem.threads import set_threads
     from flowpost.engine.run.simulate import SimulationInterrupted, simulate
-    from flowpost.engine.threads import set_threads
 
     set_threads(args.threads)
 

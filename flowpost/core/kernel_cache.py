@@ -41,13 +41,13 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 #: files outside the kernel modules that the kernels' compiled code depends on, relative to
 #: :data:`ROOT`: the two packages' jit options, and the schema whose gravity the engine's
 #: kernels freeze (constants they import)
-SHARED_SOURCES = ("flowpost/_config.py", "flowpost/engine/_config.py", "flowpost/io/schema.py")
+SHARED_SOURCES = ("flowpost/_config.py", "flowpost/engine/dem/_config.py", "flowpost/io/schema.py")
 
 _guarded: set[pathlib.Path] = set()
 
 
 #: the folders of the distribution's kernel modules (``*_kernels.py``), relative to :data:`ROOT`
-KERNEL_PACKAGES = ("flowpost/geometry", "flowpost/fronts", "flowpost/engine")
+KERNEL_PACKAGES = ("flowpost/geometry", "flowpost/fronts", "flowpost/engine/dem")
 
 
 def kernel_sources() -> list[pathlib.Path]:

@@ -15,7 +15,7 @@ import numpy as np
 from scipy.optimize import lsq_linear
 
 from flowpost.core import quaternion as quat
-from flowpost.engine.shapes import BOX_EDGES, box_vertices
+from flowpost.engine.dem.shapes import BOX_EDGES, box_vertices
 
 
 def closest_on_box(p, a):
@@ -122,7 +122,7 @@ def _point_triangle_distance(p, a, b, c):
 def wall_pairs(pos, brad, skin, wtype, wdata, wactive):
     """Body-element pairs whose centre is within ``brad + skin`` of a (finite) element or in
     front of a plane by less: every body against every active element, distances in NumPy."""
-    from flowpost.engine._contact_kernels import (
+    from flowpost.engine.dem._contact_kernels import (
         WALL_PLANE,
         WALL_POINT,
         WALL_RECTANGLE,

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from flowpost.core import quaternion as quat
-from flowpost.engine.contacts import pair_contacts, wall_contacts
-from flowpost.engine.shapes import brick
-from flowpost.engine.walls import Plane, Rectangle, TriangleMesh
+from flowpost.engine.dem.contacts import pair_contacts, wall_contacts
+from flowpost.engine.dem.shapes import brick
+from flowpost.engine.dem.walls import Plane, Rectangle, TriangleMesh
 from tests.engine import naive
 
 B = brick()  # core half extents (0.0145, 0.003, 0.0065), r = 0.001

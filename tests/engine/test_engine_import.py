@@ -24,11 +24,11 @@ PUBLIC = {
     "SimulationInterrupted": ("flowpost.engine.run.simulate", "SimulationInterrupted"),
     "drop_test": ("flowpost.engine.studies.drop_test", "drop_test"),
     "calibrate": ("flowpost.engine.studies.calibrate", "calibrate"),
-    "System": ("flowpost.engine.system", "System"),
-    "ContactParameters": ("flowpost.engine.system", "ContactParameters"),
-    "shapes": ("flowpost.engine.shapes", None),
-    "contacts": ("flowpost.engine.contacts", None),
-    "walls": ("flowpost.engine.walls", None),
+    "System": ("flowpost.engine.dem.system", "System"),
+    "ContactParameters": ("flowpost.engine.dem.system", "ContactParameters"),
+    "shapes": ("flowpost.engine.dem.shapes", None),
+    "contacts": ("flowpost.engine.dem.contacts", None),
+    "walls": ("flowpost.engine.dem.walls", None),
 }
 
 

@@ -1,6 +1,6 @@
 """No engine kernel takes more than a dozen arguments (issue 45, "Kernel arguments grouped").
 
-The step's kernels take their arrays in named groups (``flowpost.engine._config``: ``Bodies``,
+The step's kernels take their arrays in named groups (``flowpost.engine.dem._config``: ``Bodies``,
 ``Props``, ``Lists``, ...), read by field name, so that two arrays of one type cannot change
 places unnoticed in a long positional list. This test reads every Numba function of the
 engine's kernel modules (``_*_kernels.py``, in any subfolder) from its source and holds each to
@@ -18,7 +18,7 @@ import pytest
 from numba.core.registry import CPUDispatcher
 
 import flowpost.engine
-from flowpost.engine import _config
+from flowpost.engine.dem import _config
 
 #: the most parameters a kernel may take
 MOST = 12

@@ -4,11 +4,11 @@ import numpy as np
 from scipy.optimize import linprog
 
 from flowpost.core import quaternion as quat
-from flowpost.engine._neighbour_kernels import build_pairs, obb_separated
-from flowpost.engine.contacts import pair_contacts
-from flowpost.engine.shapes import brick
-from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
-from flowpost.engine.walls import Plane
+from flowpost.engine.dem._neighbour_kernels import build_pairs, obb_separated
+from flowpost.engine.dem.contacts import pair_contacts
+from flowpost.engine.dem.shapes import brick
+from flowpost.engine.dem.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
+from flowpost.engine.dem.walls import Plane
 
 EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"
 
@@ -94,8 +94,8 @@ def test_wall_grid_finds_the_pairs_of_every_body_against_every_element():
     """Case B's triangulated slope (thousands of elements): the gridded wall list equals the
     list of every body against every element, and both the NumPy twin's distances."""
     from flowpost.engine import load_scenario
-    from flowpost.engine._neighbour_kernels import build_wall_pairs
-    from flowpost.engine.walls import compile_walls
+    from flowpost.engine.dem._neighbour_kernels import build_wall_pairs
+    from flowpost.engine.dem.walls import compile_walls
 
     from .naive import wall_pairs
 

@@ -7,9 +7,9 @@ import pytest
 
 from flowpost.core import quaternion as quat
 from flowpost.engine import drop_test
-from flowpost.engine.shapes import brick
-from flowpost.engine.system import ContactParameters, System
-from flowpost.engine.walls import Plane
+from flowpost.engine.dem.shapes import brick
+from flowpost.engine.dem.system import ContactParameters, System
+from flowpost.engine.dem.walls import Plane
 
 G = 9.81
 B = brick()

@@ -4,9 +4,9 @@ import tomllib
 import numpy as np
 import pytest
 
+from flowpost.engine.dem.walls import Plane, Rectangle
 from flowpost.engine.run.scenario import ScenarioError, apply_overrides, load_scenario
 from flowpost.engine.run.toml_text import dump_toml
-from flowpost.engine.walls import Plane, Rectangle
 
 DATA = "tests/engine/data/small_collapse.toml"
 
@@ -34,7 +34,7 @@ def test_example_scenario_loads():
 
 
 def test_fill_bricks_do_not_overlap():
-    from flowpost.engine.contacts import pair_contacts
+    from flowpost.engine.dem.contacts import pair_contacts
 
     sc = load_scenario(DATA)
     b, shape = sc.bricks, sc.shapes[0]

@@ -2,7 +2,7 @@
 
 Geometry expected values are derived from the paper (Sect. 3.1: a 0.4 x 0.2 x 0.6 m box, "a
 height of 1 m"; Sect. 5: the same launch height for the three slope angles) and from the
-placements documented in flowpost/engine/placement.py: lying (the floor parallel to the slope, 5 mm
+placements documented in flowpost/engine/setup/release_box.py: lying (the floor parallel to the slope, 5 mm
 from it, its centre 1 m above the horizontal plane), upright on the slope, and above it (floor
 centre at height 1.6 m, so x = -(1.6 - 1) / tan(theta)).
 """
@@ -18,10 +18,10 @@ import pytest
 
 from flowpost import engine
 from flowpost.core import quaternion as quat
+from flowpost.engine.dem.shapes import brick
+from flowpost.engine.dem.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
 from flowpost.engine.run.simulate import simulate
 from flowpost.engine.setup import preparation as prep
-from flowpost.engine.shapes import brick
-from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
 
 EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"
 
@@ -133,7 +133,7 @@ def test_example_loads_with_the_papers_set_up(loaded, name):
     # brick-substrate stiffness and restitution, a smooth wall's mu = 0.2).
     for wall in walls:
         assert _wall(sc, wall).contact == "box"
-    assert sc.wall_contacts["box"] == engine.system.ContactParameters(bs.kn, bs.en2, bs.kt, 0.2)
+    assert sc.wall_contacts["box"] == engine.ContactParameters(bs.kn, bs.en2, bs.kt, 0.2)
     # A settled random packing with its contact history, not a lattice.
     assert sc.state is not None and sc.state.n_bricks == count
     assert len(sc.state.pairs) > count  # several touching neighbours per brick

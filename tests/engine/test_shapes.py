@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from flowpost.engine.shapes import BOX_EDGES, BOX_FACES, box_vertices, brick
+from flowpost.engine.dem.shapes import BOX_EDGES, BOX_FACES, box_vertices, brick
 
 
 def _integrate_rounded_box(a, r, n=1500):

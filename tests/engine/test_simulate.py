@@ -272,7 +272,7 @@ def test_drop_test_dataset_and_replay():
     assert ds.position.attrs["units"] == "m"
     # The initial gap is the requested height: lowest point of the swept box at y = 0.02.
     q = ds.attrs["initial_orientation"]
-    from flowpost.engine.shapes import brick
+    from flowpost.engine.dem.shapes import brick
     from flowpost.engine.studies.drop_test import lowest_point_offset
     assert ds.position[0, 1] - lowest_point_offset(brick(), q) == pytest.approx(0.02, abs=1e-12)
     # Free flight until the impact: y(t) = y0 - g t^2 / 2, x(t) = x0 + v t.

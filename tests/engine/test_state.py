@@ -1,4 +1,4 @@
-"""Packing states (flowpost.engine.state), wall contact classes and the stop rule."""
+"""Packing states (flowpost.engine.dem.saved_state), wall contact classes and the stop rule."""
 
 from __future__ import annotations
 
@@ -9,11 +9,7 @@ import numpy as np
 import pytest
 
 from flowpost import engine
-from flowpost.engine.run.scenario import ScenarioError, TimeSpec
-from flowpost.engine.run.simulate import StopRule, build_system
-from flowpost.engine.setup.preparation import BOX_CONTACT, box_walls, drop_column
-from flowpost.engine.shapes import brick
-from flowpost.engine.state import (
+from flowpost.engine.dem.saved_state import (
     StateError,
     read_state,
     rotation_about,
@@ -21,8 +17,12 @@ from flowpost.engine.state import (
     system_from_state,
     write_state,
 )
-from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters, System
-from flowpost.engine.walls import Plane
+from flowpost.engine.dem.shapes import brick
+from flowpost.engine.dem.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters, System
+from flowpost.engine.dem.walls import Plane
+from flowpost.engine.run.scenario import ScenarioError, TimeSpec
+from flowpost.engine.run.simulate import StopRule, build_system
+from flowpost.engine.setup.preparation import BOX_CONTACT, box_walls, drop_column
 
 EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"
 SHAPE = brick()

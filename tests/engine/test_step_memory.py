@@ -12,11 +12,11 @@ from numba.core.runtime import _nrt_python as nrt
 from numba.core.runtime import rtsys
 
 from flowpost.core import quaternion as quat
-from flowpost.engine import _system_kernels as sk
-from flowpost.engine._neighbour_kernels import carry_history
-from flowpost.engine.shapes import brick
-from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
-from flowpost.engine.walls import Plane
+from flowpost.engine.dem import _system_kernels as sk
+from flowpost.engine.dem._neighbour_kernels import carry_history
+from flowpost.engine.dem.shapes import brick
+from flowpost.engine.dem.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
+from flowpost.engine.dem.walls import Plane
 
 
 def _heap(n=40, seed=2):

@@ -194,7 +194,7 @@ def test_seeds_of_a_state_perturb_the_release_rigidly(name):
     import pathlib
 
     from flowpost.core import quaternion as quat
-    from flowpost.engine.state import rotation_about
+    from flowpost.engine.dem.saved_state import rotation_about
     from flowpost.engine.studies.sweep_runner import SEED_SHIFT, SEED_TURN_DEG, seed_overrides
 
     path = pathlib.Path(__file__).parents[2] / "examples" / name
@@ -237,7 +237,7 @@ def test_seeds_of_a_state_perturb_the_release_rigidly(name):
 
 
 def test_seed_turn_composes_with_the_scenarios_own_placement():
-    from flowpost.engine.state import rotation_about
+    from flowpost.engine.dem.saved_state import rotation_about
     from flowpost.engine.studies.sweep_runner import SEED_TURN_DEG, seed_overrides
 
     base = {"bricks": {"state": {"file": "s.npz", "rotate_axis": [0, 0, 1], "rotate_deg": 30.0}}}
@@ -415,7 +415,7 @@ import numba
 # the modules, not the package's functions of the same names
 sim = importlib.import_module("flowpost.engine.run.simulate")
 sweep = importlib.import_module("flowpost.engine.studies.sweep_runner")
-threads = importlib.import_module("flowpost.engine.threads")
+threads = importlib.import_module("flowpost.engine.dem.threads")
 from flowpost.engine.studies.sweep_runner import load_sweep
 
 seen = []

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from flowpost.core import quaternion as quat
-from flowpost.engine.shapes import brick
-from flowpost.engine.system import SERIAL_BELOW, TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
-from flowpost.engine.walls import Plane
+from flowpost.engine.dem.shapes import brick
+from flowpost.engine.dem.system import SERIAL_BELOW, TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System
+from flowpost.engine.dem.walls import Plane
 
 pytestmark = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
                                 reason="Numba has one thread on this machine")
@@ -87,9 +87,9 @@ class _Alternating:
 
 
 def test_chunks_on_alternating_thread_counts_give_the_one_call_motion(monkeypatch):
-    """The adaptive default (flowpost.engine.threads.ThreadGovernor) splits the steps into
+    """The adaptive default (flowpost.engine.dem.threads.ThreadGovernor) splits the steps into
     chunks and changes the thread count between them: neither may change a bit."""
-    from flowpost.engine import threads as th
+    from flowpost.engine.dem import threads as th
 
     one = _run(1)
     gov = _Alternating()
@@ -116,7 +116,7 @@ def _chunks(gov, pace, n):
 
 
 def test_a_run_started_beside_busy_processes_finds_one_thread_at_its_first_probe():
-    from flowpost.engine.threads import ThreadGovernor
+    from flowpost.engine.dem.threads import ThreadGovernor
 
     busy = {2: 0.008, 1: 0.006}           # one thread faster: the machine is oversubscribed
     seen = _chunks(ThreadGovernor(2), busy, 6)
@@ -126,7 +126,7 @@ def test_a_run_started_beside_busy_processes_finds_one_thread_at_its_first_probe
 
 
 def test_on_a_quiet_machine_the_first_probe_costs_a_quarter_chunk():
-    from flowpost.engine.threads import ThreadGovernor
+    from flowpost.engine.dem.threads import ThreadGovernor
 
     quiet = {2: 0.0035, 1: 0.005}
     gov = ThreadGovernor(2)

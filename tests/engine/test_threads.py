@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from flowpost.core.cpus import available_cpus
-from flowpost.engine.threads import default_threads
+from flowpost.engine.dem.threads import default_threads
 from tests._progress import run_watched
 
 
@@ -30,7 +30,7 @@ def test_numba_num_threads_in_the_environment_wins(monkeypatch):
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="no affinity masks here")
 def test_a_process_pinned_to_one_cpu_gets_one_thread():
     code = ("import os; os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]}); "
-            "from flowpost.engine.threads import set_threads; print(set_threads())")
+            "from flowpost.engine.dem.threads import set_threads; print(set_threads())")
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
     out = run_watched([sys.executable, "-c", code], env=env, check=True)
     assert out.stdout.strip() == "1"

@@ -10,7 +10,7 @@ from flowpost.geometry.alpha import alpha_shape
 from flowpost.io import RunWriter, box_shape, open_run
 
 # An engine brick: 31 x 8 x 15 mm outside, swept by r = 1 mm, so its core box is
-# (31 - 2) x (8 - 2) x (15 - 2) = 29 x 6 x 13 mm (flowpost/engine/shapes.py keeps the outer size).
+# (31 - 2) x (8 - 2) x (15 - 2) = 29 x 6 x 13 mm (flowpost/engine/dem/shapes.py keeps the outer size).
 L, H, W, R = 0.031, 0.008, 0.015, 0.001
 
 

@@ -93,11 +93,11 @@ def simulate_demo(out_dir, scenario=None, overrides=(), progress: bool = False,
     force : bool
         Simulate even when a finished run is there.
     threads : int, optional
-        Engine threads (default: :func:`flowpost.engine.threads.default_threads`, every CPU).
+        Engine threads (default: :func:`flowpost.engine.dem.threads.default_threads`, every CPU).
     """
     import time
 
-    from flowpost.engine.threads import set_threads
+    from flowpost.engine.dem.threads import set_threads
 
     from .scenario import load_scenario
     from .simulate import checkpoint_path, simulate

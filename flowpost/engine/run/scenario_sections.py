@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from flowpost.core import quaternion as quat
-from flowpost.engine.shapes import brick
-from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters
-from flowpost.engine.walls import Plane, Rectangle, TriangleMesh, slope_and_plane
+from flowpost.engine.dem.shapes import brick
+from flowpost.engine.dem.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters
+from flowpost.engine.dem.walls import Plane, Rectangle, TriangleMesh, slope_and_plane
 
 from .scenario_types import Bricks, OutputSpec, ScenarioError, SceneSpec, TimeSpec
 
@@ -105,7 +105,7 @@ _SHAPE_KEYS = ("length", "width", "height", "sweep_radius", "density")
 
 
 def read_shapes(data):
-    """``[shapes.<name>]``: the shape names and the brick :class:`~flowpost.engine.shapes.Shape`
+    """``[shapes.<name>]``: the shape names and the brick :class:`~flowpost.engine.dem.shapes.Shape`
     of each (default one brick of the paper's size)."""
     raw = data.get("shapes", {"brick": {}})
     check_table(raw, "shapes", set(raw))
@@ -167,7 +167,7 @@ def _state(raw, base):
     """``bricks.state``: a state file (``"file.npz"`` or a table with ``file`` and the
     placement ``translate`` m, ``rotate_axis``, ``rotate_deg`` degrees, rotation first), and
     ``remove_at``, a table of removal times (s) of the state's walls by name."""
-    from flowpost.engine.state import StateError, read_state, rotation_about
+    from flowpost.engine.dem.saved_state import StateError, read_state, rotation_about
 
     path = "bricks.state"
     if isinstance(raw, str):

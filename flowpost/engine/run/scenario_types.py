@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from flowpost.engine.shapes import Shape
-from flowpost.engine.system import ContactParameters
+from flowpost.engine.dem.shapes import Shape
+from flowpost.engine.dem.system import ContactParameters
 
 __all__ = ["Scenario", "Bricks", "TimeSpec", "OutputSpec", "SceneSpec", "ScenarioError"]
 
@@ -75,8 +75,9 @@ class SceneSpec:
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario. ``wall_contacts`` holds the wall classes besides brick_substrate
-    (``[contact.<name>]``); ``state`` the placed :class:`flowpost.engine.state.State` the bricks start
-    from (``[bricks.state]``), whose walls are part of ``walls``, or None."""
+    (``[contact.<name>]``); ``state`` the placed
+    :class:`flowpost.engine.dem.saved_state.State` the bricks start from (``[bricks.state]``),
+    whose walls are part of ``walls``, or None."""
 
     name: str
     shapes: tuple[Shape, ...]

@@ -1,6 +1,6 @@
 """Run a scenario and write the run file (docs/schema.md), with checkpoints and resume.
 
-``simulate(scenario, output)`` builds a :class:`flowpost.engine.system.System` from the scenario, writes a
+``simulate(scenario, output)`` builds a :class:`flowpost.engine.dem.system.System` from the scenario, writes a
 frame every ``output.interval`` through :class:`flowpost.io.RunWriter`, saves a checkpoint (state,
 Verlet lists and contact history) every ``output.checkpoint_every`` frames next to the output,
 and stops at ``time.t_max`` or by the stop rule (:class:`StopRule`: the kinetic energy below
@@ -25,8 +25,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from flowpost.engine.system import System
-from flowpost.engine.walls import TriangleMesh
+from flowpost.engine.dem.system import System
+from flowpost.engine.dem.walls import TriangleMesh
 
 from .scenario import Scenario, load_scenario
 
@@ -59,7 +59,7 @@ def build_system(scenario: Scenario) -> System:
     common = dict(skin=scenario.output.skin, segment_edges=scenario.output.segment_edges,
                   wall_contacts=scenario.wall_contacts)
     if scenario.state is not None:
-        from flowpost.engine.state import system_from_state
+        from flowpost.engine.dem.saved_state import system_from_state
 
         return system_from_state(scenario.state, list(scenario.shapes), list(scenario.walls),
                                  scenario.brick_brick, scenario.brick_substrate,

@@ -7,13 +7,13 @@ The paper's bricks "were first dropped randomly by gravity into a box". Here:
    the bounding boxes of the bricks already placed, so the column starts loose but without
    overlaps);
 2. :func:`settle` lets them fall and come to rest under gravity inside the closed box (floor and
-   four side walls, Table 1 parameters) with the engine's :class:`flowpost.engine.system.System`;
+   four side walls, Table 1 parameters) with the engine's :class:`flowpost.engine.dem.system.System`;
    :func:`prepare` runs steps 1-2 once per (count, box, shape, contact, seed) and keeps the
    result in a cache directory, so that later calls reuse it;
 3. :func:`settle_state` brings the packing to rest at Table 1's brick-brick contact in its closed
    box (the box's walls have a contact class of their own, ``box``: :data:`BOX_CONTACT`), and
    :func:`prepare_state` saves it with its contact history in a state file
-   (:mod:`flowpost.engine.state`).
+   (:mod:`flowpost.engine.dem.saved_state`).
 
 Where the box then goes is :mod:`flowpost.engine.setup.release_box`; the scenario that releases
 it, :mod:`flowpost.engine.setup.preparation`.
@@ -31,9 +31,9 @@ import numpy as np
 
 from flowpost.core import quaternion as quat
 from flowpost.core.checks import as_int, as_positive
-from flowpost.engine.shapes import Shape, brick
-from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters, System
-from flowpost.engine.walls import Plane, Rectangle
+from flowpost.engine.dem.shapes import Shape, brick
+from flowpost.engine.dem.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, ContactParameters, System
+from flowpost.engine.dem.walls import Plane, Rectangle
 
 __all__ = ["REFERENCE_BOX", "REFERENCE_COUNT", "SETTLE_MU", "BOX_CONTACT", "BOX_WALLS", "Packing",
            "scaled_box", "drop_column", "settle", "default_cache_dir", "prepare", "box_walls",
@@ -281,7 +281,7 @@ def prepare(count: int, box=None, shape: Shape | None = None, seed: int = 0,
     box : (3,) sequence of float, m, optional
         Length (X), width (Z), height (Y); default :func:`scaled_box` of ``count``.
     shape : Shape, optional
-        Default :func:`flowpost.engine.shapes.brick` (31 x 15 x 8 mm).
+        Default :func:`flowpost.engine.dem.shapes.brick` (31 x 15 x 8 mm).
     seed : int
     brick_brick, brick_substrate : ContactParameters
     settle_mu : float or None
@@ -360,7 +360,7 @@ def settle_state(packing: Packing, shape: Shape | None = None, brick_brick=TABLE
     (:func:`box_walls`, contact class ``box``) with Table 1's brick-brick contact, as a tapped
     laboratory packing is left to stand, and the system runs until the r.m.s. brick speed is
     below ``rest_speed`` after ``t_min`` (or to ``t_max``). The returned system carries the
-    settled contact history; :func:`flowpost.engine.state.save_state` writes it.
+    settled contact history; :func:`flowpost.engine.dem.saved_state.save_state` writes it.
 
     Parameters
     ----------
@@ -415,7 +415,7 @@ def prepare_state(count: int, path, box=None, shape: Shape | None = None, seed: 
                   cache_dir=None, progress: bool = False, command: str = "") -> pathlib.Path:
     """Make a settled packing's state file: :func:`prepare` (random drop, settling at
     :data:`SETTLE_MU`; cached), then :func:`settle_state` (at rest with Table 1's brick-brick
-    contact and the box's), written by :func:`flowpost.engine.state.save_state` with its facts in
+    contact and the box's), written by :func:`flowpost.engine.dem.saved_state.save_state` with its facts in
     ``meta`` (count, seed, box, bulk solid fraction, both settling times, command).
 
     Returns
@@ -423,7 +423,7 @@ def prepare_state(count: int, path, box=None, shape: Shape | None = None, seed: 
     pathlib.Path
         ``path``.
     """
-    from flowpost.engine.state import save_state
+    from flowpost.engine.dem.saved_state import save_state
 
     shape = brick() if shape is None else shape
     box = scaled_box(count) if box is None else tuple(float(x) for x in box)

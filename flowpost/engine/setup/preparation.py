@@ -25,9 +25,9 @@ import textwrap
 import numpy as np
 
 from flowpost.core import quaternion as quat
+from flowpost.engine.dem.shapes import Shape, brick
+from flowpost.engine.dem.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
 from flowpost.engine.run.toml_text import dump_toml
-from flowpost.engine.shapes import Shape, brick
-from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
 
 from .box_packing import (
     BOX_CONTACT,

@@ -90,7 +90,7 @@ class Placement:
     @property
     def rotation(self) -> np.ndarray:
         """(3, 3) rotation matrix, box frame -> lab."""
-        from flowpost.engine.state import rotation_about
+        from flowpost.engine.dem.saved_state import rotation_about
 
         return rotation_about((0.0, 0.0, 1.0), self.rotate_deg)
 

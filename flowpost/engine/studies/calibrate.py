@@ -50,7 +50,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
+from flowpost.engine.dem.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE
 
 from .calibration_fit import FitReplays, fit_class
 from .calibration_results import PARAMETERS, Calibration, ContactFit, FitProgress

@@ -15,9 +15,9 @@ from numpy.typing import ArrayLike
 
 from flowpost.core import quaternion as quat
 from flowpost.core.checks import as_array, as_nonnegative, as_positive
-from flowpost.engine.shapes import Shape, box_vertices, brick
-from flowpost.engine.system import TABLE1_BRICK_SUBSTRATE, ContactParameters, System
-from flowpost.engine.walls import Plane, TriangleMesh
+from flowpost.engine.dem.shapes import Shape, box_vertices, brick
+from flowpost.engine.dem.system import TABLE1_BRICK_SUBSTRATE, ContactParameters, System
+from flowpost.engine.dem.walls import Plane, TriangleMesh
 
 __all__ = ["drop_test", "impact", "impact_system", "FixedBrick", "lowest_point_offset"]
 
@@ -42,7 +42,7 @@ class FixedBrick:
     orientation : (4,) ndarray of float
         Unit quaternion (w, x, y, z), body -> lab.
     shape : Shape
-        Default :func:`flowpost.engine.shapes.brick`.
+        Default :func:`flowpost.engine.dem.shapes.brick`.
 
     Notes
     -----
@@ -64,7 +64,7 @@ class FixedBrick:
             object.__setattr__(self, "shape", brick())
         elif not isinstance(self.shape, Shape):
             raise ValueError(f"target shape is a {type(self.shape).__name__}; expected an "
-                             "flowpost.engine.shapes.Shape")
+                             "flowpost.engine.dem.shapes.Shape")
 
     def mesh(self) -> TriangleMesh:
         """The outer box as a closed, outward-wound triangle mesh, contact ``fixed_brick``."""
@@ -133,7 +133,7 @@ def drop_test(shape: Shape | None = None, height: float = 0.1,
     Parameters
     ----------
     shape : Shape, optional
-        Default :func:`flowpost.engine.shapes.brick` (31 x 15 x 8 mm, 1,700 kg/m^3).
+        Default :func:`flowpost.engine.dem.shapes.brick` (31 x 15 x 8 mm, 1,700 kg/m^3).
     height : float, m
         Gap between the brick's lowest point and the plane at t = 0.
     orientation : (4,) array_like
@@ -156,7 +156,7 @@ def drop_test(shape: Shape | None = None, height: float = 0.1,
     """
     shape = brick() if shape is None else shape
     if not isinstance(shape, Shape):
-        raise ValueError(f"shape is a {type(shape).__name__}; expected an flowpost.engine.shapes.Shape")
+        raise ValueError(f"shape is a {type(shape).__name__}; expected an flowpost.engine.dem.shapes.Shape")
     height = as_nonnegative(height, "height")
     q0 = quat.normalise(as_array(orientation, "orientation", shape=(4,)))
     x0 = np.array([0.0, height + lowest_point_offset(shape, q0), 0.0])
@@ -174,7 +174,7 @@ def impact(shape=None, position=(0.0, 0.05, 0.0), orientation=(1, 0, 0, 0),
     Parameters
     ----------
     shape : Shape, optional
-        Default :func:`flowpost.engine.shapes.brick` (31 x 15 x 8 mm, 1,700 kg/m^3).
+        Default :func:`flowpost.engine.dem.shapes.brick` (31 x 15 x 8 mm, 1,700 kg/m^3).
     position : (3,) array_like of float, m
         Initial centre of mass.
     orientation : (4,) array_like
@@ -206,7 +206,7 @@ def impact(shape=None, position=(0.0, 0.05, 0.0), orientation=(1, 0, 0, 0),
     """
     shape = brick() if shape is None else shape
     if not isinstance(shape, Shape):
-        raise ValueError(f"shape is a {type(shape).__name__}; expected an flowpost.engine.shapes.Shape")
+        raise ValueError(f"shape is a {type(shape).__name__}; expected an flowpost.engine.dem.shapes.Shape")
     x0 = as_array(position, "position", shape=(3,))
     q0 = quat.normalise(as_array(orientation, "orientation", shape=(4,)))
     v0 = as_array(velocity, "velocity", shape=(3,))

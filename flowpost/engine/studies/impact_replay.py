@@ -91,7 +91,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flowpost.core import quaternion as quat
-from flowpost.engine.shapes import brick
+from flowpost.engine.dem.shapes import brick
 from flowpost.io.schema import GRAVITY_VECTOR
 
 from .drop_test import FixedBrick, impact_system, lowest_point_offset

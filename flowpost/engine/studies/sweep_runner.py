@@ -37,7 +37,7 @@ import pathlib
 import time
 
 from flowpost.core.cpus import available_cpus
-from flowpost.engine.threads import default_threads, set_threads
+from flowpost.engine.dem.threads import default_threads, set_threads
 
 from .sweep_folder import (
     INDEX_NAME,
@@ -87,7 +87,7 @@ def _run_one(spec: RunSpec, out_dir: str, resume: bool, threads: int, metrics=No
     try:
         if simulate_run:
             # a worker's share, when the user gave no --threads, adapts as the default of one
-            # run does (flowpost.engine.threads.ThreadGovernor): side by side the workers'
+            # run does (flowpost.engine.dem.threads.ThreadGovernor): side by side the workers'
             # engines fall back to one thread while the machine is oversubscribed
             set_threads(max(1, threads), adaptive=adaptive and threads > 1)
             from flowpost.engine.run.scenario import load_scenario
@@ -168,7 +168,7 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
         ``out_dir`` and the scenario files at the same paths. Default: a ``LocalCluster``.
     workers : int, optional
         Worker processes of the ``LocalCluster`` (default: one per two CPUs, at least one).
-        Each runs the engine on its share of the CPUs (:func:`flowpost.engine.threads.default_threads`;
+        Each runs the engine on its share of the CPUs (:func:`flowpost.engine.dem.threads.default_threads`;
         one thread on a remote cluster).
     progress : bool
         Log a line per finished run (INFO on the ``flowpost.engine.studies.sweep_runner``
@@ -181,9 +181,9 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
         function, e.g. :func:`flowpost.sensitivity.run_row`). If it raises, the run file is
         kept and the row is ``failed`` with the error (the next sweep only measures it again).
     threads : int, optional
-        Engine threads of each run (:func:`flowpost.engine.threads.set_threads`); default each
+        Engine threads of each run (:func:`flowpost.engine.dem.threads.set_threads`); default each
         worker's share of the CPUs on the ``LocalCluster`` (``default_threads() // workers``,
-        at least one), adaptive (:class:`flowpost.engine.threads.ThreadGovernor`: on one thread
+        at least one), adaptive (:class:`flowpost.engine.dem.threads.ThreadGovernor`: on one thread
         while two would be slower, as beside other work); one on a remote cluster. An explicit
         count is fixed.
 

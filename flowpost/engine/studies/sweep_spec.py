@@ -140,8 +140,8 @@ def seed_overrides(scenario, seed: int, overrides=()) -> tuple[str, ...]:
     import numpy as np
 
     from flowpost.core import quaternion as quat
+    from flowpost.engine.dem.saved_state import rotation_about
     from flowpost.engine.run.scenario import apply_overrides
-    from flowpost.engine.state import rotation_about
 
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise SweepError(f"seed is {seed!r}; expected an integer >= 0")

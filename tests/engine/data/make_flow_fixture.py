@@ -2,7 +2,8 @@
 
 The bench's 2,000-brick block on the 45 degree slope (``bench/engine_bench.py``: a lattice with
 2 % gaps and tilts up to 2 degrees), run 4,000 steps of 5e-6 s, is saved with its contact
-history (``flowpost.engine.state``); the state 1,000 steps later is kept beside it. A faster engine must
+history (``flowpost.engine.dem.saved_state``); the state 1,000 steps later is kept beside it.
+A faster engine must
 continue the saved state to the same positions (``tests/engine/test_trajectory.py``).
 
     python tests/engine/data/make_flow_fixture.py    # from the repository root
@@ -23,9 +24,9 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from engine_bench import sliding_block  # noqa: E402
 
-from flowpost.engine.state import read_state, save_state, system_from_state  # noqa: E402
-from flowpost.engine.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System  # noqa: E402
-from flowpost.engine.walls import slope_and_plane  # noqa: E402
+from flowpost.engine.dem.saved_state import read_state, save_state, system_from_state  # noqa: E402
+from flowpost.engine.dem.system import TABLE1_BRICK_BRICK, TABLE1_BRICK_SUBSTRATE, System  # noqa: E402
+from flowpost.engine.dem.walls import slope_and_plane  # noqa: E402
 
 DT = 5e-6
 WARMUP = 4000

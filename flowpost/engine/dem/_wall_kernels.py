@@ -1,8 +1,9 @@
 """Sub-element contact detection between a swept box and a static wall element (Numba).
 
-Wall elements have no thickness and no sweep radius (see ``flowpost.engine.walls``); normals point from the
-wall to the brick. Feature ids: 0-7 brick vertex against the element, 8-19 brick edge against a
-mesh edge, 20 mesh edge against a face of the core box, 21 mesh vertex against the core box.
+Wall elements have no thickness and no sweep radius (see ``flowpost.engine.dem.walls``);
+normals point from the wall to the brick. Feature ids: 0-7 brick vertex against the element,
+8-19 brick edge against a mesh edge, 20 mesh edge against a face of the core box, 21 mesh
+vertex against the core box.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 :class:`System` holds structure-of-arrays state (positions, quaternions, velocities, angular
 momenta, forces), the Verlet lists and the sub-contact history, and advances it with
-:func:`flowpost.engine._system_kernels.advance`. It is what :func:`flowpost.engine.simulate` and
+:func:`flowpost.engine.dem._system_kernels.advance`. It is what :func:`flowpost.engine.simulate` and
 :func:`flowpost.engine.drop_test` drive; its state round-trips through :meth:`System.state_dict` /
 :meth:`System.load_state` for checkpoints (bit-identical continuation).
 """
@@ -99,7 +99,7 @@ class AdvanceResult:
 
 
 # The Verlet lists and contact history: the fields of the kernels' group
-# flowpost.engine._config.Lists, which says what each holds (short names, as in the kernels; a
+# flowpost.engine.dem._config.Lists, which says what each holds (short names, as in the kernels; a
 # b... name is of body pairs, a w... name of body-wall pairs). The System keeps them as
 # attributes of these names and hands them to the kernels by name.
 _LIST_NAMES = Lists._fields
@@ -117,7 +117,7 @@ class System:
 
     Parameters
     ----------
-    shapes : sequence of :class:`flowpost.engine.shapes.Shape`
+    shapes : sequence of :class:`flowpost.engine.dem.shapes.Shape`
     species : (N,) array_like of int
         Shape index of each brick.
     position : (N, 3) array_like of float, m
@@ -224,8 +224,8 @@ class System:
         self.time = 0.0
         self.overflow = 0
         self.rebuilds = 0
-        # The step loop's buffers (flowpost.engine._system_kernels): the work buffers (the fields
-        # of flowpost.engine._config.Work: per body pair forces, energy increments, overflow
+        # The step loop's buffers (flowpost.engine.dem._system_kernels): the work buffers (the fields
+        # of flowpost.engine.dem._config.Work: per body pair forces, energy increments, overflow
         # flags, distance bounds; per body-wall pair the first three) are made to size by the
         # first advance; the scratch has a row for each thread Numba may run.
         pf, pe, ovf = sk.new_work(0)
@@ -272,7 +272,7 @@ class System:
         return Lists(**{k: self._buf[k] if k in self._buf else getattr(self, k)
                         for k in _LIST_NAMES})
 
-    # The kernels' other argument groups (flowpost.engine._config), made afresh at each call
+    # The kernels' other argument groups (flowpost.engine.dem._config), made afresh at each call
     # from the attributes (which a checkpoint's load replaces).
     def _params(self):
         return Params(dt=self.dt, gravity=self.gravity, skin=self.skin,
@@ -354,7 +354,7 @@ class System:
     def advance(self, nsteps: int) -> AdvanceResult:
         """Advance ``nsteps`` steps (fewer if the run became unstable).
 
-        With an adaptive thread count (:func:`flowpost.engine.threads.governor`) the steps run
+        With an adaptive thread count (:func:`flowpost.engine.dem.threads.governor`) the steps run
         in chunks of about a second, each on the thread count the governor picks;
         any split of the steps gives the same numbers as one call."""
         from .threads import governor

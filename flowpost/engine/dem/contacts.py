@@ -94,7 +94,7 @@ def pair_contacts(shape_a: Shape, position_a, orientation_a, shape_b: Shape, pos
 
     Examples
     --------
-    >>> from flowpost.engine.shapes import brick
+    >>> from flowpost.engine.dem.shapes import brick
     >>> b = brick()
     >>> c = pair_contacts(b, [0, 0.0079, 0], [1, 0, 0, 0], b, [0, 0, 0], [1, 0, 0, 0])
     >>> len(c.feature), round(float(c.overlap[0]) * 1e6, 3)  # stacked: 8 contacts, 0.1 mm
@@ -116,8 +116,8 @@ def wall_contacts(shape: Shape, position, orientation, wall) -> SubContacts:
 
     Examples
     --------
-    >>> from flowpost.engine.shapes import brick
-    >>> from flowpost.engine.walls import Plane
+    >>> from flowpost.engine.dem.shapes import brick
+    >>> from flowpost.engine.dem.walls import Plane
     >>> c = wall_contacts(brick(), [0, 0.0039, 0], [1, 0, 0, 0], Plane([0, 0, 0], [0, 1, 0]))
     >>> len(c.feature)
     4

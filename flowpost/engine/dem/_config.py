@@ -134,7 +134,7 @@ class Props(NamedTuple):
 
 
 class Walls(NamedTuple):
-    """The wall elements (``flowpost.engine.walls.compile_walls``): ``wtype (E,)``, ``wdata
+    """The wall elements (``flowpost.engine.dem.walls.compile_walls``): ``wtype (E,)``, ``wdata
     (E, 15)``, ``wactive (E,)`` (False once its wall is removed), ``wclass (E,)`` its contact
     class (a row of ``Params.prm_w``), bounding boxes ``lo`` and ``hi (E, 3)``."""
 

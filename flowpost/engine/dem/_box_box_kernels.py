@@ -2,7 +2,7 @@
 Sect. 2.1), found as vertex-against-core-box and edge-against-edge tests between the two
 spheropolyhedra's core boxes grown by their sweep radii.
 
-Conventions (those of :mod:`flowpost.engine._contact_kernels`, which calls it for every pair):
+Conventions (those of :mod:`flowpost.engine.dem._contact_kernels`, which calls it for every pair):
 body ``i`` is "A", body ``j`` is "B", the normal points from B to A, and a sub-contact's feature
 id is 0-7 for a vertex of A against the core box of B, 8-15 for a vertex of B against A, and
 16 + 12 ea + eb for edge ea of A against edge eb of B.

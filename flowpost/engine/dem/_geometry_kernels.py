@@ -3,7 +3,7 @@
 The closest-point functions work on scalars and return tuples so that the narrow phase allocates
 nothing. A box is centred on the origin of its own frame with half extents ``(a0, a1, a2)``; its
 vertex ``k = bx + 2 by + 4 bz`` has signs ``VSIGN[k]`` and its edges are ``EDGES`` (4 along x,
-4 along y, 4 along z, as ``flowpost.engine.shapes``). ``add_contact`` appends a sub-contact to the
+4 along y, 4 along z, as ``flowpost.engine.dem.shapes``). ``add_contact`` appends a sub-contact to the
 candidate buffers shared by the body-body and body-wall kernels.
 """
 

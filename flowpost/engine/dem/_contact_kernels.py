@@ -137,8 +137,8 @@ def contact_law(p, m, cf, cb, old, new, a, b, prm, dt, pf, pe):
     """Forces of the ``m`` sub-contacts of pair ``p`` (eqs. 1-2) and their energy increments.
 
     ``cf``, ``cb``: the candidate contacts (the narrow phase's); ``old``, ``new``: the history
-    sets (:class:`~flowpost.engine._config.Slots`) this step reads and writes; ``a``, ``b``: the
-    pair's bodies A and B (:class:`~flowpost.engine._config.Motion`); ``prm`` the contact class;
+    sets (:class:`~flowpost.engine.dem._config.Slots`) this step reads and writes; ``a``, ``b``: the
+    pair's bodies A and B (:class:`~flowpost.engine.dem._config.Motion`); ``prm`` the contact class;
     results into row ``p`` of ``pf`` and ``pe``.
 
     History (f_n, f_t, h_n, normal, point) is looked up in the old slots by feature id; old slots
@@ -470,7 +470,7 @@ CHUNK = 64
 @njit(**JIT)
 def thread_scratch(threads):
     """The narrow phase's scratch for ``threads`` threads (a
-    :class:`~flowpost.engine._config.Scratch`): ``sc (T, SCRATCH_ROWS, 7)`` and ``vl (T, 8,
+    :class:`~flowpost.engine.dem._config.Scratch`): ``sc (T, SCRATCH_ROWS, 7)`` and ``vl (T, 8,
     3)`` (box_box's and box_wall's work rows), ``cf (T, K)`` and ``cb (T, K, CB_COLS)`` (a
     pair's candidate contacts), and ``zero (3,)``, a static wall's velocity. Made once and
     passed to the force kernels, so that a step allocates nothing."""

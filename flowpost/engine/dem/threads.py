@@ -72,7 +72,7 @@ _GOVERNOR = None
 def governor():
     """The process's :class:`ThreadGovernor`, or ``None`` when the thread count is fixed (an
     explicit ``set_threads(N)``, one CPU, or :func:`set_threads` never called: a library user
-    who drives :class:`flowpost.engine.system.System` directly keeps Numba's own count)."""
+    who drives :class:`flowpost.engine.dem.system.System` directly keeps Numba's own count)."""
     return _GOVERNOR
 
 
