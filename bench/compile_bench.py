@@ -103,7 +103,7 @@ def main(argv=None):
                     help="comma-separated steps, in the demo's order, from simulate on "
                          "(simulate,analyse,report)")
     ap.add_argument("--warmup", action="store_true",
-                    help="first run the demo's kernel warm-up (python -m flowpost.warmup) in a "
+                    help="first run the demo's kernel warm-up (python -m flowpost.commands._warmup) in a "
                          "cold cache, and give analyse and report that cache: what they still "
                          "compile is what the warm-up misses")
     args = ap.parse_args(argv)
@@ -122,8 +122,9 @@ def main(argv=None):
         warm_cache = tempfile.mkdtemp(prefix="numba-warm-")
         env = dict(os.environ, NUMBA_CACHE_DIR=warm_cache, MPLBACKEND="Agg", NUMBA_NUM_THREADS="1")
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "flowpost.warmup"], env=env, check=True)
-        print(f"\n## warm-up (python -m flowpost.warmup, cold cache): {time.perf_counter() - t0:.1f} s")
+        subprocess.run([sys.executable, "-m", "flowpost.commands._warmup"], env=env, check=True)
+        print(f"\n## warm-up (python -m flowpost.commands._warmup, cold cache): "
+              f"{time.perf_counter() - t0:.1f} s")
     with tempfile.TemporaryDirectory() as work:
         for step in steps:
             res = run_step(step, work, args.t_max, args.threads,

@@ -197,7 +197,7 @@ def wall_forces(params, bodies, props, walls, lists, work):
 def skipped_share(s):
     """Share of the listed body pairs that the separation bound lets the step skip now."""
     from flowpost.engine.dem._config import EDGE_MARGIN
-    from flowpost.engine.dem._contact_kernels import pair_gaps
+    from flowpost.engine.dem._gap_kernels import pair_gaps
 
     gap = np.empty(len(s.pairs))
     pair_gaps(s.pairs, s.xref, s.rref, s.species, s.half, s.rad, gap)

@@ -1,6 +1,6 @@
 """Compile time of the demo's kernel warm-up child, per jitted function (issue 30).
 
-Runs :func:`flowpost.warmup.warm_kernels` (``force=True``) in this process with Numba's compile
+Runs :func:`flowpost.commands._warmup.warm_kernels` (``force=True``) in this process with Numba's compile
 events recorded, and prints its wall time, the compile seconds summed over functions ("self":
 without the functions compiled inside each), per module, and the 40 largest. Give it an empty
 cache and one thread, as the demo gives its child::
@@ -19,7 +19,7 @@ from collections import defaultdict
 
 from numba.core import event
 
-import flowpost.warmup as warmup
+import flowpost.commands._warmup as warmup
 
 
 def main(argv=None):

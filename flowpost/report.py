@@ -9,8 +9,8 @@ the same run reuses it. An analysis file of another run is refused (its fingerpr
 This module only renders: the metrics are computed below it
 (:func:`flowpost.run_metrics.report_metrics`), the summary's numbers set beside the paper's in
 :mod:`flowpost.validation.headline`, and the figures drawn by :mod:`flowpost.plots` (their
-captions: :mod:`flowpost.plots.captions`). Of flowpost, only the command line and the kernels'
-warm-up (:mod:`flowpost.warmup`, which draws a small report) import it.
+captions: :mod:`flowpost.plots.captions`). Of flowpost, only the command line imports it (the
+demo's kernel warm-up, :mod:`flowpost.commands._warmup`, draws a small report).
 """
 
 from __future__ import annotations

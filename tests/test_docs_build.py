@@ -33,7 +33,8 @@ def _public_names():
     ids = [f"flowpost.{name}" for name in flowpost.__all__]
     for name in flowpost.engine.__all__:
         obj = getattr(flowpost.engine, name)
-        ids.append(f"module-flowpost.engine.{name}" if isinstance(obj, types.ModuleType)
+        # a module by its own name (engine.shapes is flowpost.engine.dem.shapes)
+        ids.append(f"module-{obj.__name__}" if isinstance(obj, types.ModuleType)
                    else f"flowpost.engine.{name}")
     return ids
 

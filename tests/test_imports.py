@@ -32,8 +32,8 @@ The rules (docs/architecture.md draws them):
    room), every engine module but that package is in a room, and the core's private modules
    (``_config``, the kernels) are imported only inside the core.
 5b. The analysis (flowpost outside the figures, the report, ``flowpost.validation.validate``,
-   ``flowpost.validation.claims``, ``flowpost.warmup`` (it draws a small report) and the command
-   line) never imports the figures or the report.
+   ``flowpost.validation.claims`` and the command line, whose ``flowpost.commands._warmup``
+   draws a small report) never imports the figures or the report.
 5c. Appendix A (``flowpost.geometry``: Delaunay, alpha shapes, solid fraction, interpolation;
    ``flowpost.fronts``: eviction, x-density, LOWESS, fronts) imports only the shared layer, the
    kernels' options ``flowpost._config`` and its own subpackage: the geometry and the fronts
@@ -45,8 +45,8 @@ The rules (docs/architecture.md draws them):
    report, the verdicts (``flowpost.validation``) and the comparison (``flowpost compare``) take
    their numbers from, imports none of the report, the figures or the verdicts.
 5e. The report (``flowpost.report``) only renders, and nothing of flowpost imports it but the
-   command line (``flowpost.cli``, ``flowpost.commands.*``) and ``flowpost.warmup``, which
-   draws a small report to compile its kernels ahead (it stands beside the report): the figures
+   command line (``flowpost.cli``, ``flowpost.commands.*``; the demo's warm-up,
+   ``flowpost.commands._warmup``, draws a small report to compile its kernels ahead): the figures
    and the verdicts take their metrics from ``flowpost.run_metrics``, below them.
 6. No private name crosses a module: ``from m import _x`` is refused (``__dunder__`` names are not
    private), and a private module ``p._m`` (a kernel module ``_*_kernels``, ``_config``,
@@ -74,12 +74,12 @@ SHARED = ("flowpost.io", "flowpost.core")
 CLI = ("flowpost.cli", "flowpost.commands")
 APPENDIX_A = ("flowpost.geometry", "flowpost.fronts")
 #: top-level modules of flowpost that are not run metrics
-NOT_METRICS = ("flowpost", "flowpost._config", "flowpost.cli", "flowpost.report", "flowpost.warmup")
+NOT_METRICS = ("flowpost", "flowpost._config", "flowpost.cli", "flowpost.report")
 ABOVE_ANALYSIS = ("flowpost.plots", "flowpost.report", "flowpost.validation.validate",
-                  "flowpost.validation.claims", "flowpost.warmup") + CLI
+                  "flowpost.validation.claims") + CLI
 REPORT = "flowpost.report"
 #: the modules that may import the report (rule 5e)
-REPORT_USERS = CLI + ("flowpost.warmup",)
+REPORT_USERS = CLI
 #: the metrics table the report, the verdicts and the comparison take their numbers from
 RUN_METRICS = "flowpost.run_metrics"
 

@@ -20,9 +20,9 @@ def run_demo(out_dir, scenario=None, overrides=(), progress=None, force=False,
              workers=None, threads=None) -> pathlib.Path:
     """Simulate (:func:`flowpost.engine.run.demo.simulate_demo`), analyse and report
     (:func:`flowpost.report.write_report`); returns the report's ``index.html``."""
+    from flowpost.commands._warmup import start_warmup
     from flowpost.engine.run.demo import simulate_demo
     from flowpost.report import write_report
-    from flowpost.warmup import start_warmup
 
     if progress is None:
         progress = True if sys.stderr.isatty() else "lines"

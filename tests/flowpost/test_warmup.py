@@ -1,4 +1,4 @@
-"""The kernel warm-up of ``flowpost demo`` (flowpost.warmup): a cache filler that can fail or be
+"""The kernel warm-up of ``flowpost demo`` (flowpost.commands._warmup): a cache filler that can fail or be
 stopped without consequence, and that leaves nothing behind.
 
 Whether it covers the kernels a report needs is measured, not asserted here: a cold cache costs
@@ -15,7 +15,7 @@ import tempfile
 
 import pytest
 
-from flowpost.warmup import Warmup, kernels_cached, start_warmup, warm_kernels
+from flowpost.commands._warmup import Warmup, kernels_cached, start_warmup, warm_kernels
 from tests._progress import wait_until
 
 
@@ -34,7 +34,7 @@ def _ended(w: Warmup) -> Warmup:
 
 def test_a_failed_warmup_reports_false_and_logs_why(caplog):
     w = _ended(_child("import sys; sys.stderr.write('no kernels today'); sys.exit(3)"))
-    with caplog.at_level(logging.INFO, logger="flowpost.warmup"):
+    with caplog.at_level(logging.INFO, logger="flowpost.commands._warmup"):
         assert w.wait() is False
     assert "exit status 3" in caplog.text and "no kernels today" in caplog.text
 

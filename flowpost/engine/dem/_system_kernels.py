@@ -35,7 +35,8 @@ import numpy as np
 from numba import njit
 
 from ._config import JIT, MAX_SUBCONTACTS, Lists, Params, Work
-from ._contact_kernels import NPE, NPF, NSLOT, all_forces, pair_gaps
+from ._contact_kernels import NPE, NPF, NSLOT, all_forces
+from ._gap_kernels import pair_gaps
 from ._integrate_kernels import (
     accumulate_dissipation,
     accumulate_wall_dissipation,

@@ -136,7 +136,7 @@ class Warmup:
 
 
 def start_warmup() -> Warmup | None:
-    """Start :func:`warm_kernels` in a child process (``python -m flowpost.warmup``).
+    """Start :func:`warm_kernels` in a child process (``python -m flowpost.commands._warmup``).
 
     Returns None, starting nothing, when Numba's cache is disabled (``NUMBA_DISABLE_JIT`` or
     ``NUMBA_CACHE_DIR`` unwritable would make the warm-up useless) or when
@@ -152,7 +152,7 @@ def start_warmup() -> Warmup | None:
     env["NUMBA_NUM_THREADS"] = "1"
     env["OMP_NUM_THREADS"] = "1"
     log = tempfile.TemporaryFile(mode="w+")
-    proc = subprocess.Popen([sys.executable, "-m", "flowpost.warmup"], env=env,
+    proc = subprocess.Popen([sys.executable, "-m", "flowpost.commands._warmup"], env=env,
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=log)
     return Warmup(proc, log)
 
