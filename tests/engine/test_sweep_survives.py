@@ -182,9 +182,11 @@ def _gone(pgid) -> bool:
 def test_a_killed_sweep_rerun_redoes_no_finished_run(tmp_path, how, capsys):
     from flowpost.cli import main
 
-    # run "b" is long enough (50,000 steps, a checkpoint every 0.01 s) to be killed in the middle
+    # run "b" is long enough (3 s: 150,000 steps, a checkpoint every 0.01 s) to be killed in the
+    # middle: with 1 s, a warm cache and a quiet machine, its engine thread finished the run in
+    # the seconds the cluster's shutdown gives a worker after SIGTERM
     path = _write(tmp_path, {"a": [], "b": [], "c": ["contact.brick_substrate.mu=0.2"]})
-    text = path.read_text().replace('[cases.b]', '[cases.b]\nset = ["time.t_max=1.0", '
+    text = path.read_text().replace('[cases.b]', '[cases.b]\nset = ["time.t_max=3.0", '
                                     '"output.interval=0.01"]')
     path.write_text(text)
     out = tmp_path / "out"
@@ -232,4 +234,4 @@ def test_a_killed_sweep_rerun_redoes_no_finished_run(tmp_path, how, capsys):
     rows = _rows(out)
     assert rows["a"] == first["a"]                                # and its row is kept
     assert [r["status"] for r in rows.values()] == ["done"] * 3
-    assert rows["b"]["resumed"] is True and rows["b"]["t_end"] == pytest.approx(1.0)
+    assert rows["b"]["resumed"] is True and rows["b"]["t_end"] == pytest.approx(3.0)
