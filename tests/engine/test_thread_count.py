@@ -104,6 +104,35 @@ def test_chunks_on_alternating_thread_counts_give_the_one_call_motion(monkeypatc
     assert s.rebuilds == one.rebuilds
 
 
+def test_two_threads_beside_busy_processes_give_the_one_thread_motion_bit_for_bit(monkeypatch):
+    """Beside two busy processes on a 2-core machine a thread waits for its time slice at each
+    join, so the threads finish their halves in any order and at any time: the motion must not
+    see it, neither on a fixed two threads nor on the adaptive default (its own governor,
+    switching as the measured pace says)."""
+    import subprocess
+    import sys
+
+    from flowpost.engine.dem import threads as th
+
+    one = _run(1)
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        two = _run(2)
+        gov = th.ThreadGovernor(2, chunk_s=0.05)   # several chunks and probes in 1,500 steps
+        monkeypatch.setattr(th, "_GOVERNOR", gov)
+        adaptive = _jostled_block()
+        res = adaptive.advance(1500)
+    finally:
+        for p in busy:
+            p.kill()
+            p.wait()
+    assert res.steps == 1500 and gov.chunks > 2
+    for s in (two, adaptive):
+        for name in ("pos", "quat", "vel", "angmom", "force", "torque", "diss"):
+            np.testing.assert_array_equal(getattr(s, name), getattr(one, name), err_msg=name)
+        np.testing.assert_array_equal(s.slot, one.slot)
+
+
 def _chunks(gov, pace, n):
     """Run ``n`` chunks of the governor at ``pace[threads]`` s a step; the counts it chose."""
     seen = []
@@ -142,3 +171,42 @@ def test_on_a_quiet_machine_the_first_probe_costs_a_quarter_chunk():
     # quarter of a second of one thread's time
     assert steps[2] == int(gov.chunk_s / 4 / quiet[2])
     assert all(t == 2 for t in seen[3:])
+
+
+def test_a_probe_won_by_chance_is_undone_by_the_first_whole_chunk():
+    """Beside busy processes a short probe can be fast by chance. The governor switches, but
+    the first whole chunk on the new count, slower than the count it left, sends it back at
+    once, and the next probe comes twice as late."""
+    from flowpost.engine.dem.threads import ThreadGovernor
+
+    gov = ThreadGovernor(2)
+    seen = []
+    for k in range(8):
+        t = gov.threads()
+        steps = gov.chunk_steps()
+        # two threads take 3.5 ms a step throughout; one thread 5 ms, except the lucky probe
+        per = 0.0035 if t == 2 else (0.003 if k == 2 else 0.005)
+        gov.record(t, steps, steps * per)
+        seen.append(t)
+    # chunk 0 compiles, 1 is measured, 2 is the probe (won by chance: 3 ms < 3.5 / 1.1),
+    # 3 the first whole one-thread chunk (5 ms: slower than 3.5), then two threads again
+    assert seen == [2, 2, 1, 1, 2, 2, 2, 2]
+    assert gov.switches == 2 and gov.current == 2
+    assert gov.until_probe == 2 * gov.probe_min - 4      # probe_min doubled, 4 chunks since
+
+
+def test_a_probe_must_win_by_the_margin_and_one_slow_chunk_does_not_set_the_pace():
+    from flowpost.engine.dem.threads import ThreadGovernor
+
+    gov = ThreadGovernor(2)
+    for per in (0.005, 0.005):   # the compiling chunk, then a measured one
+        gov.record(2, 200, 200 * per)
+    # the early probe: one thread 4.8 ms against 5: faster, but by less than the margin (1.1)
+    assert gov.probing and gov.threads() == 1
+    gov.record(1, 50, 50 * 0.0048)
+    assert gov.current == 2 and gov.switches == 0
+    # a chunk three times as slow (noise) leaves the pace the median of the last three
+    gov.record(2, 200, 200 * 0.005)
+    gov.record(2, 200, 200 * 0.015)
+    assert gov.pace(2) == 0.005
+    assert gov.pace(1) == 0.0048

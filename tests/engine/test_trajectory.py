@@ -55,3 +55,53 @@ def test_energy_books_match_the_recorded_engine(continued):
     scale = sum(abs(v) for v in recorded.values())
     for name, value in recorded.items():
         assert got[name] == pytest.approx(value, rel=1e-9, abs=1e-9 * scale), name
+
+
+def _continued_on(threads, steps, governor=None):
+    """The fixture's start continued ``steps`` steps on ``threads`` Numba threads (with
+    ``governor`` as the adaptive default, choosing between 1 and ``threads`` chunk by chunk)."""
+    import numba
+
+    from flowpost.engine.dem import threads as th
+
+    before, gov_before = numba.get_num_threads(), th._GOVERNOR
+    numba.set_num_threads(threads)
+    th._GOVERNOR = governor
+    try:
+        return continue_state(OUT, steps)
+    finally:
+        numba.set_num_threads(before)
+        th._GOVERNOR = gov_before
+
+
+@pytest.mark.skipif(__import__("numba").config.NUMBA_NUM_THREADS < 2,
+                    reason="Numba has one thread on this machine")
+def test_the_fixture_moves_bit_for_bit_alike_on_one_and_two_threads_and_beside_busy_processes():
+    """Two threads split the pairs and the bodies between them, and beside busy processes each
+    waits for its time slice at the joins; the adaptive default switches between the counts as
+    its timings say: none of it may change a bit of the motion or of the books."""
+    import subprocess
+
+    from flowpost.engine.dem.threads import ThreadGovernor
+
+    steps = 300
+    one = _continued_on(1, steps)
+    runs = {"two threads": _continued_on(2, steps)}
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        runs["two threads beside two busy processes"] = _continued_on(2, steps)
+        gov = ThreadGovernor(2, chunk_s=0.02, min_steps=20)
+        # primed as after its compiling chunk and one measured one (10 ms a step): from the
+        # first step on, chunks of 20 steps and a probe of one thread
+        gov.record(2, 1, 1.0)
+        gov.record(2, 20, 0.2)
+        runs["adaptive beside two busy processes"] = _continued_on(2, steps, gov)
+    finally:
+        for p in busy:
+            p.kill()
+            p.wait()
+    assert gov.chunks >= 2 + 300 // 20
+    for label, s in runs.items():
+        for name in ("pos", "quat", "vel", "angmom", "force", "torque", "diss", "seg"):
+            assert np.array_equal(getattr(s, name), getattr(one, name)), (label, name)
+        assert np.array_equal(s.slot, one.slot) and np.array_equal(s.pairs, one.pairs), label

@@ -16,7 +16,9 @@ numbers to the last bit on any thread count, so the switches change no result. A
 
 from __future__ import annotations
 
+import collections
 import os
+import statistics
 
 from flowpost.core.cpus import available_cpus
 
@@ -89,7 +91,14 @@ class ThreadGovernor:
     confirms the choice the next one comes twice as late (up to every ``probe_max`` chunks), so
     that on a steady machine probing costs little; a probe that wins switches the count and
     probing starts again every ``probe_min`` chunks. A chunk whose time per step jumps by more
-    than ``jump`` over the last of its count (the load changed) brings the next probe forward.
+    than ``jump`` over its count's pace (the load changed) brings the next probe forward.
+
+    Beside busy processes the time of a chunk scatters by a third from one chunk to the next
+    for the same work, and a short probe can win by chance; a wrong switch then costs the
+    chunks until the next probe on the slower count. So a count's pace is the median of its
+    last three chunks (``paces``), a probe wins only when it is faster than that by the factor
+    ``margin``, and the first whole chunk after a switch confirms it: if it is slower than the
+    pace of the count it left, the governor goes back at once.
 
     The counts only change which thread does which pair's work: every number of the run is the
     same (``tests/engine/test_thread_count.py``).
@@ -108,6 +117,8 @@ class ThreadGovernor:
         Chunks between probes, at first and at most.
     jump : float
         Rise of the time per step (ratio) that brings the next probe forward.
+    margin : float
+        How much faster (ratio of the times per step) a probe must be to switch the count.
 
     Examples
     --------
@@ -126,7 +137,8 @@ class ThreadGovernor:
     """
 
     def __init__(self, threads: int, chunk_s: float = 1.0, probe_min: int = 4,
-                 probe_max: int = 128, jump: float = 1.5, min_steps: int = 100):
+                 probe_max: int = 128, jump: float = 1.5, min_steps: int = 100,
+                 margin: float = 1.1):
         if int(threads) < 2:
             raise ValueError(f"threads is {threads}; a governor chooses between 1 and at least 2")
         self.counts = (int(threads), 1)
@@ -136,6 +148,7 @@ class ThreadGovernor:
         self.probe_max = int(probe_max)
         self.jump = float(jump)
         self.min_steps = int(min_steps)
+        self.margin = float(margin)
         self.interval = self.probe_min
         # the first probe right after the first measured chunk: a run that starts beside busy
         # processes would otherwise spend probe_min chunks (seconds) on the losing count, most
@@ -143,9 +156,25 @@ class ThreadGovernor:
         # of a chunk
         self.until_probe = 1
         self.per_step = {}          # count -> wall seconds per step of its last chunk
+        self.paces = {}             # count -> wall seconds per step of its last 3 chunks
         self.chunks = 0
         self.switches = 0
         self.probing = False
+        self.left = None            # the count a probe just switched from, until confirmed
+
+    def pace(self, threads: int) -> float | None:
+        """Wall seconds per step of ``threads``: the median of its last three chunks (probes
+        included), ``None`` before its first."""
+        last = self.paces.get(threads)
+        return statistics.median(last) if last else None
+
+    def _measured(self, threads: int, per: float) -> None:
+        self.per_step[threads] = per
+        self.paces.setdefault(threads, collections.deque(maxlen=3)).append(per)
+
+    def _switch(self, threads: int) -> None:
+        self.current = threads
+        self.switches += 1
 
     def _other(self) -> int:
         return self.counts[1] if self.current == self.counts[0] else self.counts[0]
@@ -175,19 +204,28 @@ class ThreadGovernor:
             return
         if self.probing:
             self.probing = False
-            mine = self.per_step.get(self.current)
-            self.per_step[threads] = per
-            if mine is not None and per < mine:
-                self.current = threads
-                self.switches += 1
+            mine = self.pace(self.current)
+            self._measured(threads, per)
+            if mine is not None and per * self.margin < mine:
+                self.left = self.current
+                self._switch(threads)
                 self.interval = self.probe_min
             else:
                 self.interval = min(2 * self.interval, self.probe_max)
             self.until_probe = self.interval
             return
-        last = self.per_step.get(threads)
-        self.per_step[threads] = per
-        if last is not None and per > self.jump * last:
+        before = self.pace(threads)
+        self._measured(threads, per)
+        if self.left is not None:
+            # the first whole chunk after a switch: slower than the count left, the probe's
+            # win was chance (or the load changed back): return, and probe later
+            left, self.left = self.left, None
+            if per > self.pace(left):
+                self._switch(left)
+                self.interval = min(2 * self.interval, self.probe_max)
+                self.until_probe = self.interval
+                return
+        if before is not None and per > self.jump * before:
             self.until_probe = 0     # the machine changed: look at the other count soon
         else:
             self.until_probe -= 1
