@@ -74,6 +74,11 @@ def _cmd_section5(args, meta) -> int:
     rows = sens.read_rows(path)
     readings = None if args.reading in (None, "all") else [args.reading]
     tables = reading_tables(rows, readings)
+    beside = None
+    if args.beside is not None:
+        from flowpost.sensitivity_scales import format_scale_comparison, scale_comparison
+
+        beside = scale_comparison(rows, sens.read_rows(args.beside))
     counts = [{v: sum(r.verdict == v for r in claims) for v in ("pass", "FAIL", "n/a")}
               for t in tables for claims in t["readings"].values()]
     failed = any(c["FAIL"] for c in counts)
@@ -92,7 +97,9 @@ def _cmd_section5(args, meta) -> int:
                             "rows": [dict(r.as_dict(), partial_verdict=partial_verdict(r))
                                      for r in claims]}
                             for name, claims in t["readings"].items()}}
-                       for t in tables]}, indent=2))
+                       for t in tables],
+            **({"beside": {"input": str(args.beside), "cells": beside}}
+               if beside is not None else {})}, indent=2))
         return 1 if args.strict and failed else 0
     print(f"Sect. 5, {meta['title']}: the paper's claims against")
     print(f"  {meta['run_words'][0]}: {path} (results), {len(rows)} rows")
@@ -121,6 +128,11 @@ def _cmd_section5(args, meta) -> int:
                   "decides each claim, in units of the pooled seed sd")
             print(format_claims(claims, meta["runs"]))
             print(f"{c['pass']} pass, {c['FAIL']} fail, {c['n/a']} n/a")
+    if beside is not None:
+        print(f"\nWhat the size changes: each cell of {path} beside the same cell in "
+              f"{args.beside} (R and W of reading a, the main mass at 0.03 m; a run's values, "
+              "or their mean and values)")
+        print(format_scale_comparison(beside))
     return 1 if args.strict and failed else 0
 
 
@@ -130,6 +142,9 @@ def _cmd_validate(args) -> int:
 
     if args.reading is not None and args.section != "5":
         raise ValueError(f"--reading is {args.reading!r} with --section {args.section}; "
+                         "expected it with --section 5 only")
+    if args.beside is not None and args.section != "5":
+        raise ValueError(f"--beside is {args.beside!r} with --section {args.section}; "
                          "expected it with --section 5 only")
     if args.reading not in (None, "all"):
         from flowpost.sensitivity import reading_keys
@@ -203,6 +218,11 @@ def add_parser(sub) -> None:
                         "x-density front of Appendix A1), d (envelope: the alpha = 0.05 m "
                         "envelope, the reading of record) or all (default): every reading's "
                         "verdicts side by side in one table per scale (bricks, dt)")
+    p.add_argument("--beside", default=None, metavar="RESULTS.json",
+                   help="with --section 5: another scale's rows of the same study (the "
+                        "reduced study beside the full-size one): each cell's R, W, phi_CM, "
+                        "phi_ap and main-mass share at both sizes, and whether the mass broke "
+                        "into groups at the smaller size only")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.add_argument("--tolerance", type=float, default=0.15, metavar="FRACTION",
                    help="relative tolerance of a verdict (0.15 = 15 %%)")
