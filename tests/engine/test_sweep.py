@@ -446,3 +446,24 @@ def test_a_workers_default_share_adapts_and_an_explicit_count_is_fixed(tmp_path)
     # has nothing to adapt
     assert json.loads(out.stdout.strip().splitlines()[-1]) == [[True, 2], [False, 2],
                                                                [False, 1]]
+
+
+def test_the_sweep_s_own_cluster_has_no_heartbeat_deadline():
+    """A sweep's workers stopped for a while (kill -STOP, a suspended laptop) must not be
+    restarted for their missed heartbeats, which would throw away their runs' steps since the
+    last checkpoint: the sweep's LocalCluster has no worker-ttl, where Dask's default has one."""
+    import dask
+    from dask.distributed import Client
+
+    from flowpost.engine.studies.sweep_runner import local_cluster
+
+    assert dask.config.get("distributed.scheduler.worker-ttl") is not None   # Dask's default
+    cluster = local_cluster(1)
+    try:
+        with Client(cluster) as c:
+            assert len(c.scheduler_info()["workers"]) == 1
+        assert cluster.scheduler.worker_ttl is None
+        assert "worker-ttl" not in cluster.scheduler.periodic_callbacks
+    finally:
+        cluster.close()
+    assert dask.config.get("distributed.scheduler.worker-ttl") is not None   # left as it was

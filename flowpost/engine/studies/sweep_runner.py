@@ -152,6 +152,20 @@ def _plan(spec: RunSpec, previous: dict | None, out_dir: pathlib.Path, row=None,
     return "start"
 
 
+
+def local_cluster(workers: int):
+    """The sweep's own ``LocalCluster``: ``workers`` processes of one Dask thread each, no
+    dashboard, and no heartbeat deadline (``distributed.scheduler.worker-ttl``). A worker
+    whose process is stopped (``kill -STOP``, a suspended laptop) misses its heartbeats; with the
+    default deadline of 5 minutes the scheduler then restarts it, and its run loses the steps
+    since its last checkpoint. A worker process that dies is seen by its nanny without it."""
+    import dask
+    from dask.distributed import LocalCluster
+
+    with dask.config.set({"distributed.scheduler.worker-ttl": None}):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                            dashboard_address=None)
+
 def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None = None,
               progress: bool = False, client=None, metrics=None,
               threads: int | None = None) -> dict:
@@ -236,7 +250,7 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
     if not todo:
         return index
 
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client, as_completed
 
     own_cluster = None
     if client is None:
@@ -246,8 +260,7 @@ def run_sweep(sweep, out_dir, scheduler: str | None = None, workers: int | None 
             n = workers if workers is not None else max(1, available_cpus() // 2)
             if n < 1:
                 raise ValueError(f"workers is {n}; expected at least 1")
-            own_cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
+            own_cluster = local_cluster(n)
             client = Client(own_cluster)
         owns_client = True
     else:
