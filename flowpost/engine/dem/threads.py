@@ -155,7 +155,6 @@ class ThreadGovernor:
         # of a short run (a demo, a bench); on a quiet machine the early probe costs a quarter
         # of a chunk
         self.until_probe = 1
-        self.per_step = {}          # count -> wall seconds per step of its last chunk
         self.paces = {}             # count -> wall seconds per step of its last 3 chunks
         self.chunks = 0
         self.switches = 0
@@ -168,8 +167,11 @@ class ThreadGovernor:
         last = self.paces.get(threads)
         return statistics.median(last) if last else None
 
+    def _last(self, threads: int) -> float | None:
+        last = self.paces.get(threads)
+        return last[-1] if last else None
+
     def _measured(self, threads: int, per: float) -> None:
-        self.per_step[threads] = per
         self.paces.setdefault(threads, collections.deque(maxlen=3)).append(per)
 
     def _switch(self, threads: int) -> None:
@@ -187,7 +189,7 @@ class ThreadGovernor:
         """Steps in the next chunk: about ``chunk_s`` of wall time at the last measured pace; a
         probe a quarter of that (beside busy processes the losing count can be several times
         slower: a probe must cost little)."""
-        t = self.per_step.get(self.threads()) or self.per_step.get(self.current)
+        t = self._last(self.threads()) or self._last(self.current)
         if not t:
             return default
         if self.probing:
